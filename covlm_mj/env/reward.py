@@ -1,0 +1,199 @@
+"""The paper's lane-keeping reward (`reward_fn5` of the CARLA-SB3 lineage), cheap enough to call every step.
+
+r = speed_factor * centering_factor * angle_factor * std_factor, and `penalty` on a terminal failure step.
+In the paper's words r = r_collision + r_eff + r_lane: collision -> penalty, efficiency -> the speed factor,
+lane -> centering * angle * std.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = [
+    "LaneReward",
+    "RewardConfig",
+    "RewardTerms",
+    "angle_factor",
+    "centering_factor",
+    "speed_factor",
+    "std_factor",
+]
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward parameters; the defaults are the paper's (DESIGN.md, "The paper, in numbers")."""
+
+    min_speed_kmh: float = 0.0
+    max_speed_kmh: float = 28.8
+    target_speed_kmh: float = 25.0
+    max_distance_m: float = 4.0  # max distance from the lane centre
+    max_std_center_lane_m: float = 0.4
+    max_angle_center_lane_deg: float = 90.0
+    penalty: float = -10.0  # reward of a terminal failure step
+    std_window: int = 30  # number of last |lateral deviations| for the std factor
+
+    def __post_init__(self) -> None:
+        """Reject configs that would divide by zero or invert the reward's shape."""
+        for name in (
+            "min_speed_kmh",
+            "max_speed_kmh",
+            "target_speed_kmh",
+            "max_distance_m",
+            "max_std_center_lane_m",
+            "max_angle_center_lane_deg",
+            "penalty",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"RewardConfig.{name} must be a finite number, got {value!r}")
+        if self.min_speed_kmh < 0.0:
+            raise ValueError(f"RewardConfig.min_speed_kmh must be >= 0, got {self.min_speed_kmh!r}")
+        if self.target_speed_kmh < self.min_speed_kmh:
+            raise ValueError(
+                f"RewardConfig.target_speed_kmh must be >= min_speed_kmh ({self.min_speed_kmh!r}), "
+                f"got {self.target_speed_kmh!r}"
+            )
+        if self.max_speed_kmh <= self.target_speed_kmh:
+            raise ValueError(
+                f"RewardConfig.max_speed_kmh must be > target_speed_kmh ({self.target_speed_kmh!r}), "
+                f"got {self.max_speed_kmh!r}"
+            )
+        for name in ("max_distance_m", "max_std_center_lane_m", "max_angle_center_lane_deg"):
+            value = getattr(self, name)
+            if value <= 0.0:
+                raise ValueError(f"RewardConfig.{name} must be > 0, got {value!r}")
+        window = self.std_window
+        if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
+            raise ValueError(f"RewardConfig.std_window must be an integer >= 1, got {window!r}")
+
+
+def speed_factor(v_kmh: float, cfg: RewardConfig) -> float:
+    """Efficiency term: v/min below min speed (min > 0 only), 1 up to target, linear fall above target.
+
+    Above max speed it goes negative; that is the paper's shape and is kept.
+    """
+    if cfg.min_speed_kmh > 0.0 and v_kmh < cfg.min_speed_kmh:
+        return v_kmh / cfg.min_speed_kmh
+    if v_kmh > cfg.target_speed_kmh:
+        return 1.0 - (v_kmh - cfg.target_speed_kmh) / (cfg.max_speed_kmh - cfg.target_speed_kmh)
+    return 1.0
+
+
+def centering_factor(d_m: float, cfg: RewardConfig) -> float:
+    """Lane term: 1 on the centre line, 0 at (and beyond) max_distance_m either side."""
+    return max(1.0 - abs(d_m) / cfg.max_distance_m, 0.0)
+
+
+def angle_factor(angle_rad: float, cfg: RewardConfig) -> float:
+    """Lane term: 1 when aligned with the lane, 0 at (and beyond) max_angle_center_lane_deg."""
+    return max(1.0 - abs(math.degrees(angle_rad)) / cfg.max_angle_center_lane_deg, 0.0)
+
+
+def std_factor(std_m: float, cfg: RewardConfig) -> float:
+    """Lane term: 1 for a steady lateral position, 0 when the deviations' std reaches max_std."""
+    return max(1.0 - std_m / cfg.max_std_center_lane_m, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class RewardTerms:
+    """The factors behind one step's reward, for the env's `info` (the paper's r_eff / r_lane)."""
+
+    speed: float = 0.0
+    centering: float = 0.0
+    angle: float = 0.0
+    std: float = 0.0
+    deviation_std_m: float = 0.0  # std of the last min(n, std_window) |lateral deviations|
+    failed: bool = False
+    reward: float = 0.0
+
+    @property
+    def r_eff(self) -> float:
+        """Efficiency part of the reward (the speed factor)."""
+        return self.speed
+
+    @property
+    def r_lane(self) -> float:
+        """Lane part of the reward (centering * angle * std)."""
+        return self.centering * self.angle * self.std
+
+    def to_dict(self) -> dict[str, float | bool]:
+        """Plain dict (with r_eff and r_lane) for the env's info."""
+        out: dict[str, float | bool] = asdict(self)
+        out["r_eff"] = self.r_eff
+        out["r_lane"] = self.r_lane
+        return out
+
+
+class LaneReward:
+    """Per-episode stateful reward; a ring buffer holds the last |lateral deviations| for the std factor."""
+
+    __slots__ = ("cfg", "_buf", "_count", "_pos", "terms")
+
+    def __init__(self, cfg: RewardConfig | None = None) -> None:
+        """Preallocate the deviation buffer; call reset() at each episode start."""
+        self.cfg = cfg if cfg is not None else RewardConfig()
+        self._buf = np.zeros(int(self.cfg.std_window), dtype=np.float64)
+        self._count = 0
+        self._pos = 0
+        self.terms = RewardTerms()
+
+    def reset(self) -> None:
+        """Forget the deviation history and the last terms (new episode)."""
+        self._buf.fill(0.0)
+        self._count = 0
+        self._pos = 0
+        self.terms = RewardTerms()
+
+    @property
+    def history_len(self) -> int:
+        """Number of deviations currently in the std window (min(steps, std_window))."""
+        return self._count
+
+    def history(self) -> np.ndarray:
+        """Copy of the deviations in the window, oldest first."""
+        n = self._count
+        if n < self._buf.shape[0]:
+            return self._buf[:n].copy()
+        return np.roll(self._buf, -self._pos)
+
+    def deviation_std(self) -> float:
+        """Population std of the |deviations| in the window (0 when empty)."""
+        n = self._count
+        if n <= 1:
+            return 0.0
+        window = self._buf if n == self._buf.shape[0] else self._buf[:n]
+        return float(window.std())
+
+    def __call__(
+        self, speed_kmh: float, center_distance_m: float, heading_error_rad: float, failed: bool
+    ) -> float:
+        """Record |center_distance_m|; return `penalty` if failed, else the product of the four factors."""
+        cfg = self.cfg
+        buf = self._buf
+        buf[self._pos] = abs(center_distance_m)
+        self._pos += 1
+        if self._pos == buf.shape[0]:
+            self._pos = 0
+        if self._count < buf.shape[0]:
+            self._count += 1
+
+        dev_std = self.deviation_std()
+        f_speed = speed_factor(speed_kmh, cfg)
+        f_center = centering_factor(center_distance_m, cfg)
+        f_angle = angle_factor(heading_error_rad, cfg)
+        f_std = std_factor(dev_std, cfg)
+        reward = float(cfg.penalty) if failed else f_speed * f_center * f_angle * f_std
+        self.terms = RewardTerms(
+            speed=f_speed,
+            centering=f_center,
+            angle=f_angle,
+            std=f_std,
+            deviation_std_m=dev_std,
+            failed=bool(failed),
+            reward=reward,
+        )
+        return reward
