@@ -1,0 +1,143 @@
+"""Global route planning on the lane graph: shortest paths, dense waypoints with road options, random routes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from covlm_mj.towns.geometry import Polyline
+from covlm_mj.towns.network import RoadNetwork, RoadOption
+
+WAYPOINT_SPACING = 2.0
+
+
+class NoRouteError(ValueError):
+    """No route joins the requested points, or none of the requested length exists."""
+
+
+@dataclass(frozen=True)
+class Route:
+    """A planned route: waypoints every ~2 m with heading, road option and lane per waypoint."""
+
+    waypoints: np.ndarray  # (N, 2)
+    headings: np.ndarray  # (N,)
+    options: np.ndarray  # (N,) RoadOption values
+    lanes: np.ndarray  # (N,) lane index per waypoint
+    s: np.ndarray  # (N,) arc length along the route
+    lane_path: tuple[int, ...]
+    next_maneuver: np.ndarray  # (N,) index of the next waypoint whose option is not LANEFOLLOW, or N
+
+    @property
+    def length(self) -> float:
+        """Route length (m)."""
+        return float(self.s[-1])
+
+    def maneuver_ahead(self, index: int) -> tuple[RoadOption, float]:
+        """The next junction maneuver from waypoint `index` and its distance (m); LANEFOLLOW if none left."""
+        j = int(self.next_maneuver[min(index, len(self.s) - 1)])
+        if j >= len(self.s):
+            return RoadOption.LANEFOLLOW, float(self.length - self.s[index])
+        return RoadOption(int(self.options[j])), float(self.s[j] - self.s[index])
+
+
+class RoutePlanner:
+    """Shortest routes between lane points on a network's lane-connectivity graph."""
+
+    def __init__(self, network: RoadNetwork):
+        self.network = network
+        self.graph = nx.DiGraph()
+        for lane in network.lanes:
+            self.graph.add_node(lane.index)
+            for nxt in lane.successors:
+                self.graph.add_edge(lane.index, nxt, weight=lane.length)
+
+    def plan(self, start: tuple[int, float], goal: tuple[int, float]) -> Route:
+        """The shortest route from (lane, s) `start` to (lane, s) `goal`."""
+        (a, sa), (b, sb) = start, goal
+        if a == b and sb > sa:
+            return self._route([a], sa, sb)
+        try:
+            path = nx.dijkstra_path(self.graph, a, b)
+        except nx.NetworkXNoPath:
+            raise NoRouteError(f"no route from lane {a} to lane {b}") from None
+        if len(path) == 1:  # same lane, goal behind the start: go round
+            paths = [nx.dijkstra_path(self.graph, n, b) for n in self.network.lanes[a].successors]
+            if not paths:
+                raise NoRouteError(f"no route from lane {a} back to itself")
+            path = [a, *min(paths, key=lambda p: sum(self.network.lanes[i].length for i in p))]
+        return self._route(path, sa, sb)
+
+    def _route(self, path: list[int], s_start: float, s_goal: float) -> Route:
+        lanes = self.network.lanes
+        pieces, owners = [], []
+        for k, idx in enumerate(path):
+            line = lanes[idx].centerline
+            lo = s_start if k == 0 else 0.0
+            hi = s_goal if k == len(path) - 1 else line.length
+            if hi - lo < 1e-3:
+                continue
+            pts = line.trimmed(lo, hi).points
+            pieces.append(pts if not pieces else pts[1:])
+            owners.append(np.full(len(pieces[-1]), idx))
+        dense = np.vstack(pieces)
+        owner = np.concatenate(owners)
+        keep = np.r_[True, np.linalg.norm(np.diff(dense, axis=0), axis=1) > 1e-6]
+        dense, owner = dense[keep], owner[keep]
+        poly = Polyline(dense)
+        s = poly.sample(WAYPOINT_SPACING)
+        waypoints = poly.point_at(s)
+        seg = np.clip(np.searchsorted(poly.s, s, side="right") - 1, 0, len(poly.seg_len) - 1)
+        lane_ids = owner[seg + 1]
+        options = np.array([int(lanes[i].option) for i in lane_ids], dtype=np.int8)
+        return Route(
+            waypoints, poly.heading_at(s), options, lane_ids, s, tuple(path), _next_maneuver(options)
+        )
+
+    def random_route(
+        self, rng: np.random.Generator, min_length: float = 150.0, max_length: float = 400.0
+    ) -> Route:
+        """A seeded random route whose length lies in [min_length, max_length], starting and ending on roads."""
+        if not 0 < min_length <= max_length:
+            raise ValueError(
+                f"route lengths must satisfy 0 < min <= max, got min={min_length}, max={max_length}"
+            )
+        road_lanes = self.network.road_lanes()
+        weights = np.array([lane.length for lane in road_lanes])
+        for _ in range(100):
+            start = road_lanes[int(rng.choice(len(road_lanes), p=weights / weights.sum()))]
+            s0 = float(rng.uniform(0.0, max(start.length - 8.0, 0.0)))
+            goal = self._pick_goal(rng, start.index, s0, min_length, max_length)
+            if goal is not None:
+                return self.plan((start.index, s0), goal)
+        raise NoRouteError(f"no route between {min_length} and {max_length} m in this town")
+
+    def _pick_goal(
+        self, rng: np.random.Generator, start: int, s0: float, lo: float, hi: float
+    ) -> tuple[int, float] | None:
+        lanes = self.network.lanes
+        dist = nx.single_source_dijkstra_path_length(self.graph, start, cutoff=hi + s0 + lanes[start].length)
+        candidates = []
+        for idx, d in dist.items():
+            if lanes[idx].kind != "road":
+                continue
+            begin = d - s0 if idx != start else -s0
+            a, b = max(lo, begin + 1.0), min(hi, begin + lanes[idx].length - 1.0)
+            if idx == start:
+                a, b = max(a, 0.0), min(b, lanes[idx].length - s0 - 1.0)
+            if b > a:
+                candidates.append((idx, begin, a, b))
+        if not candidates:
+            return None
+        spans = np.array([b - a for _, _, a, b in candidates])
+        idx, begin, a, b = candidates[int(rng.choice(len(candidates), p=spans / spans.sum()))]
+        return idx, float(rng.uniform(a, b) - begin)
+
+
+def _next_maneuver(options: np.ndarray) -> np.ndarray:
+    """For each waypoint, the index of the first waypoint at or after it whose option is a maneuver."""
+    n = len(options)
+    is_maneuver = options != RoadOption.LANEFOLLOW
+    idx = np.where(is_maneuver, np.arange(n), n)
+    return np.minimum.accumulate(idx[::-1])[::-1]

@@ -1,0 +1,227 @@
+"""The declarative town file format (YAML or JSON) and its validation.
+
+A town is a road network (nodes joined by roads with lanes each way; nodes where three or more roads meet
+are junctions, a node may be a roundabout) plus scenery: sidewalks, crosswalks, buildings, vegetation and
+props. Every error names the file, the key path and the bad value.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+Point = tuple[float, float]
+
+
+class TownFileError(ValueError):
+    """A town file that cannot be read or does not validate; the message names file, key and problem."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RoadSpec(_Model):
+    """A road between two nodes; `lanes` = [forward (from -> to), backward] lane counts."""
+
+    id: str
+    start: str = Field(alias="from")
+    end: str = Field(alias="to")
+    lanes: tuple[int, int] = (1, 1)
+    lane_width: float | None = Field(default=None, gt=2.0, le=6.0)
+    sidewalk: float | None = Field(default=None, ge=0.0, le=8.0)
+    via: tuple[Point, ...] = ()
+    speed_limit_kmh: float = Field(default=30.0, gt=0.0)
+
+    @field_validator("lanes")
+    @classmethod
+    def _lanes(cls, v: tuple[int, int]) -> tuple[int, int]:
+        if min(v) < 0 or max(v) > 4 or sum(v) < 1:
+            raise ValueError(f"lane counts must be 0-4 each way and at least one lane in all, got {list(v)}")
+        return v
+
+
+class JunctionSpec(_Model):
+    """Per-node options; nodes with three or more roads are junctions without being listed here."""
+
+    node: str
+    type: Literal["auto", "roundabout"] = "auto"
+    radius: float | None = Field(default=None, gt=6.0, le=60.0)
+
+
+class CrosswalkSpec(_Model):
+    """Zebra stripes across a road at distance `s` (m) from its start; negative `s` counts from its end."""
+
+    road: str
+    s: float
+    width: float = Field(default=3.0, gt=0.5, le=8.0)
+
+
+class BuildingSpec(_Model):
+    """One building footprint (centre, size x/y, yaw in degrees)."""
+
+    center: Point
+    size: Point
+    height: float = Field(default=8.0, gt=0.5, le=200.0)
+    yaw: float = 0.0
+    kind: Literal["house", "shop", "office", "tower"] = "house"
+
+    @field_validator("size")
+    @classmethod
+    def _size(cls, v: Point) -> Point:
+        if min(v) <= 0.5:
+            raise ValueError(f"building sizes must be > 0.5 m, got {list(v)}")
+        return v
+
+
+class BuildingRowSpec(_Model):
+    """Buildings standing right of the line `start` -> `end`, fronts on the line; sizes drawn (seeded)."""
+
+    start: Point
+    end: Point
+    depth: float = Field(default=10.0, gt=1.0)
+    width: tuple[float, float] = (8.0, 14.0)
+    height: tuple[float, float] = (5.0, 12.0)
+    gap: float = Field(default=2.0, ge=0.0)
+    kind: Literal["house", "shop", "office", "tower"] = "house"
+
+
+class ParkSpec(_Model):
+    """A grass area (polygon) with `trees` trees placed at seeded random spots inside it."""
+
+    polygon: tuple[Point, ...]
+    trees: int = Field(default=0, ge=0, le=500)
+
+    @field_validator("polygon")
+    @classmethod
+    def _polygon(cls, v: tuple[Point, ...]) -> tuple[Point, ...]:
+        if len(v) < 3:
+            raise ValueError(f"a polygon needs at least 3 points, got {len(v)}")
+        return v
+
+
+class TreeRowSpec(_Model):
+    """Trees every `spacing` metres from `start` to `end`."""
+
+    start: Point
+    end: Point
+    spacing: float = Field(default=10.0, gt=1.0)
+
+
+class PropSpec(_Model):
+    """A single prop: a pole (street light / sign), a traffic cone or a barrier."""
+
+    type: Literal["pole", "cone", "barrier"]
+    at: Point
+    yaw: float = 0.0
+
+
+class StreetLightSpec(_Model):
+    """Poles along a road's right-hand sidewalk every `spacing` metres."""
+
+    road: str
+    spacing: float = Field(default=30.0, gt=5.0)
+
+
+class ConstructionZoneSpec(_Model):
+    """Cones and barriers that narrow the outermost forward lane of `road` between s = start and end (m)."""
+
+    road: str
+    start: float = Field(ge=0.0)
+    end: float
+    intrusion: float = Field(default=1.0, gt=0.0, le=2.5)
+    direction: Literal["forward", "backward"] = "forward"
+
+    @model_validator(mode="after")
+    def _order(self) -> ConstructionZoneSpec:
+        if self.end <= self.start:
+            raise ValueError(f"end ({self.end}) must be greater than start ({self.start})")
+        return self
+
+
+class TownSpec(_Model):
+    """A whole town: the road network and its scenery."""
+
+    name: str
+    description: str = ""
+    seed: int = 0
+    lane_width: float = Field(default=3.5, gt=2.0, le=6.0)
+    sidewalk_width: float = Field(default=2.5, ge=0.0, le=8.0)
+    nodes: dict[str, Point]
+    roads: tuple[RoadSpec, ...]
+    junctions: tuple[JunctionSpec, ...] = ()
+    crosswalks: tuple[CrosswalkSpec, ...] = ()
+    buildings: tuple[BuildingSpec, ...] = ()
+    building_rows: tuple[BuildingRowSpec, ...] = ()
+    parks: tuple[ParkSpec, ...] = ()
+    tree_rows: tuple[TreeRowSpec, ...] = ()
+    props: tuple[PropSpec, ...] = ()
+    street_lights: tuple[StreetLightSpec, ...] = ()
+    construction_zones: tuple[ConstructionZoneSpec, ...] = ()
+
+    @model_validator(mode="after")
+    def _references(self) -> TownSpec:
+        if not self.roads:
+            raise ValueError("roads: a town needs at least one road")
+        known = ", ".join(sorted(self.nodes))
+        road_ids: set[str] = set()
+        for i, road in enumerate(self.roads):
+            for key, node in (("from", road.start), ("to", road.end)):
+                if node not in self.nodes:
+                    raise ValueError(f"roads[{i}].{key}: unknown node {node!r} (known: {known})")
+            if road.start == road.end:
+                raise ValueError(f"roads[{i}]: from and to are the same node {road.start!r}")
+            if road.id in road_ids:
+                raise ValueError(f"roads[{i}].id: duplicate road id {road.id!r}")
+            road_ids.add(road.id)
+        for i, junction in enumerate(self.junctions):
+            if junction.node not in self.nodes:
+                raise ValueError(f"junctions[{i}].node: unknown node {junction.node!r} (known: {known})")
+        roads = ", ".join(sorted(road_ids))
+        for group in ("crosswalks", "street_lights", "construction_zones"):
+            for i, item in enumerate(getattr(self, group)):
+                if item.road not in road_ids:
+                    raise ValueError(f"{group}[{i}].road: unknown road {item.road!r} (known: {roads})")
+        return self
+
+    def road(self, road_id: str) -> RoadSpec:
+        """The road with this id."""
+        return next(r for r in self.roads if r.id == road_id)
+
+
+def _format_error(path: Path, err: ValidationError) -> str:
+    first = err.errors()[0]
+    loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in first["loc"]).lstrip(".")
+    msg = first["msg"].removeprefix("Value error, ")
+    where = f"{loc}: " if loc else ""
+    bad = "" if first["type"] in ("value_error", "missing") else f" (got {first.get('input')!r})"
+    more = f" [+{err.error_count() - 1} more errors]" if err.error_count() > 1 else ""
+    return f"{path}: {where}{msg}{bad}{more}"
+
+
+def parse_town_spec(data: object, source: Path | str = "<town>") -> TownSpec:
+    """Validate an already-parsed town mapping; errors name `source`, the key path and the bad value."""
+    try:
+        return TownSpec.model_validate(data)
+    except ValidationError as err:
+        raise TownFileError(_format_error(Path(source), err)) from None
+
+
+def load_town_spec(path: Path | str) -> TownSpec:
+    """Read and validate a town file (.yaml, .yml or .json)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise TownFileError(f"{path}: cannot read town file ({err.strerror})") from None
+    try:
+        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    except (yaml.YAMLError, json.JSONDecodeError) as err:
+        raise TownFileError(f"{path}: not valid {path.suffix.lstrip('.').upper() or 'YAML'}: {err}") from None
+    if not isinstance(data, dict):
+        raise TownFileError(f"{path}: a town file must be a mapping at top level, got {type(data).__name__}")
+    return parse_town_spec(data, path)
