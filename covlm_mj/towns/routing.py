@@ -1,4 +1,4 @@
-"""Global route planning on the lane graph: shortest paths, dense waypoints with road options, random routes."""
+"""Global route planning on the lane graph: shortest paths, dense waypoints with road options."""
 
 from __future__ import annotations
 
@@ -98,7 +98,7 @@ class RoutePlanner:
     def random_route(
         self, rng: np.random.Generator, min_length: float = 150.0, max_length: float = 400.0
     ) -> Route:
-        """A seeded random route whose length lies in [min_length, max_length], starting and ending on roads."""
+        """A seeded random route of length in [min_length, max_length], starting and ending on roads."""
         if not 0 < min_length <= max_length:
             raise ValueError(
                 f"route lengths must satisfy 0 < min <= max, got min={min_length}, max={max_length}"
