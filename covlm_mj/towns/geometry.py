@@ -115,11 +115,32 @@ def catmull_rom(points: np.ndarray, step: float = 1.0) -> np.ndarray:
 
 
 def bezier_connector(p0: np.ndarray, h0: float, p3: np.ndarray, h3: float, step: float = 1.0) -> np.ndarray:
-    """A cubic Bezier from p0 (heading h0) to p3 (heading h3): a junction connector, about `step` m apart."""
+    """A junction connector from p0 (heading h0) to p3 (heading h3), points about `step` m apart.
+
+    A turn is a fillet: straight, then the widest circular arc tangent to both headings' rays, then
+    straight (its radius is the shorter distance to the rays' corner). Nearly parallel headings, or rays
+    that do not meet ahead, get a cubic Bezier instead.
+    """
+    d0, d3 = np.array([np.cos(h0), np.sin(h0)]), np.array([np.cos(h3), np.sin(h3)])
+    turn = float(wrap_angle(h3 - h0))
+    cross = d0[0] * d3[1] - d0[1] * d3[0]
+    if np.deg2rad(10) < abs(turn) < np.deg2rad(170):
+        rhs = p3 - p0  # corner c = p0 + a d0 = p3 - b d3
+        a = (rhs[0] * d3[1] - rhs[1] * d3[0]) / cross
+        b = (d0[0] * rhs[1] - d0[1] * rhs[0]) / cross
+        if a > 0 and b > 0:
+            tan_half = np.tan(abs(turn) / 2)
+            r = min(a, b) / tan_half
+            q0 = p0 + (a - r * tan_half) * d0  # where the arc starts
+            side = 1.0 if turn > 0 else -1.0
+            center = q0 + side * r * np.array([-d0[1], d0[0]])
+            start = float(np.arctan2(*(q0 - center)[::-1]))
+            n = max(int(np.ceil(r * abs(turn) / step)), 2)
+            ang = start + np.linspace(0.0, turn, n + 1)
+            bend = center + r * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+            return np.vstack([p0[None], bend, p3[None]])
     chord = float(np.linalg.norm(p3 - p0))
-    k = 0.39 * chord  # makes a 90-degree turn close to a circular arc
-    p1 = p0 + k * np.array([np.cos(h0), np.sin(h0)])
-    p2 = p3 - k * np.array([np.cos(h3), np.sin(h3)])
+    p1, p2 = p0 + chord / 3 * d0, p3 - chord / 3 * d3
     n = max(int(np.ceil(chord * 1.2 / step)), 2)
     t = np.linspace(0, 1, n + 1)[:, None]
     return (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3

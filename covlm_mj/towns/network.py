@@ -83,7 +83,7 @@ class Junction:
     node: str
     center: np.ndarray
     kind: Literal["dead_end", "bend", "T", "4-way", "multi", "roundabout"]
-    radius: float
+    radius: float  # where its roads stop (m from the centre)
     roads: list[tuple[str, bool]]  # (road id, the road starts here)
     ring_radius: float = 0.0
     ring_width: float = 0.0
@@ -131,16 +131,16 @@ class RoadNetwork:
             if not roads:
                 continue
             center = np.array(self.spec.nodes[node], dtype=float)
-            half = max(self._half_width(self.spec.road(r)) for r, _ in roads)
             opt = options.get(node)
             if opt is not None and opt.type == "roundabout":
                 ring = opt.radius or DEFAULT_RING_RADIUS
                 width = self.spec.lane_width * 1.5
-                self.junctions[node] = Junction(
-                    node, center, "roundabout", ring + width / 2 + 9.0, roads, ring, width
-                )
+                radius = ring + width / 2 + 9.0
+                self.junctions[node] = Junction(node, center, "roundabout", radius, roads, ring, width)
                 continue
             kind = {1: "dead_end", 2: "bend", 3: "T", 4: "4-way"}.get(len(roads), "multi")
+            # Roads stop where the widest one's outer lane can turn on a 4 m + half-lane radius.
+            half = max(self._half_width(self.spec.road(r)) for r, _ in roads)
             radius = 0.0 if kind == "dead_end" else (opt.radius if opt and opt.radius else half + 4.0)
             if kind == "bend" and self._bend_angle(roads) < np.deg2rad(10):
                 radius = 1.0
