@@ -218,9 +218,13 @@ class RoadNetwork:
             for out_road, out_lanes in outgoing:
                 if out_road == in_road:
                     continue  # no U-turns
-                for a in in_lanes:
-                    b = out_lanes[min(self.lanes[a].lane_number, len(out_lanes) - 1)]
-                    self._add_connector(junction, a, b)
+                for i, a in enumerate(in_lanes):
+                    # same-numbered lane; the outermost also feeds the extra lanes of a wider road
+                    targets = {min(i, len(out_lanes) - 1)}
+                    if i == len(in_lanes) - 1:
+                        targets.update(range(i + 1, len(out_lanes)))
+                    for j in sorted(targets):
+                        self._add_connector(junction, a, out_lanes[j])
 
     def _add_connector(self, junction: Junction, a: int, b: int, option: RoadOption | None = None) -> int:
         la, lb = self.lanes[a], self.lanes[b]
@@ -246,14 +250,14 @@ class RoadNetwork:
         incoming, outgoing = self._ends(junction)
         c, radius = junction.center, junction.ring_radius
         spread = (self.spec.lane_width + 4.0) / radius
-        # Attachment points on the ring: (angle, "entry"/"exit", lane index of the road lane).
-        points: list[tuple[float, str, int]] = []
+        # Attachment points on the ring: (angle, "entry"/"exit", the road's lanes there).
+        points: list[tuple[float, str, list[int]]] = []
         for _, lanes in incoming:
             p = self.lanes[lanes[0]].centerline.points[-1]
-            points.append((float(np.arctan2(*(p - c)[::-1])) + spread, "entry", lanes[0]))
+            points.append((float(np.arctan2(*(p - c)[::-1])) + spread, "entry", lanes))
         for _, lanes in outgoing:
             p = self.lanes[lanes[0]].centerline.points[0]
-            points.append((float(np.arctan2(*(p - c)[::-1])) - spread, "exit", lanes[0]))
+            points.append((float(np.arctan2(*(p - c)[::-1])) - spread, "exit", lanes))
         points.sort(key=lambda t: t[0] % (2 * np.pi))
         angles = np.unwrap([a % (2 * np.pi) for a, _, _ in points])
         arcs = []
@@ -262,31 +266,14 @@ class RoadNetwork:
             line = Polyline(arc(c, radius, a0, a1))
             key = f"{junction.node}:ring{k}"
             arcs.append(self._add_lane(key, "ring", line, junction.ring_width, junction=junction.node))
-        for k, (_, what, lane) in enumerate(points):
+        for k, (_, what, lanes) in enumerate(points):
             before, after = arcs[k - 1], arcs[k]
             self._link(before, after)
-            ring_lane = self.lanes[after] if what == "entry" else self.lanes[before]
-            ring_pt = ring_lane.centerline.points[0 if what == "entry" else -1]
-            ring_h = float(ring_lane.centerline.seg_heading[0 if what == "entry" else -1])
-            road_lane = self.lanes[lane]
-            if what == "entry":
-                p0, h0 = road_lane.centerline.points[-1], float(road_lane.centerline.seg_heading[-1])
-                line = Polyline(bezier_connector(p0, h0, ring_pt, ring_h))
-                idx = self._add_lane(
-                    f"{junction.node}:in:{road_lane.key}", "connector", line, road_lane.width,
-                    None, RoadOption.RIGHT, junction.node,
-                )  # fmt: skip
-                self._link(lane, idx)
-                self._link(idx, after)
-            else:
-                p3, h3 = road_lane.centerline.points[0], float(road_lane.centerline.seg_heading[0])
-                line = Polyline(bezier_connector(ring_pt, ring_h, p3, h3))
-                idx = self._add_lane(
-                    f"{junction.node}:out:{road_lane.key}", "connector", line, road_lane.width,
-                    None, RoadOption.RIGHT, junction.node,
-                )  # fmt: skip
-                self._link(before, idx)
-                self._link(idx, lane)
+            for lane in lanes:
+                if what == "entry":
+                    self._add_connector(junction, lane, after, RoadOption.RIGHT)
+                else:
+                    self._add_connector(junction, before, lane, RoadOption.RIGHT)
 
     # --- queries ---------------------------------------------------------------------------------
     def _index_segments(self) -> None:
