@@ -1,0 +1,57 @@
+"""A scripted pure-pursuit driver that reads only the observation: a baseline and a test of the testbed."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PurePursuitConfig:
+    """Lookahead, speed targets and gains; the car geometry matches `CarConfig`'s defaults."""
+
+    target_speed_kmh: float = 25.0
+    wheelbase_m: float = 2.7
+    max_steer_deg: float = 35.0
+    lookahead_min_m: float = 4.0
+    lookahead_gain_s: float = 0.6  # lookahead grows with speed (m per m/s)
+    max_lateral_accel: float = 3.0  # m/s^2: slows down for bends seen in the waypoints
+    speed_gain: float = 0.5  # throttle per km/h of speed error
+
+
+class PurePursuitAgent:
+    """Steers towards a waypoint one lookahead ahead and tracks a curvature-limited target speed."""
+
+    def __init__(self, cfg: PurePursuitConfig = PurePursuitConfig()):
+        self.cfg = cfg
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """[throttle, steer] in [-1, 1] from `waypoints` (ego frame) and `vehicle_measures`."""
+        cfg = self.cfg
+        wps = np.asarray(obs["waypoints"], dtype=float)
+        speed_kmh = float(obs["vehicle_measures"][2])
+        v = max(speed_kmh / 3.6, 0.0)
+        lookahead = cfg.lookahead_min_m + cfg.lookahead_gain_s * v
+        dist = np.hypot(wps[:, 0], wps[:, 1])
+        ahead = np.flatnonzero((dist >= lookahead) & (wps[:, 0] > 0))
+        tx, ty = wps[ahead[0]] if len(ahead) else wps[-1]
+        ld2 = max(tx * tx + ty * ty, 1e-6)
+        curvature = 2.0 * ty / ld2
+        steer = math.atan(cfg.wheelbase_m * curvature) / math.radians(cfg.max_steer_deg)
+        target = min(cfg.target_speed_kmh, self._bend_speed_kmh(wps))
+        throttle = cfg.speed_gain * (target - speed_kmh)
+        return np.clip(np.array([throttle, steer], np.float32), -1.0, 1.0)
+
+    def _bend_speed_kmh(self, wps: np.ndarray) -> float:
+        """The highest speed (km/h) at which the sharpest bend in the waypoints stays within the lateral limit."""
+        if len(wps) < 3:
+            return math.inf
+        seg = np.diff(wps, axis=0)
+        heading = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+        length = np.maximum(np.hypot(seg[:, 0], seg[:, 1]), 1e-3)
+        kappa = np.abs(np.diff(heading)) / length[1:]
+        # average over ~3 segments so a single kink does not dominate
+        kappa = np.convolve(kappa, np.ones(3) / 3, mode="same").max() if len(kappa) >= 3 else kappa.max()
+        return 3.6 * math.sqrt(self.cfg.max_lateral_accel / max(kappa, 1e-4))

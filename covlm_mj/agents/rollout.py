@@ -1,0 +1,43 @@
+"""Run a policy for whole episodes and collect the paper's per-episode summaries and aggregate metrics."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from rich.progress import track
+
+from covlm_mj.agents.pure_pursuit import PurePursuitAgent
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.env.metrics import EpisodeSummary, aggregate
+
+Policy = Callable[[dict[str, np.ndarray]], np.ndarray]
+
+
+def rollout(env: DrivingEnv, policy: Policy, seed: int) -> dict[str, Any]:
+    """One episode from `env.reset(seed=seed)` to its end; returns the episode summary as a dict."""
+    obs, _ = env.reset(seed=seed)
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        if terminated or truncated:
+            return info["summary"]
+
+
+def run_episodes(
+    town: str,
+    episodes: int,
+    seed: int = 0,
+    policy: Policy | None = None,
+    config: EnvConfig | None = None,
+    progress: bool = False,
+) -> tuple[list[dict[str, Any]], dict[str, float]]:
+    """`episodes` seeded episodes (seeds seed, seed+1, ...) in `town`; the pure-pursuit agent by default."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    env = DrivingEnv(config or EnvConfig(), town=town)
+    act = policy or PurePursuitAgent().act
+    seeds = range(seed, seed + episodes)
+    summaries = [rollout(env, act, s) for s in (track(seeds, description="episodes") if progress else seeds)]
+    env.close()
+    return summaries, aggregate([EpisodeSummary(**s) for s in summaries])

@@ -1,0 +1,176 @@
+"""The driving environment: follow a random route through a town at the target speed without failing.
+
+Action: Box(-1, 1, (2,)) = [throttle (negative = brake), steer (+1 = left)]; out-of-range values are
+clipped, NaN or infinite values raise ValueError. Observation: a Dict of the terms in
+`covlm_mj.env.observations`. Reward: the paper's (see `covlm_mj.env.reward`). An episode ends on
+collision, leaving the route, a heading error past the limit, getting stuck, or success (within
+`success_radius_m` of the last waypoint); it is truncated after `max_episode_steps`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from covlm_mj.env.metrics import EpisodeRecorder
+from covlm_mj.env.observations import ManeuverPrior, ObservationTerm, VehicleMeasures, Waypoints
+from covlm_mj.env.reward import LaneReward, RewardConfig
+from covlm_mj.env.tracking import RouteTracker
+from covlm_mj.sim.world import World, WorldConfig
+from covlm_mj.towns.registry import load_town
+from covlm_mj.towns.routing import Route
+
+TERMINATIONS = ("collision", "off_route", "heading", "stuck", "success")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Town, routes, episode limits, observation switches, reward and world settings."""
+
+    town: str = "town02"
+    route_length_m: tuple[float, float] = (150.0, 400.0)
+    max_episode_steps: int = 3000
+    success_radius_m: float = 5.0
+    stuck_speed_kmh: float = 1.0
+    stuck_time_s: float = 10.0
+    initial_speed_kmh: float = 0.0
+    n_waypoints: int = 15
+    maneuver_prior: bool = False
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+
+    def __post_init__(self) -> None:
+        lo, hi = self.route_length_m
+        if not 0 < lo <= hi:
+            raise ValueError(
+                f"route_length_m must be (min, max) with 0 < min <= max, got {self.route_length_m}"
+            )
+        for name in ("max_episode_steps", "n_waypoints"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.success_radius_m <= 0 or self.stuck_time_s <= 0:
+            raise ValueError("success_radius_m and stuck_time_s must be > 0")
+
+
+class DrivingEnv(gym.Env):
+    """Route following in a MuJoCo town with a wheeled ego car (Gymnasium API)."""
+
+    metadata = {"render_modes": [], "render_fps": 10}
+
+    def __init__(self, config: EnvConfig | None = None, **overrides: Any):
+        cfg = config or EnvConfig()
+        if overrides:
+            cfg = EnvConfig(**{**cfg.__dict__, **overrides})
+        self.cfg = cfg
+        self.town = load_town(cfg.town)
+        self.world = World(self.town, cfg.world)
+        self.metadata = {**self.metadata, "render_fps": cfg.world.physics.control_hz}
+        self.terms: list[ObservationTerm] = [Waypoints(cfg.n_waypoints), VehicleMeasures()]
+        if cfg.maneuver_prior:
+            self.terms.append(ManeuverPrior())
+        self.observation_space = gym.spaces.Dict({t.key: t.space() for t in self.terms})
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.reward_fn = LaneReward(cfg.reward)
+        self.recorder = EpisodeRecorder()
+        self._stuck_steps = math.ceil(cfg.stuck_time_s / self.world.dt)
+        self.tracker: RouteTracker | None = None
+        self.last_action = np.zeros(2)
+        self.ego_pose = (0.0, 0.0, 0.0)
+        self.speed_kmh = 0.0
+
+    # --- Gymnasium API ---------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        route = (options or {}).get("route")
+        if route is None:
+            route = self.town.planner.random_route(self.np_random, *self.cfg.route_length_m)
+        elif not isinstance(route, Route):
+            raise TypeError(
+                f"options['route'] must be a covlm_mj.towns.routing.Route, got {type(route).__name__}"
+            )
+        x, y = route.waypoints[0]
+        self.world.reset(float(x), float(y), float(route.headings[0]), self.cfg.initial_speed_kmh / 3.6)
+        self.tracker = RouteTracker(route)
+        self.reward_fn.reset()
+        self.recorder.reset()
+        self.last_action = np.zeros(2)
+        self.steps = 0
+        self.slow_steps = 0
+        self.distance = 0.0
+        self._read_state()
+        return self._observation(), self._info("running")
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,) = [throttle, steer], got shape {np.shape(action)}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        throttle, steer = min(max(a[0], -1.0), 1.0), min(max(a[1], -1.0), 1.0)
+        self.last_action = np.array([throttle, steer])
+        x0, y0, _ = self.ego_pose
+        self.world.step(throttle, steer)
+        self._read_state()
+        x, y, _ = self.ego_pose
+        step_distance = math.hypot(x - x0, y - y0)
+        self.distance += step_distance
+        self.steps += 1
+        reason = self._termination()
+        terminated = reason != "running"
+        truncated = not terminated and self.steps >= self.cfg.max_episode_steps
+        if truncated:
+            reason = "timeout"
+        failed = terminated and reason != "success"
+        t = self.tracker
+        reward = self.reward_fn(self.speed_kmh, t.deviation, t.heading_error, failed)
+        self.recorder.record(self.speed_kmh, abs(t.deviation), reward, step_distance)
+        info = self._info(reason)
+        if terminated or truncated:
+            info["summary"] = self.recorder.summary(
+                t.route.length, t.completion, reason == "success", reason, reason == "collision"
+            ).to_dict()
+        return self._observation(), float(reward), terminated, truncated, info
+
+    # --- internals -------------------------------------------------------------------------------
+    def _read_state(self) -> None:
+        world = self.world
+        self.ego_pose = world.car.pose(world.data)
+        self.speed_kmh = world.car.speed(world.data) * 3.6
+        self.tracker.update(*self.ego_pose)
+        self.collision = world.ego_collision()
+
+    def _termination(self) -> str:
+        t, cfg = self.tracker, self.cfg
+        if self.collision is not None:
+            return "collision"
+        if abs(t.deviation) > cfg.reward.max_distance_m:
+            return "off_route"
+        if abs(math.degrees(t.heading_error)) > cfg.reward.max_angle_center_lane_deg:
+            return "heading"
+        self.slow_steps = self.slow_steps + 1 if abs(self.speed_kmh) < cfg.stuck_speed_kmh else 0
+        if self.slow_steps >= self._stuck_steps:
+            return "stuck"
+        if t.distance_to_goal(*self.ego_pose[:2]) < cfg.success_radius_m and t.completion > 0.5:
+            return "success"
+        return "running"
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        return {term.key: term(self) for term in self.terms}
+
+    def _info(self, reason: str) -> dict[str, Any]:
+        t = self.tracker
+        return {
+            "speed_kmh": self.speed_kmh,
+            "center_deviation": abs(t.deviation),
+            "heading_error": t.heading_error,
+            "distance": self.distance,
+            "route_completion": t.completion,
+            "route_length": t.route.length,
+            "termination_reason": reason,
+            "collision_with": None if self.collision is None else self.collision.name.lower(),
+            "reward_terms": self.reward_fn.terms.to_dict() if self.steps else None,
+        }

@@ -1,0 +1,83 @@
+"""Observation terms: each adds one key of the Dict observation, switched on by the env config.
+
+The paper's state is s_t = [tau_t, delta_t, alpha_t, v_t, m_t]: route waypoints (`waypoints`), steering,
+throttle and speed (`vehicle_measures`), plus keys that later stages add (maneuver prior for M-RL,
+meta-action and plan embedding for COVLM-RL, segmentation images for RL).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+from gymnasium import spaces
+
+from covlm_mj.towns.network import RoadOption
+
+if TYPE_CHECKING:
+    from covlm_mj.env.driving_env import DrivingEnv
+
+MAX_SPEED_KMH = 200.0
+MANEUVER_HORIZON_M = 100.0
+
+
+class ObservationTerm(Protocol):
+    """One key of the observation: its space and how to read it off the env after a step or reset."""
+
+    key: str
+
+    def space(self) -> spaces.Box: ...
+
+    def __call__(self, env: DrivingEnv) -> np.ndarray: ...
+
+
+class Waypoints:
+    """The next n route waypoints in the ego frame (x forward, y left), metres, (n, 2)."""
+
+    key = "waypoints"
+
+    def __init__(self, n: int = 15):
+        self.n = n
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(-100.0, 100.0, (self.n, 2), np.float32)
+
+    def __call__(self, env: DrivingEnv) -> np.ndarray:
+        x, y, yaw = env.ego_pose
+        rel = env.tracker.waypoints_ahead(self.n) - (x, y)
+        c, s = math.cos(yaw), math.sin(yaw)
+        out = np.empty((self.n, 2), np.float32)
+        out[:, 0] = c * rel[:, 0] + s * rel[:, 1]
+        out[:, 1] = -s * rel[:, 0] + c * rel[:, 1]
+        return np.clip(out, -100.0, 100.0, out=out)
+
+
+class VehicleMeasures:
+    """The paper's s_phys: applied steering and throttle commands ([-1, 1]) and speed (km/h)."""
+
+    key = "vehicle_measures"
+
+    def space(self) -> spaces.Box:
+        low = np.array([-1.0, -1.0, -MAX_SPEED_KMH], np.float32)
+        return spaces.Box(low, -low, (3,), np.float32)
+
+    def __call__(self, env: DrivingEnv) -> np.ndarray:
+        speed = min(max(env.speed_kmh, -MAX_SPEED_KMH), MAX_SPEED_KMH)
+        return np.array([env.last_action[1], env.last_action[0], speed], np.float32)
+
+
+class ManeuverPrior:
+    """M-RL's map-topology prior: one-hot of the next junction maneuver and its distance / 100 m."""
+
+    key = "maneuver_prior"
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(0.0, 1.0, (len(RoadOption) + 1,), np.float32)
+
+    def __call__(self, env: DrivingEnv) -> np.ndarray:
+        option, distance = env.tracker.route.maneuver_ahead(env.tracker.index)
+        out = np.zeros(len(RoadOption) + 1, np.float32)
+        out[int(option)] = 1.0
+        out[-1] = min(distance / MANEUVER_HORIZON_M, 1.0)
+        return out

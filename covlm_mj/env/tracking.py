@@ -1,0 +1,65 @@
+"""Where the ego is on its route: progress, centreline deviation and heading error, updated every step."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from covlm_mj.towns.routing import Route
+
+
+class RouteTracker:
+    """Projects the ego onto its route's dense waypoint polyline, searching a small window ahead.
+
+    Searching only near the last match keeps a step O(1) and stops the ego "jumping" to a part of the
+    route that passes close by (a loop, the other side of a junction).
+    """
+
+    def __init__(self, route: Route, window_back: int = 2, window_ahead: int = 8):
+        self.route = route
+        pts = route.waypoints
+        self._start = pts[:-1]
+        seg = np.diff(pts, axis=0)
+        self._len = np.linalg.norm(seg, axis=1)
+        self._dir = seg / self._len[:, None]
+        self._back, self._ahead = window_back, window_ahead
+        self.index = 0  # segment the ego is on
+        self.s = 0.0  # arc length of the ego's projection
+        self.deviation = 0.0  # signed lateral offset (m), left +
+        self.heading_error = 0.0  # ego yaw - route heading (rad)
+        self.max_s = 0.0
+
+    def update(self, x: float, y: float, yaw: float) -> None:
+        """Project (x, y) onto the route near the previous match and update the ego's route state."""
+        lo = max(self.index - self._back, 0)
+        hi = min(self.index + self._ahead, len(self._len))
+        rel = np.array([x, y]) - self._start[lo:hi]
+        d = self._dir[lo:hi]
+        t = np.clip(rel[:, 0] * d[:, 0] + rel[:, 1] * d[:, 1], 0.0, self._len[lo:hi])
+        foot = rel - d * t[:, None]
+        k = int(np.argmin(foot[:, 0] ** 2 + foot[:, 1] ** 2))
+        i = lo + k
+        self.index = i
+        u = self._dir[i]
+        self.s = float(self.route.s[i] + t[k])
+        self.max_s = max(self.max_s, self.s)
+        self.deviation = float(u[0] * rel[k, 1] - u[1] * rel[k, 0])
+        err = yaw - math.atan2(u[1], u[0])
+        self.heading_error = (err + math.pi) % (2 * math.pi) - math.pi
+
+    @property
+    def completion(self) -> float:
+        """Fraction of the route covered so far (0-1), by the furthest projection reached."""
+        return min(self.max_s / self.route.length, 1.0)
+
+    def distance_to_goal(self, x: float, y: float) -> float:
+        """Straight-line distance (m) from (x, y) to the route's last waypoint."""
+        gx, gy = self.route.waypoints[-1]
+        return math.hypot(gx - x, gy - y)
+
+    def waypoints_ahead(self, n: int) -> np.ndarray:
+        """The next n waypoints after the ego's segment (padded with the last one), world frame, (n, 2)."""
+        pts = self.route.waypoints
+        idx = np.minimum(np.arange(self.index + 1, self.index + 1 + n), len(pts) - 1)
+        return pts[idx]
