@@ -45,7 +45,7 @@ class PurePursuitAgent:
         return np.clip(np.array([throttle, steer], np.float32), -1.0, 1.0)
 
     def _bend_speed_kmh(self, wps: np.ndarray) -> float:
-        """The highest speed (km/h) at which the sharpest bend in the waypoints stays within the lateral limit."""
+        """The highest speed (km/h) keeping the sharpest bend ahead within the lateral limit."""
         if len(wps) < 3:
             return math.inf
         seg = np.diff(wps, axis=0)

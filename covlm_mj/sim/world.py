@@ -87,7 +87,7 @@ class World:
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
 
     def ego_collision(self) -> SemanticClass | None:
-        """The class of what the ego chassis touches now (the ground counts: the car is on its side), or None."""
+        """The class of what the ego chassis touches now (the ground too: a flipped car), or None."""
         n = self.data.ncon
         if n == 0:
             return None
