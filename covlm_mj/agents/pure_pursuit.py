@@ -17,7 +17,8 @@ class PurePursuitConfig:
     max_steer_deg: float = 35.0
     lookahead_min_m: float = 4.0
     lookahead_gain_s: float = 0.6  # lookahead grows with speed (m per m/s)
-    max_lateral_accel: float = 3.0  # m/s^2: slows down for bends seen in the waypoints
+    max_lateral_accel: float = 4.0  # m/s^2: slows down for bends seen in the waypoints
+    comfort_decel: float = 2.0  # m/s^2: how early it slows down before a bend
     speed_gain: float = 0.5  # throttle per km/h of speed error
 
 
@@ -45,13 +46,18 @@ class PurePursuitAgent:
         return np.clip(np.array([throttle, steer], np.float32), -1.0, 1.0)
 
     def _bend_speed_kmh(self, wps: np.ndarray) -> float:
-        """The highest speed (km/h) keeping the sharpest bend ahead within the lateral limit."""
-        if len(wps) < 3:
+        """The highest speed (km/h) from which every bend ahead can be reached braking gently and taken
+        within the lateral-acceleration limit."""
+        seg = np.diff(np.vstack([np.zeros(2), wps]), axis=0)
+        length = np.hypot(seg[:, 0], seg[:, 1])
+        keep = length > 0.1  # the route's end repeats its last waypoint
+        seg, length = seg[keep], length[keep]
+        if len(seg) < 3:
             return math.inf
-        seg = np.diff(wps, axis=0)
         heading = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
-        length = np.maximum(np.hypot(seg[:, 0], seg[:, 1]), 1e-3)
-        kappa = np.abs(np.diff(heading)) / length[1:]
-        # average over ~3 segments so a single kink does not dominate
-        kappa = np.convolve(kappa, np.ones(3) / 3, mode="same").max() if len(kappa) >= 3 else kappa.max()
-        return 3.6 * math.sqrt(self.cfg.max_lateral_accel / max(kappa, 1e-4))
+        kappa = np.abs(np.diff(heading)) / (0.5 * (length[1:] + length[:-1]))
+        if len(kappa) >= 3:
+            kappa = np.convolve(kappa, np.ones(3) / 3, mode="same")  # one kink does not dominate
+        dist = np.cumsum(length)[:-1]
+        v_bend = np.sqrt(self.cfg.max_lateral_accel / np.maximum(kappa, 1e-4))
+        return 3.6 * float(np.min(np.sqrt(v_bend**2 + 2.0 * self.cfg.comfort_decel * dist)))
