@@ -59,23 +59,23 @@ crosswalks:
   - {road: av_s_out, s: 3}
 building_rows:
   # downtown towers in the four inner quadrants (kept clear of the roundabout)
-  - {start: [176, 211], end: [213, 211], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
-  - {start: [211, 205], end: [211, 176], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
-  - {start: [87, 211], end: [124, 211], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
-  - {start: [89, 176], end: [89, 205], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
-  - {start: [124, 89], end: [87, 89], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
-  - {start: [89, 124], end: [89, 95], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
-  - {start: [213, 89], end: [176, 89], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
-  - {start: [211, 95], end: [211, 124], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
+  - {start: [176, 217], end: [213, 217], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
+  - {start: [217, 199], end: [217, 176], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
+  - {start: [87, 217], end: [124, 217], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
+  - {start: [83, 176], end: [83, 199], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
+  - {start: [124, 83], end: [87, 83], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
+  - {start: [83, 101], end: [83, 124], depth: 16, width: [14, 20], height: [20, 40], gap: 4, kind: office}
+  - {start: [213, 83], end: [176, 83], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
+  - {start: [217, 124], end: [217, 101], depth: 16, width: [14, 20], height: [25, 45], gap: 4, kind: tower}
   # shops and offices between the square ring and the outer ring
-  - {start: [220, 231], end: [160, 231], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
-  - {start: [140, 231], end: [80, 231], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
-  - {start: [231, 160], end: [231, 220], depth: 12, width: [10, 16], height: [8, 16], kind: office}
-  - {start: [231, 80], end: [231, 140], depth: 12, width: [10, 16], height: [8, 16], kind: office}
-  - {start: [80, 69], end: [140, 69], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
-  - {start: [160, 69], end: [220, 69], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
-  - {start: [69, 220], end: [69, 160], depth: 12, width: [10, 16], height: [8, 16], kind: house}
-  - {start: [69, 140], end: [69, 80], depth: 12, width: [10, 16], height: [8, 16], kind: house}
+  - {start: [220, 232], end: [160, 232], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
+  - {start: [140, 232], end: [80, 232], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
+  - {start: [232, 160], end: [232, 220], depth: 12, width: [10, 16], height: [8, 16], kind: office}
+  - {start: [232, 80], end: [232, 140], depth: 12, width: [10, 16], height: [8, 16], kind: office}
+  - {start: [80, 68], end: [140, 68], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
+  - {start: [160, 68], end: [220, 68], depth: 12, width: [10, 16], height: [8, 16], kind: shop}
+  - {start: [68, 220], end: [68, 160], depth: 12, width: [10, 16], height: [8, 16], kind: house}
+  - {start: [68, 140], end: [68, 80], depth: 12, width: [10, 16], height: [8, 16], kind: house}
 parks:
   - {polygon: [[22, 162], [52, 162], [52, 212], [32, 212]], trees: 14}
   - {polygon: [[22, 138], [52, 138], [52, 88], [32, 88]], trees: 14}

@@ -15,9 +15,9 @@ class PurePursuitConfig:
     target_speed_kmh: float = 25.0
     wheelbase_m: float = 2.7
     max_steer_deg: float = 35.0
-    lookahead_min_m: float = 4.0
-    lookahead_gain_s: float = 0.6  # lookahead grows with speed (m per m/s)
-    max_lateral_accel: float = 4.0  # m/s^2: slows down for bends seen in the waypoints
+    lookahead_min_m: float = 2.0
+    lookahead_gain_s: float = 0.2  # lookahead grows with speed (m per m/s)
+    max_lateral_accel: float = 5.0  # m/s^2: slows down for bends seen in the waypoints
     comfort_decel: float = 2.0  # m/s^2: how early it slows down before a bend
     speed_gain: float = 0.5  # throttle per km/h of speed error
 
