@@ -125,6 +125,8 @@ class DrivingEnv(gym.Env):
         if truncated:
             reason = "timeout"
         failed = terminated and reason != "success"
+        if reason == "success":
+            self.tracker.mark_complete()
         t = self.tracker
         reward = self.reward_fn(self.speed_kmh, t.deviation, t.heading_error, failed)
         self.recorder.record(self.speed_kmh, abs(t.deviation), reward, step_distance)

@@ -48,6 +48,10 @@ class RouteTracker:
         err = yaw - math.atan2(u[1], u[0])
         self.heading_error = (err + math.pi) % (2 * math.pi) - math.pi
 
+    def mark_complete(self) -> None:
+        """The route is done (the ego reached its goal): completion becomes 1."""
+        self.max_s = self.route.length
+
     @property
     def completion(self) -> float:
         """Fraction of the route covered so far (0-1), by the furthest projection reached."""
