@@ -1,0 +1,1 @@
+"""The critical-object chain-of-thought VLM step: panorama, three-turn dialogue, backends, plan parser."""

@@ -1,0 +1,1 @@
+"""VLM backends behind one batched interface: `seg`, `oracle`, `hf`, `openai`."""

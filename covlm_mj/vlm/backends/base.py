@@ -1,0 +1,100 @@
+"""The backend interface: a batch of queries (six class images + driving context) in, dialogues out.
+
+A backend never raises into the training loop: a failed batch (timeout, bad reply, server down, model
+error) yields each stream's previous plan, or IDLE, marked as a fallback, logged and counted.
+"""
+
+from __future__ import annotations
+
+import logging
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from covlm_mj.vlm.dialogue import Dialogue, idle_fallback
+from covlm_mj.vlm.prompts import DrivingContext, Prompts
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Query:
+    """What the VLM step sees at one decision: six class images (rig order) and the driving context."""
+
+    views: np.ndarray  # (6, H, W) uint8 semantic class ids
+    context: DrivingContext
+    stream: int = 0  # which environment the query comes from (trackers and fallbacks are per stream)
+    time_s: float = 0.0  # simulated time, for tracking objects between queries
+    privileged: dict[str, Any] | None = None  # simulator state, for the oracle backend only
+
+
+@dataclass
+class BackendStats:
+    """Counters a run reports: queries answered, fallbacks, plans the parser could not read."""
+
+    queries: int = 0
+    fallbacks: int = 0
+    unparsed: int = 0
+    seconds: float = 0.0
+    errors: list[str] = field(default_factory=list)
+
+    @property
+    def fallback_rate(self) -> float:
+        """Fraction of queries that fell back to the previous plan / IDLE."""
+        return self.fallbacks / self.queries if self.queries else 0.0
+
+
+class VLMBackend(ABC):
+    """Base class: subclasses implement `_query`; `query` adds fallbacks, counting and per-stream memory."""
+
+    name = "base"
+
+    def __init__(self, prompts: Prompts | None = None):
+        self.prompts = prompts or Prompts()
+        self.stats = BackendStats()
+        self._last: dict[int, Dialogue] = {}
+
+    @abstractmethod
+    def _query(self, queries: list[Query]) -> list[Dialogue]:
+        """Answer every query (same order); may raise on failure."""
+
+    def query(self, queries: list[Query]) -> list[Dialogue]:
+        """Answer a batch; on failure return fallbacks instead of raising."""
+        if not queries:
+            return []
+        try:
+            dialogues = self._query(queries)
+            if len(dialogues) != len(queries):
+                raise RuntimeError(f"{self.name} answered {len(dialogues)} of {len(queries)} queries")
+        except Exception as err:  # noqa: BLE001 - any backend failure degrades, it never kills a run
+            message = f"{type(err).__name__}: {err}"
+            log.warning("VLM backend %s failed, using fallback plans: %s", self.name, message)
+            if len(self.stats.errors) < 20:
+                self.stats.errors.append(message)
+            dialogues = [self._fallback(q, message) for q in queries]
+        for q, d in zip(queries, dialogues, strict=True):
+            self.stats.queries += 1
+            self.stats.fallbacks += d.fallback
+            self.stats.unparsed += not d.parsed and not d.fallback
+            self.stats.seconds += sum(d.turn_seconds)
+            if not d.fallback:
+                self._last[q.stream] = d
+        return dialogues
+
+    def _fallback(self, query: Query, error: str) -> Dialogue:
+        previous = self._last.get(query.stream)
+        if previous is None:
+            return idle_fallback(self.name, query.context, error)
+        return previous.fallback_copy(self.name, query.context, error)
+
+    def reset(self, stream: int | None = None) -> None:
+        """Forget a stream's history (a new episode), or every stream's."""
+        if stream is None:
+            self._last.clear()
+        else:
+            self._last.pop(stream, None)
+
+    def close(self) -> None:
+        """Release resources (models, sessions)."""
