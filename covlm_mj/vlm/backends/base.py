@@ -96,5 +96,5 @@ class VLMBackend(ABC):
         else:
             self._last.pop(stream, None)
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, most backends hold nothing to release
         """Release resources (models, sessions)."""
