@@ -1,0 +1,144 @@
+"""The consistency loss, the meta-action rollout buffer and ConsistencyPPO against stock PPO."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import PPO
+
+from covlm_mj.agents.consistency import ConsistencyHead
+from covlm_mj.agents.extractors import DrivingExtractor
+from covlm_mj.agents.ppo import ConsistencyPolicy, ConsistencyPPO
+from covlm_mj.vlm.meta_actions import MetaAction, one_hot
+
+
+class ToyGuidedEnv(gym.Env):
+    """A tiny Dict env with a meta-action key: reward for throttle near a target, fixed VLM advice."""
+
+    def __init__(self, advice: MetaAction = MetaAction.SLOW):
+        self.observation_space = gym.spaces.Dict(
+            {
+                "vehicle_measures": gym.spaces.Box(-1, 1, (3,), np.float32),
+                "meta_action": gym.spaces.Box(0, 1, (5,), np.float32),
+            }
+        )
+        self.action_space = gym.spaces.Box(-1, 1, (2,), np.float32)
+        self.advice = advice
+        self.t = 0
+
+    def _obs(self):
+        return {
+            "vehicle_measures": self.np_random.uniform(-1, 1, 3).astype(np.float32),
+            "meta_action": one_hot(self.advice),
+        }
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        self.t += 1
+        reward = float(-abs(action[0] - 0.2))
+        return self._obs(), reward, False, self.t >= 32, {}
+
+
+PPO_KW = dict(n_steps=64, batch_size=32, n_epochs=2, seed=3, device="cpu", policy_kwargs={"net_arch": [16]})
+
+
+def params(model) -> list[np.ndarray]:
+    return [p.detach().numpy().copy() for p in model.policy.state_dict().values()]
+
+
+# --- the loss itself ----------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("target", "index", "sign"),
+    [(MetaAction.SLOW, 0, +1), (MetaAction.FAST, 0, -1), (MetaAction.LEFT, 1, -1), (MetaAction.RIGHT, 1, +1)],
+)
+def test_action_prototype_gradient_points_to_the_meta_action(target, index, sign):
+    """dL/da has the sign that makes gradient descent move the action toward the prototype."""
+    head = ConsistencyHead("action")
+    a = th.zeros(1, 2, requires_grad=True)
+    loss, _ = head.loss(a, th.tensor([int(target)]))
+    loss.backward()
+    assert np.sign(a.grad[0, index].item()) == sign
+
+
+def test_idle_pulls_actions_to_zero_and_agreement_is_measured():
+    head = ConsistencyHead("action")
+    a = th.tensor([[0.8, -0.6]], requires_grad=True)
+    loss, agreement = head.loss(a, th.tensor([int(MetaAction.IDLE)]))
+    loss.backward()
+    assert a.grad[0, 0] > 0 and a.grad[0, 1] < 0  # descent shrinks both toward 0
+    assert agreement.item() == 0.0  # argmax is FAST, not IDLE
+    _, agree = head.loss(th.tensor([[-1.0, 0.0]]), th.tensor([int(MetaAction.SLOW)]))
+    assert agree.item() == 1.0
+
+
+def test_text_prototypes_learn_to_agree():
+    rng = np.random.default_rng(0)
+    protos = rng.normal(size=(5, 16)).astype(np.float32)
+    head = ConsistencyHead("text", text_prototypes=protos)
+    actions = th.tensor(np.array([[-0.9, 0.0], [0.9, 0.0], [0.0, 0.9], [0.0, -0.9]], np.float32))
+    targets = th.tensor([0, 1, 2, 3])
+    opt = th.optim.Adam(head.parameters(), lr=0.05)
+    first, _ = head.loss(actions, targets)
+    for _ in range(200):
+        opt.zero_grad()
+        loss, agreement = head.loss(actions, targets)
+        loss.backward()
+        opt.step()
+    assert loss.item() < first.item() and agreement.item() == 1.0
+
+
+def test_bad_head_config():
+    with pytest.raises(ValueError, match="prototype mode"):
+        ConsistencyHead("words")
+    with pytest.raises(ValueError, match="text prototypes"):
+        ConsistencyHead("text")
+
+
+# --- PPO ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("mode", ["action", "text"])
+def test_lambda_zero_is_bit_identical_to_stock_ppo(mode):
+    kw = {
+        **PPO_KW,
+        "policy_kwargs": {**PPO_KW["policy_kwargs"], "features_extractor_class": DrivingExtractor},
+    }
+    stock = PPO("MultiInputPolicy", ToyGuidedEnv(), **kw).learn(192)
+    extra = {"prototype_mode": mode}
+    if mode == "text":
+        extra["text_prototypes"] = np.eye(5, 8, dtype=np.float32)
+    ours = ConsistencyPPO(
+        ConsistencyPolicy,
+        ToyGuidedEnv(),
+        consistency_coef=0.0,
+        **{**kw, "policy_kwargs": {**kw["policy_kwargs"], **extra}},
+    ).learn(192)
+    stock_params = stock.policy.state_dict()
+    for name, value in ours.policy.state_dict().items():
+        if name.startswith("consistency_head"):
+            continue
+        assert th.equal(value, stock_params[name]), name
+
+
+def test_consistency_moves_the_mean_action_toward_the_advice():
+    """Same rollouts reward throttle 0.2; advice SLOW with lambda > 0 pulls the mean throttle lower."""
+
+    def mean_throttle(coef: float) -> float:
+        kw = {**PPO_KW, "learning_rate": 3e-3}
+        model = ConsistencyPPO(ConsistencyPolicy, ToyGuidedEnv(MetaAction.SLOW), consistency_coef=coef, **kw)
+        model.learn(640)
+        obs = {"vehicle_measures": np.zeros((1, 3), np.float32), "meta_action": one_hot(0)[None]}
+        action, _ = model.predict(obs, deterministic=True)
+        return float(action[0, 0])
+
+    assert mean_throttle(2.0) < mean_throttle(0.0) - 0.1
+
+
+def test_buffer_requires_the_meta_action_key():
+    env = gym.make("Pendulum-v1")  # Box observations: no meta-action anywhere
+    with pytest.raises((KeyError, AssertionError, ValueError)):
+        ConsistencyPPO(ConsistencyPolicy, env, **PPO_KW).learn(64)
