@@ -1,0 +1,150 @@
+"""The VLM's image: six class views composed into one 6H x 2H panorama, and InternVL's dynamic tiling.
+
+Paper Sec. III-B: each view is resized to 2H x H (width x height) and the six are laid out 3 wide x 2 high
+(front-left, front, front-right over rear-left, rear, rear-right), so the panorama is 6H x 2H; InternVL's
+dynamic resolution cuts it into 12 tiles of H x H plus one thumbnail (13 tiles, 256 tokens each at
+H = 448). The tiling is our numpy/cv2 port of InternVL's `dynamic_preprocess` so that no torchvision or
+PIL is needed: `to_pixel_values(dynamic_tiles(compose_panorama(views)))` is what the model eats.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from covlm_mj.semantics import PALETTE
+
+#: Rig order of `Query.views` (and of the panorama, row-major).
+VIEW_NAMES = ("front_left", "front", "front_right", "rear_left", "rear", "rear_right")
+#: How the views are labelled on the panorama (the words the prompts use).
+VIEW_LABELS = ("front-left", "front", "front-right", "rear-left", "rear", "rear-right")
+
+IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], np.float32)
+IMAGENET_STD = np.array([0.229, 0.224, 0.225], np.float32)
+
+
+def _check_views(views: np.ndarray) -> np.ndarray:
+    views = np.asarray(views)
+    if views.ndim != 3 or views.shape[0] != len(VIEW_NAMES):
+        raise ValueError(f"expected (6, h, w) class views, got shape {views.shape}")
+    return views.astype(np.uint8, copy=False)
+
+
+def _layout(views: np.ndarray, H: int, out: np.ndarray) -> np.ndarray:
+    """Resize each view (nearest) to 2H x H into its slot of `out`: row-major, 3 wide x 2 high."""
+    for k, view in enumerate(views):
+        row, col = divmod(k, 3)
+        slot = out[row * H : (row + 1) * H, col * 2 * H : (col + 1) * 2 * H]
+        slot[...] = (
+            view
+            if view.shape[:2] == (H, 2 * H)
+            else cv2.resize(view, (2 * H, H), interpolation=cv2.INTER_NEAREST)
+        )
+    return out
+
+
+def compose_class_panorama(views: np.ndarray, H: int = 448) -> np.ndarray:
+    """The (2H, 6H) panorama of class ids: each view resized (nearest) to 2H x H, laid out 3 x 2."""
+    return _layout(_check_views(views), H, np.empty((2 * H, 6 * H), np.uint8))
+
+
+def _label(image: np.ndarray, text: str, x: int, y: int, H: int) -> None:
+    """Write a small white camera name with a dark outline at (x, y) (its baseline-left corner).
+
+    The outline is a dilated text mask: OpenCV 5's `putText` ignores `thickness`, so the classic
+    "thick black text under thin white text" trick draws no outline there.
+    """
+    scale = max(0.3, H / 560.0)
+    pad = max(1, round(H / 224))
+    (tw, th), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    x0, y0 = max(x - 2 * pad, 0), max(y - th - 2 * pad, 0)
+    x1, y1 = min(x + tw + 2 * pad, image.shape[1]), min(y + base + 2 * pad, image.shape[0])
+    mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    cv2.putText(mask, text, (x - x0, y - y0), cv2.FONT_HERSHEY_SIMPLEX, scale, 255, pad, cv2.LINE_AA)
+    outline = cv2.dilate(mask, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8))
+    region = image[y0:y1, x0:x1].astype(np.float32)
+    region *= 1.0 - outline[..., None] / 255.0  # dark outline
+    alpha = mask[..., None] / 255.0
+    image[y0:y1, x0:x1] = (region * (1.0 - alpha) + 255.0 * alpha).round().astype(np.uint8)
+
+
+def compose_panorama(views: np.ndarray, H: int = 448, labels: bool = True) -> np.ndarray:
+    """The (2H, 6H, 3) uint8 RGB panorama: views coloured with PALETTE, each labelled with its camera name."""
+    small = PALETTE[_check_views(views)]  # colour first (few pixels), then resize: same as nearest on ids
+    pano = _layout(small, H, np.empty((2 * H, 6 * H, 3), np.uint8))
+    if labels:
+        margin = max(2, H // 40)
+        baseline = margin + round(22 * max(0.3, H / 560.0))
+        for k, text in enumerate(VIEW_LABELS):
+            row, col = divmod(k, 3)
+            view = pano[row * H : (row + 1) * H, col * 2 * H : (col + 1) * 2 * H]  # a view: clipped to it
+            _label(view, text, margin, baseline, H)
+    return pano
+
+
+def target_ratios(min_tiles: int = 1, max_tiles: int = 12) -> list[tuple[int, int]]:
+    """InternVL's candidate grids (columns, rows) with min <= i*j <= max, in InternVL's order (by area)."""
+    ratios = {
+        (i, j)
+        for n in range(min_tiles, max_tiles + 1)
+        for i in range(1, n + 1)
+        for j in range(1, n + 1)
+        if min_tiles <= i * j <= max_tiles
+    }
+    return sorted(ratios, key=lambda r: r[0] * r[1])
+
+
+def closest_grid(
+    width: int, height: int, tile: int = 448, min_tiles: int = 1, max_tiles: int = 12
+) -> tuple[int, int]:
+    """InternVL's `find_closest_aspect_ratio`: grid nearest the image's aspect; ties to larger areas."""
+    aspect = width / height
+    best_diff, best = float("inf"), (1, 1)
+    area = width * height
+    for cols, rows in target_ratios(min_tiles, max_tiles):
+        diff = abs(aspect - cols / rows)
+        if diff < best_diff:
+            best_diff, best = diff, (cols, rows)
+        elif diff == best_diff and area > 0.5 * tile * tile * cols * rows:
+            best = (cols, rows)
+    return best
+
+
+def _resize(image: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Resize like PIL's antialiased bicubic: area averaging to shrink, bicubic to enlarge."""
+    h, w = image.shape[:2]
+    if (w, h) == (width, height):
+        return image
+    shrink = width * height < w * h
+    return cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_CUBIC)
+
+
+def dynamic_tiles(
+    image: np.ndarray, tile: int = 448, max_tiles: int = 12, min_tiles: int = 1, thumbnail: bool = True
+) -> np.ndarray:
+    """InternVL's `dynamic_preprocess` on an (h, w, 3) image: (n, tile, tile, 3) tiles, thumbnail last."""
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"expected an (h, w, 3) image, got shape {image.shape}")
+    height, width = image.shape[:2]
+    cols, rows = closest_grid(width, height, tile, min_tiles, max_tiles)
+    resized = _resize(image, cols * tile, rows * tile)
+    tiles = resized.reshape(rows, tile, cols, tile, 3).transpose(0, 2, 1, 3, 4).reshape(-1, tile, tile, 3)
+    if thumbnail and len(tiles) != 1:
+        tiles = np.concatenate([tiles, _resize(image, tile, tile)[None]], axis=0)
+    return np.ascontiguousarray(tiles)
+
+
+def to_pixel_values(tiles: np.ndarray) -> np.ndarray:
+    """(n, t, t, 3) uint8 RGB tiles -> (n, 3, t, t) float32, scaled to [0, 1] and ImageNet-normalised."""
+    x = np.ascontiguousarray(np.asarray(tiles).transpose(0, 3, 1, 2)).astype(np.float32)
+    x *= (1.0 / (255.0 * IMAGENET_STD))[:, None, None]  # (x / 255 - mean) / std as one multiply-add
+    x += (-IMAGENET_MEAN / IMAGENET_STD)[:, None, None]
+    return x
+
+
+def panorama_pixel_values(
+    views: np.ndarray, H: int = 448, max_tiles: int = 12, labels: bool = True
+) -> np.ndarray:
+    """The model input for one decision: panorama at tile size H, tiled and normalised: (13, 3, H, H)."""
+    return to_pixel_values(dynamic_tiles(compose_panorama(views, H, labels), tile=H, max_tiles=max_tiles))
