@@ -1,0 +1,316 @@
+"""A real Hugging Face VLM answering the three CO-CoT turns, in-process, through native transformers.
+
+`HFBackend` loads any image-text-to-text checkpoint (`AutoModelForImageTextToText` + `AutoTokenizer`), e.g.
+`OpenGVLab/InternVL3-1B-hf` or `OpenGVLab/InternVL3_5-1B-HF`, from a Hub id or a local folder
+(`local_files_only` is on by default for folders and under `HF_HUB_OFFLINE=1`). Per decision it builds the
+paper's panorama from `Query.views` at the model's tile size, and for every turn renders the whole history
+with the tokenizer's chat template (image part in the first user message only), left-pads the batch of
+conversations and decodes greedily.
+
+Which part is generic and which InternVL-specific:
+- generic (any model with a chat template): loading, history -> chat template, left-padded batching,
+  greedy `generate`, decoding only the new tokens. Non-InternVL models get their image inputs from their
+  own `AutoProcessor(text=..., images=...)` (it must work without torchvision here); untested offline.
+- InternVL-specific (`config.model_type == "internvl"`): we skip `InternVLProcessor` (its image processor
+  needs torchvision, which does not import beside the CPU torch wheel) and feed `pixel_values` from our
+  own numpy port of InternVL's dynamic tiling (`covlm_mj.vlm.panorama`: 12 tiles + thumbnail). The chat
+  template writes one `<IMG_CONTEXT>` per image; we expand it as InternVLProcessor does to
+  `<img>` + `<IMG_CONTEXT>` * (image_seq_length * tiles) + `</img>`, with image_seq_length =
+  (image_size / patch_size)^2 * downsample_ratio^2 (256 at 448 / 14 / 0.5) and the token's id equal to
+  `config.image_token_id`. Where `generate` accepts `mm_encoder_outputs` (transformers 5) the vision
+  tower runs once per decision and its features are reused for all three turns; otherwise `pixel_values`
+  go with every turn.
+
+The paper's own checkpoint, `OpenGVLab/Mini-InternVL2-1B-DA-DriveLM` (InternViT-300M + Qwen2-0.5B,
+Hermes-2 template), is remote code: it needs `transformers<4.46`, `trust_remote_code=True` and a GPU
+(it calls `.cuda()`); it is served by `InternVLChatBackend` below through its own `model.chat(...)` API,
+with `pixel_values` from our tiling (untested here: no GPU, no weights). In a separate venv::
+
+    pip install "transformers<4.46" sentencepiece einops timm
+    backend = InternVLChatBackend("OpenGVLab/Mini-InternVL2-1B-DA-DriveLM")
+"""
+
+from __future__ import annotations
+
+import inspect
+import logging
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from covlm_mj.vlm.backends.base import Query, VLMBackend
+from covlm_mj.vlm.dialogue import Dialogue, Message, converse
+from covlm_mj.vlm.panorama import compose_panorama, panorama_pixel_values
+from covlm_mj.vlm.prompts import Prompts
+
+log = logging.getLogger(__name__)
+
+DTYPES = {"float32": torch.float32, "float16": torch.float16, "bfloat16": torch.bfloat16}
+
+
+def resolve_dtype(dtype: str | torch.dtype, device: str) -> torch.dtype:
+    """'auto' -> float32 on CPU, bfloat16 on a GPU that supports it (else float16); names or torch dtypes."""
+    if isinstance(dtype, torch.dtype):
+        return dtype
+    if dtype == "auto":
+        if not device.startswith("cuda"):
+            return torch.float32
+        return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
+    try:
+        return DTYPES[dtype]
+    except KeyError:
+        raise ValueError(f"unknown dtype {dtype!r}; use auto or one of {sorted(DTYPES)}") from None
+
+
+def offline_default(model: str) -> bool:
+    """Load from local files only for a folder, or when the Hub is switched off (`HF_HUB_OFFLINE`)."""
+    flag = os.environ.get("HF_HUB_OFFLINE", os.environ.get("TRANSFORMERS_OFFLINE", "")).lower()
+    return Path(model).is_dir() or flag in ("1", "true", "yes", "on")
+
+
+def chat_messages(history: Sequence[Message]) -> list[dict[str, Any]]:
+    """Our history as HF chat messages (list content; the image part goes first in its user message)."""
+    out = []
+    for m in history:
+        parts: list[dict[str, Any]] = [{"type": "image"}] if m.image else []
+        parts.append({"type": "text", "text": m.content})
+        out.append({"role": m.role, "content": parts})
+    return out
+
+
+def _tile_size(vision_config: Any) -> tuple[int, int]:
+    """(image size, patch size) of a vision config whose sizes may be ints or (h, w) pairs."""
+    size, patch = vision_config.image_size, vision_config.patch_size
+    size = size[0] if isinstance(size, (list, tuple)) else size
+    patch = patch[0] if isinstance(patch, (list, tuple)) else patch
+    return int(size), int(patch)
+
+
+class HFBackend(VLMBackend):
+    """In-process transformers VLM: greedy three-turn CO-CoT over the panorama, batched across streams."""
+
+    name = "hf"
+
+    def __init__(
+        self,
+        model: str = "OpenGVLab/InternVL3-1B-hf",
+        prompts: Prompts | None = None,
+        *,
+        device: str = "cpu",
+        dtype: str | torch.dtype = "auto",
+        max_new_tokens: int = 128,
+        batch_size: int = 8,
+        max_tiles: int = 12,
+        labels: bool = True,
+        local_files_only: bool | None = None,
+        trust_remote_code: bool = False,
+        revision: str | None = None,
+        reuse_image_features: bool = True,
+    ):
+        super().__init__(prompts)
+        from transformers import AutoModelForImageTextToText, AutoTokenizer
+
+        self.model_id = str(model)
+        self.device = device
+        self.dtype = resolve_dtype(dtype, device)
+        self.max_new_tokens = max_new_tokens
+        self.batch_size = max(1, batch_size)
+        self.max_tiles = max_tiles
+        self.labels = labels
+        offline = offline_default(self.model_id) if local_files_only is None else local_files_only
+        common = {"local_files_only": offline, "trust_remote_code": trust_remote_code, "revision": revision}
+        self.model = AutoModelForImageTextToText.from_pretrained(self.model_id, dtype=self.dtype, **common)
+        self.model.to(device).eval()
+        self.tokenizer = AutoTokenizer.from_pretrained(self.model_id, **common)
+        self.tokenizer.padding_side = "left"
+        if self.tokenizer.pad_token_id is None:
+            self.tokenizer.pad_token = self.tokenizer.eos_token
+        config = self.model.config
+        self.internvl = getattr(config, "model_type", "") == "internvl"
+        self.processor = None
+        if self.internvl:
+            self._setup_internvl(config)
+        else:  # generic path: the model's own processor makes its image inputs
+            from transformers import AutoProcessor
+
+            self.processor = AutoProcessor.from_pretrained(self.model_id, **common)
+            self.processor.tokenizer.padding_side = "left"
+            self.tile = 448
+        forward = inspect.signature(self.model.forward).parameters
+        self.reuse_features = reuse_image_features and self.internvl and "mm_encoder_outputs" in forward
+
+    def _setup_internvl(self, config: Any) -> None:
+        """Image-token convention of transformers' InternVL (as InternVLProcessor expands it)."""
+        tok = self.tokenizer
+        self.tile, patch = _tile_size(config.vision_config)
+        self.image_seq_length = round((self.tile // patch) ** 2 * config.downsample_ratio**2)
+        if getattr(config, "image_seq_length", self.image_seq_length) != self.image_seq_length:
+            log.warning("config.image_seq_length %s != %s from the vision config; using the latter",
+                        config.image_seq_length, self.image_seq_length)  # fmt: skip
+        self.image_token = getattr(tok, "context_image_token", None) or "<IMG_CONTEXT>"
+        self.start_image = getattr(tok, "start_image_token", None) or "<img>"
+        self.end_image = getattr(tok, "end_image_token", None) or "</img>"
+        token_id = tok.convert_tokens_to_ids(self.image_token)
+        expected = getattr(config, "image_token_id", getattr(config, "image_token_index", token_id))
+        if token_id != expected:
+            raise ValueError(f"tokenizer's {self.image_token} is id {token_id}, model expects {expected}")
+
+    # -- inputs -----------------------------------------------------------------------------------------
+    def pixel_values(self, query: Query) -> np.ndarray:
+        """One decision's (tiles, 3, tile, tile) float32 input: the panorama at the tile size, tiled."""
+        return panorama_pixel_values(query.views, self.tile, self.max_tiles, self.labels)
+
+    def _prompt(self, history: Sequence[Message], tiles: int) -> str:
+        text = self.tokenizer.apply_chat_template(
+            chat_messages(history), tokenize=False, add_generation_prompt=True
+        )
+        if text.count(self.image_token) != 1:
+            raise ValueError(
+                f"expected one {self.image_token} in the rendered chat, found {text.count(self.image_token)}"
+            )
+        expanded = self.start_image + self.image_token * (self.image_seq_length * tiles) + self.end_image
+        return text.replace(self.image_token, expanded, 1)
+
+    def _internvl_inputs(
+        self, histories: Sequence[Sequence[Message]], pixel_values: Sequence[np.ndarray]
+    ) -> dict:
+        texts = [self._prompt(h, len(pv)) for h, pv in zip(histories, pixel_values, strict=True)]
+        enc = self.tokenizer(texts, return_tensors="pt", padding=True, add_special_tokens=False)
+        return dict(enc)
+
+    def _generic_inputs(
+        self, histories: Sequence[Sequence[Message]], panoramas: Sequence[np.ndarray]
+    ) -> dict:
+        texts = [
+            self.processor.apply_chat_template(chat_messages(h), tokenize=False, add_generation_prompt=True)
+            for h in histories
+        ]
+        enc = self.processor(text=texts, images=[[p] for p in panoramas], padding=True, return_tensors="pt")
+        return dict(enc)
+
+    def image_features(self, pixel_values: Sequence[np.ndarray]) -> list[torch.Tensor]:
+        """Projected vision features of each decision's tiles: (tiles, tokens per tile, hidden) each."""
+        pv = torch.from_numpy(np.concatenate(pixel_values)).to(self.device, self.dtype)
+        with torch.inference_mode():
+            feats = self.model.get_image_features(pixel_values=pv, return_dict=True).pooler_output
+        return list(torch.split(feats, [len(p) for p in pixel_values]))
+
+    # -- generation -------------------------------------------------------------------------------------
+    def _generate(self, inputs: dict, **extra: Any) -> list[str]:
+        inputs = {k: v.to(self.device) if isinstance(v, torch.Tensor) else v for k, v in inputs.items()}
+        if "pixel_values" in inputs:
+            inputs["pixel_values"] = inputs["pixel_values"].to(self.dtype)
+        with torch.inference_mode():
+            out = self.model.generate(
+                **inputs, **extra, do_sample=False, max_new_tokens=self.max_new_tokens,
+                pad_token_id=self.tokenizer.pad_token_id,
+            )  # fmt: skip
+        new = out[:, inputs["input_ids"].shape[1] :]
+        return [t.strip() for t in self.tokenizer.batch_decode(new, skip_special_tokens=True)]
+
+    def ask(self, histories: list[list[Message]], images: Sequence[Any]) -> list[str]:
+        """One turn for a batch of conversations (the `converse` callback), in chunks of `batch_size`."""
+        from transformers.modeling_outputs import BaseModelOutputWithPooling
+
+        replies: list[str] = []
+        for start in range(0, len(histories), self.batch_size):
+            chunk, imgs = histories[start : start + self.batch_size], images[start : start + self.batch_size]
+            if not self.internvl:
+                replies += self._generate(self._generic_inputs(chunk, imgs))
+                continue
+            pixel_values = [img["pixel_values"] for img in imgs]
+            inputs = self._internvl_inputs(chunk, pixel_values)
+            if self.reuse_features:
+                feats = BaseModelOutputWithPooling(pooler_output=torch.cat([img["features"] for img in imgs]))
+                replies += self._generate(inputs, mm_encoder_outputs={"image": feats})
+            else:
+                inputs["pixel_values"] = torch.from_numpy(np.concatenate(pixel_values))
+                replies += self._generate(inputs)
+        return replies
+
+    def _images(self, queries: list[Query]) -> list[Any]:
+        """What `ask` gets per conversation: the panorama (generic) or its pixel values (+ features)."""
+        if not self.internvl:
+            return [compose_panorama(q.views, self.tile, self.labels) for q in queries]
+        images = [{"pixel_values": self.pixel_values(q)} for q in queries]
+        if self.reuse_features:
+            for start in range(0, len(images), self.batch_size):
+                chunk = images[start : start + self.batch_size]
+                for img, f in zip(
+                    chunk, self.image_features([i["pixel_values"] for i in chunk]), strict=True
+                ):
+                    img["features"] = f
+        return images
+
+    def _query(self, queries: list[Query]) -> list[Dialogue]:
+        images = self._images(queries)
+        return converse(self.ask, self.prompts, [q.context for q in queries], images, self.name)
+
+    def close(self) -> None:
+        """Drop the model (and the GPU memory it holds)."""
+        self.model = None
+        if self.device.startswith("cuda") and torch.cuda.is_available():
+            torch.cuda.empty_cache()
+
+
+# ---- the paper's checkpoint: remote code, transformers < 4.46, GPU only (UNTESTED here) -------------------
+class InternVLChatBackend(VLMBackend):
+    """`OpenGVLab/Mini-InternVL2-1B-DA-DriveLM` (or any InternVL2 remote-code checkpoint) via `model.chat`.
+
+    UNTESTED in this repository (no GPU, no weights, needs transformers<4.46). Conversations run one by one:
+    the remote `chat` API keeps history as (question, answer) pairs and takes the tiles every turn.
+    """
+
+    name = "internvl-chat"
+
+    def __init__(
+        self,
+        model: str = "OpenGVLab/Mini-InternVL2-1B-DA-DriveLM",
+        prompts: Prompts | None = None,
+        *,
+        max_new_tokens: int = 128,
+        max_tiles: int = 12,
+        dtype: str | torch.dtype = "bfloat16",
+        local_files_only: bool | None = None,
+    ):
+        super().__init__(prompts)
+        from transformers import AutoModel, AutoTokenizer
+
+        offline = offline_default(model) if local_files_only is None else local_files_only
+        self.dtype = resolve_dtype(dtype, "cuda")
+        self.model = AutoModel.from_pretrained(
+            model, torch_dtype=self.dtype, low_cpu_mem_usage=True, trust_remote_code=True,
+            local_files_only=offline,
+        ).eval().cuda()  # fmt: skip
+        self.tokenizer = AutoTokenizer.from_pretrained(
+            model, trust_remote_code=True, use_fast=False, local_files_only=offline
+        )
+        self.model.system_message = self.prompts.system  # the remote template's system prompt
+        self.generation_config = {"max_new_tokens": max_new_tokens, "do_sample": False}
+        self.max_tiles = max_tiles
+        self.tile = int(self.model.config.vision_config.image_size)
+
+    def ask(self, histories: list[list[Message]], images: Sequence[Any]) -> list[str]:
+        """One turn per conversation through the remote `chat` (system prompt set on the model)."""
+        replies = []
+        for history, pv in zip(histories, images, strict=True):
+            turns = [m.content for m in history if m.role != "system"]
+            pairs = [("<image>\n" + turns[0] if k == 0 else turns[2 * k], turns[2 * k + 1])
+                     for k in range(len(turns) // 2)]  # fmt: skip
+            question = turns[-1] if pairs else "<image>\n" + turns[-1]
+            reply = self.model.chat(
+                self.tokenizer, pv, question, self.generation_config, history=pairs or None
+            )
+            replies.append(str(reply).strip())
+        return replies
+
+    def _query(self, queries: list[Query]) -> list[Dialogue]:
+        images = [
+            torch.from_numpy(panorama_pixel_values(q.views, self.tile, self.max_tiles)).to(self.dtype).cuda()
+            for q in queries
+        ]
+        return converse(self.ask, self.prompts, [q.context for q in queries], images, self.name)
