@@ -61,10 +61,27 @@ def models() -> dict[str, mujoco.MjModel]:
     return {name: build_scene(town).compile() for name, town in TOWNS.items()}
 
 
+_GL_ERROR: list[str] = []
+
+
 def _renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """A Renderer, or a skip where there is no off-screen OpenGL (a failed GLFW start may abort later)."""
+    from mujoco.rendering.classic import gl_context
+
+    if gl_context._MUJOCO_GL in ("", "glfw") and not os.environ.get("DISPLAY"):
+        # mujoco was imported (by another test) before MUJOCO_GL=egl was set: use EGL anyway
+        try:
+            from mujoco.egl import GLContext
+
+            gl_context.GLContext = GLContext
+        except Exception as err:
+            _GL_ERROR.append(str(err))
+    if _GL_ERROR:
+        pytest.skip(f"no off-screen rendering: {_GL_ERROR[0]}")
     try:
         return mujoco.Renderer(model, height, width)
     except Exception as err:  # no OpenGL here
+        _GL_ERROR.append(str(err))
         pytest.skip(f"no off-screen rendering: {err}")
 
 

@@ -8,9 +8,12 @@ with one colour) and per square chunk of the ground, and emits one visual mesh g
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
 
 Piece = tuple[np.ndarray, np.ndarray]
 
@@ -47,6 +50,12 @@ def simplify(points: np.ndarray, tol: float = 0.02, max_len: float = 25.0) -> np
         n = int(np.ceil(np.linalg.norm(seg) / max_len))
         out += [pts[a] + seg * t for t in np.arange(1, n + 1) / n]
     return np.array(out)
+
+
+def dedupe(points: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """The polyline without repeated consecutive points."""
+    pts = np.asarray(points, dtype=float)
+    return pts[np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > eps]]
 
 
 def vertex_normals(points: np.ndarray) -> np.ndarray:
@@ -166,6 +175,7 @@ def ribbon(left: np.ndarray, right: np.ndarray, z0: float, z1: float) -> Piece:
 
 def offset_ribbon(points: np.ndarray, d_right: float, d_left: float, z0: float, z1: float) -> Piece:
     """A ribbon between lateral offsets d_right < d_left (left +) of a centreline."""
+    points = dedupe(points)
     vn = vertex_normals(points)
     return ribbon(points + vn * d_left, points + vn * d_right, z0, z1)
 
@@ -352,6 +362,8 @@ class MeshAccumulator:
 
     def emit(self, spec: mujoco.MjSpec, layers: dict[str, Layer], group: int = 0) -> int:
         """Add one mesh + visual geom (contype = conaffinity = 0) per (layer, chunk); returns the count."""
+        import mujoco  # here, so that 2-D users of this module (maps) need no MuJoCo
+
         count = 0
         for (layer_name, cx, cy), (verts, faces) in self.meshes().items():
             layer = layers[layer_name]

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 
 from covlm_mj.semantics import SemanticClass as C
-from covlm_mj.towns.geometry import Polyline, bezier_connector, point_in_polygon
+from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.meshes import (
     Layer,
     MeshAccumulator,
@@ -31,18 +31,25 @@ from covlm_mj.towns.meshes import (
     building_parts,
     circle,
     cone_parts,
-    convex_hull,
     offset_ribbon,
     polygon_prism,
     ribbon,
     sign_parts,
-    signed_area,
     simplify,
     street_light_parts,
     tree_parts,
 )
 from covlm_mj.towns.network import Junction, Road
 from covlm_mj.towns.registry import Town
+from covlm_mj.towns.scenery import (
+    ISLAND_Z,
+    bend_path,
+    crosswalk_spans,
+    junction_polygons,
+    place_scenery,
+    road_ends,
+    town_bounds,
+)
 
 VISUAL_GROUP = 0
 COLLISION_GROUP = 3
@@ -80,7 +87,7 @@ class SceneConfig:
     """Scene-building options (metres unless noted)."""
 
     chunk: float = 100.0  # side of the square chunks the visual meshes are split into
-    ground_margin: float = 60.0  # ground extends this far beyond the town's content
+    ground_margin: float = 80.0  # ground extends this far beyond the town's content
     road_z: float = 0.01  # top of road / junction surfaces
     park_z: float = 0.005
     marking_z: float = 0.02
@@ -101,10 +108,10 @@ def build_scene(town: Town, cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
     spec.modelname = f"town_{town.name}"
     spec.nuser_geom = 1
     net = town.network
-    x0, y0, x1, y1 = _bounds(town, cfg.ground_margin)
+    x0, y0, x1, y1 = town_bounds(town, cfg.ground_margin)
     acc = MeshAccumulator(cfg.chunk, origin=(x0, y0))
     colliders: list[Collider] = []
-    spans = _crosswalk_spans(town)
+    spans = crosswalk_spans(town)
     for road in net.roads.values():
         _road(acc, road, spans.get(road.spec.id, []), cfg)
         for span in spans.get(road.spec.id, []):
@@ -115,7 +122,7 @@ def build_scene(town: Town, cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
             acc.add("road", offset_ribbon(pts, -lane.width / 2, lane.width / 2, 0.0, cfg.road_z), split=True)
     for junction in net.junctions.values():
         _junction(acc, town, junction, spans, cfg)
-    _scenery(acc, colliders, town, cfg)
+    _add_scenery(acc, colliders, town, cfg)
     _materials(spec)
     _ground(spec, (x0, y0, x1, y1))
     acc.emit(spec, LAYERS, group=VISUAL_GROUP)
@@ -126,17 +133,6 @@ def build_scene(town: Town, cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
 
 
 # --- roads and junctions ---------------------------------------------------------------------------
-def _crosswalk_spans(town: Town) -> dict[str, list[tuple[float, float]]]:
-    """(s0, s1) along each road's centreline covered by crosswalks."""
-    spans: dict[str, list[tuple[float, float]]] = {}
-    for cw in town.spec.crosswalks:
-        length = town.network.roads[cw.road].centerline.length
-        s = cw.s if cw.s >= 0 else length + cw.s
-        s = float(np.clip(s, cw.width / 2, length - cw.width / 2))
-        spans.setdefault(cw.road, []).append((s - cw.width / 2, s + cw.width / 2))
-    return spans
-
-
 def _free_intervals(length: float, spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
     out, s = [], 0.0
     for s0, s1 in sorted(spans):
@@ -187,57 +183,29 @@ def _carriageway(acc, pts: np.ndarray, rw: float, lw: float, sidewalk: float, cf
         acc.add("sidewalk", offset_ribbon(pts, lw, lw + sidewalk, 0.0, cfg.sidewalk_z), split=True)
 
 
-def _road_end(road: Road, at_start: bool) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """(end point, unit direction away from the junction, width left of it, width right of it)."""
-    cl = road.centerline
-    if at_start:
-        return cl.points[0], cl.seg_dir[0], road.left_width, road.right_width
-    return cl.points[-1], -cl.seg_dir[-1], road.right_width, road.left_width
-
-
 def _junction(acc: MeshAccumulator, town: Town, junction: Junction, spans, cfg: SceneConfig) -> None:
-    roads = town.network.roads
-    ends = []
-    for road_id, at_start in junction.roads:
-        p, u, wl, wr = _road_end(roads[road_id], at_start)
-        ends.append((float(np.arctan2(u[1], u[0])), road_id, at_start, p, u, np.array([-u[1], u[0]]), wl, wr))
-    ends.sort(key=lambda e: e[0])
     if junction.kind == "dead_end":
         return
+    ends = road_ends(town, junction)
     if junction.kind == "bend":
-        (_, ra, _, pa, ua, _, wla, wra), (_, _, _, pb, ub, _, _, _) = ends
-        h0, h1 = float(np.arctan2(-ua[1], -ua[0])), float(np.arctan2(ub[1], ub[0]))
-        pts = bezier_connector(pa + ua * 0.3, h0, pb + ub * 0.3, h1, step=1.0)
+        pts, lw, rw, sidewalk = bend_path(ends)
         pts = simplify(pts)
-        _carriageway(acc, pts, wla, wra, roads[ra].sidewalk, cfg)
-        _solid_lines(acc, pts, wla, wra, cfg, edges=True, centre=True)
+        _carriageway(acc, pts, rw, lw, sidewalk, cfg)
+        _solid_lines(acc, pts, rw, lw, cfg, edges=True, centre=True)
         return
     if junction.kind == "roundabout":
         c, r, w = junction.center, junction.ring_radius, junction.ring_width
         ring = circle(c, 1.0, 72)
         ring = np.vstack([ring, ring[:1]]) - c
         acc.add("road", ribbon(c + ring * (r - w / 2), c + ring * (r + w / 2), 0.0, cfg.road_z), split=True)
-        acc.add("island", polygon_prism(circle(c, r - w / 2, 48), 0.0, cfg.sidewalk_z))
-        for _, _, _, p, u, n, wl, wr in ends:
-            apron = convex_hull(np.array([p + u * 0.3 + n * wl, p + u * 0.3 - n * wr, p - u * 3.0]))
-            acc.add("road", polygon_prism(apron, 0.0, cfg.road_z))
-    else:
-        corners = [p + u * 0.3 + n * wl for _, _, _, p, u, n, wl, _ in ends]
-        corners += [p + u * 0.3 - n * wr for _, _, _, p, u, n, _, wr in ends]
-        hull = convex_hull(np.array(corners))
-        if len(hull) >= 3:
-            acc.add("road", polygon_prism(hull, 0.0, cfg.road_z), split=True)
-        for k, a in enumerate(ends):  # kerbed corners between angularly adjacent roads
-            b = ends[(k + 1) % len(ends)]
-            sa, sb = roads[a[1]].sidewalk, roads[b[1]].sidewalk
-            if sa <= 0 or sb <= 0:
-                continue
-            (pa, na, wla), (pb, nb, wrb) = (a[3], a[5], a[6]), (b[3], b[5], b[7])
-            quad = np.array([pa + na * wla, pa + na * (wla + sa), pb - nb * (wrb + sb), pb - nb * wrb])
-            if abs(signed_area(quad)) > 1e-3:
-                acc.add("sidewalk", polygon_prism(quad, 0.0, cfg.sidewalk_z))
-    for _, road_id, at_start, *_ in ends:
-        _stop_line(acc, roads[road_id], at_start, spans.get(road_id, []), cfg)
+        acc.add("island", polygon_prism(circle(c, r - w / 2, 48), 0.0, ISLAND_Z))
+    roads, sidewalks = junction_polygons(junction, ends)
+    for poly in roads:
+        acc.add("road", polygon_prism(poly, 0.0, cfg.road_z), split=True)
+    for poly in sidewalks:
+        acc.add("sidewalk", polygon_prism(poly, 0.0, cfg.sidewalk_z))
+    for end in ends:
+        _stop_line(acc, town.network.roads[end.road], end.at_start, spans.get(end.road, []), cfg)
 
 
 def _stop_line(acc: MeshAccumulator, road: Road, at_start: bool, spans, cfg: SceneConfig) -> None:
@@ -275,161 +243,34 @@ class Collider:
     cls: int
 
 
-class _Clearance:
-    """Distance from points to the drivable area (lane centrelines grown by half a lane and the sidewalk)."""
-
-    def __init__(self, town: Town):
-        starts, dirs, lens, keep = [], [], [], []
-        for lane in town.network.lanes:
-            pts = simplify(lane.centerline.points, tol=0.1)
-            seg = np.diff(pts, axis=0)
-            length = np.linalg.norm(seg, axis=1)
-            road = town.network.roads.get(lane.road) if lane.road else None
-            sidewalk = road.sidewalk if road else town.spec.sidewalk_width
-            starts.append(pts[:-1])
-            dirs.append(seg / length[:, None])
-            lens.append(length)
-            keep.append(np.full(len(length), lane.width / 2 + sidewalk))
-        self.start, self.dir = np.vstack(starts), np.vstack(dirs)
-        self.len, self.keep = np.concatenate(lens), np.concatenate(keep)
-
-    def ok(self, points: np.ndarray, margin: float) -> np.ndarray:
-        """Which points lie at least `margin` m outside every lane's road + sidewalk band."""
-        rel = points[:, None, :] - self.start[None]
-        t = np.clip(np.einsum("psk,sk->ps", rel, self.dir), 0.0, self.len)
-        dist = np.linalg.norm(rel - self.dir[None] * t[..., None], axis=2)
-        return np.all(dist - self.keep > margin, axis=1)
-
-
-def _scenery(acc: MeshAccumulator, cols: list[Collider], town: Town, cfg: SceneConfig) -> None:
-    spec, net = town.spec, town.network
-    rng = np.random.default_rng(spec.seed)
-    for b in spec.buildings:
-        _building(acc, cols, np.array(b.center, float), *b.size, np.deg2rad(b.yaw), b.height, b.kind)
-    for row in spec.building_rows:
-        a, e = np.array(row.start, float), np.array(row.end, float)
-        length = float(np.linalg.norm(e - a))
-        u = (e - a) / max(length, 1e-9)
-        yaw, right, t = float(np.arctan2(u[1], u[0])), np.array([u[1], -u[0]]), 0.0
-        while True:
-            w, h = rng.uniform(*row.width), rng.uniform(*row.height)
-            if t + w > length:
-                w = length - t
-                if w < min(row.width) * 0.6:
-                    break
-            _building(acc, cols, a + u * (t + w / 2) + right * row.depth / 2, w, row.depth, yaw, h, row.kind)
-            t += w + row.gap
-    clear = _Clearance(town)
-    for park in spec.parks:
-        poly = np.array(park.polygon, float)
-        acc.add("park", polygon_prism(poly, 0.0, cfg.park_z), split=True)
-        for xy in _scatter(poly, park.trees, rng, clear):
-            _tree(acc, cols, xy, rng)
-    for junction in net.junctions.values():
-        if junction.kind == "roundabout":
-            island = junction.ring_radius - junction.ring_width / 2
-            disc = circle(junction.center, 0.6 * island, 16)
-            for xy in _scatter(disc, max(1, int(island / 4)), rng, None, spacing=4.0):
-                _tree(acc, cols, xy, rng, z0=cfg.sidewalk_z)
-    for row in spec.tree_rows:
-        a, e = np.array(row.start, float), np.array(row.end, float)
-        n = int(np.floor(np.linalg.norm(e - a) / row.spacing + 1e-9))
-        for f in np.linspace(0.0, 1.0, n + 1) if n else [0.0]:
-            _tree(acc, cols, a + (e - a) * f, rng)
-    for lights in spec.street_lights:
-        road = net.roads[lights.road]
-        d = -(road.right_width + (min(0.6, road.sidewalk / 2) if road.sidewalk > 0 else 0.8))
-        for s in np.arange(lights.spacing / 2, road.centerline.length - 1.0, lights.spacing):
-            h = float(road.centerline.heading_at(s))
-            left = np.array([-np.sin(h), np.cos(h)])
-            xy = road.centerline.point_at(s) + left * d
-            acc.add_parts(street_light_parts(xy, left))
-            cols.append(Collider("cylinder", (0.12, 3.25, 0.0), (*xy, 3.25), 0.0, C.POLE))
-    for prop in spec.props:
-        xy, yaw = np.array(prop.at, float), np.deg2rad(prop.yaw)
-        if prop.type == "pole":
-            acc.add_parts(sign_parts(xy, yaw))
-            cols.append(Collider("cylinder", (0.1, 1.6, 0.0), (*xy, 1.6), 0.0, C.POLE))
-        else:
-            (_cone if prop.type == "cone" else _barrier)(acc, cols, xy, yaw)
-    for zone in spec.construction_zones:
-        _construction(acc, cols, net.roads[zone.road], zone)
-
-
-def _building(acc, cols, center, length, width, yaw, height, kind) -> None:
-    acc.add_parts(building_parts(center, length, width, yaw, height, kind))
-    cols.append(Collider("box", (length / 2, width / 2, height / 2), (*center, height / 2), yaw, C.BUILDING))
-
-
-def _scatter(poly, n, rng, clear, spacing: float = 3.0) -> list[np.ndarray]:
-    """Up to n seeded points inside `poly`, clear of roads and at least `spacing` m apart."""
-    out: list[np.ndarray] = []
-    lo, hi = poly.min(axis=0), poly.max(axis=0)
-    for _ in range(20):
-        if len(out) >= n:
-            break
-        cand = rng.uniform(lo, hi, size=(4 * n + 4, 2))
-        cand = cand[point_in_polygon(cand, poly)]
-        if clear is not None and len(cand):
-            cand = cand[clear.ok(cand, 1.5)]
-        for p in cand:
-            if len(out) < n and all(np.hypot(*(p - q)) >= spacing for q in out):
-                out.append(p)
-    return out
-
-
-def _tree(acc, cols, xy, rng, z0: float = 0.0) -> None:
-    r, trunk, crown = rng.uniform(0.15, 0.25), rng.uniform(2.0, 3.2), rng.uniform(1.6, 2.6)
-    acc.add_parts(tree_parts(xy, r, trunk, crown, z0))
-    cols.append(Collider("cylinder", (r, trunk / 2, 0.0), (*xy, z0 + trunk / 2), 0.0, C.VEGETATION))
-
-
-def _cone(acc, cols, xy, yaw) -> None:
-    acc.add_parts(cone_parts(xy, yaw))
-    cols.append(Collider("cylinder", (0.2, 0.35, 0.0), (*xy, 0.35), 0.0, C.STATIC_OBSTACLE))
-
-
-def _barrier(acc, cols, xy, yaw, length: float = 1.6) -> None:
-    acc.add_parts(barrier_parts(xy, yaw, length))
-    cols.append(Collider("box", (length / 2, 0.175, 0.45), (*xy, 0.45), yaw, C.STATIC_OBSTACLE))
-
-
-def _construction(acc, cols, road: Road, zone) -> None:
-    """Cones tapering into the outermost lane by `intrusion`, barriers on the road edge behind them.
-
-    `start` / `end` are arc lengths along the road's (trimmed) centreline from its `from` end, whatever
-    the direction of the narrowed lane."""
-    line = road.centerline
-    start, end = max(zone.start, 0.0), min(zone.end, line.length)
-    side, edge = (-1.0, road.right_width) if zone.direction == "forward" else (1.0, road.left_width)
-    taper = min(6.0, (end - start) / 3)
-
-    def at(s: float, d: float) -> tuple[np.ndarray, float]:
-        h = float(line.heading_at(s))
-        return line.point_at(s) + d * np.array([-np.sin(h), np.cos(h)]), h
-
-    for s in np.arange(start, end + 1e-6, 2.0):
-        f = float(np.clip(min(s - start, end - s) / max(taper, 1e-6), 0.0, 1.0))
-        _cone(acc, cols, *at(s, side * (edge - zone.intrusion * f)))
-    inset = min(0.3, zone.intrusion / 2)
-    for s in np.arange(start + taper, end - taper - 1.6 + 1e-6, 1.8):
-        _barrier(acc, cols, *at(s + 0.8, side * (edge - inset)))
+def _add_scenery(acc: MeshAccumulator, cols: list[Collider], town: Town, cfg: SceneConfig) -> None:
+    for park in town.spec.parks:
+        acc.add("park", polygon_prism(np.array(park.polygon, float), 0.0, cfg.park_z), split=True)
+    sc = place_scenery(town)
+    for b in sc.buildings:
+        acc.add_parts(building_parts(*b))
+        half = (b.length / 2, b.width / 2, b.height / 2)
+        cols.append(Collider("box", half, (*b.center, b.height / 2), b.yaw, C.BUILDING))
+    for t in sc.trees:
+        acc.add_parts(tree_parts(*t))
+        cols.append(
+            Collider("cylinder", (t.radius, t.trunk / 2, 0.0), (*t.xy, t.z0 + t.trunk / 2), 0.0, C.VEGETATION)
+        )
+    for p in sc.street_lights:
+        acc.add_parts(street_light_parts(p.xy, np.array([np.cos(p.yaw), np.sin(p.yaw)])))
+        cols.append(Collider("cylinder", (0.12, 3.25, 0.0), (*p.xy, 3.25), 0.0, C.POLE))
+    for p in sc.signs:
+        acc.add_parts(sign_parts(p.xy, p.yaw))
+        cols.append(Collider("cylinder", (0.1, 1.6, 0.0), (*p.xy, 1.6), 0.0, C.POLE))
+    for p in sc.cones:
+        acc.add_parts(cone_parts(p.xy, p.yaw))
+        cols.append(Collider("cylinder", (0.2, 0.35, 0.0), (*p.xy, 0.35), 0.0, C.STATIC_OBSTACLE))
+    for p in sc.barriers:
+        acc.add_parts(barrier_parts(p.xy, p.yaw))
+        cols.append(Collider("box", (0.8, 0.175, 0.45), (*p.xy, 0.45), p.yaw, C.STATIC_OBSTACLE))
 
 
 # --- ground, materials, colliders, visual options --------------------------------------------------
-def _bounds(town: Town, margin: float) -> tuple[float, float, float, float]:
-    """The town's network and scenery extent, grown by `margin`."""
-    spec = town.spec
-    x0, y0, x1, y1 = town.network.bounds()
-    pts = [(x0, y0), (x1, y1)]
-    pts += [b.center for b in spec.buildings] + [p for r in spec.building_rows for p in (r.start, r.end)]
-    pts += [p for park in spec.parks for p in park.polygon] + [p.at for p in spec.props]
-    pts += [p for r in spec.tree_rows for p in (r.start, r.end)]
-    arr = np.array(pts, dtype=float)
-    lo, hi = arr.min(axis=0) - margin - 20.0, arr.max(axis=0) + margin + 20.0
-    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
-
-
 def _ground(spec: mujoco.MjSpec, bounds: tuple[float, float, float, float]) -> None:
     x0, y0, x1, y1 = bounds
     spec.worldbody.add_geom(
