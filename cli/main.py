@@ -12,7 +12,7 @@ from rich.table import Table
 app = typer.Typer(help="COVLM-RL on a MuJoCo driving testbed.", no_args_is_help=True, add_completion=False)
 towns_app = typer.Typer(help="List and draw towns.", no_args_is_help=True)
 app.add_typer(towns_app, name="towns")
-console = Console()
+console = Console(soft_wrap=True)
 
 
 def _fail(err: Exception) -> None:
@@ -52,8 +52,8 @@ def towns_show(
 ) -> None:
     """Draw a top-down map of a town (lanes, junctions, buildings, parks) to a PNG."""
     import numpy as np
-    from covlm_mj.towns.mapview import save_map
 
+    from covlm_mj.towns.mapview import save_map
     from covlm_mj.towns.registry import load_town
 
     try:

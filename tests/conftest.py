@@ -1,0 +1,6 @@
+"""Test session set-up: headless rendering through EGL unless the caller chose a backend."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("HF_HUB_OFFLINE", "1")

@@ -1,0 +1,46 @@
+"""End-to-end `covlm` commands through Typer's test runner."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+from typer.testing import CliRunner
+
+from cli.main import app
+
+runner = CliRunner()
+
+
+def test_towns_list_names_both_towns_and_aliases():
+    result = runner.invoke(app, ["towns", "list"])
+    assert result.exit_code == 0, result.output
+    assert "town02" in result.output and "town03" in result.output and "unseen" in result.output
+
+
+def test_towns_show_writes_a_map(tmp_path):
+    out = tmp_path / "map.png"
+    result = runner.invoke(app, ["towns", "show", "seen", "--out", str(out), "--route-seed", "1"])
+    assert result.exit_code == 0, result.output
+    image = cv2.imread(str(out))
+    assert image is not None and image.shape[0] > 300 and image.shape[1] > 300
+
+
+def test_unknown_town_is_one_clear_error(tmp_path):
+    result = runner.invoke(app, ["towns", "show", "town99", "--out", str(tmp_path / "x.png")])
+    assert result.exit_code == 2
+    assert "unknown town 'town99'" in result.output and "town02" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_drive_prints_the_paper_metrics_and_writes_json(tmp_path):
+    out = tmp_path / "drive.json"
+    result = runner.invoke(
+        app, ["drive", "--town", "unseen", "--episodes", "2", "--seed", "4", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    for column in ("SR", "TD", "AD", "RC", "SM", "SS", "CDM", "CDS", "RM", "RS"):
+        assert column in result.output
+    data = json.loads(out.read_text())
+    assert len(data["episodes"]) == 2
+    assert data["metrics"]["TD"] == sum(e["distance_m"] for e in data["episodes"])
