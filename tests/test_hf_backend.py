@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import importlib
 import re
-import sys
 import time
-import types
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -29,38 +26,10 @@ TEMPLATE = (
 )  # InternVL-hf's chat template
 
 
-@dataclass
-class _StubPlan:
-    meta_action: object
-    parsed: bool
-    evidence: str
-
-
-def _stub_parse_plan(text: str) -> _StubPlan:
-    from covlm_mj.vlm.meta_actions import MetaAction
-
-    m = re.search(r"Meta-action:\s*(SLOW|FAST|LEFT|RIGHT|IDLE)", text)
-    return _StubPlan(MetaAction[m.group(1)], True, m.group(0)) if m else _StubPlan(MetaAction.IDLE, False, "")
-
-
 @pytest.fixture
-def hf(monkeypatch):
-    """The hf backend module; `covlm_mj.vlm.parser` (written elsewhere) is stubbed while it is missing."""
-    try:
-        importlib.import_module("covlm_mj.vlm.parser")
-    except ModuleNotFoundError as err:
-        if err.name != "covlm_mj.vlm.parser":
-            raise
-        before = set(sys.modules)
-        stub = types.ModuleType("covlm_mj.vlm.parser")
-        stub.parse_plan = _stub_parse_plan
-        monkeypatch.setitem(sys.modules, "covlm_mj.vlm.parser", stub)
-        yield importlib.import_module("covlm_mj.vlm.backends.hf")
-        for name in set(sys.modules) - before:  # forget modules bound to the stub
-            if name.startswith("covlm_mj.vlm"):
-                del sys.modules[name]
-        return
-    yield importlib.import_module("covlm_mj.vlm.backends.hf")
+def hf():
+    """The hf backend module."""
+    return importlib.import_module("covlm_mj.vlm.backends.hf")
 
 
 def build_tiny_internvl(folder, image_size: int = 28, seed: int = 0) -> int:

@@ -1,0 +1,141 @@
+"""Any OpenAI-compatible chat server (vLLM, LMDeploy, SGLang, a hosted API) as the CO-CoT VLM.
+
+The panorama (`compose_panorama` of `Query.views`, 6H x 2H) goes as a base64 PNG (or JPEG) `image_url`
+part of the first user message; every turn resends the whole history (system, user 1 + image, answer 1,
+...), so the server needs no session state. The batch's conversations run concurrently in a thread pool;
+decoding is greedy (`temperature=0`). Any failure (timeout, HTTP error, server down, a reply without
+text) raises inside `_query`, and `VLMBackend.query` turns it into counted fallback plans.
+
+The server does its own image preprocessing (for InternVL: the same dynamic tiling, 12 tiles + thumbnail
+for a 6 x 448 by 2 x 448 panorama). Launch lines (GPU machine; then point `base_url` at it)::
+
+    vllm serve OpenGVLab/InternVL3-1B --trust-remote-code --max-model-len 8192 --port 8000
+    # -> OpenAIBackend(model="OpenGVLab/InternVL3-1B", base_url="http://HOST:8000/v1")
+    lmdeploy serve api_server OpenGVLab/InternVL3-1B --server-port 23333
+    # -> OpenAIBackend(model="OpenGVLab/InternVL3-1B", base_url="http://HOST:23333/v1")
+    python -m sglang.launch_server --model-path OpenGVLab/InternVL3-1B --port 30000 --trust-remote-code
+    # -> OpenAIBackend(model="OpenGVLab/InternVL3-1B", base_url="http://HOST:30000/v1")
+
+The paper's own checkpoint `OpenGVLab/Mini-InternVL2-1B-DA-DriveLM` can be served the same way by
+LMDeploy or vLLM builds that still support InternVL2 remote code (`--trust-remote-code`).
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor, wait
+from typing import Any
+
+import cv2
+import numpy as np
+
+from covlm_mj.vlm.backends.base import Query, VLMBackend
+from covlm_mj.vlm.dialogue import Dialogue, Message, converse
+from covlm_mj.vlm.panorama import compose_panorama
+from covlm_mj.vlm.prompts import Prompts
+
+
+def image_data_url(image: np.ndarray, fmt: str = "png", jpeg_quality: int = 90) -> str:
+    """An (h, w, 3) RGB uint8 image as a `data:image/...;base64,` URL (PNG keeps class colours exact)."""
+    fmt = fmt.lower()
+    if fmt not in ("png", "jpeg", "jpg"):
+        raise ValueError(f"image format must be png or jpeg, not {fmt!r}")
+    params = [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality] if fmt != "png" else [cv2.IMWRITE_PNG_COMPRESSION, 1]
+    ok, buf = cv2.imencode("." + fmt, cv2.cvtColor(image, cv2.COLOR_RGB2BGR), params)
+    if not ok:
+        raise RuntimeError(f"cannot encode the panorama as {fmt}")
+    mime = "png" if fmt == "png" else "jpeg"
+    return f"data:image/{mime};base64,{base64.b64encode(buf.tobytes()).decode('ascii')}"
+
+
+def openai_messages(history: Sequence[Message], image_url: str) -> list[dict[str, Any]]:
+    """Our history as chat-completions messages; the image part goes with the message marked `image`."""
+    out: list[dict[str, Any]] = []
+    for m in history:
+        if m.image:
+            content: Any = [
+                {"type": "image_url", "image_url": {"url": image_url}},
+                {"type": "text", "text": m.content},
+            ]
+        else:
+            content = m.content
+        out.append({"role": m.role, "content": content})
+    return out
+
+
+class OpenAIBackend(VLMBackend):
+    """CO-CoT through `/v1/chat/completions` of an OpenAI-compatible server, one request per turn."""
+
+    name = "openai"
+
+    def __init__(
+        self,
+        model: str = "OpenGVLab/InternVL3-1B",
+        prompts: Prompts | None = None,
+        *,
+        base_url: str = "http://localhost:8000/v1",
+        api_key: str | None = None,
+        timeout: float = 30.0,
+        max_retries: int = 1,
+        max_workers: int = 8,
+        max_tokens: int = 256,
+        image_height: int = 448,
+        image_format: str = "png",
+        labels: bool = True,
+        extra_body: dict[str, Any] | None = None,
+        client: Any = None,
+    ):
+        super().__init__(prompts)
+        self.model = model
+        self.max_tokens = max_tokens
+        self.image_height = image_height
+        self.image_format = image_format
+        self.labels = labels
+        self.extra_body = extra_body
+        if client is None:
+            from openai import OpenAI
+
+            key = api_key if api_key is not None else os.environ.get("OPENAI_API_KEY", "EMPTY")
+            client = OpenAI(base_url=base_url, api_key=key, timeout=timeout, max_retries=max_retries)
+        self.client = client
+        self._pool = ThreadPoolExecutor(max_workers=max(1, max_workers), thread_name_prefix="covlm-openai")
+
+    def panorama_url(self, query: Query) -> str:
+        """The query's panorama as a data URL."""
+        pano = compose_panorama(query.views, self.image_height, self.labels)
+        return image_data_url(pano, self.image_format)
+
+    def complete(self, history: Sequence[Message], image_url: str) -> str:
+        """One chat completion for one conversation; raises on an empty or malformed reply."""
+        kwargs: dict[str, Any] = {"extra_body": self.extra_body} if self.extra_body else {}
+        response = self.client.chat.completions.create(
+            model=self.model, messages=openai_messages(history, image_url), temperature=0.0,
+            max_tokens=self.max_tokens, **kwargs,
+        )  # fmt: skip
+        choices = getattr(response, "choices", None)
+        if not choices:
+            raise ValueError(f"malformed reply from {self.model}: no choices")
+        message = getattr(choices[0], "message", None)
+        text = getattr(message, "content", None)
+        if not isinstance(text, str):
+            raise ValueError(f"malformed reply from {self.model}: no text in the first choice")
+        return text.strip()
+
+    def ask(self, histories: list[list[Message]], images: Sequence[Any]) -> list[str]:
+        """One turn for every conversation of the batch, concurrently (the `converse` callback)."""
+        futures = [self._pool.submit(self.complete, h, url) for h, url in zip(histories, images, strict=True)]
+        wait(futures)  # no request of this turn outlives it, even when one fails
+        return [f.result() for f in futures]  # re-raises the first failure
+
+    def _query(self, queries: list[Query]) -> list[Dialogue]:
+        urls = list(self._pool.map(self.panorama_url, queries))
+        return converse(self.ask, self.prompts, [q.context for q in queries], urls, self.name)
+
+    def close(self) -> None:
+        """Stop the worker threads and the HTTP client."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        close = getattr(self.client, "close", None)
+        if callable(close):
+            close()

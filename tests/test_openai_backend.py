@@ -1,0 +1,253 @@
+"""OpenAIBackend against a small local `/v1/chat/completions` server (127.0.0.1, ephemeral port, offline)."""
+
+from __future__ import annotations
+
+import base64
+import importlib
+import json
+import socket
+import threading
+import time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+import cv2
+import numpy as np
+import pytest
+
+pytest.importorskip("openai")
+
+ANSWERS = (
+    "The most critical object is a vehicle in the front view, about 15 m ahead in the ego lane.",
+    "It is braking and will stay in the ego lane, so it conflicts with the ego vehicle's path.",
+    "Keep a safe gap behind the braking vehicle.\nMeta-action: SLOW",
+)
+
+
+@pytest.fixture
+def oa(monkeypatch):
+    """The openai backend module, with no HTTP proxy in the way of 127.0.0.1."""
+    for var in ("HTTP_PROXY", "HTTPS_PROXY", "ALL_PROXY", "http_proxy", "https_proxy", "all_proxy"):
+        monkeypatch.delenv(var, raising=False)
+    return importlib.import_module("covlm_mj.vlm.backends.openai_compat")
+
+
+class FakeServer:
+    """A bounded chat-completions server: checks each request's shape, answers by turn, stops itself."""
+
+    def __init__(self, mode: str = "ok", delay: float = 0.0, lifetime: float = 60.0):
+        self.mode, self.delay = mode, delay
+        self.requests: list[dict] = []
+        self.problems: list[str] = []
+        self.in_flight = self.max_in_flight = 0
+        self.lock = threading.Lock()
+        server = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def log_message(self, *args):  # quiet
+                pass
+
+            def do_POST(self):
+                body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+                with server.lock:
+                    server.requests.append(
+                        {"path": self.path, "auth": self.headers.get("Authorization"), **body}
+                    )
+                    server.in_flight += 1
+                    server.max_in_flight = max(server.max_in_flight, server.in_flight)
+                try:
+                    time.sleep(server.delay)
+                    status, reply = server.respond(self.path, body)
+                finally:
+                    with server.lock:
+                        server.in_flight -= 1
+                data = json.dumps(reply).encode()
+                self.send_response(status)
+                self.send_header("Content-Type", "application/json")
+                self.send_header("Content-Length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
+
+        class Server(ThreadingHTTPServer):
+            daemon_threads = False  # server_close() joins every handler thread: nothing outlives the test
+
+            def handle_error(self, request, client_address):  # a client that timed out hung up: fine
+                server.problems.extend(
+                    [] if server.mode == "slow" else [f"handler error for {client_address}"]
+                )
+
+        self.httpd = Server(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}/v1"
+        self.thread = threading.Thread(
+            target=self.httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True
+        )
+        self.thread.start()
+        self.timer = threading.Timer(lifetime, self.stop)  # never outlives a hung test
+        self.timer.daemon = True
+        self.timer.start()
+
+    def check(self, body: dict) -> int:
+        """The turn (0, 1, 2) of a well-formed request; records anything malformed."""
+        msgs = body.get("messages", [])
+        turn = (len(msgs) - 2) // 2
+        if len(msgs) != 2 + 2 * turn or not 0 <= turn <= 2:
+            self.problems.append(f"history of {len(msgs)} messages")
+        roles = [m["role"] for m in msgs]
+        if roles != ["system"] + ["user", "assistant"] * turn + ["user"]:
+            self.problems.append(f"roles {roles}")
+        for k, m in enumerate(msgs):
+            has_image = isinstance(m["content"], list) and any(
+                p.get("type") == "image_url" for p in m["content"]
+            )
+            if has_image != (k == 1):
+                self.problems.append(f"image part in message {k}: {has_image}")
+        if msgs and isinstance(msgs[1]["content"], list):
+            url = msgs[1]["content"][0]["image_url"]["url"]
+            png = np.frombuffer(base64.b64decode(url.split(",", 1)[1]), np.uint8)
+            image = cv2.imdecode(png, cv2.IMREAD_COLOR)
+            if not url.startswith("data:image/png;base64,") or image is None or image.shape != (64, 192, 3):
+                self.problems.append("bad image")
+        for k in range(turn):  # earlier answers are resent verbatim
+            if msgs[2 + 2 * k]["content"] != ANSWERS[k]:
+                self.problems.append(f"answer {k} not resent")
+        if body.get("temperature") != 0 or body.get("model") != "test-vlm" or body.get("max_tokens") != 64:
+            self.problems.append(
+                f"options {body.get('temperature')} {body.get('model')} {body.get('max_tokens')}"
+            )
+        return max(0, min(turn, 2))
+
+    def respond(self, path: str, body: dict) -> tuple[int, dict]:
+        if path != "/v1/chat/completions":
+            self.problems.append(f"path {path}")
+            return 404, {"error": {"message": "not found"}}
+        turn = self.check(body)
+        if self.mode == "error":
+            return 500, {"error": {"message": "boom", "type": "server_error"}}
+        if self.mode == "malformed":
+            return 200, {
+                "id": "x",
+                "object": "chat.completion",
+                "created": 0,
+                "model": "test-vlm",
+                "choices": [],
+            }
+        message = {"role": "assistant", "content": ANSWERS[turn]}
+        return 200, {
+            "id": "cmpl-1", "object": "chat.completion", "created": 0, "model": "test-vlm",
+            "choices": [{"index": 0, "message": message, "finish_reason": "stop"}],
+            "usage": {"prompt_tokens": 10, "completion_tokens": 10, "total_tokens": 20},
+        }  # fmt: skip
+
+    def stop(self) -> None:
+        self.timer.cancel()
+        self.httpd.shutdown()
+        self.httpd.server_close()
+
+
+@pytest.fixture
+def server_factory():
+    servers: list[FakeServer] = []
+
+    def make(**kw) -> FakeServer:
+        servers.append(FakeServer(**kw))
+        return servers[-1]
+
+    yield make
+    for s in servers:
+        s.stop()
+
+
+def make_queries(n: int):
+    from covlm_mj.vlm.backends.base import Query
+    from covlm_mj.vlm.prompts import DrivingContext
+
+    rng = np.random.default_rng(5)
+    return [
+        Query(rng.integers(0, 12, (6, 16, 32), dtype=np.uint8), DrivingContext(25.0, "RIGHT", 30.0), stream=k)
+        for k in range(n)
+    ]
+
+
+def backend_for(oa, url: str, **kw):
+    opts = dict(model="test-vlm", base_url=url, max_tokens=64, image_height=32, timeout=5.0, max_retries=0)
+    return oa.OpenAIBackend(**{**opts, **kw})
+
+
+def test_three_turns_with_history_and_image_once(oa, server_factory, monkeypatch):
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    server = server_factory(delay=0.1)
+    backend = backend_for(oa, server.url, max_workers=4)
+    dialogues = backend.query(make_queries(4))
+    backend.close()
+    assert server.problems == []
+    assert len(server.requests) == 12  # 4 conversations x 3 turns
+    assert {r["auth"] for r in server.requests} == {"Bearer EMPTY"}
+    assert sorted(len(r["messages"]) for r in server.requests) == [2] * 4 + [4] * 4 + [6] * 4
+    assert server.max_in_flight > 1  # the conversations ran concurrently
+    for d in dialogues:
+        assert not d.fallback, d.error
+        assert d.answers() == list(ANSWERS)
+        assert d.meta_action.name == "SLOW" and d.parsed
+        assert [m.image for m in d.messages] == [True] + [False] * 5
+    assert backend.stats.queries == 4 and backend.stats.fallbacks == 0 and backend.stats.unparsed == 0
+
+
+def test_api_key_from_environment(oa, server_factory, monkeypatch):
+    monkeypatch.setenv("OPENAI_API_KEY", "sk-test")
+    server = server_factory()
+    backend_for(oa, server.url).query(make_queries(1))
+    assert {r["auth"] for r in server.requests} == {"Bearer sk-test"}
+
+
+def test_http_500_gives_counted_fallbacks(oa, server_factory):
+    server = server_factory(mode="error")
+    backend = backend_for(oa, server.url)
+    dialogues = backend.query(make_queries(2))
+    assert all(d.fallback and d.meta_action.name == "IDLE" for d in dialogues)
+    assert backend.stats.fallbacks == 2 and backend.stats.queries == 2
+    assert "InternalServerError" in backend.stats.errors[0] and "boom" in backend.stats.errors[0]
+    assert len(server.requests) == 2 and server.problems == []  # turn 1 of each conversation, no retries
+
+
+def test_malformed_reply_gives_fallbacks_then_previous_plan(oa, server_factory):
+    good = server_factory()
+    backend = backend_for(oa, good.url)
+    first = backend.query(make_queries(2))
+    assert all(d.meta_action.name == "SLOW" for d in first)
+    bad = server_factory(mode="malformed")
+    backend.client = backend_for(oa, bad.url).client
+    second = backend.query(make_queries(2))
+    assert all(d.fallback for d in second) and backend.stats.fallbacks == 2
+    assert [d.meta_action.name for d in second] == ["SLOW", "SLOW"]  # each stream reuses its last plan
+    assert "malformed" in backend.stats.errors[0]
+
+
+def test_server_down_gives_fallbacks(oa):
+    with socket.socket() as s:  # a port that nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    backend = backend_for(oa, f"http://127.0.0.1:{port}/v1", timeout=2.0)
+    start = time.perf_counter()
+    dialogues = backend.query(make_queries(3))
+    assert time.perf_counter() - start < 10
+    assert all(d.fallback for d in dialogues) and backend.stats.fallbacks == 3 and backend.stats.queries == 3
+
+
+def test_timeout_gives_fallbacks(oa, server_factory):
+    server = server_factory(mode="slow", delay=1.0)
+    backend = backend_for(oa, server.url, timeout=0.2)
+    start = time.perf_counter()
+    dialogues = backend.query(make_queries(1))
+    assert time.perf_counter() - start < 1.0
+    assert dialogues[0].fallback and "Timeout" in backend.stats.errors[0]
+
+
+def test_image_data_url_round_trip(oa):
+    image = np.zeros((8, 24, 3), np.uint8)
+    image[:, :8] = (0, 0, 142)  # vehicle blue
+    url = oa.image_data_url(image)
+    assert url.startswith("data:image/png;base64,")
+    decoded = cv2.imdecode(np.frombuffer(base64.b64decode(url.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
+    assert (cv2.cvtColor(decoded, cv2.COLOR_BGR2RGB) == image).all()  # PNG keeps class colours exact
+    assert oa.image_data_url(image, "jpeg").startswith("data:image/jpeg;base64,")
+    with pytest.raises(ValueError):
+        oa.image_data_url(image, "gif")
