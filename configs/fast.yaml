@@ -1,0 +1,15 @@
+# Tuned for a laptop CPU (2 cores): fewer, larger minibatches per update and a higher learning rate so
+# that a few hundred thousand steps show learning. See results/ for the learning curves behind it.
+ppo:
+  learning_rate: 3.0e-4
+  learning_rate_end: 1.0e-5
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.01
+  n_epochs: 5
+  n_steps: 1024
+  batch_size: 256
+  net_arch: [500, 300]
+  features_dim: 256
+  log_std_init: -0.5

@@ -1,0 +1,116 @@
+"""Training callbacks: the episode CSV (paper Fig. 4's data) and atomic checkpoints of model + stats."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecNormalize
+
+EPISODE_FIELDS = (
+    "timesteps",
+    "env",
+    "reward",
+    "steps",
+    "speed_mean",
+    "distance_m",
+    "route_completion",
+    "success",
+    "termination_reason",
+    "cd_mean",
+)
+CHECKPOINT = "checkpoint.zip"
+NORMALIZE_STATS = "vecnormalize.pkl"
+STATE = "state.json"
+
+
+def atomic_write(path: Path, write: Any, suffix: str = "") -> None:
+    """Write a file through a temporary sibling and os.replace, so a crash never leaves half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def save_checkpoint(model: Any, run_dir: Path) -> None:
+    """Model (with optimizer state), VecNormalize statistics and the step counter, each written atomically."""
+    atomic_write(run_dir / CHECKPOINT, model.save, suffix=".zip")
+    venv = model.get_env()
+    if isinstance(venv, VecNormalize):
+        atomic_write(run_dir / NORMALIZE_STATS, venv.save)
+    state = {"num_timesteps": int(model.num_timesteps)}
+    atomic_write(run_dir / STATE, lambda p: Path(p).write_text(json.dumps(state)))
+
+
+class EpisodeLogger(BaseCallback):
+    """Appends one CSV row per finished episode (reward, speed, survived distance, termination reason)."""
+
+    def __init__(self, path: Path):
+        super().__init__()
+        self.path = path
+        self._file = None
+        self._writer = None
+
+    def _on_training_start(self) -> None:
+        new = not self.path.exists()
+        self._file = self.path.open("a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=EPISODE_FIELDS)
+        if new:
+            self._writer.writeheader()
+
+    def _on_step(self) -> bool:
+        for i, info in enumerate(self.locals.get("infos", [])):
+            summary = info.get("summary")
+            if summary is None:
+                continue
+            self._writer.writerow(
+                {
+                    "timesteps": self.num_timesteps,
+                    "env": i,
+                    "reward": round(summary["reward_total"], 4),
+                    "steps": summary["steps"],
+                    "speed_mean": round(summary["speed_mean"], 3),
+                    "distance_m": round(summary["distance_m"], 2),
+                    "route_completion": round(summary["route_completion"], 4),
+                    "success": int(summary["success"]),
+                    "termination_reason": summary["termination_reason"],
+                    "cd_mean": round(summary["cd_mean"], 4),
+                }
+            )
+            self._file.flush()
+            self.logger.record_mean("episode/route_completion", summary["route_completion"])
+            self.logger.record_mean("episode/speed_kmh", summary["speed_mean"])
+            self.logger.record_mean("episode/distance_m", summary["distance_m"])
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._file is not None:
+            self._file.close()
+
+
+class CheckpointEvery(BaseCallback):
+    """Saves a checkpoint every `every` environment steps (counted across all envs)."""
+
+    def __init__(self, run_dir: Path, every: int):
+        super().__init__()
+        self.run_dir, self.every = run_dir, max(int(every), 1)
+        self._next = None
+
+    def _on_training_start(self) -> None:
+        self._next = (self.num_timesteps // self.every + 1) * self.every
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            save_checkpoint(self.model, self.run_dir)
+            self._next += self.every
+        return True

@@ -1,0 +1,185 @@
+"""Training configuration: dataclasses for the run, env, PPO, consistency loss and VLM guidance.
+
+A config is resolved in layers, each a nested mapping: the dataclass defaults, a preset file from
+`configs/` (`paper`, `fast`, or a path), the method's recipe (`rl`, `mrl`, `covlm`), then overrides
+(ablation switches and `--set key.path=value`). The fully resolved config is saved with every run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import dacite
+import yaml
+
+from covlm_mj.env.driving_env import EnvConfig
+from covlm_mj.vlm.config import GuidanceConfig
+
+CONFIGS_DIR = Path(__file__).resolve().parents[2] / "configs"
+METHODS = ("rl", "mrl", "covlm")
+
+#: What each method changes: RL sees the front segmentation camera; M-RL adds the map-topology
+#: maneuver prior; COVLM-RL sees no image but the VLM's meta-action and plan embedding, every N steps.
+RECIPES: dict[str, dict[str, Any]] = {
+    "rl": {
+        "env": {"seg_camera": "front", "maneuver_prior": False},
+        "guidance": None,
+        "consistency": {"coef": 0.0},
+    },
+    "mrl": {
+        "env": {"seg_camera": "front", "maneuver_prior": True},
+        "guidance": None,
+        "consistency": {"coef": 0.0},
+    },
+    "covlm": {"env": {"seg_camera": None, "maneuver_prior": False}, "guidance": {}},
+}
+
+
+class ConfigError(ValueError):
+    """A config file or override that does not fit the dataclasses; names the key and the value."""
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyper-parameters (defaults = the paper's table; lr decays linearly from start to end)."""
+
+    learning_rate: float = 1e-4
+    learning_rate_end: float = 1e-6
+    gamma: float = 0.98
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.05
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    n_epochs: int = 10
+    n_steps: int = 1024
+    batch_size: int = 64
+    net_arch: tuple[int, ...] = (500, 300)
+    features_dim: int = 256
+    log_std_init: float = 0.0
+    normalize_observations: bool = True  # VecNormalize on the vector keys (not on images)
+
+
+@dataclass(frozen=True)
+class ConsistencyConfig:
+    """The consistency loss: lambda (0 = plain PPO), prototype mode and softmax temperature."""
+
+    coef: float = 0.1
+    prototypes: str = "action"
+    temperature: float = 0.5
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What to train, where, for how long, and how often to write checkpoints and dialogues."""
+
+    timesteps: int = 200_000
+    seed: int = 0
+    n_envs: int = 1
+    out_dir: str = "runs"
+    checkpoint_every: int = 50_000
+    dialogue_sample_every: int = 50  # keep one dialogue in this many in the run's JSONL
+    device: str = "cpu"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on."""
+
+    method: str = "covlm"
+    preset: str = "paper"
+    run: RunConfig = field(default_factory=RunConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    consistency: ConsistencyConfig = field(default_factory=ConsistencyConfig)
+    guidance: GuidanceConfig | None = field(default_factory=GuidanceConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (YAML/JSON friendly)."""
+        return _plain(dataclasses.asdict(self))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """`top` over `base`, recursively for nested mappings; None in `top` replaces a whole section."""
+    out = dict(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def parse_set(items: list[str]) -> dict[str, Any]:
+    """`["ppo.n_steps=512", "env.town=unseen"]` -> nested dict; values are parsed as YAML scalars."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set expects key.path=value, got {item!r}")
+        node = out
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = yaml.safe_load(raw)
+    return out
+
+
+def preset_path(preset: str) -> Path:
+    """The YAML file of a named preset (configs/<name>.yaml) or a path to one."""
+    named = CONFIGS_DIR / f"{preset}.yaml"
+    if named.is_file():
+        return named
+    path = Path(preset)
+    if path.is_file():
+        return path
+    names = sorted(p.stem for p in CONFIGS_DIR.glob("*.yaml"))
+    raise ConfigError(f"unknown preset {preset!r}; choose one of {', '.join(names)} or pass a YAML file")
+
+
+def build_config(data: dict[str, Any], source: str = "config") -> TrainConfig:
+    """Nested mapping -> TrainConfig, rejecting unknown keys and wrong types with the key path."""
+    try:
+        return dacite.from_dict(TrainConfig, data, config=dacite.Config(strict=True, cast=[tuple]))
+    except dacite.UnexpectedDataError as err:
+        raise ConfigError(f"{source}: unknown key(s) {sorted(err.keys)}") from None
+    except (dacite.DaciteError, TypeError, ValueError) as err:
+        raise ConfigError(f"{source}: {err}") from None
+
+
+def resolve_config(
+    method: str, preset: str = "paper", overrides: dict[str, Any] | None = None, sets: list[str] | None = None
+) -> TrainConfig:
+    """Defaults <- preset file <- method recipe <- overrides <- `--set` items."""
+    if method not in METHODS:
+        raise ConfigError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    path = preset_path(preset)
+    preset_data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(preset_data, dict):
+        raise ConfigError(f"{path}: a preset must be a mapping")
+    data = TrainConfig(method=method, preset=preset).to_dict()
+    for layer in (preset_data, RECIPES[method], overrides or {}, parse_set(sets or [])):
+        data = deep_merge(data, layer)
+    data["method"], data["preset"] = method, preset
+    return build_config(data, source=f"{method} with preset {preset}")
+
+
+def load_run_config(path: Path | str) -> TrainConfig:
+    """The resolved config saved in a run directory (config.yaml)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read run config ({err.strerror})") from None
+    return build_config(data, source=str(path))

@@ -1,0 +1,68 @@
+"""Training curves like the paper's Fig. 4: episode reward, speed and survived distance against steps."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+CURVES = (
+    ("reward", "episode reward"),
+    ("speed_mean", "speed (km/h)"),
+    ("distance_m", "survived distance (m)"),
+)
+
+
+def read_episodes(path: Path) -> dict[str, np.ndarray]:
+    """The episode CSV of a run as arrays per column (numeric columns only)."""
+    with Path(path).open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return {}
+    out = {}
+    for key in rows[0]:
+        try:
+            out[key] = np.array([float(r[key]) for r in rows])
+        except ValueError:
+            continue
+    return out
+
+
+def smooth(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average (the first points average what exists so far)."""
+    if len(values) == 0:
+        return values
+    c = np.cumsum(np.insert(values.astype(float), 0, 0.0))
+    idx = np.arange(1, len(values) + 1)
+    lo = np.maximum(idx - window, 0)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def plot_training_curves(runs: Sequence[tuple[str, Path]], out: Path, window: int = 20) -> Path:
+    """One PNG with the three panels; `runs` = (label, episodes.csv) pairs, overlaid."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    for label, path in runs:
+        data = read_episodes(path)
+        if not data:
+            continue
+        order = np.argsort(data["timesteps"], kind="stable")
+        steps = data["timesteps"][order]
+        for ax, (key, _) in zip(axes, CURVES, strict=True):
+            ax.plot(steps, smooth(data[key][order], window), label=label)
+    for ax, (_, title) in zip(axes, CURVES, strict=True):
+        ax.set_xlabel("environment steps")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    axes[0].legend()
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

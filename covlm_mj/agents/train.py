@@ -1,0 +1,188 @@
+"""Training runs: build the vectorised envs and the PPO model for a method, learn, checkpoint, resume.
+
+A run directory `runs/<method>-<town>-<seed>-<time>/` holds config.yaml (the resolved config),
+episodes.csv, tb/ (TensorBoard), checkpoint.zip + vecnormalize.pkl + state.json (atomic, every M steps
+and on Ctrl-C), model.zip (final), dialogues.jsonl (sampled VLM decisions) and curves.png (Fig. 4).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import signal
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import torch as th
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import LinearSchedule
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+from covlm_mj.agents.callbacks import (
+    CHECKPOINT,
+    NORMALIZE_STATS,
+    STATE,
+    CheckpointEvery,
+    EpisodeLogger,
+    atomic_write,
+    save_checkpoint,
+)
+from covlm_mj.agents.config import ConfigError, TrainConfig, load_run_config
+from covlm_mj.agents.extractors import IMAGE_KEY, DrivingExtractor
+from covlm_mj.agents.plots import plot_training_curves
+from covlm_mj.agents.ppo import ConsistencyPolicy, ConsistencyPPO
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.vlm.guidance import GUIDANCE_KEYS, GuidanceVecEnv, make_guidance
+
+MODEL = "model.zip"
+CONFIG = "config.yaml"
+
+
+def _make_env(env_cfg: EnvConfig, in_subprocess: bool) -> Monitor:
+    if in_subprocess:  # Ctrl-C goes to the main process, which saves a checkpoint and closes workers
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return Monitor(DrivingEnv(env_cfg))
+
+
+def make_vec_env(cfg: TrainConfig, n_envs: int | None = None, town: str | None = None) -> VecEnv:
+    """The method's envs: K copies (subprocesses when K > 1), VLM guidance for covlm, VecNormalize."""
+    n = n_envs or cfg.run.n_envs
+    env_cfg = cfg.env if town is None else dataclasses.replace(cfg.env, town=town)
+    thunks = [partial(_make_env, env_cfg, n > 1) for _ in range(n)]
+    venv: VecEnv = SubprocVecEnv(thunks, start_method="forkserver") if n > 1 else DummyVecEnv(thunks)
+    if cfg.guidance is not None:
+        venv = GuidanceVecEnv(venv, make_guidance(cfg.guidance))
+    if cfg.ppo.normalize_observations:
+        keys = [k for k in venv.observation_space.spaces if k != IMAGE_KEY and k not in GUIDANCE_KEYS]
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=False, norm_obs_keys=keys)
+    return venv
+
+
+def build_model(cfg: TrainConfig, venv: VecEnv, tensorboard_log: str | None = None) -> PPO:
+    """PPO for rl / mrl, ConsistencyPPO (the paper's loss) for covlm; paper architecture either way."""
+    p = cfg.ppo
+    policy_kwargs: dict[str, Any] = {
+        "features_extractor_class": DrivingExtractor,
+        "features_extractor_kwargs": {"features_dim": p.features_dim},
+        "net_arch": {"pi": list(p.net_arch), "vf": list(p.net_arch)},
+        "activation_fn": th.nn.ReLU,
+        "log_std_init": p.log_std_init,
+    }
+    common = {
+        "learning_rate": LinearSchedule(p.learning_rate, p.learning_rate_end, 1.0),
+        "n_steps": p.n_steps,
+        "batch_size": p.batch_size,
+        "n_epochs": p.n_epochs,
+        "gamma": p.gamma,
+        "gae_lambda": p.gae_lambda,
+        "clip_range": p.clip_range,
+        "ent_coef": p.ent_coef,
+        "vf_coef": p.vf_coef,
+        "max_grad_norm": p.max_grad_norm,
+        "seed": cfg.run.seed,
+        "device": cfg.run.device,
+        "tensorboard_log": tensorboard_log,
+        "verbose": 0,
+    }
+    if cfg.method != "covlm":
+        return PPO("MultiInputPolicy", venv, policy_kwargs=policy_kwargs, **common)
+    c = cfg.consistency
+    policy_kwargs.update(prototype_mode=c.prototypes, consistency_temperature=c.temperature)
+    if c.prototypes == "text":
+        policy_kwargs["text_prototypes"] = venv_embedder(venv).prototypes()
+    return ConsistencyPPO(
+        ConsistencyPolicy, venv, consistency_coef=c.coef, policy_kwargs=policy_kwargs, **common
+    )
+
+
+def venv_embedder(venv: VecEnv):
+    """The plan embedder of the guidance wrapper inside `venv` (for the text prototypes)."""
+    while not isinstance(venv, GuidanceVecEnv):
+        if not hasattr(venv, "venv"):
+            raise ConfigError("text prototypes need VLM guidance (method covlm)")
+        venv = venv.venv
+    return venv.embedder
+
+
+def new_run_dir(cfg: TrainConfig) -> Path:
+    """runs/<method>-<town>-<seed>-<time>/ (a suffix keeps two runs started in one second apart)."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    town = Path(cfg.env.town).stem
+    base = Path(cfg.run.out_dir) / f"{cfg.method}-{town}-{cfg.run.seed}-{stamp}"
+    path, k = base, 1
+    while path.exists():
+        path, k = base.with_name(f"{base.name}-{k}"), k + 1
+    path.mkdir(parents=True)
+    return path
+
+
+def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) -> Path:
+    """Train from scratch into a new run directory; returns it."""
+    run_dir = run_dir or new_run_dir(cfg)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write(
+        run_dir / CONFIG, lambda p: Path(p).write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    )
+    venv = make_vec_env(cfg)
+    model = build_model(cfg, venv, tensorboard_log=str(run_dir / "tb"))
+    return _learn(model, cfg, run_dir, cfg.run.timesteps, progress, reset=True)
+
+
+def resume(run_dir: Path | str, progress: bool = True) -> Path:
+    """Continue a run from its last checkpoint up to its configured total timesteps."""
+    run_dir = Path(run_dir)
+    cfg = load_run_config(run_dir / CONFIG)
+    ckpt = run_dir / CHECKPOINT
+    if not ckpt.is_file():
+        raise ConfigError(f"{run_dir}: no {CHECKPOINT} to resume from")
+    venv = make_vec_env(cfg)
+    if isinstance(venv, VecNormalize):
+        stats = run_dir / NORMALIZE_STATS
+        if not stats.is_file():
+            raise ConfigError(f"{stats}: missing (the checkpoint was saved with observation normalisation)")
+        venv = VecNormalize.load(str(stats), venv.venv)
+    model = load_model(ckpt, cfg, venv)
+    model.tensorboard_log = str(run_dir / "tb")
+    done = (
+        int(json.loads((run_dir / STATE).read_text())["num_timesteps"]) if (run_dir / STATE).exists() else 0
+    )
+    return _learn(model, cfg, run_dir, max(cfg.run.timesteps - done, 0), progress, reset=False)
+
+
+def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device: str = "cpu") -> PPO:
+    """Load a saved model of this config's method; a corrupt or mismatched file says which and why."""
+    cls = ConsistencyPPO if cfg.method == "covlm" else PPO
+    try:
+        return cls.load(str(path), env=venv, device=device)
+    except (ValueError, KeyError, RuntimeError, OSError, EOFError) as err:
+        raise ConfigError(f"{path}: cannot load a {cfg.method} model ({type(err).__name__}: {err})") from None
+    except Exception as err:  # zipfile.BadZipFile, pickle errors
+        raise ConfigError(f"{path}: not a readable model file ({type(err).__name__}: {err})") from None
+
+
+def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bool, reset: bool) -> Path:
+    callbacks = CallbackList(
+        [EpisodeLogger(run_dir / "episodes.csv"), CheckpointEvery(run_dir, cfg.run.checkpoint_every)]
+    )
+    interrupted = False
+    try:
+        if steps > 0:
+            model.learn(
+                steps, callback=callbacks, progress_bar=progress, reset_num_timesteps=reset, tb_log_name="ppo"
+            )
+    except KeyboardInterrupt:
+        interrupted = True
+    save_checkpoint(model, run_dir)
+    if not interrupted:
+        atomic_write(run_dir / MODEL, model.save, suffix=".zip")
+    if (run_dir / "episodes.csv").exists():
+        plot_training_curves([(cfg.method, run_dir / "episodes.csv")], run_dir / "curves.png")
+    model.get_env().close()
+    if interrupted:
+        raise KeyboardInterrupt(f"interrupted; checkpoint saved in {run_dir}")
+    return run_dir

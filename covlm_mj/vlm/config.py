@@ -1,0 +1,35 @@
+"""How the VLM guides an episode: which backend, how often, and how its plan is embedded."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+BACKENDS = ("seg", "oracle", "hf", "openai")
+EMBEDDINGS = ("minilm", "hashing")
+
+
+@dataclass(frozen=True)
+class GuidanceConfig:
+    """Backend and query rate of the CO-CoT step; model/device/server options apply to hf and openai."""
+
+    backend: str = "seg"
+    every_n_steps: int = 10  # the paper's N: the VLM is queried every N env steps, reused in between
+    view_width: int = 256  # per-view size of the images the VLM sees (the RL camera stays 128 x 64)
+    view_height: int = 128
+    embedding: str = "minilm"
+    plan_embedding: bool = True  # add omega_t to the observation
+    model: str | None = None  # hf: hub id or local folder; openai: served model name
+    device: str = "cpu"
+    dtype: str = "float32"
+    max_new_tokens: int = 96
+    base_url: str | None = None  # openai: e.g. http://127.0.0.1:8000/v1
+    timeout_s: float = 30.0
+    prompts_file: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown VLM backend {self.backend!r}; choose one of {', '.join(BACKENDS)}")
+        if self.embedding not in EMBEDDINGS:
+            raise ValueError(f"unknown embedding {self.embedding!r}; choose one of {', '.join(EMBEDDINGS)}")
+        if self.every_n_steps < 1:
+            raise ValueError(f"every_n_steps must be >= 1, got {self.every_n_steps}")

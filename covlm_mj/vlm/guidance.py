@@ -1,0 +1,164 @@
+"""VLM guidance for vectorised envs: query the backend every N steps, reuse the decision in between.
+
+`GuidanceVecEnv` wraps any SB3 VecEnv of `DrivingEnv`s. At each step, the envs whose N-step period is
+up (or whose episode just restarted) are asked for their VLM inputs (six class images + driving
+context) in one round trip, the backend answers all of them in ONE batched call, and every env's
+observation gains `meta_action` (one-hot, 5) and `plan_embedding` (d). `info["vlm"]` names the dialogue
+and whether it was a fallback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from covlm_mj.vlm.backends.base import Query, VLMBackend
+from covlm_mj.vlm.config import GuidanceConfig
+from covlm_mj.vlm.dialogue import Dialogue, DialogueLog
+from covlm_mj.vlm.embedding import PlanEmbedder
+from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
+from covlm_mj.vlm.prompts import DrivingContext, Prompts, load_prompts
+
+GUIDANCE_KEYS = ("meta_action", "plan_embedding")
+
+
+@dataclass
+class Guidance:
+    """A configured backend and plan embedder."""
+
+    cfg: GuidanceConfig
+    backend: VLMBackend
+    embedder: PlanEmbedder | None
+
+
+def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBackend:
+    """The backend named in the config (imports heavy dependencies only for the one asked for)."""
+    prompts = prompts or (load_prompts(cfg.prompts_file) if cfg.prompts_file else Prompts())
+    if cfg.backend == "seg":
+        from covlm_mj.vlm.backends.seg import SegBackend
+
+        return SegBackend(prompts)
+    if cfg.backend == "oracle":
+        from covlm_mj.vlm.backends.oracle import OracleBackend
+
+        return OracleBackend(prompts)
+    if cfg.backend == "hf":
+        from covlm_mj.vlm.backends.hf import HFBackend
+
+        kwargs = {"model": cfg.model} if cfg.model else {}
+        return HFBackend(
+            prompts=prompts, device=cfg.device, dtype=cfg.dtype, max_new_tokens=cfg.max_new_tokens, **kwargs
+        )
+    from covlm_mj.vlm.backends.openai_compat import OpenAIBackend
+
+    kwargs = {"model": cfg.model} if cfg.model else {}
+    if cfg.base_url:
+        kwargs["base_url"] = cfg.base_url
+    return OpenAIBackend(prompts=prompts, timeout=cfg.timeout_s, max_tokens=cfg.max_new_tokens, **kwargs)
+
+
+def make_guidance(cfg: GuidanceConfig) -> Guidance:
+    """Backend + embedder for a guidance config."""
+    embedder = None
+    if cfg.plan_embedding:
+        embedder = PlanEmbedder(hashing=cfg.embedding == "hashing")
+    return Guidance(cfg, make_backend(cfg), embedder)
+
+
+class GuidanceVecEnv(VecEnvWrapper):
+    """Adds the VLM's meta-action and plan embedding to every env's observation, batched across envs."""
+
+    def __init__(
+        self, venv: VecEnv, guidance: Guidance, dialogue_log: Path | None = None, sample_every: int = 50
+    ):
+        self.guidance = guidance
+        self.cfg = guidance.cfg
+        self.backend = guidance.backend
+        self.embedder = guidance.embedder
+        space = dict(venv.observation_space.spaces)
+        space["meta_action"] = spaces.Box(0.0, 1.0, (NUM_META_ACTIONS,), np.float32)
+        dim = self.embedder.dim if self.embedder is not None else 0
+        if self.embedder is not None:
+            space["plan_embedding"] = spaces.Box(-1.0, 1.0, (dim,), np.float32)
+        super().__init__(venv, observation_space=spaces.Dict(space))
+        n = venv.num_envs
+        self._meta = np.zeros((n, NUM_META_ACTIONS), np.float32)
+        self._emb = np.zeros((n, dim), np.float32)
+        self._since = np.zeros(n, np.int64)
+        self._dialogues: list[Dialogue | None] = [None] * n
+        self._log = DialogueLog(dialogue_log) if dialogue_log is not None else None
+        self._sample_every, self._decisions = max(sample_every, 1), 0
+        self._privileged = self.backend.name == "oracle"
+
+    # --- VecEnv API ------------------------------------------------------------------------------
+    def reset(self):
+        obs = self.venv.reset()
+        self.backend.reset()
+        self._query(np.arange(self.num_envs))
+        return self._augment(obs)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._since += 1
+        for i in np.flatnonzero(dones):
+            self.backend.reset(int(i))
+        due = np.flatnonzero((self._since >= self.cfg.every_n_steps) | dones)
+        if len(due):
+            self._query(due)
+        for i, info in enumerate(infos):
+            d = self._dialogues[i]
+            info["vlm"] = {"dialogue_id": d.id, "fallback": d.fallback, "meta_action": d.meta_action.name}
+        return self._augment(obs), rewards, dones, infos
+
+    def close(self) -> None:
+        if self._log is not None:
+            self._log.close()
+        self.backend.close()
+        super().close()
+
+    # --- internals -------------------------------------------------------------------------------
+    def _query(self, indices: np.ndarray) -> None:
+        inputs = self.venv.env_method(
+            "vlm_inputs",
+            self.cfg.view_width,
+            self.cfg.view_height,
+            self._privileged,
+            indices=indices.tolist(),
+        )
+        queries = [
+            Query(x["views"], DrivingContext(**x["context"]), int(i), x["time_s"], x.get("privileged"))
+            for i, x in zip(indices, inputs, strict=True)
+        ]
+        dialogues = self.backend.query(queries)
+        if self.embedder is not None:
+            self._emb[indices] = self.embedder.embed([d.plan for d in dialogues])
+        self._meta[indices] = 0.0
+        for i, d in zip(indices, dialogues, strict=True):
+            self._meta[i, int(d.meta_action)] = 1.0
+            self._dialogues[i] = d
+            self._since[i] = 0
+            self._decisions += 1
+            if self._log is not None and self._decisions % self._sample_every == 1 % self._sample_every:
+                self._log.write(d, env=int(i), time_s=float(queries[0].time_s))
+
+    def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        obs = dict(obs)
+        obs["meta_action"] = self._meta.copy()
+        if self.embedder is not None:
+            obs["plan_embedding"] = self._emb.copy()
+        return obs
+
+    def stats(self) -> dict[str, Any]:
+        """Backend counters: queries, fallbacks and unparsed plans, with the fallback rate."""
+        s = self.backend.stats
+        return {
+            "queries": s.queries,
+            "fallbacks": s.fallbacks,
+            "unparsed": s.unparsed,
+            "fallback_rate": s.fallback_rate,
+        }
