@@ -28,6 +28,7 @@ class Query:
     stream: int = 0  # which environment the query comes from (trackers and fallbacks are per stream)
     time_s: float = 0.0  # simulated time, for tracking objects between queries
     privileged: dict[str, Any] | None = None  # simulator state, for the oracle backend only
+    rig: Any = None  # the CameraRigConfig the views were rendered with (the seg backend's camera model)
 
 
 @dataclass

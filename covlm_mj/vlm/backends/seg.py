@@ -1,0 +1,132 @@
+"""The embedded default reasoner: critical-object CoT from the six segmentation images alone.
+
+Per view, connected components of vehicle / pedestrian / obstacle pixels; each component's lowest
+pixel is projected to the ground with the camera model (distance and bearing in the ego frame);
+detections seen by two overlapping views are merged; a per-stream tracker matches them to the previous
+query's to measure their velocity relative to the ego. No simulator state is used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import cv2
+import numpy as np
+
+from covlm_mj.semantics import SemanticClass
+from covlm_mj.sensors.cameras import CAMERA_NAMES, CameraRig, CameraRigConfig
+from covlm_mj.vlm.backends.base import Query, VLMBackend
+from covlm_mj.vlm.dialogue import Dialogue, converse
+from covlm_mj.vlm.prompts import Prompts
+from covlm_mj.vlm.reasoning import Detection, ReasonerConfig, assess, narrate
+
+OBJECT_CLASSES = (SemanticClass.VEHICLE, SemanticClass.PEDESTRIAN, SemanticClass.STATIC_OBSTACLE)
+MERGE_RADIUS_M = 2.5
+MAX_RANGE_M = 60.0
+
+
+def detect(views: np.ndarray, rig: CameraRig, min_pixels: int = 3) -> list[Detection]:
+    """Objects in six class images: one ground point per connected component, merged across views."""
+    found: list[tuple[Detection, int]] = []
+    for k in range(views.shape[0]):
+        view = views[k]
+        for cls in OBJECT_CLASSES:
+            mask = (view == cls).view(np.uint8)
+            if not mask.any():
+                continue
+            n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= min_pixels) + 1
+            if len(keep) == 0:
+                continue
+            bottom = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 0.5
+            x, y = rig.pixel_to_ground(k, centroids[keep, 0], bottom)
+            for xi, yi, area in zip(x, y, stats[keep, cv2.CC_STAT_AREA], strict=True):
+                if math.isfinite(xi) and math.hypot(xi, yi) < MAX_RANGE_M:
+                    found.append(
+                        (Detection(SemanticClass(int(cls)), float(xi), float(yi), view=CAMERA_NAMES[k]), area)
+                    )
+    found.sort(key=lambda t: -t[1])  # biggest first: it wins the merge
+    merged: list[Detection] = []
+    for det, _ in found:
+        if all(m.kind != det.kind or math.hypot(m.x - det.x, m.y - det.y) > MERGE_RADIUS_M for m in merged):
+            merged.append(det)
+    return merged
+
+
+class SegBackend(VLMBackend):
+    """Reasons over the six class images; tracks objects per stream between queries for velocities."""
+
+    name = "seg"
+
+    def __init__(self, prompts: Prompts | None = None, cfg: ReasonerConfig | None = None):
+        super().__init__(prompts)
+        self.cfg = cfg or ReasonerConfig()
+        self._rigs: dict[tuple, CameraRig] = {}
+        self._tracks: dict[int, tuple[float, list[Detection]]] = {}
+
+    def _rig(self, rig_cfg: CameraRigConfig | None, views: np.ndarray) -> CameraRig:
+        base = rig_cfg or CameraRigConfig()
+        cfg = dataclasses.replace(base, width=views.shape[2], height=views.shape[1])
+        key = dataclasses.astuple(cfg)
+        if key not in self._rigs:
+            self._rigs[key] = CameraRig(cfg)
+        return self._rigs[key]
+
+    def _track(self, stream: int, time_s: float, dets: list[Detection], v_ego: float) -> list[Detection]:
+        previous = self._tracks.get(stream)
+        out = []
+        for d in dets:
+            vx, vy, tracked = -v_ego, 0.0, False  # unseen before: assume it stands still in the world
+            if previous is not None and time_s > previous[0]:
+                dt = time_s - previous[0]
+                gate = 2.0 + 20.0 * dt
+                same = [p for p in previous[1] if p.kind == d.kind]
+                if same:
+                    p = min(same, key=lambda p: math.hypot(p.x - d.x, p.y - d.y))
+                    if math.hypot(p.x - d.x, p.y - d.y) < gate:
+                        vx, vy, tracked = (d.x - p.x) / dt, (d.y - p.y) / dt, True
+            out.append(dataclasses.replace(d, vx=vx, vy=vy, tracked=tracked))
+        self._tracks[stream] = (time_s, out)
+        return out
+
+    def reason(self, query: Query) -> tuple[tuple[str, str, str], str | None]:
+        """The three answers for one query, and the critical object's class name."""
+        rig = self._rig(query.rig, query.views)
+        v_ego = max(query.context.speed_kmh / 3.6, 0.0)
+        dets = self._track(query.stream, query.time_s, detect(query.views, rig), v_ego)
+        assessment = assess(dets, query.context, self.cfg)
+        critical = assessment.critical.kind.name.lower() if assessment.critical is not None else None
+        return narrate(assessment, query.context), critical
+
+    def _query(self, queries: list[Query]) -> list[Dialogue]:
+        return answer_with(self, queries)
+
+    def reset(self, stream: int | None = None) -> None:
+        super().reset(stream)
+        if stream is None:
+            self._tracks.clear()
+        else:
+            self._tracks.pop(stream, None)
+
+
+def answer_with(backend: SegBackend | VLMBackend, queries: list[Query]) -> list[Dialogue]:
+    """Run `backend.reason` on each query and record the answers as three-turn dialogues."""
+    results, seconds = [], []
+    for q in queries:
+        start = time.perf_counter()
+        results.append(backend.reason(q))
+        seconds.append(time.perf_counter() - start)
+
+    def ask(histories, _images):
+        turn = (len(histories[0]) - 2) // 2  # system + user (+ assistant, user) ...
+        return [answers[turn] for answers, _ in results]
+
+    dialogues = converse(
+        ask, backend.prompts, [q.context for q in queries], [None] * len(queries), backend.name
+    )
+    for d, (_, critical), spent in zip(dialogues, results, seconds, strict=True):
+        d.critical_object = critical
+        d.turn_seconds[0] += spent  # the reasoning happens before the turns are written down
+    return dialogues

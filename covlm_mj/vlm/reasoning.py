@@ -1,0 +1,159 @@
+"""Critical-object reasoning shared by the `seg` and `oracle` backends: detections -> the three answers.
+
+Both backends turn what they know into `Detection`s in the ego frame (x forward, y left) with a velocity
+RELATIVE to the ego. The critical object is the one with the smallest time to conflict with the ego's
+path (a corridor ahead of the car); the plan follows from it and from the route's next maneuver.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from covlm_mj.semantics import SemanticClass
+from covlm_mj.vlm.meta_actions import MetaAction
+from covlm_mj.vlm.prompts import DrivingContext
+
+KIND_NAMES = {
+    SemanticClass.VEHICLE: "vehicle",
+    SemanticClass.PEDESTRIAN: "pedestrian",
+    SemanticClass.STATIC_OBSTACLE: "obstacle",
+}
+
+
+@dataclass(frozen=True)
+class Detection:
+    """An object near the ego: class, ego-frame position (m) and velocity relative to the ego (m/s)."""
+
+    kind: SemanticClass
+    x: float
+    y: float
+    vx: float = 0.0
+    vy: float = 0.0
+    view: str | None = None
+    tracked: bool = False  # velocity measured (True) or assumed static in the world (False)
+
+    @property
+    def distance(self) -> float:
+        return math.hypot(self.x, self.y)
+
+
+@dataclass(frozen=True)
+class ReasonerConfig:
+    """Geometry of the ego path and the decision thresholds."""
+
+    half_width_m: float = 1.7  # corridor half width: half a lane plus a margin
+    front_m: float = 2.3  # from the ego origin to its front bumper
+    rear_m: float = 2.3
+    safety_m: float = 2.5  # extra length in front of the bumper that counts as a conflict
+    horizon_s: float = 6.0
+    step_s: float = 0.25
+    slow_ttc_s: float = 3.5  # slow down when a conflict is this close in time
+    comfort_decel: float = 3.0  # m/s^2, for the stopping distance check
+    turn_within_m: float = 30.0  # announce LEFT / RIGHT this far before the junction
+    fast_below_kmh: float = 20.0  # clear road below this speed -> FAST
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """The decision: critical object (or None), its time to conflict (s, inf if none) and the meta-action."""
+
+    critical: Detection | None
+    ttc: float
+    meta_action: MetaAction
+
+
+def times_to_conflict(dets: list[Detection], cfg: ReasonerConfig) -> np.ndarray:
+    """For each detection, the first time (s) its predicted position enters the ego corridor, or inf."""
+    if not dets:
+        return np.zeros(0)
+    p = np.array([[d.x, d.y] for d in dets])
+    v = np.array([[d.vx, d.vy] for d in dets])
+    t = np.arange(0.0, cfg.horizon_s + 1e-9, cfg.step_s)
+    x = p[:, :1] + v[:, :1] * t
+    y = p[:, 1:] + v[:, 1:] * t
+    inside = (x > -cfg.rear_m) & (x < cfg.front_m + cfg.safety_m) & (np.abs(y) < cfg.half_width_m)
+    first = np.argmax(inside, axis=1)
+    return np.where(inside.any(axis=1), t[first], np.inf)
+
+
+def assess(
+    dets: list[Detection], context: DrivingContext, cfg: ReasonerConfig = ReasonerConfig()
+) -> Assessment:
+    """Pick the critical object and the meta-action."""
+    v_ego = max(context.speed_kmh / 3.6, 0.0)
+    ttc = times_to_conflict(dets, cfg)
+    critical, best = None, math.inf
+    if len(dets):
+        i = int(np.argmin(ttc))
+        if math.isfinite(ttc[i]):
+            critical, best = dets[i], float(ttc[i])
+        else:  # nothing conflicts: the nearest object ahead, for the narrative
+            ahead = [d for d in dets if d.x > 0]
+            critical = min(ahead, key=lambda d: d.distance) if ahead else None
+    stopping = v_ego * v_ego / (2 * cfg.comfort_decel) + cfg.front_m + cfg.safety_m
+    blocked = (
+        critical is not None and math.isfinite(best) and (best <= cfg.slow_ttc_s or critical.x < stopping)
+    )
+    if blocked:
+        action = MetaAction.SLOW
+    elif context.next_option in ("LEFT", "RIGHT") and context.distance_m <= cfg.turn_within_m:
+        action = MetaAction[context.next_option]
+    elif context.speed_kmh < cfg.fast_below_kmh:
+        action = MetaAction.FAST
+    else:
+        action = MetaAction.IDLE
+    return Assessment(critical, best, action)
+
+
+def _where(d: Detection) -> str:
+    bearing = math.degrees(math.atan2(d.y, d.x))
+    side = "on the left" if bearing > 15 else "on the right" if bearing < -15 else ""
+    if abs(bearing) <= 45:
+        return f"ahead {side}".strip()
+    if abs(bearing) >= 135:
+        return f"behind {side}".strip()
+    return "to the left" if bearing > 0 else "to the right"
+
+
+def _motion(d: Detection, v_ego: float) -> str:
+    wx, wy = d.vx + v_ego, d.vy  # world velocity, ego-aligned (ego yaw rate neglected)
+    speed = math.hypot(wx, wy)
+    if not d.tracked or speed < 0.7:
+        return "stationary" if d.tracked else "not yet tracked and assumed stationary"
+    if abs(wy) > abs(wx):
+        return f"crossing {'from right to left' if wy > 0 else 'from left to right'} at about {speed:.0f} m/s"
+    heading = "in the same direction as the ego vehicle" if wx > 0 else "towards the ego vehicle"
+    return f"moving {heading} at about {speed:.0f} m/s"
+
+
+def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
+    """The Identification, Prediction and Planning answers in natural language."""
+    v_ego = max(context.speed_kmh / 3.6, 0.0)
+    d = a.critical
+    if d is None:
+        ident = "The road is clear: no vehicle, pedestrian or obstacle is close to the ego vehicle's path."
+        pred = "With nothing on the ego vehicle's path, no conflict is expected in the next few seconds."
+    else:
+        kind = KIND_NAMES.get(d.kind, "object")
+        view = f" in the {d.view.replace('_', '-')} view" if d.view else ""
+        ident = f"The most critical object is a {kind}{view}, about {d.distance:.0f} m {_where(d)}."
+        if math.isfinite(a.ttc):
+            pred = (
+                f"The {kind} is {_motion(d, v_ego)}; it will reach the ego vehicle's path in {a.ttc:.1f} s."
+            )
+        else:
+            pred = f"The {kind} is {_motion(d, v_ego)}; it is not expected to cross the ego vehicle's path."
+    kind = KIND_NAMES.get(d.kind, "object") if d is not None else ""
+    clear = "The path is clear, so the ego vehicle should"
+    junction = f"at the junction in {context.distance_m:.0f} m"
+    plans = {
+        MetaAction.SLOW: f"The ego vehicle should slow down and keep a safe distance from the {kind}.",
+        MetaAction.LEFT: f"{clear} turn left {junction}.",
+        MetaAction.RIGHT: f"{clear} turn right {junction}.",
+        MetaAction.FAST: f"{clear} accelerate towards the target speed.",
+        MetaAction.IDLE: f"{clear} keep its current speed and lane.",
+    }
+    return ident, pred, f"{plans[a.meta_action]}\nMeta-action: {a.meta_action.name}"
