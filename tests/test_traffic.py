@@ -199,6 +199,21 @@ def test_ego_driving_into_a_stationary_npc_is_a_vehicle_collision():
     assert hit == SemanticClass.VEHICLE
 
 
+def test_ego_driving_into_a_standing_pedestrian_is_a_pedestrian_collision():
+    world, users = make_world("town02", TrafficConfig(n_vehicles=0, n_pedestrians=1))
+    lane = straight_lane(world.town)
+    place_ego(world, lane, 10.0)
+    users.reset(np.random.default_rng(0))
+    users.pedestrians.place(0, world.town.network.lanes[lane].centerline.point_at(25.0))
+    hit = None
+    for _ in range(80):
+        users.step()
+        world.step(1.0, 0.0)
+        if (hit := world.ego_collision()) is not None:
+            break
+    assert hit == SemanticClass.PEDESTRIAN
+
+
 def test_world_pools_are_parked_and_classed():
     world, users = make_world("town03", TrafficConfig(density="regular"))
     model = world.model

@@ -60,11 +60,6 @@ class LaneTable:
         p = self.xyh[idx] + self.dxyh[idx] * (u - k)[:, None]
         return p[:, :2], p[:, 2]
 
-    def point_index(self, lane: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Index into `pts` of the stored point nearest below arc length s (cheap, 1 m resolution)."""
-        u = np.clip(s, 0.0, None) * self.inv_ds[lane]
-        return self.off[lane] + np.minimum(u.astype(np.intp), self.nseg[lane])
-
 
 @dataclass
 class PointGrid:

@@ -1,9 +1,13 @@
-"""NPC vehicles and pedestrians bound to one :class:`~covlm_mj.sim.world.World`: what an env calls.
+"""NPC vehicles and pedestrians bound to one :class:`~covlm_mj.sim.world.World`: what an env calls::
 
-world = World(town, cfg, extensions=[road_users_extension(traffic_cfg)])
-users = RoadUsers(world, traffic_cfg)
-world.reset(x, y, yaw); users.reset(rng, route)   # after world.reset (it resets the mocap poses)
-users.step(); world.step(throttle, steer)          # each control step: traffic first, then physics
+    world = World(town, cfg, extensions=[road_users_extension(traffic_cfg)])
+    users = RoadUsers(world, traffic_cfg)
+    world.reset(x, y, yaw); users.reset(rng, route)   # after world.reset (it resets the mocap poses)
+    users.step(); world.step(throttle, steer)          # each control step: traffic first, then physics
+
+Collision culling (`TrafficConfig.collision_radius`) switches `body_conaffinity` / `geom_conaffinity` of
+pool bodies far from the ego to 0 in the compiled model at run time (MuJoCo's broad phase then skips them);
+near the ego they have their compiled values (contype 0, conaffinity 2: they touch the ego chassis only).
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ class RoadUsers:
             np.searchsorted(b, model.geom_bodyid[g]) for b, g in zip(self._bodies, self._geoms, strict=True)
         ]
         self._affinity = [model.body_conaffinity[b].copy() for b in self._bodies]
+        self._geom_affinity = [model.geom_conaffinity[g].copy() for g in self._geoms]
         self._near = [np.ones(len(b), bool) for b in self._bodies]
 
     def reset(self, rng: np.random.Generator, ego_route: Route | None = None) -> None:
@@ -72,12 +77,12 @@ class RoadUsers:
         ped.step(world.dt, self._vehicle_xy)
         veh.step(world.dt, self._ego_xy, yaw, speed, ped.road_positions())
         self.write()
-        if self.cfg.collision_radius is not None and veh._phase == 0:  # with the leader searches
+        if self.cfg.collision_radius is not None and veh._phase == 0:  # with the traffic plan
             self._cull_collisions()
 
     def _cull_collisions(self) -> None:
         """Only bodies within `collision_radius` of the ego can collide until the next check (the others
-        cannot reach it within `leader_interval` steps); this saves MuJoCo's broad phase ~0.6 us per geom."""
+        cannot reach it within `update_interval` steps); this saves MuJoCo's broad phase ~0.6 us per geom."""
         model, r2 = self.world.model, self.cfg.collision_radius**2
         for k, m in enumerate((self.vehicles, self.pedestrians)):
             d = m.xy - self._ego_xy
@@ -87,7 +92,7 @@ class RoadUsers:
             if np.count_nonzero(near != self._near[k]):
                 self._near[k] = near
                 model.body_conaffinity[self._bodies[k]] = self._affinity[k] * near
-                model.geom_conaffinity[self._geoms[k]] = 2 * near[self._geom_slot[k]]
+                model.geom_conaffinity[self._geoms[k]] = self._geom_affinity[k] * near[self._geom_slot[k]]
 
     def _vehicle_xy(self) -> np.ndarray:
         """Positions of the active cars and the ego (pedestrians check them before crossing)."""

@@ -4,14 +4,17 @@ State is kept in arrays over the pool (lane, s, speed, an 8-lane path buffer per
 vehicle x lane table of path offsets), so one update is a few dozen numpy operations whatever the number of
 vehicles. Leaders: the nearest vehicle ahead on the vehicle's own lanes (a car that just turned off into a
 sibling connector counts while the two still overlap, a lane-changing car counts on both lanes), a car
-about to merge into the same next lane when it is nearer the merge point, the ego or a pedestrian inside
-the corridor swept ahead along the path, and a stop line. Junction rule: before entering a junction lane
-that crosses or merges with others, a car waits while one is inside (or committed to) a conflicting lane
-up to its conflict point; among waiting cars the first to arrive goes first (no deadlock by design).
+about to merge into the same next lane when it is nearer the merge point, the ego and pedestrians off the
+sidewalk on every lane that passes close to them, and a stop line (see :mod:`traffic_step`). Junction
+rule: before entering a junction lane that crosses or merges with others, a car waits while another car,
+the ego or a pedestrian is inside (or a car is committed to) a conflicting lane short of its conflict
+point; among waiting cars the first to arrive goes first, so waiting cars cannot deadlock each other.
+Roundabout ring lanes have priority: only entering cars wait.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -121,6 +124,8 @@ class TrafficManager:
         names = ("length", "inv_ds", "off", "nseg", "is_road", "has_conflict", "merge_target", "in_junction")
         self._lists = {k: getattr(t, k).tolist() for k in (*names, "speed_limit")}
         self._lists["v_curve"] = self.v_curve.tolist()
+        good = [[int(x) for x in succ if not t.avoid[x]] for succ in t.successors]
+        self._succ = [g or succ.tolist() for g, succ in zip(good, t.successors, strict=True)]
         size = n + n * (MAX_SIBLINGS + 1) + MAX_OBSTACLE_ENTRIES  # vehicles, then pseudo-entries
         self.e_lane, self.e_s, self.e_hl, self.e_v = np.full(size, L, np.intp), *np.zeros((3, size))
         self.lane, self.s, self.hl, self.v = self.e_lane[:n], self.e_s[:n], self.e_hl[:n], self.e_v[:n]
@@ -168,12 +173,14 @@ class TrafficManager:
         )
         self.xy, self.heading = np.zeros((n, 2)), np.zeros(n)
         self._m, self._dirty, self._flags, self.n_lane_changes, self.n_dead = 0, True, (False, False), 0, 0
-        self._phase, self._leaders = 0, None  # leader search phase and its cached result
+        self._phase, self._ds = 0, None  # plan phase and the planned displacement per step
         for i in range(n):
             self._row(i)
         ok = np.ones(len(self._slot_s), bool)
         if ego_route is not None:
             ok = np.hypot(*(self._slot_xy - ego_route.waypoints[0]).T) > self.cfg.spawn_clearance
+        if want > ok.sum():
+            warnings.warn(f"only {int(ok.sum())} spawn slots for {want} vehicles", stacklevel=2)
         picks = self.rng.choice(np.flatnonzero(ok), size=min(want, int(ok.sum())), replace=False)
         for k in picks:
             lane = int(self._slot_lane[k])
@@ -216,7 +223,7 @@ class TrafficManager:
 
     def set_path(self, i: int, lanes: Sequence[int] = ()) -> None:
         """Vehicle i drives on through `lanes` (successors of its lane, in order), then at random."""
-        self._leaders = None
+        self._ds = None
         self.path[i, 0] = self.lane[i]
         for k in range(1, PATH_LEN):
             self.path[i, k] = lanes[k - 1] if k - 1 < len(lanes) else self._choose(int(self.path[i, k - 1]))
@@ -264,18 +271,17 @@ class TrafficManager:
 
     # --- internals -------------------------------------------------------------------------------
     def _update_flags(self) -> None:
-        self._leaders = None  # a scenario command: search leaders afresh next step
+        self._ds = None  # a scenario command: plan afresh next step
         self.frozen[:] = self.stopped | ~self.active
         m = self._m
         self._flags = (bool(self.frozen[:m].any()), bool((~np.isnan(self.v_override[:m])).any()))
 
     def _choose(self, lane: int) -> int:
-        succ = self.t.successors[lane]
-        if not len(succ):
-            return self.t.n  # dead end: the dummy lane ends the path
-        good = succ[~self.t.avoid[succ]]
-        pool = good if len(good) else succ
-        return int(pool[self.rng.integers(len(pool))]) if len(pool) > 1 else int(pool[0])
+        """A random successor of `lane` (avoiding construction zones if it can); the dummy at a dead end."""
+        pool = self._succ[lane]
+        if len(pool) < 2:
+            return pool[0] if pool else self.t.n
+        return pool[int(self.rng.random() * len(pool))]
 
     def _row(self, i: int) -> None:
         """Refreshes vehicle i's path offsets (cum, D) and its copies of lane attributes (scalar code:

@@ -43,7 +43,7 @@ class TrafficConfig:
     spawn_clearance: float = 20.0  # m: no NPC spawns this close to the ego's start
     spawn_spacing: float = 10.0  # m between candidate spawn slots along a lane
     horizon: float = 50.0  # m looked ahead for leaders, obstacles and junctions
-    leader_interval: int = 2  # control steps between leader / junction searches (gaps extrapolated between)
+    update_interval: int = 2  # control steps per traffic plan (leaders, junction rule, IDM); poses every step
     collision_radius: float | None = 12.0  # m: only bodies this close to the ego collide (None: all do)
 
     def __post_init__(self) -> None:
@@ -54,8 +54,8 @@ class TrafficConfig:
             v = getattr(self, name)
             if v is not None and v < 0:
                 raise ValueError(f"{name} must be >= 0, got {v}")
-        if self.leader_interval < 1:
-            raise ValueError(f"leader_interval must be >= 1, got {self.leader_interval}")
+        if self.update_interval < 1:
+            raise ValueError(f"update_interval must be >= 1, got {self.update_interval}")
         if self.jaywalk_rate is not None and self.jaywalk_rate < 0:
             raise ValueError(f"jaywalk_rate must be >= 0, got {self.jaywalk_rate}")
 

@@ -9,7 +9,8 @@ Candidate leaders per vehicle (each a bumper gap and a speed; the IDM takes the 
    that merge point (a virtual car at the same distance before it);
 3. stop line: a junction that must be yielded to (see the docstring of ``traffic``) or a dead end.
 Numpy calls cost ~1-2 us each here, so the code keeps their number low (cached per-vehicle lane
-attributes, preallocated buffers, no per-vehicle Python loops except for cars that change lane).
+attributes, preallocated buffers, no per-vehicle Python loops except for cars that change lane), and the
+plan (leaders, junction rule, IDM) runs every `TrafficConfig.update_interval` control steps.
 """
 
 from __future__ import annotations
@@ -147,30 +148,45 @@ def _junction_rule(tm: TrafficManager, m: int, d_front, lead_gap, ne: int):
 
 
 def step_vehicles(tm: TrafficManager, dt: float, ego_xy, ego_yaw: float, ego_speed: float, peds) -> None:
-    """Advances the active vehicles of `tm` by dt (see the module docstring)."""
+    """Advances the active vehicles of `tm` by dt. Every `update_interval` steps the leaders, the junction
+    rule and the IDM are evaluated for the whole interval; each step then moves a car by its share of the
+    interval's (collision-capped) displacement, so poses still change every step."""
     m = tm._m
+    tm.time += dt
     if m == 0:
-        tm.time += dt
         return
+    tm._phase = (tm._phase + 1) % tm.cfg.update_interval
+    if tm._phase == 0 or tm._ds is None or len(tm._ds) != m:
+        tm._phase = 0
+        tm._ds = _plan(tm, m, dt * tm.cfg.update_interval, ego_xy, ego_yaw, ego_speed, peds)
+        tm._ds /= tm.cfg.update_interval
+    ds = tm._ds
+    s = tm.s[:m]
+    s += ds
+    if tm.n_lane_changes:
+        tm.lc_prog[:m] += ds
+        for i in (tm.lc_on[:m] & (tm.lc_prog[:m] >= tm.lc_total[:m])).nonzero()[0].tolist():
+            tm.lc_on[i] = False
+            tm.n_lane_changes -= 1
+            tm._row(i)
+    for i in (s >= tm.cur_len[:m]).nonzero()[0].tolist():
+        tm._advance_lane(i)
+    tm._poses()
+
+
+def _plan(
+    tm: TrafficManager, m: int, dt: float, ego_xy, ego_yaw: float, ego_speed: float, peds
+) -> np.ndarray:
+    """Leaders, junction rule and IDM over the next dt: sets the speeds, returns the displacements."""
     p = tm.p
     s, v, hl = tm.s[:m], tm.v[:m], tm.hl[:m]
     rem = tm.cur_len[:m] - s
     front = s + hl
     d_front = rem - hl
-    tm._phase = (tm._phase + 1) % tm.cfg.leader_interval
-    if tm._phase == 0 or tm._leaders is None or len(tm._leaders[0]) != m:
-        obstacles = _obstacles(tm, ego_xy, ego_yaw, ego_speed, peds)
-        lead_gap, lead_v, G, ne = _path_leaders(tm, m, s - hl, obstacles)
-        merge_gap, merge_v = _merge_leaders(tm, m, G, rem)
-        stop_gap = _junction_rule(tm, m, d_front, lead_gap, ne)
-        tm._leaders = (lead_gap, lead_v, merge_gap, merge_v, stop_gap)
-    else:  # between searches: same leaders, gaps extrapolated with the speeds of the last step
-        lead_gap, lead_v, merge_gap, merge_v, stop_gap = tm._leaders
-        lead_gap += (lead_v - v) * dt
-        if merge_gap is not None:
-            merge_gap += (merge_v - v) * dt
-        if stop_gap is not None:
-            stop_gap -= v * dt
+    obstacles = _obstacles(tm, ego_xy, ego_yaw, ego_speed, peds)
+    lead_gap, lead_v, G, ne = _path_leaders(tm, m, s - hl, obstacles)
+    merge_gap, merge_v = _merge_leaders(tm, m, G, rem)
+    stop_gap = _junction_rule(tm, m, d_front, lead_gap, ne)
     if tm.n_dead:  # dead end within two lanes: stop before it
         end_gap = tm.end_s[:m] - front + (p.min_gap - STOP_LINE_OFFSET)
         stop_gap = end_gap if stop_gap is None else np.minimum(stop_gap, end_gap)
@@ -201,7 +217,7 @@ def step_vehicles(tm: TrafficManager, dt: float, ego_xy, ego_yaw: float, ego_spe
     vn = v + acc * dt
     np.maximum(vn, 0.0, out=vn)
     ds = (v + vn) * (0.5 * dt)
-    # never drive into a leader or over a stop line within one step, whatever the dynamics say
+    # never drive into a leader or over a stop line, whatever the dynamics say
     cap = cap - 0.2
     if stop_gap is not None:
         cap = np.minimum(cap, np.where(stop_gap < np.inf, d_front, np.inf))
@@ -212,15 +228,5 @@ def step_vehicles(tm: TrafficManager, dt: float, ego_xy, ego_yaw: float, ego_spe
     if any_frozen:
         frozen = tm.frozen[:m]
         ds[frozen], vn[frozen] = 0.0, 0.0
-    s += ds
     v[:] = vn
-    if tm.n_lane_changes:
-        tm.lc_prog[:m] += ds
-        for i in (tm.lc_on[:m] & (tm.lc_prog[:m] >= tm.lc_total[:m])).nonzero()[0].tolist():
-            tm.lc_on[i] = False
-            tm.n_lane_changes -= 1
-            tm._row(i)
-    for i in (s >= tm.cur_len[:m]).nonzero()[0].tolist():
-        tm._advance_lane(i)
-    tm.time += dt
-    tm._poses()
+    return ds
