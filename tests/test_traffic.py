@@ -288,6 +288,17 @@ def test_density_presets_spawn_the_advertised_counts(density):
             assert np.hypot(*(tm.vehicle_states().xy - route.waypoints[0]).T).min() > cfg.spawn_clearance
 
 
+def test_empty_density_adds_no_bodies_and_steps():
+    world, users = make_world("town02", TrafficConfig(density="empty"))
+    assert world.model.nmocap == 0
+    place_ego(world, straight_lane(world.town), 10.0)
+    users.reset(np.random.default_rng(0))
+    for _ in range(5):
+        users.step()
+        world.step(0.5, 0.0)
+    assert users.vehicles.vehicle_states().xy.shape == (0, 2)
+
+
 def test_bad_density_and_pool_errors():
     with pytest.raises(ValueError, match="empty, regular, dense"):
         TrafficConfig(density="rush-hour")
