@@ -70,6 +70,9 @@ def drive(
     town: str = typer.Option("seen", help="Town name, alias (seen/unseen) or path to a town file."),
     episodes: int = typer.Option(5, min=1, help="Number of episodes."),
     seed: int = typer.Option(0, help="Seed of the first episode (episode k uses seed + k)."),
+    density: str = typer.Option(
+        "empty", help="Traffic: empty, regular or dense (the driver ignores traffic)."
+    ),
     out: Path | None = typer.Option(None, help="Write the per-episode summaries and the aggregate as JSON."),
 ) -> None:
     """Drive random routes with the scripted pure-pursuit agent and print the paper's metrics."""
@@ -77,7 +80,7 @@ def drive(
     from covlm_mj.env.metrics import METRIC_COLUMNS
 
     try:
-        summaries, metrics = run_episodes(town, episodes, seed, progress=True)
+        summaries, metrics = run_episodes(town, episodes, seed, progress=True, density=density)
     except ValueError as err:
         _fail(err)
     table = Table(*METRIC_COLUMNS, "collisions", title=f"pure pursuit on {town}, {episodes} episodes")

@@ -12,6 +12,7 @@ import covlm_mj  # noqa: F401  (registers the ids)
 from covlm_mj.agents.pure_pursuit import PurePursuitAgent
 from covlm_mj.agents.rollout import rollout
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.towns.registry import UnknownTownError
 
 TOWNS = ["town02", "town03"]
@@ -133,7 +134,7 @@ def test_bad_config_and_town():
 @pytest.mark.parametrize("town", TOWNS)
 def test_pure_pursuit_completes_routes(town):
     """The scripted driver finishes seeded random routes near 25 km/h, centred, with reward ~1 per step."""
-    env = DrivingEnv(town=town)
+    env = DrivingEnv(town=town, traffic=TrafficConfig(density="empty"))
     agent = PurePursuitAgent()
     summaries = [rollout(env, agent.act, seed) for seed in range(10)]
     successes = [s for s in summaries if s["success"]]

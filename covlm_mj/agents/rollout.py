@@ -11,6 +11,7 @@ from rich.progress import track
 from covlm_mj.agents.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
+from covlm_mj.sim.traffic_config import TrafficConfig
 
 Policy = Callable[[dict[str, np.ndarray]], np.ndarray]
 
@@ -31,11 +32,15 @@ def run_episodes(
     policy: Policy | None = None,
     config: EnvConfig | None = None,
     progress: bool = False,
+    density: str | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, float]]:
     """`episodes` seeded episodes (seeds seed, seed+1, ...) in `town`; the pure-pursuit agent by default."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    env = DrivingEnv(config or EnvConfig(), town=town)
+    overrides: dict[str, Any] = {"town": town}
+    if density is not None:
+        overrides["traffic"] = TrafficConfig(density=density)
+    env = DrivingEnv(config or EnvConfig(), **overrides)
     act = policy or PurePursuitAgent().act
     seeds = range(seed, seed + episodes)
     summaries = [rollout(env, act, s) for s in (track(seeds, description="episodes") if progress else seeds)]

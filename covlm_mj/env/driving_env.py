@@ -9,6 +9,7 @@ collision, leaving the route, a heading error past the limit, getting stuck, or 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,14 +18,20 @@ import gymnasium as gym
 import numpy as np
 
 from covlm_mj.env.metrics import EpisodeRecorder
-from covlm_mj.env.observations import ManeuverPrior, ObservationTerm, VehicleMeasures, Waypoints
+from covlm_mj.env.observations import ManeuverPrior, ObservationTerm, SegCamera, VehicleMeasures, Waypoints
 from covlm_mj.env.reward import LaneReward, RewardConfig
 from covlm_mj.env.tracking import RouteTracker
+from covlm_mj.semantics import SemanticClass
+from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
+from covlm_mj.sim.road_users import RoadUsers, road_users_extension
+from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.sim.world import World, WorldConfig
 from covlm_mj.towns.registry import load_town
 from covlm_mj.towns.routing import Route
 
 TERMINATIONS = ("collision", "off_route", "heading", "stuck", "success")
+SEG_CAMERA_MODES = ("front", "all")
+PRIVILEGED_RANGE_M = 80.0
 
 
 @dataclass(frozen=True)
@@ -40,6 +47,10 @@ class EnvConfig:
     initial_speed_kmh: float = 0.0
     n_waypoints: int = 15
     maneuver_prior: bool = False
+    seg_camera: str | None = None  # "front": (1, H, W) class ids of the front view; "all": (6, H, W)
+    camera: CameraRigConfig = field(default_factory=CameraRigConfig)
+    render_backend: str | None = None  # "egl" / "osmesa"; None: $MUJOCO_GL, else egl
+    traffic: TrafficConfig = field(default_factory=TrafficConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
 
@@ -54,6 +65,8 @@ class EnvConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.success_radius_m <= 0 or self.stuck_time_s <= 0:
             raise ValueError("success_radius_m and stuck_time_s must be > 0")
+        if self.seg_camera not in (None, *SEG_CAMERA_MODES):
+            raise ValueError(f"seg_camera must be None, 'front' or 'all', got {self.seg_camera!r}")
 
 
 class DrivingEnv(gym.Env):
@@ -67,11 +80,20 @@ class DrivingEnv(gym.Env):
             cfg = EnvConfig(**{**cfg.__dict__, **overrides})
         self.cfg = cfg
         self.town = load_town(cfg.town)
-        self.world = World(self.town, cfg.world)
+        extensions = [add_camera_rig(cfg.camera), road_users_extension(cfg.traffic)]
+        self.world = World(self.town, cfg.world, extensions)
+        self.road_users = RoadUsers(self.world, cfg.traffic) if sum(cfg.traffic.counts) else None
         self.metadata = {**self.metadata, "render_fps": cfg.world.physics.control_hz}
         self.terms: list[ObservationTerm] = [Waypoints(cfg.n_waypoints), VehicleMeasures()]
         if cfg.maneuver_prior:
             self.terms.append(ManeuverPrior())
+        if cfg.seg_camera is not None:
+            self.terms.append(SegCamera(cfg.camera, cfg.seg_camera))
+        self._renderers: dict[tuple[int, int], Any] = {}
+        model = self.world.model
+        obstacle = model.geom_user[:, 0] == SemanticClass.STATIC_OBSTACLE
+        collider = (model.geom_bodyid == 0) & (model.geom_group == 3)  # world-body geoms: pos is world
+        self._static_obstacles = model.geom_pos[obstacle & collider, :2].copy()
         self.observation_space = gym.spaces.Dict({t.key: t.space() for t in self.terms})
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.reward_fn = LaneReward(cfg.reward)
@@ -94,6 +116,8 @@ class DrivingEnv(gym.Env):
             )
         x, y = route.waypoints[0]
         self.world.reset(float(x), float(y), float(route.headings[0]), self.cfg.initial_speed_kmh / 3.6)
+        if self.road_users is not None:
+            self.road_users.reset(self.np_random, route)
         self.tracker = RouteTracker(route)
         self.reward_fn.reset()
         self.recorder.reset()
@@ -113,6 +137,8 @@ class DrivingEnv(gym.Env):
         throttle, steer = min(max(a[0], -1.0), 1.0), min(max(a[1], -1.0), 1.0)
         self.last_action = np.array([throttle, steer])
         x0, y0, _ = self.ego_pose
+        if self.road_users is not None:
+            self.road_users.step()
         self.world.step(throttle, steer)
         self._read_state()
         x, y, _ = self.ego_pose
@@ -136,6 +162,64 @@ class DrivingEnv(gym.Env):
                 t.route.length, t.completion, reason == "success", reason, reason == "collision"
             ).to_dict()
         return self._observation(), float(reward), terminated, truncated, info
+
+    def close(self) -> None:
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+
+    # --- sensors and the VLM step ----------------------------------------------------------------
+    def camera_config(self, width: int | None = None, height: int | None = None) -> CameraRigConfig:
+        """The rig config at another image size (same aspect ratio: the model's cameras fix the FOV)."""
+        cam = self.cfg.camera
+        width, height = width or cam.width, height or cam.height
+        if width * cam.height != height * cam.width:
+            raise ValueError(
+                f"views of {width} x {height} do not keep the rig's aspect ratio {cam.width}:{cam.height}"
+            )
+        return dataclasses.replace(cam, width=width, height=height)
+
+    def views(self, width: int | None = None, height: int | None = None) -> np.ndarray:
+        """The six class images (6, H, W) uint8 of the current state, in rig order (on demand)."""
+        from covlm_mj.sensors.renderer import SegmentationRenderer
+
+        cfg = self.camera_config(width, height)
+        key = (cfg.width, cfg.height)
+        if key not in self._renderers:
+            self._renderers[key] = SegmentationRenderer(
+                self.world.model, cfg, backend=self.cfg.render_backend
+            )
+        return self._renderers[key].render(self.world.data)
+
+    def vlm_inputs(
+        self, width: int | None = None, height: int | None = None, privileged: bool = False
+    ) -> dict:
+        """What the VLM step needs now: six views, driving context, sim time, camera model (+ sim state)."""
+        option, distance = self.tracker.route.maneuver_ahead(self.tracker.index)
+        out = {
+            "views": self.views(width, height),
+            "context": {"speed_kmh": self.speed_kmh, "next_option": option.name, "distance_m": distance},
+            "time_s": float(self.world.data.time),
+            "rig": self.camera_config(width, height),
+        }
+        if privileged:
+            out["privileged"] = self.privileged_state()
+        return out
+
+    def privileged_state(self) -> dict[str, Any]:
+        """Exact world state near the ego (for the oracle reasoner and tests; never in the observation)."""
+        x, y, yaw = self.ego_pose
+        state: dict[str, Any] = {"ego": [x, y, yaw, self.speed_kmh / 3.6]}
+        near = np.hypot(*(self._static_obstacles - (x, y)).T) < PRIVILEGED_RANGE_M
+        state["obstacles"] = self._static_obstacles[near]
+        if self.road_users is not None:
+            v = self.road_users.vehicles.vehicle_states()
+            state["vehicles"] = {
+                "xy": v.xy, "yaw": v.heading, "speed": v.speed, "length": v.length, "width": v.width,
+            }  # fmt: skip
+            _, ped_xy, ped_vel, _ = self.road_users.pedestrians.states()
+            state["pedestrians"] = {"xy": ped_xy, "vel": ped_vel}
+        return state
 
     # --- internals -------------------------------------------------------------------------------
     def _read_state(self) -> None:

@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 from gymnasium import spaces
 
+from covlm_mj.semantics import NUM_CLASSES
+from covlm_mj.sensors.cameras import CAMERA_NAMES, CameraRigConfig
 from covlm_mj.towns.network import RoadOption
 
 if TYPE_CHECKING:
@@ -81,3 +83,20 @@ class ManeuverPrior:
         out[int(option)] = 1.0
         out[-1] = min(distance / MANEUVER_HORIZON_M, 1.0)
         return out
+
+
+class SegCamera:
+    """The RL baseline's image: class ids (uint8) of the front view (1, H, W) or of all six (6, H, W)."""
+
+    key = "seg_camera"
+
+    def __init__(self, camera: CameraRigConfig, mode: str = "front"):
+        self.camera, self.mode = camera, mode
+        self.n = 1 if mode == "front" else len(CAMERA_NAMES)
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(0, NUM_CLASSES - 1, (self.n, self.camera.height, self.camera.width), np.uint8)
+
+    def __call__(self, env: DrivingEnv) -> np.ndarray:
+        views = env.views()
+        return views[1:2].copy() if self.mode == "front" else views
