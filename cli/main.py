@@ -92,5 +92,98 @@ def drive(
         console.print(f"wrote {out}")
 
 
+@app.command()
+def train(
+    method: str = typer.Option("covlm", help="rl, mrl or covlm."),
+    town: str = typer.Option("seen", help="Training town: name, alias or path."),
+    timesteps: int | None = typer.Option(None, min=1, help="Environment steps (default: the preset's)."),
+    seed: int = typer.Option(0, help="Seed of everything in the run."),
+    n_envs: int = typer.Option(1, min=1, help="Parallel envs (subprocesses when > 1)."),
+    preset: str = typer.Option("fast", help="paper, fast, or a YAML file."),
+    backend: str | None = typer.Option(None, help="VLM backend for covlm: seg, oracle, hf, openai."),
+    lam: float | None = typer.Option(None, "--lambda", help="Consistency loss weight (0 = plain PPO)."),
+    every: int | None = typer.Option(None, help="Query the VLM every N steps."),
+    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
+    no_consistency: bool = typer.Option(False, help="Ablation: lambda = 0."),
+    no_plan_embedding: bool = typer.Option(False, help="Ablation: no plan embedding in the observation."),
+    with_seg_image: bool = typer.Option(False, help="Ablation: covlm also sees the front segmentation view."),
+    checkpoint_every: int | None = typer.Option(None, min=1, help="Checkpoint period in steps."),
+    out_dir: str | None = typer.Option(None, help="Parent folder of the run directory (default runs/)."),
+    set_: list[str] = typer.Option([], "--set", help="Any config value, e.g. --set ppo.n_steps=512."),
+    resume: Path | None = typer.Option(None, help="Continue this run directory from its last checkpoint."),
+) -> None:
+    """Train a policy (PPO; COVLM-RL adds VLM guidance and the consistency loss)."""
+    from covlm_mj.agents import train as training
+    from covlm_mj.agents.config import resolve_config
+
+    try:
+        if resume is not None:
+            run_dir = training.resume(resume)
+        else:
+            overrides: dict = {"env": {"town": town}, "run": {"seed": seed, "n_envs": n_envs}}
+            if timesteps is not None:
+                overrides["run"]["timesteps"] = timesteps
+            if checkpoint_every is not None:
+                overrides["run"]["checkpoint_every"] = checkpoint_every
+            if out_dir is not None:
+                overrides["run"]["out_dir"] = out_dir
+            if density is not None:
+                overrides["env"]["traffic"] = {"density": density}
+            guidance = {k: v for k, v in (("backend", backend), ("every_n_steps", every)) if v is not None}
+            if no_plan_embedding:
+                guidance["plan_embedding"] = False
+            if guidance:
+                overrides["guidance"] = guidance
+            if with_seg_image:
+                overrides["env"]["seg_camera"] = "front"
+            if lam is not None or no_consistency:
+                overrides["consistency"] = {"coef": 0.0 if no_consistency else lam}
+            cfg = resolve_config(method, preset, overrides, set_)
+            console.print(
+                f"training {cfg.method} on {cfg.env.town} for {cfg.run.timesteps} steps (seed {seed})"
+            )
+            run_dir = training.train(cfg)
+    except KeyboardInterrupt as err:
+        console.print(f"[yellow]{err}[/yellow]")
+        raise typer.Exit(130) from None
+    except ValueError as err:
+        _fail(err)
+    console.print(f"run directory: {run_dir}")
+
+
+@app.command("render-episode")
+def render_episode(
+    town: str = typer.Option("seen", help="Town name, alias or path."),
+    seed: int = typer.Option(0, help="Episode seed."),
+    out: Path = typer.Option(Path("episode.mp4"), help="MP4 file to write."),
+    policy: str = typer.Option(
+        "scripted", help="scripted (pure pursuit), random, or a run directory / model zip."
+    ),
+    density: str = typer.Option("regular", help="Traffic: empty, regular, dense."),
+    scenario: str | None = typer.Option(None, help="A critical-object scenario (name or YAML file)."),
+    backend: str | None = typer.Option(
+        None, help="Show this VLM backend's dialogue (scripted/random policies)."
+    ),
+    fps: float = typer.Option(10.0, min=1.0, help="Frames per second of the video."),
+    view_width: int = typer.Option(
+        256, min=32, help="Width of each camera view in the video (height = width/2)."
+    ),
+) -> None:
+    """Run one episode and write an MP4: six segmentation views, bird's-eye map, bars, VLM dialogue."""
+    from covlm_mj.agents.episodes import build_episode_runner
+    from covlm_mj.agents.video import record_episode
+
+    try:
+        venv, act = build_episode_runner(policy, town, density, scenario, backend, seed)
+        summary = record_episode(venv, act, out, seed, fps=fps, view_width=view_width)
+        venv.close()
+    except ValueError as err:
+        _fail(err)
+    console.print(
+        f"wrote {out}: {summary['frames']} frames, {summary['termination_reason']}, "
+        f"route {100 * summary['route_completion']:.0f}%"
+    )
+
+
 if __name__ == "__main__":
     app()

@@ -165,6 +165,36 @@ def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device:
         raise ConfigError(f"{path}: not a readable model file ({type(err).__name__}: {err})") from None
 
 
+def load_run(
+    path: Path | str, town: str | None = None, env_overrides: dict[str, Any] | None = None
+) -> tuple[TrainConfig, PPO, VecEnv]:
+    """A trained run for evaluation: its config, model and a one-env VecEnv (guidance and frozen
+    observation statistics included). `path` is a run directory or a model zip inside one."""
+    path = Path(path)
+    run_dir = path if path.is_dir() else path.parent
+    if not (run_dir / CONFIG).is_file():
+        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG})")
+    cfg = load_run_config(run_dir / CONFIG)
+    model_path = (
+        path
+        if path.is_file()
+        else next((run_dir / n for n in (MODEL, CHECKPOINT) if (run_dir / n).is_file()), None)
+    )
+    if model_path is None:
+        raise ConfigError(f"{run_dir}: no {MODEL} or {CHECKPOINT} in the run directory")
+    if env_overrides:
+        cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, **env_overrides))
+    venv = make_vec_env(cfg, n_envs=1, town=town)
+    if isinstance(venv, VecNormalize):
+        stats = run_dir / NORMALIZE_STATS
+        if not stats.is_file():
+            raise ConfigError(f"{stats}: missing (the model was trained with observation normalisation)")
+        venv = VecNormalize.load(str(stats), venv.venv)
+        venv.training = False
+    model = load_model(model_path, cfg, venv)
+    return cfg, model, venv
+
+
 def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bool, reset: bool) -> Path:
     callbacks = CallbackList(
         [EpisodeLogger(run_dir / "episodes.csv"), CheckpointEvery(run_dir, cfg.run.checkpoint_every)]

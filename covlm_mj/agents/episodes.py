@@ -1,0 +1,41 @@
+"""One-env runners for videos and evaluation: a policy (scripted, random or trained) with its VecEnv."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+
+from covlm_mj.agents.pure_pursuit import PurePursuitAgent
+from covlm_mj.agents.train import load_run
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.vlm.config import GuidanceConfig
+from covlm_mj.vlm.guidance import GuidanceVecEnv, make_guidance
+
+VecPolicy = Any
+
+
+def build_episode_runner(
+    policy: str, town: str, density: str | None, scenario: str | None, backend: str | None, seed: int
+) -> tuple[VecEnv, VecPolicy]:
+    """(one-env VecEnv, vectorised policy) for `policy` = scripted | random | a run directory / model zip."""
+    overrides: dict[str, Any] = {}
+    if density is not None:
+        overrides["traffic"] = TrafficConfig(density=density)
+    if scenario is not None:
+        overrides["scenario"] = scenario
+    if policy not in ("scripted", "random"):
+        _, model, venv = load_run(policy, town=town, env_overrides=overrides)
+        return venv, lambda obs: model.predict(obs, deterministic=True)[0]
+    cfg = dataclasses.replace(EnvConfig(town=town), **overrides)
+    venv: VecEnv = DummyVecEnv([lambda: DrivingEnv(cfg)])
+    if backend is not None:
+        venv = GuidanceVecEnv(venv, make_guidance(GuidanceConfig(backend=backend)))
+    if policy == "random":
+        rng = np.random.default_rng(seed)
+        return venv, lambda obs: rng.uniform(-1.0, 1.0, (1, 2)).astype(np.float32)
+    agent = PurePursuitAgent()
+    return venv, lambda obs: agent.act({k: v[0] for k, v in obs.items()})[None]
