@@ -44,7 +44,7 @@ class SeparateRenderers:
         for name in self.names:
             self.renderer.update_scene(data, camera=name)
             seg = self.renderer.render()
-            is_geom = seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM
+            is_geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
             out.append(np.where(is_geom, self.geom_class[np.maximum(seg[..., 0], 0)], 0))
         return np.stack(out)
 
@@ -142,7 +142,8 @@ def main() -> None:
                 header = None
             frames = max(args.frames // 8, 2) if rig is vlm else args.frames
             result = measure(render, world, pose_list, frames, args.repeats)
-            line = {"town": town_name, "mode": mode, "view": f"{rig.width}x{rig.height}", "zfar": zfar}
+            line = {"town": town_name, "mode": mode, "view": f"{rig.width}x{rig.height}"}
+            line["zfar"] = None if mode == "separate" else zfar  # mujoco.Renderer: the model's far plane
             line |= {"ngeom": int(world.model.ngeom), **result}
             print(json.dumps(line), flush=True)
             renderer.close()

@@ -162,7 +162,7 @@ def test_matches_mujoco_renderer():
         for k, name in enumerate(EXACT.camera_names):
             reference.update_scene(data, camera=name)
             seg = reference.render()
-            is_geom = seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM
+            is_geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
             theirs = np.where(is_geom, geom_class[np.maximum(seg[..., 0], 0)], 0)
             assert np.count_nonzero(theirs != ours[k]) <= 4, name
 
@@ -231,7 +231,10 @@ def test_town_front_view_sees_road():
     route = town.planner.random_route(np.random.default_rng(0))
     world.reset(*route.waypoints[0], float(route.headings[0]))
     with SegmentationRenderer(world.model, CFG) as renderer:
-        front = renderer.render(world.data)[FRONT]
+        views = renderer.render(world.data)
+    with SegmentationRenderer(world.model, CFG, cull=False) as renderer:  # culling changes no pixel
+        assert np.array_equal(renderer.render(world.data), views)
+    front = views[FRONT]
     v0 = int(CameraRig(CFG).horizon_row()) + 6
     patch = front[v0 : v0 + 14, CFG.width // 2 - 12 : CFG.width // 2 + 12]
     assert np.isin(patch, [C.ROAD, C.LANE_MARKING]).mean() > 0.7

@@ -131,8 +131,11 @@ def _matches_bindings(arr: np.ndarray, scene: mujoco.MjvScene) -> bool:
 class SegmentationRenderer:
     """Renders the rig's six views of a model (built with :func:`add_camera_rig`) as class-id images.
 
-    One per process and model; create it in the process that renders (GL contexts do not survive a fork).
-    ``cull=False`` draws every geom in every view (same pixels, slower; for tests).
+    Create it in the process that renders (GL contexts do not survive a fork); several may coexist, e.g.
+    a 128 x 64 one for the policy and an 896 x 448 one for the VLM on the same model (same rig geometry,
+    other size). Call :meth:`render` after ``mj_forward``/``mj_step``: it reads ``geom_xpos``/``cam_xpos``.
+    Classes come from ``model.geom_user[:, 0]`` at construction. ``cull=False`` draws every geom in every
+    view (same pixels, slower; for tests).
     """
 
     def __init__(
