@@ -83,6 +83,7 @@ class RunConfig:
     checkpoint_every: int = 50_000
     dialogue_sample_every: int = 50  # keep one dialogue in this many in the run's JSONL
     device: str = "cpu"
+    torch_threads: int = 1  # small networks: more threads mostly contend with the simulator on a laptop
 
 
 @dataclass(frozen=True)

@@ -49,14 +49,16 @@ def _make_env(env_cfg: EnvConfig, in_subprocess: bool) -> Monitor:
     return Monitor(DrivingEnv(env_cfg))
 
 
-def make_vec_env(cfg: TrainConfig, n_envs: int | None = None, town: str | None = None) -> VecEnv:
+def make_vec_env(
+    cfg: TrainConfig, n_envs: int | None = None, town: str | None = None, dialogue_log: Path | None = None
+) -> VecEnv:
     """The method's envs: K copies (subprocesses when K > 1), VLM guidance for covlm, VecNormalize."""
     n = n_envs or cfg.run.n_envs
     env_cfg = cfg.env if town is None else dataclasses.replace(cfg.env, town=town)
     thunks = [partial(_make_env, env_cfg, n > 1) for _ in range(n)]
     venv: VecEnv = SubprocVecEnv(thunks, start_method="forkserver") if n > 1 else DummyVecEnv(thunks)
     if cfg.guidance is not None:
-        venv = GuidanceVecEnv(venv, make_guidance(cfg.guidance))
+        venv = GuidanceVecEnv(venv, make_guidance(cfg.guidance), dialogue_log, cfg.run.dialogue_sample_every)
     if cfg.ppo.normalize_observations:
         keys = [k for k in venv.observation_space.spaces if k != IMAGE_KEY and k not in GUIDANCE_KEYS]
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, norm_obs_keys=keys)
@@ -123,12 +125,13 @@ def new_run_dir(cfg: TrainConfig) -> Path:
 
 def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) -> Path:
     """Train from scratch into a new run directory; returns it."""
+    th.set_num_threads(cfg.run.torch_threads)
     run_dir = run_dir or new_run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write(
         run_dir / CONFIG, lambda p: Path(p).write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     )
-    venv = make_vec_env(cfg)
+    venv = make_vec_env(cfg, dialogue_log=run_dir / "dialogues.jsonl")
     model = build_model(cfg, venv, tensorboard_log=str(run_dir / "tb"))
     return _learn(model, cfg, run_dir, cfg.run.timesteps, progress, reset=True)
 
@@ -137,10 +140,11 @@ def resume(run_dir: Path | str, progress: bool = True) -> Path:
     """Continue a run from its last checkpoint up to its configured total timesteps."""
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir / CONFIG)
+    th.set_num_threads(cfg.run.torch_threads)
     ckpt = run_dir / CHECKPOINT
     if not ckpt.is_file():
         raise ConfigError(f"{run_dir}: no {CHECKPOINT} to resume from")
-    venv = make_vec_env(cfg)
+    venv = make_vec_env(cfg, dialogue_log=run_dir / "dialogues.jsonl")
     if isinstance(venv, VecNormalize):
         stats = run_dir / NORMALIZE_STATS
         if not stats.is_file():

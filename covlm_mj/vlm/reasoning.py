@@ -130,7 +130,10 @@ def _motion(d: Detection, v_ego: float) -> str:
 
 
 def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
-    """The Identification, Prediction and Planning answers in natural language."""
+    """The Identification, Prediction and Planning answers in natural language.
+
+    Identification and Prediction carry the measurements; the plan is one of a few fixed sentences per
+    meta-action and object class, as a driver's instruction would be."""
     v_ego = max(context.speed_kmh / 3.6, 0.0)
     d = a.critical
     if d is None:
@@ -148,7 +151,7 @@ def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
             pred = f"The {kind} is {_motion(d, v_ego)}; it is not expected to cross the ego vehicle's path."
     kind = KIND_NAMES.get(d.kind, "object") if d is not None else ""
     clear = "The path is clear, so the ego vehicle should"
-    junction = f"at the junction in {context.distance_m:.0f} m"
+    junction = "at the next junction"  # the plan carries no numbers: few distinct plans, cached embeddings
     plans = {
         MetaAction.SLOW: f"The ego vehicle should slow down and keep a safe distance from the {kind}.",
         MetaAction.LEFT: f"{clear} turn left {junction}.",
