@@ -33,7 +33,7 @@ __all__ = ["DENSITIES", "IDMParams", "PedestrianParams", "TrafficConfig", "Traff
 __all__ += ["add_traffic_bodies", "VEHICLE_PREFIX", "PEDESTRIAN_PREFIX", "PARK_Z"]
 
 VEHICLE_PREFIX, PEDESTRIAN_PREFIX = "npc_vehicle_", "npc_pedestrian_"
-PARK_Z = -50.0  # unused pool slots wait far below the ground
+PARK_Z = -500.0  # unused pool slots wait far below the ground (beyond every camera's far plane)
 TRAFFIC_GROUP = 2  # drawn by default; contype 0 / conaffinity 2: they touch the ego chassis only
 PATH_LEN = 8  # lanes per vehicle path buffer (>= 64 m: lanes are >= 8 m long)
 _COLORS = [(0.1, 0.2, 0.6), (0.7, 0.7, 0.72), (0.1, 0.1, 0.1), (0.5, 0.1, 0.1), (0.9, 0.9, 0.9)]
@@ -53,16 +53,17 @@ def add_traffic_bodies(
 
     def extend(spec: mujoco.MjSpec) -> None:
         spec.nuser_geom = max(spec.nuser_geom, 1)
-        low = 0.55 * height  # lower body from 0.25 m to `low` + 0.25 m, cabin above
+        base = 0.05  # the body reaches (almost) the ground, as wheels would: cameras see where it stands
+        low = 0.55 * height  # lower body from `base` to `base + low`, cabin above
         for i in range(n_vehicles):
             body = spec.worldbody.add_body(name=f"{VEHICLE_PREFIX}{i}", mocap=True, pos=[6.0 * i, 0, PARK_Z])
             rgba = [*_COLORS[i % len(_COLORS)], 1.0]
             ud = [float(SemanticClass.VEHICLE)]
-            lower = dict(size=[length / 2, width / 2, low / 2], pos=[0, 0, 0.25 + low / 2], rgba=rgba)
+            lower = dict(size=[length / 2, width / 2, low / 2], pos=[0, 0, base + low / 2], rgba=rgba)
             body.add_geom(type=box, userdata=ud, **lower, **common)
-            cab = height - 0.25 - low
+            cab = height - base - low
             cabin = dict(
-                size=[0.28 * length, width / 2 - 0.1, cab / 2], pos=[-0.08 * length, 0, 0.25 + low + cab / 2]
+                size=[0.28 * length, width / 2 - 0.1, cab / 2], pos=[-0.08 * length, 0, base + low + cab / 2]
             )
             body.add_geom(type=box, rgba=[0.2, 0.25, 0.3, 1], userdata=ud, **cabin, **common)
         radius, tall = pedestrian

@@ -42,9 +42,12 @@ def _nearest_footprint_points(xy, yaw, length, width, ego) -> np.ndarray:
     return xy + np.stack([lon * c - lat * s, lon * s + lat * c], axis=1)
 
 
-def privileged_detections(state: dict) -> list[Detection]:
-    """Ego-frame detections (with velocities relative to the ego) from exact world state."""
-    ego = np.asarray(state["ego"], float)  # x, y, yaw, speed (m/s)
+def privileged_detections(state: dict, ego_speed: float | None = None) -> list[Detection]:
+    """Ego-frame detections (with velocities relative to the ego) from exact world state; `ego_speed`
+    (m/s) overrides the state's, so that both reasoners judge the same ego motion."""
+    ego = np.asarray(state["ego"], float).copy()  # x, y, yaw, speed (m/s)
+    if ego_speed is not None:
+        ego[3] = ego_speed
     dets: list[Detection] = []
     veh = state.get("vehicles")
     if veh is not None and len(veh["xy"]):
@@ -95,7 +98,8 @@ class OracleBackend(VLMBackend):
         """The three answers for one query, and the critical object's class name."""
         if query.privileged is None:
             raise ValueError("the oracle backend needs privileged simulator state in the query")
-        assessment = assess(privileged_detections(query.privileged), query.context, self.cfg)
+        dets = privileged_detections(query.privileged, query.context.speed_kmh / 3.6)
+        assessment = assess(dets, query.context, self.cfg)
         critical = assessment.critical.kind.name.lower() if assessment.critical is not None else None
         return narrate(assessment, query.context), critical
 

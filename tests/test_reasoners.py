@@ -1,0 +1,142 @@
+"""The `seg` reasoner (six class images only) and the `oracle` (simulator state) on staged scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from covlm_mj.env.driving_env import DrivingEnv
+from covlm_mj.semantics import SemanticClass
+from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.vlm.backends.base import Query
+from covlm_mj.vlm.backends.oracle import OracleBackend
+from covlm_mj.vlm.backends.seg import SegBackend, detect
+from covlm_mj.vlm.meta_actions import MetaAction
+from covlm_mj.vlm.prompts import DrivingContext
+from covlm_mj.vlm.reasoning import Detection, assess
+
+W, H = 256, 128
+
+
+@pytest.fixture(scope="module")
+def env() -> DrivingEnv:
+    return DrivingEnv(town="town02", traffic=TrafficConfig(density="empty", n_vehicles=4, n_pedestrians=2))
+
+
+def straight_start(env: DrivingEnv, seed: int = 0) -> None:
+    """Reset onto a route whose first 40 m are lane-following, with all NPCs removed."""
+    for s in range(seed, seed + 50):
+        env.reset(seed=s)
+        route = env.tracker.route
+        if (route.options[:25] == 0).all():
+            break
+    users = env.road_users
+    for i in range(len(users.vehicles.active)):
+        if users.vehicles.active[i]:
+            users.vehicles.remove(i)
+    for i in range(len(users.pedestrians.active)):
+        if users.pedestrians.active[i]:
+            users.pedestrians.remove(i)
+    users.write()
+    import mujoco
+
+    mujoco.mj_forward(env.world.model, env.world.data)
+
+
+def query(env: DrivingEnv, speed_kmh: float = 25.0, time_s: float = 0.0) -> Query:
+    x = env.vlm_inputs(W, H, privileged=True)
+    ctx = DrivingContext(speed_kmh, x["context"]["next_option"], x["context"]["distance_m"])
+    return Query(x["views"], ctx, 0, time_s, x["privileged"], x["rig"])
+
+
+def place_vehicle_ahead(env: DrivingEnv, distance: float, speed: float = 0.0) -> int:
+    lane = int(env.tracker.route.lanes[0])
+    s0 = env.town.network.project(np.array(env.ego_pose[:2])).s
+    slot = env.road_users.vehicles.spawn_at(lane, s0 + distance, speed)
+    env.road_users.vehicles.set_stopped(slot, speed == 0.0)
+    env.road_users.write()
+    import mujoco
+
+    mujoco.mj_forward(env.world.model, env.world.data)
+    return slot
+
+
+def test_detection_geometry_from_pixels(env):
+    straight_start(env)
+    place_vehicle_ahead(env, 15.0)
+    dets = detect(env.views(W, H), SegBackend()._rig(env.camera_config(W, H), np.zeros((6, H, W))))
+    vehicles = [d for d in dets if d.kind == SemanticClass.VEHICLE]
+    assert len(vehicles) == 1
+    # the NPC's centre is 15 m ahead; its rear face (what the camera sees touch the ground) ~12.75 m
+    assert vehicles[0].x == pytest.approx(15.0 - 2.25, abs=1.5) and abs(vehicles[0].y) < 1.0
+    assert vehicles[0].view == "front"
+
+
+@pytest.mark.parametrize("backend_cls", [SegBackend, OracleBackend])
+def test_stopped_car_ahead_means_slow(env, backend_cls):
+    straight_start(env)
+    place_vehicle_ahead(env, 14.0)
+    backend = backend_cls()
+    d = backend.query([query(env)])[0]
+    assert d.meta_action == MetaAction.SLOW and d.parsed and not d.fallback
+    assert d.critical_object == "vehicle"
+    ident, pred, plan = d.answers()
+    assert "vehicle" in ident and "front" in ident or backend_cls is OracleBackend
+    assert "slow down" in plan
+
+
+@pytest.mark.parametrize("backend_cls", [SegBackend, OracleBackend])
+def test_clear_road_means_fast_or_idle(env, backend_cls):
+    straight_start(env)
+    slow = backend_cls().query([query(env, speed_kmh=10.0)])[0]
+    cruising = backend_cls().query([query(env, speed_kmh=25.0)])[0]
+    assert slow.meta_action == MetaAction.FAST and cruising.meta_action == MetaAction.IDLE
+    assert "clear" in slow.answers()[0]
+
+
+def test_route_turn_ahead_means_left_or_right():
+    ctx = DrivingContext(20.0, "LEFT", 18.0)
+    assert assess([], ctx).meta_action == MetaAction.LEFT
+    assert assess([], DrivingContext(20.0, "RIGHT", 60.0)).meta_action == MetaAction.IDLE
+
+
+def test_tracking_measures_relative_speed(env):
+    """Two queries 0.5 s apart on a car driving away at the ego's speed: relative speed ~ 0, no SLOW."""
+    straight_start(env)
+    backend = SegBackend()
+    slot = place_vehicle_ahead(env, 14.0)
+    backend.query([query(env, 25.0, time_s=0.0)])
+    # the NPC moves 3.5 m ahead in 0.5 s while the ego (not simulated here) also "moves" 3.5 m: same view
+    d = backend.query([query(env, 25.0, time_s=0.5)])[0]
+    assert d.meta_action != MetaAction.SLOW, d.answers()
+    assert "not expected" in d.answers()[1] or "stationary" in d.answers()[1]
+    del slot
+
+
+def test_pedestrian_crossing_in_front(env):
+    """A pedestrian walking across the lane 10 m ahead is the critical object for both reasoners."""
+    straight_start(env)
+    x, y, yaw = env.ego_pose
+    fwd, left = np.array([np.cos(yaw), np.sin(yaw)]), np.array([-np.sin(yaw), np.cos(yaw)])
+    ped = env.road_users.pedestrians
+    i = int(np.flatnonzero(~ped.active)[0]) if (~ped.active).any() else 0
+    start = np.array([x, y]) + 10.0 * fwd + 3.0 * left
+    ped.place(i, start, standing=False)
+    ped.cross_at(i, start, start - 8.0 * left, delay=0.0, speed=1.4)
+    env.road_users.step()  # one control step: the pedestrian is walking
+    import mujoco
+
+    mujoco.mj_forward(env.world.model, env.world.data)
+    oracle = OracleBackend().query([query(env)])[0]
+    assert oracle.critical_object == "pedestrian" and oracle.meta_action == MetaAction.SLOW
+    seg = SegBackend().query([query(env)])[0]
+    assert seg.critical_object == "pedestrian"
+
+
+def test_detection_time_to_conflict_rules():
+    ctx = DrivingContext(25.0)
+    crossing = Detection(SemanticClass.PEDESTRIAN, 12.0, 4.0, vx=-6.9, vy=-1.5, tracked=True)
+    beside = Detection(SemanticClass.VEHICLE, 0.0, 3.5, vx=0.0, vy=0.0, tracked=True)
+    a = assess([beside, crossing], ctx)
+    assert a.critical is crossing and a.meta_action == MetaAction.SLOW and a.ttc < 3.0
+    assert assess([beside], ctx).meta_action == MetaAction.IDLE
