@@ -145,3 +145,16 @@ def test_pure_pursuit_completes_routes(town):
         assert s["cd_mean"] < 0.5
         assert s["reward_mean"] > 0.75
         assert math.isclose(s["route_completion"], 1.0, abs_tol=0.03)
+
+
+def test_seg_camera_observation_is_the_front_view():
+    env = DrivingEnv(town="town02", seg_camera="front", traffic=TrafficConfig(density="empty"))
+    obs, _ = env.reset(seed=1)
+    image = obs["seg_camera"]
+    assert image.shape == (1, 64, 128) and image.dtype == np.uint8
+    np.testing.assert_array_equal(image[0], env.views()[1])
+    assert env.observation_space["seg_camera"].contains(image)
+    road = (image[0, 40:, 40:88] == 1).mean()  # the lane ahead, below the horizon
+    assert road > 0.5
+    all_views = DrivingEnv(town="town02", seg_camera="all", traffic=TrafficConfig(density="empty"))
+    assert all_views.reset(seed=1)[0]["seg_camera"].shape == (6, 64, 128)

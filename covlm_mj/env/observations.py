@@ -98,5 +98,4 @@ class SegCamera:
         return spaces.Box(0, NUM_CLASSES - 1, (self.n, self.camera.height, self.camera.width), np.uint8)
 
     def __call__(self, env: DrivingEnv) -> np.ndarray:
-        views = env.views()
-        return views[1:2].copy() if self.mode == "front" else views
+        return env.views(which=(1,)) if self.mode == "front" else env.views()

@@ -309,17 +309,21 @@ class SegmentationRenderer:
         vis |= r <= 0.0  # unbounded (planes) or not a model geom
         return vis
 
-    def render(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
-        """(6, H, W) uint8 class ids of the six views (rig order; 0 = sky) for the state in `data`."""
+    def render(
+        self, data: mujoco.MjData, out: np.ndarray | None = None, views: tuple[int, ...] | None = None
+    ) -> np.ndarray:
+        """(6, H, W) uint8 class ids of the six views (rig order; 0 = sky) for the state in `data`; with
+        `views` (rig indices), only those are drawn and returned, (len(views), H, W)."""
         if not self.segmentation:
             raise RuntimeError("renderer was created with segmentation=False")
+        ks = range(len(CAMERA_NAMES)) if views is None else views
         self._make_current()
         self._update_scene(data)
         np.copyto(self._scene.flags, self._seg_flags)
         self._refresh_classes()
         g = self._geoms[: self._scene.ngeom] if self._fast else None
         vis = self._visibility(data) if self._fast and self.cull else None
-        for k, rect in enumerate(self._rects):
+        for k in ks:
             self._set_camera(data, k)
             if g is not None:
                 if vis is None:
@@ -328,9 +332,17 @@ class SegmentationRenderer:
                     self._segbuf.fill(-1)
                     np.copyto(self._segbuf, self._segclass, where=vis[k])
                     g["segid"] = self._segbuf
-            mujoco.mjr_render(rect, self._scene, self._ctx)
+            mujoco.mjr_render(self._rects[k], self._scene, self._ctx)
         mujoco.mjr_readPixels(self._buf, None, self._full, self._ctx)
         h, w = self.cfg.height, self.cfg.width
+        if views is not None:
+            if not self._fast:
+                np.copyto(self._ids, self._id_views)
+                grid = self._lut[self._ids]
+            else:
+                grid = self._red_views
+            picked = np.stack([grid[k // GRID_COLS, k % GRID_COLS] for k in views])
+            return picked if out is None else np.copyto(out, picked) or out
         out = np.empty((len(CAMERA_NAMES), h, w), np.uint8) if out is None else out
         out4 = out.reshape(GRID_ROWS, GRID_COLS, h, w)
         if self._fast:
