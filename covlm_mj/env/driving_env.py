@@ -179,17 +179,19 @@ class DrivingEnv(gym.Env):
             )
         return dataclasses.replace(cam, width=width, height=height)
 
-    def views(self, width: int | None = None, height: int | None = None) -> np.ndarray:
-        """The six class images (6, H, W) uint8 of the current state, in rig order (on demand)."""
+    def views(
+        self, width: int | None = None, height: int | None = None, which: tuple[int, ...] | None = None
+    ) -> np.ndarray:
+        """The six class images (6, H, W) uint8 of the current state in rig order, rendered on demand
+        (`which`: only these rig indices, e.g. (1,) for the front view)."""
         from covlm_mj.sensors.renderer import SegmentationRenderer
 
         cfg = self.camera_config(width, height)
         key = (cfg.width, cfg.height)
         if key not in self._renderers:
-            self._renderers[key] = SegmentationRenderer(
-                self.world.model, cfg, backend=self.cfg.render_backend
-            )
-        return self._renderers[key].render(self.world.data)
+            backend = self.cfg.render_backend
+            self._renderers[key] = SegmentationRenderer(self.world.model, cfg, backend=backend)
+        return self._renderers[key].render(self.world.data, views=which)
 
     def vlm_inputs(
         self, width: int | None = None, height: int | None = None, privileged: bool = False
