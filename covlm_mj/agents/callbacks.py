@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -113,4 +114,23 @@ class CheckpointEvery(BaseCallback):
         if self.num_timesteps >= self._next:
             save_checkpoint(self.model, self.run_dir)
             self._next += self.every
+        return True
+
+
+class TorchThreads(BaseCallback):
+    """Few torch threads while collecting rollouts (they contend with the simulator and renderer), all
+    cores during the PPO update (when the envs are idle)."""
+
+    def __init__(self, rollout_threads: int = 1, update_threads: int = 0):
+        super().__init__()
+        self.rollout_threads = max(rollout_threads, 1)
+        self.update_threads = update_threads if update_threads > 0 else (os.cpu_count() or 1)
+
+    def _on_rollout_start(self) -> None:
+        th.set_num_threads(self.rollout_threads)
+
+    def _on_rollout_end(self) -> None:
+        th.set_num_threads(self.update_threads)
+
+    def _on_step(self) -> bool:
         return True

@@ -83,7 +83,8 @@ class RunConfig:
     checkpoint_every: int = 50_000
     dialogue_sample_every: int = 50  # keep one dialogue in this many in the run's JSONL
     device: str = "cpu"
-    torch_threads: int = 1  # small networks: more threads mostly contend with the simulator on a laptop
+    rollout_threads: int = 1  # torch threads while collecting: more mostly contend with the simulator
+    update_threads: int = 0  # torch threads in the PPO update (0 = all cores)
 
 
 @dataclass(frozen=True)

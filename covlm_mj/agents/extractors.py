@@ -29,12 +29,13 @@ class DrivingExtractor(BaseFeaturesExtractor):
         mlp_dim = features_dim
         if self.image_key is not None:
             views, height, width = spaces_[self.image_key].shape
+            # NatureCNN-like strides: a 64 x 128 view costs ~16 M multiply-adds, cheap enough for CPU PPO
             self.cnn = nn.Sequential(
-                nn.Conv2d(views * NUM_CLASSES, 32, 5, stride=2, padding=2),
+                nn.Conv2d(views * NUM_CLASSES, 32, 8, stride=4, padding=2),
                 nn.ReLU(),
-                nn.Conv2d(32, 64, 3, stride=2, padding=1),
+                nn.Conv2d(32, 64, 4, stride=2, padding=1),
                 nn.ReLU(),
-                nn.Conv2d(64, 64, 3, stride=2, padding=1),
+                nn.Conv2d(64, 64, 3, stride=1, padding=1),
                 nn.ReLU(),
                 nn.AdaptiveAvgPool2d((4, 8)),
                 nn.Flatten(),

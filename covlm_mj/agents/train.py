@@ -29,6 +29,7 @@ from covlm_mj.agents.callbacks import (
     STATE,
     CheckpointEvery,
     EpisodeLogger,
+    TorchThreads,
     atomic_write,
     save_checkpoint,
 )
@@ -125,7 +126,7 @@ def new_run_dir(cfg: TrainConfig) -> Path:
 
 def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) -> Path:
     """Train from scratch into a new run directory; returns it."""
-    th.set_num_threads(cfg.run.torch_threads)
+    th.set_num_threads(cfg.run.rollout_threads)
     run_dir = run_dir or new_run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write(
@@ -140,7 +141,7 @@ def resume(run_dir: Path | str, progress: bool = True) -> Path:
     """Continue a run from its last checkpoint up to its configured total timesteps."""
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir / CONFIG)
-    th.set_num_threads(cfg.run.torch_threads)
+    th.set_num_threads(cfg.run.rollout_threads)
     ckpt = run_dir / CHECKPOINT
     if not ckpt.is_file():
         raise ConfigError(f"{run_dir}: no {CHECKPOINT} to resume from")
@@ -201,7 +202,11 @@ def load_run(
 
 def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bool, reset: bool) -> Path:
     callbacks = CallbackList(
-        [EpisodeLogger(run_dir / "episodes.csv"), CheckpointEvery(run_dir, cfg.run.checkpoint_every)]
+        [
+            EpisodeLogger(run_dir / "episodes.csv"),
+            CheckpointEvery(run_dir, cfg.run.checkpoint_every),
+            TorchThreads(cfg.run.rollout_threads, cfg.run.update_threads),
+        ]
     )
     interrupted = False
     try:
