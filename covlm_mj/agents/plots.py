@@ -60,7 +60,8 @@ def plot_training_curves(runs: Sequence[tuple[str, Path]], out: Path, window: in
         ax.set_xlabel("environment steps")
         ax.set_title(title)
         ax.grid(alpha=0.3)
-    axes[0].legend()
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend()
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)

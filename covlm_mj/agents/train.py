@@ -163,11 +163,15 @@ def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device:
     """Load a saved model of this config's method; a corrupt or mismatched file says which and why."""
     cls = ConsistencyPPO if cfg.method == "covlm" else PPO
     try:
-        return cls.load(str(path), env=venv, device=device)
+        model = cls.load(str(path), env=venv, device=device)
     except (ValueError, KeyError, RuntimeError, OSError, EOFError) as err:
         raise ConfigError(f"{path}: cannot load a {cfg.method} model ({type(err).__name__}: {err})") from None
     except Exception as err:  # zipfile.BadZipFile, pickle errors
         raise ConfigError(f"{path}: not a readable model file ({type(err).__name__}: {err})") from None
+    if isinstance(model.policy, ConsistencyPolicy) != (cfg.method == "covlm"):
+        saved = "covlm" if isinstance(model.policy, ConsistencyPolicy) else "rl/mrl"
+        raise ConfigError(f"{path}: a {saved} model, but the run config says method {cfg.method!r}")
+    return model
 
 
 def load_run(

@@ -1,0 +1,122 @@
+"""Training runs end to end: run directory contents, checkpoints, resume mechanics and bad input."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+import torch as th
+from typer.testing import CliRunner
+
+from cli.main import app
+from covlm_mj.agents.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
+from covlm_mj.agents.config import ConfigError, resolve_config
+from covlm_mj.agents.train import load_model, load_run, resume, train
+
+TINY = [
+    "ppo.n_steps=128",
+    "ppo.batch_size=64",
+    "ppo.n_epochs=2",
+    "ppo.net_arch=[32, 32]",
+    "env.traffic.density=empty",
+]
+
+
+def tiny_config(method: str, tmp_path, timesteps: int = 256, extra: list[str] | None = None):
+    sets = [*TINY, f"run.timesteps={timesteps}", f"run.out_dir={tmp_path}", "run.checkpoint_every=128"]
+    if method == "covlm":
+        sets.append("guidance.embedding=hashing")  # the MiniLM path is covered by the embedding tests
+    return resolve_config(method, "fast", sets=sets + (extra or []))
+
+
+def test_covlm_run_directory_has_everything(tmp_path):
+    run = train(tiny_config("covlm", tmp_path), progress=False)
+    assert run.name.startswith("covlm-town02-0-")
+    for name in (
+        "config.yaml",
+        "model.zip",
+        CHECKPOINT,
+        NORMALIZE_STATS,
+        STATE,
+        "episodes.csv",
+        "curves.png",
+    ):
+        assert (run / name).is_file(), name
+    assert any((run / "tb").rglob("events.out.tfevents*"))
+    assert (run / "dialogues.jsonl").stat().st_size > 0
+    cfg, model, venv = load_run(run)
+    obs = venv.reset()
+    assert set(obs) >= {"waypoints", "vehicle_measures", "meta_action", "plan_embedding"}
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == (1, 2) and cfg.method == "covlm"
+    venv.close()
+
+
+def test_rl_sees_the_segmentation_camera(tmp_path):
+    run = train(tiny_config("rl", tmp_path, timesteps=128), progress=False)
+    _, model, venv = load_run(run)
+    assert model.observation_space["seg_camera"].shape == (1, 64, 128)
+    venv.close()
+
+
+def test_resume_continues_the_step_counter_and_keeps_state(tmp_path):
+    cfg = tiny_config("mrl", tmp_path, timesteps=256)
+    run = train(cfg, progress=False)
+    saved = load_model(run / CHECKPOINT, cfg)
+    stats_before = (run / NORMALIZE_STATS).read_bytes()
+    # pretend the run was configured longer and had stopped at its checkpoint
+    text = (run / "config.yaml").read_text().replace("timesteps: 256", "timesteps: 384")
+    (run / "config.yaml").write_text(text)
+    resume(run, progress=False)
+    assert json.loads((run / STATE).read_text())["num_timesteps"] == 384
+    resumed = load_model(run / CHECKPOINT, cfg)
+    assert resumed.num_timesteps == 384 and saved.num_timesteps == 256
+    # the optimiser carried on from its saved moments (Adam's step count grew by one update's minibatches)
+    steps_before = next(iter(saved.policy.optimizer.state.values()))["step"]
+    steps_after = next(iter(resumed.policy.optimizer.state.values()))["step"]
+    assert float(steps_after) == float(steps_before) + 2 * (128 // 64)
+    assert (
+        run / NORMALIZE_STATS
+    ).read_bytes() != stats_before  # statistics kept updating from the saved ones
+    assert not any(
+        th.equal(a, b) for a, b in zip(saved.policy.parameters(), resumed.policy.parameters(), strict=True)
+    )
+
+
+def test_corrupt_or_mismatched_checkpoints_say_which_file(tmp_path):
+    cfg = tiny_config("rl", tmp_path, timesteps=128)
+    bad = tmp_path / "broken.zip"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ConfigError, match="broken.zip"):
+        load_model(bad, cfg)
+    run = train(cfg, progress=False)
+    with zipfile.ZipFile(run / "model.zip") as z:
+        assert "policy.pth" in z.namelist()
+    with pytest.raises(ConfigError, match="model.zip"):
+        load_model(run / "model.zip", resolve_config("covlm", "fast"))
+    with pytest.raises(ConfigError, match="not a run directory"):
+        load_run(tmp_path)
+
+
+def test_cli_train_bad_input_lists_the_choices(tmp_path):
+    runner = CliRunner()
+    result = runner.invoke(app, ["train", "--method", "sac", "--out-dir", str(tmp_path)])
+    assert result.exit_code == 2 and "rl, mrl, covlm" in result.output
+    result = runner.invoke(app, ["train", "--preset", "turbo", "--out-dir", str(tmp_path)])
+    assert result.exit_code == 2 and "fast" in result.output and "paper" in result.output
+    result = runner.invoke(app, ["train", "--backend", "gpt9", "--out-dir", str(tmp_path)])
+    assert result.exit_code == 2 and "seg, oracle, hf, openai" in result.output
+
+
+@pytest.mark.slow
+def test_cli_train_covlm_4096_steps(tmp_path):
+    """The issue's end-to-end run: `covlm train --method covlm --town seen --timesteps 4096`."""
+    runner = CliRunner()
+    args = ["train", "--method", "covlm", "--town", "seen", "--timesteps", "4096", "--out-dir", str(tmp_path)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    (run,) = tmp_path.iterdir()
+    assert (run / "model.zip").is_file() and (run / "curves.png").is_file()
+    assert np.isfinite(load_model(run / "model.zip", resolve_config("covlm", "fast")).num_timesteps)
