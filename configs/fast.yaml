@@ -13,3 +13,9 @@ ppo:
   net_arch: [500, 300]
   features_dim: 256
   log_std_init: -0.5
+# The paper's min speed of 0 km/h makes the speed factor 1 at ANY speed below the target, so an agent
+# that crawls at 2 km/h, centred, earns the full reward per step: in short CPU budgets PPO settles there.
+# The fast preset uses the CARLA-SB3 reward_fn5 default of 15 km/h instead (speed factor v / 15 below it).
+env:
+  reward:
+    min_speed_kmh: 15.0
