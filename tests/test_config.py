@@ -25,7 +25,10 @@ def test_method_recipes():
 
 def test_overrides_and_sets():
     cfg = resolve_config(
-        "covlm", "fast", overrides={"guidance": {"backend": "oracle"}}, sets=["ppo.n_steps=256", "env.town=unseen"]
+        "covlm",
+        "fast",
+        overrides={"guidance": {"backend": "oracle"}},
+        sets=["ppo.n_steps=256", "env.town=unseen"],
     )
     assert cfg.guidance.backend == "oracle" and cfg.ppo.n_steps == 256 and cfg.env.town == "unseen"
 

@@ -13,7 +13,9 @@ from covlm_mj.vlm.prompts import DrivingContext, Prompts, load_prompts
 
 def test_context_text_names_speed_and_route():
     ctx = DrivingContext(23.4, "LEFT", 19.6)
-    assert ctx.describe() == "The ego vehicle drives at 23 km/h. Route: turn left at the next junction in 20 m."
+    assert (
+        ctx.describe() == "The ego vehicle drives at 23 km/h. Route: turn left at the next junction in 20 m."
+    )
     assert "destination is 120 m ahead" in DrivingContext(10, "LANEFOLLOW", 120).route
 
 
@@ -23,7 +25,10 @@ def test_history_grows_and_image_goes_with_the_first_message_only():
     def ask(histories, images):
         seen.append([list(h) for h in histories])
         turn = len(seen)
-        return [f"answer {turn} for {i}" + ("\nMeta-action: SLOW" if turn == 3 else "") for i in range(len(histories))]
+        return [
+            f"answer {turn} for {i}" + ("\nMeta-action: SLOW" if turn == 3 else "")
+            for i in range(len(histories))
+        ]
 
     contexts = [DrivingContext(20, "RIGHT", 30), DrivingContext(5)]
     dialogues = converse(ask, Prompts(), contexts, [None, None], "fake")

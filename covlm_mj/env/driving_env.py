@@ -24,6 +24,7 @@ from covlm_mj.env.tracking import RouteTracker
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
+from covlm_mj.sim.scenarios import EXTRA_SLOTS, make_scenario, scenario_extension
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.sim.world import World, WorldConfig
 from covlm_mj.towns.registry import load_town
@@ -51,6 +52,7 @@ class EnvConfig:
     camera: CameraRigConfig = field(default_factory=CameraRigConfig)
     render_backend: str | None = None  # "egl" / "osmesa"; None: $MUJOCO_GL, else egl
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
+    scenario: str | None = None  # a critical-object scenario: registered name, preset, or YAML file
     reward: RewardConfig = field(default_factory=RewardConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
 
@@ -80,9 +82,17 @@ class DrivingEnv(gym.Env):
             cfg = EnvConfig(**{**cfg.__dict__, **overrides})
         self.cfg = cfg
         self.town = load_town(cfg.town)
-        extensions = [add_camera_rig(cfg.camera), road_users_extension(cfg.traffic)]
+        self.scenario = (
+            make_scenario(cfg.scenario, route_length_m=cfg.route_length_m) if cfg.scenario else None
+        )
+        nv, npd = cfg.traffic.counts
+        pool = (nv + EXTRA_SLOTS[0], npd + EXTRA_SLOTS[1]) if self.scenario else None
+        extensions = [add_camera_rig(cfg.camera), road_users_extension(cfg.traffic, pool)]
+        if self.scenario is not None:
+            extensions.append(scenario_extension())
         self.world = World(self.town, cfg.world, extensions)
-        self.road_users = RoadUsers(self.world, cfg.traffic) if sum(cfg.traffic.counts) else None
+        has_users = nv + npd > 0 or self.scenario is not None
+        self.road_users = RoadUsers(self.world, cfg.traffic) if has_users else None
         self.metadata = {**self.metadata, "render_fps": cfg.world.physics.control_hz}
         self.terms: list[ObservationTerm] = [Waypoints(cfg.n_waypoints), VehicleMeasures()]
         if cfg.maneuver_prior:
@@ -108,6 +118,8 @@ class DrivingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         route = (options or {}).get("route")
+        if route is None and self.scenario is not None:
+            route = self.scenario.plan_route(self.town, self.np_random)
         if route is None:
             route = self.town.planner.random_route(self.np_random, *self.cfg.route_length_m)
         elif not isinstance(route, Route):
@@ -118,6 +130,8 @@ class DrivingEnv(gym.Env):
         self.world.reset(float(x), float(y), float(route.headings[0]), self.cfg.initial_speed_kmh / 3.6)
         if self.road_users is not None:
             self.road_users.reset(self.np_random, route)
+        if self.scenario is not None:
+            self.scenario.reset(self.np_random, route, self.road_users, self.world)
         self.tracker = RouteTracker(route)
         self.reward_fn.reset()
         self.recorder.reset()
@@ -137,6 +151,8 @@ class DrivingEnv(gym.Env):
         throttle, steer = min(max(a[0], -1.0), 1.0), min(max(a[1], -1.0), 1.0)
         self.last_action = np.array([throttle, steer])
         x0, y0, _ = self.ego_pose
+        if self.scenario is not None:
+            self.scenario.step(self.tracker.s, float(self.world.data.time))
         if self.road_users is not None:
             self.road_users.step()
         self.world.step(throttle, steer)
@@ -221,6 +237,8 @@ class DrivingEnv(gym.Env):
             }  # fmt: skip
             _, ped_xy, ped_vel, _ = self.road_users.pedestrians.states()
             state["pedestrians"] = {"xy": ped_xy, "vel": ped_vel}
+        if self.scenario is not None:
+            state["critical"] = [dataclasses.asdict(c) for c in self.scenario.critical_objects()]
         return state
 
     # --- internals -------------------------------------------------------------------------------
@@ -261,4 +279,5 @@ class DrivingEnv(gym.Env):
             "termination_reason": reason,
             "collision_with": None if self.collision is None else self.collision.name.lower(),
             "reward_terms": self.reward_fn.terms.to_dict() if self.steps else None,
+            "critical_objects": self.scenario.critical_objects() if self.scenario is not None else [],
         }

@@ -82,6 +82,14 @@ def privileged_detections(state: dict, ego_speed: float | None = None) -> list[D
                     tracked=True,
                 )
             )
+    for c in state.get("critical", ()):  # scenario props outside the traffic pools (a parked car)
+        if c["role"] == "parked":
+            (p,), (v,) = _to_ego(c["xy"], ego), _vel_to_ego(np.zeros(2), ego)
+            dets.append(
+                Detection(
+                    SemanticClass.VEHICLE, float(p[0]), float(p[1]), float(v[0]), float(v[1]), tracked=True
+                )
+            )
     return [d for d in dets if d.distance < MAX_RANGE_M]
 
 
