@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import typer
@@ -12,7 +13,7 @@ from rich.table import Table
 app = typer.Typer(help="COVLM-RL on a MuJoCo driving testbed.", no_args_is_help=True, add_completion=False)
 towns_app = typer.Typer(help="List and draw towns.", no_args_is_help=True)
 app.add_typer(towns_app, name="towns")
-console = Console(soft_wrap=True)
+console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
 
 
 def _fail(err: Exception) -> None:
@@ -109,6 +110,7 @@ def train(
     with_seg_image: bool = typer.Option(False, help="Ablation: covlm also sees the front segmentation view."),
     checkpoint_every: int | None = typer.Option(None, min=1, help="Checkpoint period in steps."),
     out_dir: str | None = typer.Option(None, help="Parent folder of the run directory (default runs/)."),
+    run_dir: Path | None = typer.Option(None, help="Exact run directory (instead of a new one in out-dir)."),
     set_: list[str] = typer.Option([], "--set", help="Any config value, e.g. --set ppo.n_steps=512."),
     resume: Path | None = typer.Option(None, help="Continue this run directory from its last checkpoint."),
 ) -> None:
@@ -142,13 +144,40 @@ def train(
             console.print(
                 f"training {cfg.method} on {cfg.env.town} for {cfg.run.timesteps} steps (seed {seed})"
             )
-            run_dir = training.train(cfg)
+            run_dir = training.train(cfg, run_dir=run_dir)
     except KeyboardInterrupt as err:
         console.print(f"[yellow]{err}[/yellow]")
         raise typer.Exit(130) from None
     except ValueError as err:
         _fail(err)
     console.print(f"run directory: {run_dir}")
+
+
+@app.command("eval")
+def eval_(
+    model: Path = typer.Option(..., help="A run directory (or a model zip inside one)."),
+    town: str = typer.Option("unseen", help="Evaluation town: name, alias or path."),
+    episodes: int = typer.Option(10, help="Number of episodes (seeds disjoint from training)."),
+    seed: int = typer.Option(0, help="First evaluation seed (offset from the training seeds)."),
+    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense (default: the run's)."),
+    out: Path | None = typer.Option(None, help="Folder for episodes.csv, metrics.json, metrics.md."),
+) -> None:
+    """Evaluate a trained run and print the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS, RM, RS)."""
+    from covlm_mj.agents.evaluate import evaluate, write_results
+    from covlm_mj.env.metrics import METRIC_COLUMNS
+
+    try:
+        summaries, metrics = evaluate(model, town, episodes, seed, density, progress=True)
+    except ValueError as err:
+        _fail(err)
+    table = Table("method", *METRIC_COLUMNS, "collisions", title=f"{model} on {town}, {episodes} episodes")
+    table.add_row(
+        metrics["method"], *(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}"
+    )
+    console.print(table)
+    if out is not None:
+        for path in write_results(out, summaries, metrics):
+            console.print(f"wrote {path}")
 
 
 @app.command("render-episode")

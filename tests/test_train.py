@@ -120,3 +120,35 @@ def test_cli_train_covlm_4096_steps(tmp_path):
     (run,) = tmp_path.iterdir()
     assert (run / "model.zip").is_file() and (run / "curves.png").is_file()
     assert np.isfinite(load_model(run / "model.zip", resolve_config("covlm", "fast")).num_timesteps)
+
+
+def test_eval_prints_all_columns_and_files_agree_with_episodes(tmp_path):
+    run = train(tiny_config("mrl", tmp_path, timesteps=128), progress=False)
+    out = tmp_path / "eval"
+    args = [
+        "eval",
+        "--model",
+        str(run),
+        "--town",
+        "unseen",
+        "--episodes",
+        "2",
+        "--density",
+        "empty",
+        "--out",
+        str(out),
+    ]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    for column in ("SR", "TD", "AD", "RC", "SM", "SS", "CDM", "CDS", "RM", "RS"):
+        assert f" {column} " in result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    rows = (out / "episodes.csv").read_text().splitlines()[1:]
+    assert len(rows) == 2 and metrics["episodes"] == 2
+    import csv
+
+    episodes = list(csv.DictReader((out / "episodes.csv").open()))
+    assert metrics["TD"] == pytest.approx(sum(float(e["distance_m"]) for e in episodes))
+    assert "| mrl |" in (out / "metrics.md").read_text()
+    bad = CliRunner().invoke(app, ["eval", "--model", str(run), "--episodes", "0"])
+    assert bad.exit_code == 2 and "--episodes must be >= 1" in bad.output

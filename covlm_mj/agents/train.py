@@ -127,7 +127,9 @@ def new_run_dir(cfg: TrainConfig) -> Path:
 def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) -> Path:
     """Train from scratch into a new run directory; returns it."""
     th.set_num_threads(cfg.run.rollout_threads)
-    run_dir = run_dir or new_run_dir(cfg)
+    if run_dir is not None and (Path(run_dir) / CONFIG).exists():
+        raise ConfigError(f"{run_dir} already holds a run: continue it with --resume, or pick a new directory")
+    run_dir = Path(run_dir) if run_dir is not None else new_run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write(
         run_dir / CONFIG, lambda p: Path(p).write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
