@@ -128,7 +128,9 @@ def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) 
     """Train from scratch into a new run directory; returns it."""
     th.set_num_threads(cfg.run.rollout_threads)
     if run_dir is not None and (Path(run_dir) / CONFIG).exists():
-        raise ConfigError(f"{run_dir} already holds a run: continue it with --resume, or pick a new directory")
+        raise ConfigError(
+            f"{run_dir} already holds a run: continue it with --resume, or pick a new directory"
+        )
     run_dir = Path(run_dir) if run_dir is not None else new_run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write(
