@@ -13,6 +13,10 @@ from rich.table import Table
 app = typer.Typer(help="COVLM-RL on a MuJoCo driving testbed.", no_args_is_help=True, add_completion=False)
 towns_app = typer.Typer(help="List and draw towns.", no_args_is_help=True)
 app.add_typer(towns_app, name="towns")
+vlm_app = typer.Typer(
+    help="The chain-of-thought VLM step: ask a backend, parse a plan.", no_args_is_help=True
+)
+app.add_typer(vlm_app, name="vlm")
 console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
 
 
@@ -64,6 +68,50 @@ def towns_show(
     except ValueError as err:
         _fail(err)
     console.print(f"wrote {out}")
+
+
+@vlm_app.command("parse")
+def vlm_parse(
+    text: str = typer.Argument(..., help="A plan text, e.g. 'Slow down for the pedestrian.'"),
+) -> None:
+    """Convert a plan text to a meta-action (the paper's Convert) and print it as JSON."""
+    from covlm_mj.vlm.parser import parse_plan
+
+    r = parse_plan(text)
+    print(json.dumps({**r.to_dict(), "meta_action": r.meta_action.name}))
+
+
+@vlm_app.command("ask")
+def vlm_ask(
+    town: str = typer.Option("seen", help="Town name, alias or path."),
+    seed: int = typer.Option(0, help="Episode seed."),
+    backend: str = typer.Option("seg", help="seg, oracle, hf or openai."),
+    model: str | None = typer.Option(None, help="hf: hub id or local folder; openai: served model name."),
+    base_url: str | None = typer.Option(None, help="openai: server URL, e.g. http://127.0.0.1:8000/v1."),
+    step: int = typer.Option(0, min=0, help="Drive this many steps (scripted) before asking."),
+    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
+    png: Path = typer.Option(Path("panorama.png"), help="Where to save the panorama the VLM saw."),
+) -> None:
+    """Render the six views at one moment, save the panorama, print the three-turn dialogue."""
+    import cv2
+
+    from covlm_mj.agents.episodes import ask_once
+    from covlm_mj.vlm.config import GuidanceConfig
+    from covlm_mj.vlm.panorama import compose_panorama
+
+    try:
+        cfg = GuidanceConfig(backend=backend, model=model, base_url=base_url)
+        dialogue, views = ask_once(town, seed, cfg, step, density)
+    except ValueError as err:
+        _fail(err)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(png), compose_panorama(views, H=224)[..., ::-1])
+    turns = ("Identification", "Prediction", "Planning")
+    for i, (label, message) in enumerate(zip(turns, dialogue.messages[1::2], strict=False)):
+        console.print(f"[bold]{label}[/bold] Q: {dialogue.messages[2 * i].content}", highlight=False)
+        console.print(f"  A: {message.content}", highlight=False)
+    flag = " (fallback: " + dialogue.error + ")" if dialogue.fallback else ""
+    console.print(f"meta-action: {dialogue.meta_action.name}{flag}; panorama saved to {png}")
 
 
 @app.command()

@@ -39,3 +39,30 @@ def build_episode_runner(
         return venv, lambda obs: rng.uniform(-1.0, 1.0, (1, 2)).astype(np.float32)
     agent = PurePursuitAgent()
     return venv, lambda obs: agent.act({k: v[0] for k, v in obs.items()})[None]
+
+
+def ask_once(
+    town: str, seed: int, guidance: GuidanceConfig, step: int = 0, density: str | None = None
+) -> tuple[Any, np.ndarray]:
+    """Drive `step` steps of a seeded episode with the scripted driver, then ask the VLM once.
+
+    Returns the dialogue and the six views it saw (for the panorama picture)."""
+    from covlm_mj.vlm.backends.base import Query
+    from covlm_mj.vlm.guidance import make_backend
+    from covlm_mj.vlm.prompts import DrivingContext
+
+    overrides: dict[str, Any] = {"traffic": TrafficConfig(density=density)} if density else {}
+    env = DrivingEnv(EnvConfig(town=town), **overrides)
+    obs, _ = env.reset(seed=seed)
+    agent = PurePursuitAgent()
+    for _ in range(step):
+        obs, _, terminated, truncated, _ = env.step(agent.act(obs))
+        if terminated or truncated:
+            break
+    backend = make_backend(guidance)
+    x = env.vlm_inputs(guidance.view_width, guidance.view_height, privileged=backend.name == "oracle")
+    query = Query(x["views"], DrivingContext(**x["context"]), 0, x["time_s"], x.get("privileged"), x["rig"])
+    dialogue = backend.query([query])[0]
+    backend.close()
+    env.close()
+    return dialogue, x["views"]
