@@ -158,3 +158,19 @@ def test_seg_camera_observation_is_the_front_view():
     assert road > 0.5
     all_views = DrivingEnv(town="town02", seg_camera="all", traffic=TrafficConfig(density="empty"))
     assert all_views.reset(seed=1)[0]["seg_camera"].shape == (6, 64, 128)
+
+
+@pytest.mark.slow
+def test_thousand_resets_do_not_leak():
+    import os
+
+    def rss_mb() -> float:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+    env = DrivingEnv(town="town03")
+    env.reset(seed=0)
+    before = rss_mb()
+    for seed in range(1000):
+        env.reset(seed=seed)
+    assert rss_mb() - before < 50.0
