@@ -20,6 +20,17 @@ app.add_typer(vlm_app, name="vlm")
 console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
 
 
+@app.callback()
+def _main() -> None:
+    """COVLM-RL on a MuJoCo driving testbed."""
+    import os
+
+    gl = os.environ.get("MUJOCO_GL")
+    if gl is not None and gl.strip().lower() not in ("egl", "osmesa", "glfw"):
+        hint = "use MUJOCO_GL=egl (Debian package libegl1) or MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa (libosmesa6)"
+        _fail(ValueError(f"MUJOCO_GL={gl!r} is not an off-screen GL backend: {hint}"))
+
+
 def _fail(err: Exception) -> None:
     """Print a one-line error and exit with status 2."""
     console.print(f"[red]error:[/red] {err}", highlight=False)
