@@ -27,7 +27,7 @@ def _main() -> None:
 
     gl = os.environ.get("MUJOCO_GL")
     if gl is not None and gl.strip().lower() not in ("egl", "osmesa", "glfw"):
-        hint = "use MUJOCO_GL=egl (Debian package libegl1) or MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa (libosmesa6)"
+        hint = "use MUJOCO_GL=egl (Debian libegl1) or MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa (libosmesa6)"
         _fail(ValueError(f"MUJOCO_GL={gl!r} is not an off-screen GL backend: {hint}"))
 
 
