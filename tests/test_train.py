@@ -152,3 +152,37 @@ def test_eval_prints_all_columns_and_files_agree_with_episodes(tmp_path):
     assert "| mrl |" in (out / "metrics.md").read_text()
     bad = CliRunner().invoke(app, ["eval", "--model", str(run), "--episodes", "0"])
     assert bad.exit_code == 2 and "--episodes must be >= 1" in bad.output
+
+
+def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    run = tmp_path / "run"
+    sets = [a for s in TINY for a in ("--set", s)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "cli.main",
+        "train",
+        "--method",
+        "mrl",
+        "--timesteps",
+        "100000",
+        "--run-dir",
+        str(run),
+    ]
+    proc = subprocess.Popen([*cmd, *sets], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (run / "episodes.csv").exists():
+        time.sleep(0.5)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, output
+    assert "checkpoint saved" in output and "Traceback" not in output
+    state = json.loads((run / STATE).read_text())
+    assert 0 < state["num_timesteps"] < 100000 and (run / CHECKPOINT).is_file()
+    assert not (run / "model.zip").exists()  # an interrupted run leaves a checkpoint, not a final model
