@@ -226,7 +226,8 @@ def eval_(
     from covlm_mj.env.metrics import METRIC_COLUMNS
 
     try:
-        summaries, metrics = evaluate(model, town, episodes, seed, density, progress=True)
+        log = out / "dialogues.jsonl" if out is not None else None
+        summaries, metrics = evaluate(model, town, episodes, seed, density, progress=True, dialogue_log=log)
     except ValueError as err:
         _fail(err)
     table = Table("method", *METRIC_COLUMNS, "collisions", title=f"{model} on {town}, {episodes} episodes")

@@ -25,12 +25,14 @@ def evaluate(
     seed: int = 0,
     density: str | None = None,
     progress: bool = False,
+    dialogue_log: Path | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, float]]:
-    """Per-episode summaries and the aggregate table of `episodes` deterministic episodes."""
+    """Per-episode summaries and the aggregate table of `episodes` deterministic episodes (for covlm,
+    every VLM decision is appended to `dialogue_log` when given)."""
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     overrides = {"traffic": TrafficConfig(density=density)} if density else None
-    cfg, policy, venv = load_run(model, town=town, env_overrides=overrides)
+    cfg, policy, venv = load_run(model, town=town, env_overrides=overrides, dialogue_log=dialogue_log)
     env = base_env(venv)
     seeds = range(EVAL_SEED_OFFSET + seed, EVAL_SEED_OFFSET + seed + episodes)
     summaries = []

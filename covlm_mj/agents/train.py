@@ -179,10 +179,14 @@ def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device:
 
 
 def load_run(
-    path: Path | str, town: str | None = None, env_overrides: dict[str, Any] | None = None
+    path: Path | str,
+    town: str | None = None,
+    env_overrides: dict[str, Any] | None = None,
+    dialogue_log: Path | None = None,
 ) -> tuple[TrainConfig, PPO, VecEnv]:
     """A trained run for evaluation: its config, model and a one-env VecEnv (guidance and frozen
-    observation statistics included). `path` is a run directory or a model zip inside one."""
+    observation statistics included; every VLM decision goes to `dialogue_log` when given). `path` is a
+    run directory or a model zip inside one."""
     path = Path(path)
     run_dir = path if path.is_dir() else path.parent
     if not (run_dir / CONFIG).is_file():
@@ -197,7 +201,9 @@ def load_run(
         raise ConfigError(f"{run_dir}: no {MODEL} or {CHECKPOINT} in the run directory")
     if env_overrides:
         cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, **env_overrides))
-    venv = make_vec_env(cfg, n_envs=1, town=town)
+    if dialogue_log is not None:
+        cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, dialogue_sample_every=1))
+    venv = make_vec_env(cfg, n_envs=1, town=town, dialogue_log=dialogue_log)
     if isinstance(venv, VecNormalize):
         stats = run_dir / NORMALIZE_STATS
         if not stats.is_file():
