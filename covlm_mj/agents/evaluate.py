@@ -14,6 +14,7 @@ from covlm_mj.agents.train import load_run
 from covlm_mj.agents.video import base_env
 from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
 from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.vlm.guidance import find_guidance
 
 EVAL_SEED_OFFSET = 1_000_000  # evaluation episodes never reuse a training seed
 
@@ -57,12 +58,10 @@ def evaluate(
 
 
 def _guidance_stats(venv) -> dict[str, float]:
-    inner = venv
-    while inner is not None and not hasattr(inner, "stats"):
-        inner = getattr(inner, "venv", None)
-    if inner is None:
+    guidance = find_guidance(venv)
+    if guidance is None:
         return {}
-    s = inner.stats()
+    s = guidance.stats()
     return {"vlm_fallback_rate": s["fallback_rate"], "vlm_queries": s["queries"]}
 
 

@@ -38,7 +38,7 @@ from covlm_mj.agents.extractors import IMAGE_KEY, DrivingExtractor
 from covlm_mj.agents.plots import plot_training_curves
 from covlm_mj.agents.ppo import ConsistencyPolicy, ConsistencyPPO
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.vlm.guidance import GUIDANCE_KEYS, GuidanceVecEnv, make_guidance
+from covlm_mj.vlm.guidance import GUIDANCE_KEYS, GuidanceVecEnv, find_guidance, make_guidance
 
 MODEL = "model.zip"
 CONFIG = "config.yaml"
@@ -105,11 +105,10 @@ def build_model(cfg: TrainConfig, venv: VecEnv, tensorboard_log: str | None = No
 
 def venv_embedder(venv: VecEnv):
     """The plan embedder of the guidance wrapper inside `venv` (for the text prototypes)."""
-    while not isinstance(venv, GuidanceVecEnv):
-        if not hasattr(venv, "venv"):
-            raise ConfigError("text prototypes need VLM guidance (method covlm)")
-        venv = venv.venv
-    return venv.embedder
+    guidance = find_guidance(venv)
+    if guidance is None or guidance.embedder is None:
+        raise ConfigError("text prototypes need VLM guidance with plan embeddings (method covlm)")
+    return guidance.embedder
 
 
 def new_run_dir(cfg: TrainConfig) -> Path:

@@ -17,7 +17,7 @@ from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.semantics import PALETTE
 from covlm_mj.sensors.cameras import CAMERA_NAMES, tile_panorama
 from covlm_mj.towns.mapview import COLORS, MapCanvas
-from covlm_mj.vlm.guidance import GuidanceVecEnv
+from covlm_mj.vlm.guidance import find_guidance
 
 VecPolicy = Callable[[dict[str, np.ndarray]], np.ndarray]
 FONT = cv2.FONT_HERSHEY_SIMPLEX
@@ -135,7 +135,7 @@ def record_episode(
     venv.seed(seed)
     obs = venv.reset()
     video = EpisodeVideo(env, out, fps, view_width)
-    guidance = _find_guidance(venv)
+    guidance = find_guidance(venv)
     info = env._info("running")
     video.add_frame(info, guidance._dialogues[0] if guidance else None)
     summary: dict[str, Any] = {}
@@ -152,12 +152,3 @@ def record_episode(
     summary["frames"] = video.frames
     summary["video"] = str(out)
     return summary
-
-
-def _find_guidance(venv: VecEnv) -> GuidanceVecEnv | None:
-    inner = venv
-    while inner is not None:
-        if isinstance(inner, GuidanceVecEnv):
-            return inner
-        inner = getattr(inner, "venv", None)
-    return None

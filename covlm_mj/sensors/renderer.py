@@ -342,7 +342,10 @@ class SegmentationRenderer:
             else:
                 grid = self._red_views
             picked = np.stack([grid[k // GRID_COLS, k % GRID_COLS] for k in views])
-            return picked if out is None else np.copyto(out, picked) or out
+            if out is None:
+                return picked
+            np.copyto(out, picked)
+            return out
         out = np.empty((len(CAMERA_NAMES), h, w), np.uint8) if out is None else out
         out4 = out.reshape(GRID_ROWS, GRID_COLS, h, w)
         if self._fast:

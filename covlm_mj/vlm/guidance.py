@@ -162,3 +162,11 @@ class GuidanceVecEnv(VecEnvWrapper):
             "unparsed": s.unparsed,
             "fallback_rate": s.fallback_rate,
         }
+
+
+def find_guidance(venv: VecEnv) -> GuidanceVecEnv | None:
+    """The GuidanceVecEnv inside a stack of VecEnv wrappers (VecNormalize, ...), or None."""
+    inner: Any = venv
+    while inner is not None and not isinstance(inner, GuidanceVecEnv):
+        inner = getattr(inner, "venv", None)
+    return inner
