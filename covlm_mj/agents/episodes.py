@@ -9,18 +9,17 @@ import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from covlm_mj.agents.pure_pursuit import PurePursuitAgent
+from covlm_mj.agents.rollout import Policy
 from covlm_mj.agents.train import load_run
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.guidance import GuidanceVecEnv, make_guidance
 
-VecPolicy = Any
-
 
 def build_episode_runner(
     policy: str, town: str, density: str | None, scenario: str | None, backend: str | None, seed: int
-) -> tuple[VecEnv, VecPolicy]:
+) -> tuple[VecEnv, Policy]:
     """(one-env VecEnv, vectorised policy) for `policy` = scripted | random | a run directory / model zip."""
     overrides: dict[str, Any] = {}
     if density is not None:

@@ -13,6 +13,7 @@ from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
 from covlm_mj.sim.traffic_config import TrafficConfig
 
+#: Observation (dict of arrays, batched for VecEnvs) -> action.
 Policy = Callable[[dict[str, np.ndarray]], np.ndarray]
 
 

@@ -4,7 +4,6 @@ the VLM's dialogue and meta-action, written as MP4 with OpenCV."""
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -13,13 +12,13 @@ import numpy as np
 from rich.progress import Progress
 from stable_baselines3.common.vec_env import VecEnv
 
+from covlm_mj.agents.rollout import Policy
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.semantics import PALETTE
 from covlm_mj.sensors.cameras import CAMERA_NAMES, tile_panorama
 from covlm_mj.towns.mapview import COLORS, MapCanvas
 from covlm_mj.vlm.guidance import find_guidance
 
-VecPolicy = Callable[[dict[str, np.ndarray]], np.ndarray]
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 NPC_COLOR = (142, 0, 0)  # BGR of the vehicle class colour
 PED_COLOR = (60, 20, 220)
@@ -128,7 +127,7 @@ class EpisodeVideo:
 
 
 def record_episode(
-    venv: VecEnv, policy: VecPolicy, out: Path, seed: int, fps: float = 10.0, view_width: int = 256
+    venv: VecEnv, policy: Policy, out: Path, seed: int, fps: float = 10.0, view_width: int = 256
 ) -> dict[str, Any]:
     """Run one episode of a one-env VecEnv with `policy` and write its video; returns the episode summary."""
     env = base_env(venv)
