@@ -138,13 +138,13 @@ class GuidanceVecEnv(VecEnvWrapper):
         if self.embedder is not None:
             self._emb[indices] = self.embedder.embed([d.plan for d in dialogues])
         self._meta[indices] = 0.0
-        for i, d in zip(indices, dialogues, strict=True):
+        for i, q, d in zip(indices, queries, dialogues, strict=True):
             self._meta[i, int(d.meta_action)] = 1.0
             self._dialogues[i] = d
             self._since[i] = 0
             self._decisions += 1
             if self._log is not None and self._decisions % self._sample_every == 1 % self._sample_every:
-                self._log.write(d, env=int(i), time_s=float(queries[0].time_s))
+                self._log.write(d, env=int(i), time_s=float(q.time_s))
 
     def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         obs = dict(obs)
