@@ -214,30 +214,96 @@ def train(
 
 @app.command("eval")
 def eval_(
-    model: Path = typer.Option(..., help="A run directory (or a model zip inside one)."),
-    town: str = typer.Option("unseen", help="Evaluation town: name, alias or path."),
-    episodes: int = typer.Option(10, help="Number of episodes (seeds disjoint from training)."),
-    seed: int = typer.Option(0, help="First evaluation seed (offset from the training seeds)."),
-    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense (default: the run's)."),
-    out: Path | None = typer.Option(None, help="Folder for episodes.csv, metrics.json, metrics.md."),
+    model: list[Path] = typer.Option(
+        ..., help="A run directory (or a model zip inside one); repeat to compare."
+    ),
+    town: list[str] = typer.Option(
+        ["unseen"], help="Evaluation town: name, alias or path; repeat (seen, unseen)."
+    ),
+    episodes: int = typer.Option(
+        10,
+        help="Episodes per model and town: the town's first N eval routes (past the file's end they "
+        "repeat with new seeds).",
+    ),
+    seed: int = typer.Option(0, help="Added to every eval route's seed (seeds stay disjoint from training)."),
+    density: str | None = typer.Option(
+        None, help="Traffic for every episode: empty, regular, dense (default: each eval route's)."
+    ),
+    routes: list[Path] = typer.Option(
+        [],
+        help="An eval-routes file used instead of its town's shipped one (assets/eval_routes/); repeatable.",
+    ),
+    workers: int = typer.Option(1, help="Processes running episodes (same results as one)."),
+    out: Path | None = typer.Option(
+        None, help="Folder for episodes.csv, metrics.json, metrics.md, metrics.png (and dialogues)."
+    ),
 ) -> None:
-    """Evaluate a trained run and print the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS, RM, RS)."""
-    from covlm_mj.agents.evaluate import evaluate, write_results
+    """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
+    RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
+    from covlm_mj.agents.eval_plots import town_label
+    from covlm_mj.agents.evaluate import cell, evaluate_many, method_groups, write_results
     from covlm_mj.env.metrics import METRIC_COLUMNS
 
     try:
-        log = out / "dialogues.jsonl" if out is not None else None
-        summaries, metrics = evaluate(model, town, episodes, seed, density, progress=True, dialogue_log=log)
+        results = evaluate_many(model, town, episodes, seed, density, routes, workers, out, progress=True)
+    except KeyboardInterrupt:
+        console.print("[yellow]interrupted; no results written[/yellow]")
+        raise typer.Exit(130) from None
     except ValueError as err:
         _fail(err)
-    table = Table("method", *METRIC_COLUMNS, "collisions", title=f"{model} on {town}, {episodes} episodes")
-    table.add_row(
-        metrics["method"], *(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}"
-    )
-    console.print(table)
+
+    def two_lines(m: dict, column: str) -> str:
+        return cell(m, column).replace(" [", "\n[")  # mean, then its CI below it
+
+    out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
+
+    table = Table(title=f"{episodes} episodes per row: mean [95% CI over episodes]")
+    for name in ("method", "run", "town", *METRIC_COLUMNS, "collisions"):
+        table.add_column(name, overflow="fold")
+    for _, m in results:
+        cells = [two_lines(m, c) for c in METRIC_COLUMNS]
+        table.add_row(m["method"], m["run"], town_label(m["town"]), *cells, f"{m['collision_rate']:.2f}")
+    out_console.print(table)
+    groups = method_groups(results)
+    if any(g["seeds"] > 1 for g in groups):
+        table = Table(title="by method: mean [95% CI over training seeds, then episodes]")
+        for name in ("method", "seeds", "town", *METRIC_COLUMNS):
+            table.add_column(name, overflow="fold")
+        for g in groups:
+            cells = [two_lines(g, c) for c in METRIC_COLUMNS]
+            table.add_row(g["method"], str(g["seeds"]), town_label(g["town"]), *cells)
+        out_console.print(table)
     if out is not None:
-        for path in write_results(out, summaries, metrics):
+        for path in write_results(out, results):
             console.print(f"wrote {path}")
+
+
+@app.command("plot-curves")
+def plot_curves(
+    run_dirs: list[Path] = typer.Argument(..., help="Training run directories (each with an episodes.csv)."),
+    out: Path = typer.Option(Path("curves.png"), "--out", "-o", help="PNG file to write."),
+    window: int = typer.Option(20, min=1, help="Moving-average window (episodes)."),
+) -> None:
+    """Overlay the training curves (episode reward, speed, survived distance; the paper's Fig. 4) of runs."""
+    from covlm_mj.agents.plots import plot_training_curves, read_episodes
+
+    runs = []
+    for run in run_dirs:
+        csv = run / "episodes.csv" if run.is_dir() else run
+        if not csv.is_file():
+            _fail(ValueError(f"{run}: no episodes.csv (not a training run directory)"))
+        data = read_episodes(csv)
+        if data and not {"timesteps", "reward", "speed_mean", "distance_m"} <= set(data):
+            _fail(
+                ValueError(
+                    f"{csv}: not a training episodes.csv (needs timesteps, reward, speed_mean, distance_m)"
+                )
+            )
+        if not data:
+            console.print(f"[yellow]{csv}: no episodes yet[/yellow]")
+        runs.append((csv.parent.name, csv))
+    plot_training_curves(runs, out, window)
+    console.print(f"wrote {out}")
 
 
 @app.command("render-episode")

@@ -1,0 +1,271 @@
+"""Evaluation: fixed eval routes, several models, workers, bootstrap CIs, plots and clear errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from test_train import tiny_config
+from typer.testing import CliRunner
+
+from cli.main import app
+from covlm_mj.agents.eval_plots import plot_metrics
+from covlm_mj.agents.eval_routes import (
+    ROUTES_SEED,
+    EvalRoutesError,
+    generate_entries,
+    generate_eval_routes,
+    load_eval_routes,
+    route_file_data,
+    routes_path,
+    write_routes,
+)
+from covlm_mj.agents.evaluate import evaluate, plan_tasks, town_routes
+from covlm_mj.agents.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
+from covlm_mj.agents.train import train
+from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
+from covlm_mj.towns.registry import load_town
+
+SUMMARY_FIELDS = [f for f in EpisodeSummary.__dataclass_fields__]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> Path:
+    """One tiny trained mrl run for the whole module."""
+    return train(tiny_config("mrl", tmp_path_factory.mktemp("runs"), timesteps=128), progress=False)
+
+
+@pytest.fixture(scope="module")
+def short_routes(tmp_path_factory) -> Path:
+    """A town03 eval-routes file of three short routes in empty traffic."""
+    town = load_town("town03")
+    entries = generate_entries(town, 3, route_length_m=(20.0, 40.0), density="empty")
+    path = tmp_path_factory.mktemp("routes") / "short03.yaml"
+    return write_routes(path, route_file_data(town, entries, ROUTES_SEED))
+
+
+def _edited(tmp_path: Path, source: Path, edit) -> Path:
+    data = yaml.safe_load(source.read_text())
+    edit(data)
+    path = tmp_path / source.name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+# --- eval routes ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("town", ["town02", "town03"])
+def test_shipped_routes_load_and_equal_the_generator(town):
+    shipped = load_eval_routes(town)
+    assert shipped.version == 1 and len(shipped) == 50 and shipped.path == routes_path(town)
+    again = generate_eval_routes(town, n=50)
+    seeds = [e.seed for e in shipped.routes]
+    assert seeds == [ROUTES_SEED + k for k in range(50)]  # disjoint from training seeds (small integers)
+    for a, b in zip(shipped.routes, again.routes, strict=True):
+        assert a.route.lane_path == b.route.lane_path and (a.start, a.goal, a.seed) == (
+            b.start,
+            b.goal,
+            b.seed,
+        )
+        np.testing.assert_array_equal(a.route.waypoints, b.route.waypoints)
+        assert 150.0 <= a.length_m <= 400.0 and a.density == "regular" and a.scenario is None
+    assert town_routes("seen" if town == "town02" else "unseen").path == routes_path(town)
+
+
+def test_a_missing_lane_key_names_the_file_and_the_entry(tmp_path):
+    shipped = routes_path("town02")
+    key = yaml.safe_load(shipped.read_text())["routes"][3]["goal"]["lane"]
+
+    def rename(data):
+        data["routes"][3]["goal"]["lane"] = "nowhere:f0"
+
+    edited = _edited(tmp_path, shipped, rename)
+    with pytest.raises(
+        EvalRoutesError, match=rf"{re.escape(str(edited))}: route 3: goal lane 'nowhere:f0' does"
+    ):
+        load_eval_routes("town02", edited)
+    # the town edited instead: a road renamed, so its lane keys no longer exist
+    road = key.split(":")[0]
+    text = (load_town("town02").path).read_text()
+    text = text.replace(f"{{id: {road},", "{id: zz,").replace(f"road: {road},", "road: zz,")
+    edited_town = tmp_path / "town02.yaml"
+    edited_town.write_text(text)
+    with pytest.raises(
+        EvalRoutesError, match=rf"{re.escape(str(shipped))}: route \d+: (start|goal) lane '{road}:"
+    ):
+        load_eval_routes(load_town(edited_town), shipped)
+
+
+def test_other_bad_route_files_say_what_is_wrong(tmp_path):
+    shipped = routes_path("town03")
+
+    def stretch(data):
+        data["routes"][1]["length_m"] += 5.0
+
+    with pytest.raises(EvalRoutesError, match=r"route 1: the rebuilt route is .* regenerate"):
+        load_eval_routes("town03", _edited(tmp_path, shipped, stretch))
+    with pytest.raises(EvalRoutesError, match="routes of town 'town03', not of 'town02'"):
+        load_eval_routes("town02", shipped)
+    with pytest.raises(EvalRoutesError, match="version 7"):
+        load_eval_routes("town03", _edited(tmp_path, shipped, lambda d: d.update(version=7)))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("routes: [")
+    with pytest.raises(EvalRoutesError, match="bad.yaml: not valid YAML"):
+        load_eval_routes("town03", bad)
+
+
+def test_episodes_past_the_file_cycle_with_new_seeds(short_routes):
+    routes = load_eval_routes("town03", short_routes)
+    tasks = plan_tasks(routes, 7, seed=10)
+    assert [t.entry.index for t in tasks] == [0, 1, 2, 0, 1, 2, 0]
+    assert [t.seed for t in tasks] == [ROUTES_SEED + 10 + k for k in range(7)]
+    assert [t.density for t in plan_tasks(routes, 2, density="dense")] == ["dense", "dense"]
+    with pytest.raises(ValueError, match="--episodes must be >= 1"):
+        plan_tasks(routes, 0)
+
+
+# --- statistics -----------------------------------------------------------------------------------
+def test_bootstrap_of_known_samples():
+    assert bootstrap_ci([2.5] * 9) == (2.5, 2.5, 2.5)  # a constant: a point
+    assert bootstrap_ci([0.0, 1.0]) == (0.5, 0.0, 1.0)  # means 0, .5, 1 with P = 1/4, 1/2, 1/4
+    # mean of 4 draws from {0,0,0,1}: P(0) = .32 > .025, P(1) = .004 < .025 < P(>= .75) = .051
+    assert bootstrap_ci([0.0, 0.0, 0.0, 1.0]) == (0.25, 0.0, 0.75)
+    assert bootstrap_ci([1.0, 2.0, 3.0], seed=3) == bootstrap_ci([1.0, 2.0, 3.0], seed=3)
+
+
+def _episode(success: bool, distance: float, speed: float = 20.0) -> dict:
+    return {
+        "success": success,
+        "distance_m": distance,
+        "route_completion": 1.0 if success else 0.5,
+        "speed_mean": speed,
+        "speed_std": 1.0,
+        "cd_mean": 0.2,
+        "cd_std": 0.1,
+        "reward_mean": 0.5,
+        "reward_std": 0.2,
+    }
+
+
+def test_metric_intervals_over_episodes_and_seeds():
+    same = [_episode(True, 100.0)] * 5
+    for column, (mean, lo, hi) in episode_intervals(same).items():
+        assert lo == mean == hi, column  # identical episodes: every CI is a point
+    ci = episode_intervals([_episode(False, 1.0), _episode(True, 3.0)])
+    assert ci["TD"] == (4.0, 2.0, 6.0) and ci["AD"] == (2.0, 1.0, 3.0) and ci["SR"] == (0.5, 0.0, 1.0)
+    # seeds: run A always fails, run B always succeeds -> resampling the two seeds gives SR 0, .5 or 1
+    ci = seed_intervals([[_episode(False, 1.0)] * 4, [_episode(True, 1.0)] * 6])
+    assert ci["SR"] == (0.5, 0.0, 1.0) and ci["SM"] == (20.0, 20.0, 20.0)
+    x = np.random.default_rng(0).random((8, len(METRIC_COLUMNS)))
+    assert bootstrap_metrics([x]) == bootstrap_metrics([x])  # seeded
+    _, lo_apart, hi_apart = bootstrap_metrics([x, x + 0.5])["RC"]  # seeds that disagree widen the CI
+    _, lo_same, hi_same = bootstrap_metrics([x, x])["RC"]
+    assert hi_apart - lo_apart > 2 * (hi_same - lo_same)
+
+
+def test_metric_plot_with_two_towns(tmp_path):
+    groups = []
+    for town in ("town02", "town03"):
+        for method, value in (("rl", 0.4), ("covlm", 0.7)):
+            g = {"method": method, "town": town, **{c: value for c in METRIC_COLUMNS}}
+            g["ci"] = {c: [value - 0.1, value + 0.1] for c in METRIC_COLUMNS}
+            groups.append(g)
+    out = plot_metrics(groups, tmp_path / "metrics.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# --- evaluation runs ------------------------------------------------------------------------------
+def test_workers_give_the_same_episodes(run, short_routes):
+    one, m1 = evaluate(run, "unseen", 2, routes=short_routes, workers=1)
+    two, m2 = evaluate(run, "unseen", 2, routes=short_routes, workers=2)
+    assert one == two and m1 == m2
+    assert [r["seed"] for r in one] == [ROUTES_SEED, ROUTES_SEED + 1] and m1["town"] == "town03"
+
+
+def test_cli_two_models_give_two_rows_and_the_files_agree(run, short_routes, tmp_path):
+    other = tmp_path / "mrl-seed1"
+    shutil.copytree(run, other)
+    out = tmp_path / "eval"
+    args = ["eval", "--model", str(run), "--model", str(other), "--routes", str(short_routes)]
+    result = CliRunner().invoke(app, [*args, "--episodes", "2", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "mrl-seed1" in result.output and "by method" in result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [e["run"] for e in metrics["evaluations"]] == [run.name, "mrl-seed1"]
+    (group,) = metrics["methods"]
+    assert group["seeds"] == 2 and group["episodes"] == 4 and metrics["bootstrap"]["resamples"] == 2000
+    rows = list(csv.DictReader((out / "episodes.csv").open()))
+    assert len(rows) == 4
+    for evaluation in metrics["evaluations"]:
+        mine = [r for r in rows if r["run"] == evaluation["run"]]
+        summaries = [
+            EpisodeSummary(
+                **{k: yaml.safe_load(r[k]) if k != "termination_reason" else r[k] for k in SUMMARY_FIELDS}
+            )
+            for r in mine
+        ]
+        expected = aggregate(summaries)
+        for column in METRIC_COLUMNS:
+            assert evaluation[column] == pytest.approx(expected[column])
+            lo, hi = evaluation["ci"][column]
+            assert lo <= evaluation[column] + 1e-9 and evaluation[column] <= hi + 1e-9
+    table = (out / "metrics.md").read_text()
+    assert table.count("| mrl |") == 3 and "By method" in table  # two runs, one pooled row
+    assert (out / "metrics.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_identical_episodes_give_point_intervals(run, short_routes, tmp_path):
+    data = yaml.safe_load(short_routes.read_text())
+    data["routes"] = [data["routes"][0], dict(data["routes"][0])]  # the same route and seed twice
+    same = tmp_path / "same.yaml"
+    same.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "eval"
+    args = ["eval", "--model", str(run), "--routes", str(same), "--episodes", "2", "--out", str(out)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["episodes"] == 2 and metrics["evaluations"][0]["run"] == run.name
+    for column in METRIC_COLUMNS:
+        lo, hi = metrics["ci"][column]
+        assert lo == hi == pytest.approx(metrics[column]), column
+
+
+def test_bad_runs_give_one_clear_error_line(run, short_routes, tmp_path):
+    no_model = tmp_path / "no-model"
+    no_model.mkdir()
+    shutil.copy(run / "config.yaml", no_model)
+    corrupt = tmp_path / "corrupt-config"
+    shutil.copytree(run, corrupt)
+    (corrupt / "config.yaml").write_text("method: [rl\n")
+    broken = tmp_path / "broken-model"
+    shutil.copytree(run, broken)
+    (broken / "model.zip").write_bytes(b"not a zip")
+    cases = [
+        (["--model", str(run), "--episodes", "0"], "--episodes must be >= 1"),
+        (["--model", str(no_model)], "no model.zip or checkpoint.zip"),
+        (["--model", str(corrupt)], "config.yaml: not valid YAML"),
+        (["--model", str(broken)], "model.zip: cannot load a mrl model"),
+        (["--model", str(tmp_path / "missing")], "no such run directory"),
+        (["--model", str(tmp_path)], "not a run directory"),
+        (["--model", str(run), "--town", "seen", "--routes", str(short_routes)], "which is not evaluated"),
+        (["--model", str(run), "--density", "heavy"], "unknown traffic density 'heavy'"),
+    ]
+    for args, message in cases:
+        result = CliRunner().invoke(app, ["eval", *args])
+        lines = result.output.strip().splitlines()
+        assert result.exit_code == 2 and len(lines) == 1, result.output
+        assert lines[0].startswith("error:") and message in lines[0], result.output
+
+
+def test_plot_curves_overlays_runs(run, tmp_path):
+    out = tmp_path / "curves.png"
+    result = CliRunner().invoke(app, ["plot-curves", str(run), str(run), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    bad = CliRunner().invoke(app, ["plot-curves", str(tmp_path), "--out", str(out)])
+    assert bad.exit_code == 2 and "no episodes.csv" in bad.output
