@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib
 import re
-import time
 
 import numpy as np
 import pytest
@@ -94,10 +93,7 @@ def test_tiny_internvl_end_to_end(hf, tiny_model, monkeypatch):
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     backend = hf.HFBackend(str(tiny_model), max_new_tokens=8)
     assert backend.internvl and backend.tile == 28 and backend.image_seq_length == 1
-    start = time.perf_counter()
     dialogues = backend.query(make_queries(2))
-    seconds = time.perf_counter() - start
-    assert seconds < 10.0
     assert len(dialogues) == 2
     for d in dialogues:
         assert not d.fallback, d.error

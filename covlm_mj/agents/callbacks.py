@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
+import signal
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -134,3 +137,32 @@ class TorchThreads(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class StopOnSignal(BaseCallback):
+    """The first Ctrl-C (SIGINT) asks training to stop after the current step, so that the run saves a
+    checkpoint and exits cleanly; a second one interrupts at once (KeyboardInterrupt)."""
+
+    def __init__(self):
+        super().__init__()
+        self.requested = False
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    @contextlib.contextmanager
+    def installed(self):
+        """Install the handler for the duration of a `with` block (main thread only)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        previous = signal.signal(signal.SIGINT, self._handler)
+        try:
+            yield self
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+    def _on_step(self) -> bool:
+        return not self.requested

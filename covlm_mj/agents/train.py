@@ -29,6 +29,7 @@ from covlm_mj.agents.callbacks import (
     STATE,
     CheckpointEvery,
     EpisodeLogger,
+    StopOnSignal,
     TorchThreads,
     atomic_write,
     save_checkpoint,
@@ -214,20 +215,28 @@ def load_run(
 
 
 def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bool, reset: bool) -> Path:
+    stop = StopOnSignal()
     callbacks = CallbackList(
         [
             EpisodeLogger(run_dir / "episodes.csv"),
             CheckpointEvery(run_dir, cfg.run.checkpoint_every),
             TorchThreads(cfg.run.rollout_threads, cfg.run.update_threads),
+            stop,
         ]
     )
     interrupted = False
     try:
-        if steps > 0:
-            model.learn(
-                steps, callback=callbacks, progress_bar=progress, reset_num_timesteps=reset, tb_log_name="ppo"
-            )
-    except KeyboardInterrupt:
+        with stop.installed():
+            if steps > 0:
+                model.learn(
+                    steps,
+                    callback=callbacks,
+                    progress_bar=progress,
+                    reset_num_timesteps=reset,
+                    tb_log_name="ppo",
+                )
+        interrupted = stop.requested
+    except KeyboardInterrupt:  # a second Ctrl-C, or one outside the step loop
         interrupted = True
     save_checkpoint(model, run_dir)
     if not interrupted:
