@@ -184,4 +184,9 @@ def load_run_config(path: Path | str) -> TrainConfig:
         data = yaml.safe_load(path.read_text())
     except OSError as err:
         raise ConfigError(f"{path}: cannot read run config ({err.strerror})") from None
+    except yaml.YAMLError as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ConfigError(f"{path}: not valid YAML ({first})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: not a run config (a mapping is expected, got {type(data).__name__})")
     return build_config(data, source=str(path))

@@ -26,11 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import torch as th
-import yaml
 from rich.progress import track
 
-from covlm_mj.agents.callbacks import CHECKPOINT, atomic_write
-from covlm_mj.agents.config import ConfigError, TrainConfig, load_run_config
+from covlm_mj.agents.callbacks import atomic_write
 from covlm_mj.agents.eval_plots import plot_metrics, town_label
 from covlm_mj.agents.eval_routes import (
     ROUTES_SEED,
@@ -39,11 +37,10 @@ from covlm_mj.agents.eval_routes import (
     generate_eval_routes,
     load_eval_routes,
     routes_town,
-    yaml_problem,
 )
 from covlm_mj.agents.eval_routes import routes_path as shipped_routes
 from covlm_mj.agents.stats import bootstrap_settings, episode_intervals, format_interval, seed_intervals
-from covlm_mj.agents.train import CONFIG, MODEL, load_model, load_run
+from covlm_mj.agents.train import load_model, load_run, run_config
 from covlm_mj.agents.video import base_env
 from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
 from covlm_mj.sim.traffic_config import DENSITIES
@@ -65,30 +62,6 @@ class Task:
     seed: int
     density: str | None
     scenario: str | None
-
-
-def run_config(path: Path | str) -> tuple[Path, TrainConfig, Path]:
-    """Run directory, config and model file of a run (directory or model zip), checked before any env."""
-    path = Path(path)
-    if not path.exists():
-        raise ConfigError(f"{path}: no such run directory or model file")
-    run_dir = path if path.is_dir() else path.parent
-    if not (run_dir / CONFIG).is_file():
-        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG})")
-    try:
-        cfg = load_run_config(run_dir / CONFIG)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{run_dir / CONFIG}: not valid YAML ({yaml_problem(err)})") from None
-    except (AttributeError, TypeError) as err:
-        raise ConfigError(f"{run_dir / CONFIG}: not a run config ({err})") from None
-    model = (
-        path
-        if path.is_file()
-        else next((run_dir / n for n in (MODEL, CHECKPOINT) if (run_dir / n).is_file()), None)
-    )
-    if model is None:
-        raise ConfigError(f"{run_dir}: no {MODEL} or {CHECKPOINT} in the run directory")
-    return run_dir, cfg, model
 
 
 def plan_tasks(routes: EvalRouteSet, episodes: int, seed: int = 0, density: str | None = None) -> list[Task]:

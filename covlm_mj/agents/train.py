@@ -178,6 +178,25 @@ def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device:
     return model
 
 
+def run_config(path: Path | str) -> tuple[Path, TrainConfig, Path]:
+    """Run directory, config and model file of a run (directory or model zip), checked before any env."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: no such run directory or model file")
+    run_dir = path if path.is_dir() else path.parent
+    if not (run_dir / CONFIG).is_file():
+        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG})")
+    cfg = load_run_config(run_dir / CONFIG)
+    model = (
+        path
+        if path.is_file()
+        else next((run_dir / n for n in (MODEL, CHECKPOINT) if (run_dir / n).is_file()), None)
+    )
+    if model is None:
+        raise ConfigError(f"{run_dir}: no {MODEL} or {CHECKPOINT} in the run directory")
+    return run_dir, cfg, model
+
+
 def load_run(
     path: Path | str,
     town: str | None = None,
@@ -187,18 +206,7 @@ def load_run(
     """A trained run for evaluation: its config, model and a one-env VecEnv (guidance and frozen
     observation statistics included; every VLM decision goes to `dialogue_log` when given). `path` is a
     run directory or a model zip inside one."""
-    path = Path(path)
-    run_dir = path if path.is_dir() else path.parent
-    if not (run_dir / CONFIG).is_file():
-        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG})")
-    cfg = load_run_config(run_dir / CONFIG)
-    model_path = (
-        path
-        if path.is_file()
-        else next((run_dir / n for n in (MODEL, CHECKPOINT) if (run_dir / n).is_file()), None)
-    )
-    if model_path is None:
-        raise ConfigError(f"{run_dir}: no {MODEL} or {CHECKPOINT} in the run directory")
+    run_dir, cfg, model_path = run_config(path)
     if env_overrides:
         cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, **env_overrides))
     if dialogue_log is not None:
