@@ -14,15 +14,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import statistics
-import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco
 import numpy as np
 
+from covlm_mj.bench.render import measure, poses
+from covlm_mj.bench.timing import gl_renderer_string, machine_info
 from covlm_mj.sensors import CameraRigConfig, SegmentationRenderer, add_camera_rig
 from covlm_mj.sim.world import World
 from covlm_mj.towns.registry import load_town
@@ -50,65 +49,6 @@ class SeparateRenderers:
 
     def close(self) -> None:
         self.renderer.close()
-
-
-def machine_info() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "mujoco": mujoco.__version__,
-        "numpy": np.__version__,
-        "MUJOCO_GL": os.environ.get("MUJOCO_GL"),
-        "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
-        "load_avg": [round(x, 2) for x in os.getloadavg()],
-    }
-
-
-def gl_renderer_string() -> str:
-    try:
-        from OpenGL import GL
-
-        return GL.glGetString(GL.GL_RENDERER).decode()
-    except Exception as err:  # informational only
-        return f"unknown ({type(err).__name__})"
-
-
-def poses(world: World, n: int, seed: int) -> list[tuple[float, float, float]]:
-    """`n` (x, y, yaw) lane poses spread along a seeded random route."""
-    route = world.town.planner.random_route(np.random.default_rng(seed))
-    idx = np.linspace(0, len(route.waypoints) - 1, n).astype(int)
-    return [(*map(float, route.waypoints[i]), float(route.headings[i])) for i in idx]
-
-
-def measure(render, world: World, pose_list, frames: int, repeats: int) -> dict:
-    """Median / spread of panoramas/s and CPU ms per panorama over `repeats` passes through the poses."""
-    rates, cpu = [], []
-    for _ in range(repeats):
-        wall = proc = 0.0
-        for x, y, yaw in pose_list:
-            world.reset(x, y, yaw)
-            render(world.data)  # warm this pose
-            t0, c0 = time.perf_counter(), time.process_time()
-            for _ in range(frames):
-                render(world.data)
-            wall += time.perf_counter() - t0
-            proc += time.process_time() - c0
-        n = frames * len(pose_list)
-        rates.append(n / wall)
-        cpu.append(1000.0 * proc / n)
-    return {
-        "panoramas_per_s": round(statistics.median(rates), 1),
-        "spread": [round(min(rates), 1), round(max(rates), 1)],
-        "ms_per_panorama": round(1000.0 / statistics.median(rates), 3),
-        "cpu_ms_per_panorama": round(statistics.median(cpu), 3),
-    }
 
 
 def main() -> None:

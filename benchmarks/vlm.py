@@ -11,45 +11,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from collections import Counter
 
 import numpy as np
 
 from covlm_mj.agents.pure_pursuit import PurePursuitAgent
+from covlm_mj.bench.vlm import VIEW, answer, collect
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.oracle import OracleBackend
 from covlm_mj.vlm.backends.seg import SegBackend
 from covlm_mj.vlm.prompts import DrivingContext
-
-W, H = 256, 128
-
-
-def collect(env: DrivingEnv, n: int, seed: int, every: int = 10) -> list[Query]:
-    """`n` queries along seeded scripted episodes (streams = episode index)."""
-    agent, queries, episode = PurePursuitAgent(), [], 0
-    obs, _ = env.reset(seed=seed)
-    step = 0
-    while len(queries) < n:
-        if step % every == 0:
-            x = env.vlm_inputs(W, H, privileged=True)
-            ctx = DrivingContext(**x["context"])
-            queries.append(Query(x["views"], ctx, episode, x["time_s"], x["privileged"], x["rig"]))
-        obs, _, terminated, truncated, _ = env.step(agent.act(obs))
-        step += 1
-        if terminated or truncated:
-            episode += 1
-            obs, _ = env.reset(seed=seed + episode)
-            step = 0
-    return queries
-
-
-def rate(backend, queries: list[Query]) -> tuple[float, list]:
-    """Dialogues/s answering the queries one at a time (as the guidance wrapper does per env)."""
-    t0 = time.perf_counter()
-    out = [backend.query([q])[0] for q in queries]
-    return len(queries) / (time.perf_counter() - t0), out
 
 
 def scenario_check(town: str, scenario: str, runs: int) -> dict[str, float]:
@@ -63,7 +35,7 @@ def scenario_check(town: str, scenario: str, runs: int) -> dict[str, float]:
         for step in range(600):
             critical = [c for c in info["critical_objects"] if c.role not in ("parked",)]
             if step % 5 == 0 and critical:
-                x = env.vlm_inputs(W, H)
+                x = env.vlm_inputs(*VIEW)
                 d = seg.query(
                     [Query(x["views"], DrivingContext(**x["context"]), 0, x["time_s"], rig=x["rig"])]
                 )[0]
@@ -87,8 +59,8 @@ def main() -> None:
     args = parser.parse_args()
     env = DrivingEnv(town=args.town)
     queries = collect(env, args.queries, seed=700)
-    seg_rate, seg = rate(SegBackend(), queries)
-    oracle_rate, oracle = rate(OracleBackend(), queries)
+    seg_rate, seg = answer(SegBackend(), queries)
+    oracle_rate, oracle = answer(OracleBackend(), queries)
     pairs = Counter((a.meta_action.name, b.meta_action.name) for a, b in zip(seg, oracle, strict=True))
     agree = sum(v for (a, b), v in pairs.items() if a == b) / len(queries)
     same_object = np.mean([a.critical_object == b.critical_object for a, b in zip(seg, oracle, strict=True)])

@@ -1,0 +1,213 @@
+"""`covlm bench`: every benchmark in one run, as JSON (machine header, medians with spread) and table rows.
+
+`BenchConfig.quick()` is the ~20-second budget (one town, few steps, one env per training run);
+`BenchConfig()` the full one behind results/performance.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from covlm_mj.agents.callbacks import atomic_write
+from covlm_mj.bench import env as env_bench
+from covlm_mj.bench.peers import peer_rates
+from covlm_mj.bench.render import panorama_rates
+from covlm_mj.bench.timing import Figure, gl_renderer_string, machine_info, repeat
+from covlm_mj.bench.train import training_rate
+from covlm_mj.bench.vlm import dialogue_rates
+from covlm_mj.towns.registry import resolve_town
+
+SECTIONS = ("physics", "env", "render", "vlm", "train", "memory", "peers")
+METHODS = ("rl", "mrl", "covlm")
+
+
+@dataclass
+class BenchConfig:
+    """Budgets of each section; every figure is a median over `repeats`."""
+
+    towns: tuple[str, ...] = ("town02", "town03")
+    sections: tuple[str, ...] = SECTIONS
+    repeats: int = 3
+    env_steps: int = 2000
+    physics_substeps: int = 20000
+    render_frames: int = 40
+    render_poses: int = 8
+    vlm_queries: int = 200
+    train_n_steps: int = 1024
+    train_n_envs: tuple[int, ...] = (1, 2)
+    resets: int = 1000
+    peer_steps: int = 500
+
+    def __post_init__(self) -> None:
+        bad = [s for s in self.sections if s not in SECTIONS]
+        if bad:
+            raise ValueError(f"unknown bench section(s) {', '.join(bad)}; allowed: {', '.join(SECTIONS)}")
+        if self.repeats < 1:
+            raise ValueError(f"repeats must be >= 1, got {self.repeats}")
+        for town in self.towns:
+            resolve_town(town)  # an unknown town fails here, in one line, before anything runs
+
+    @classmethod
+    def quick(cls, **overrides: Any) -> BenchConfig:
+        """About 20 s on a 2-core laptop: one town, small budgets, one env per training run."""
+        small = dict(
+            towns=("town02",), repeats=2, env_steps=150, physics_substeps=2000, render_frames=6,
+            render_poses=2, vlm_queries=20, train_n_steps=64, train_n_envs=(1,), resets=20, peer_steps=20,
+        )  # fmt: skip
+        return cls(**{**small, **overrides})
+
+
+def bench_physics(cfg: BenchConfig) -> dict:
+    """mj_step substeps/s of each town's model with regular traffic: the floor of the env figures."""
+    out = {}
+    for town in cfg.towns:
+        env = env_bench.make_env(town, "regular")
+        fig = repeat(lambda env=env: env_bench.physics_rate(env, cfg.physics_substeps), cfg.repeats)
+        out[town] = {
+            "mj_substeps_per_s": fig.to_dict(0),
+            "substeps_per_env_step": env.world.substeps,
+            "ngeom": int(env.world.model.ngeom),
+        }
+        env.close()
+    return out
+
+
+def bench_env(cfg: BenchConfig, physics: dict) -> dict:
+    """Env steps/s per mode, one core, and the overhead ratio against the physics (+ render) floor."""
+    out: dict = {}
+    for town in cfg.towns:
+        out[town] = {}
+        floor = physics.get(town, {}).get("mj_substeps_per_s", {}).get("median")
+        for mode in env_bench.ENV_MODES:
+            if mode == "covlm":
+                fig = Figure.of(
+                    [env_bench.guided_rate(town, cfg.env_steps, 100 * r) for r in range(cfg.repeats)]
+                )
+                out[town][mode] = {"steps_per_s": fig.to_dict()}
+                continue
+            env = env_bench.make_env(town, mode)
+            fig = Figure.of([env_bench.env_rate(env, cfg.env_steps, 100 * r) for r in range(cfg.repeats)])
+            row = {"steps_per_s": fig.to_dict()}
+            if floor and mode != "empty":  # the floor is measured with regular traffic
+                render_s = env_bench.render_seconds(env, mode, max(cfg.render_frames, 5))
+                ratio = env_bench.overhead_ratio(fig.median, floor, env.world.substeps, render_s)
+                row |= {"render_ms": round(1000 * render_s, 3), "overhead_ratio": round(ratio, 2)}
+            out[town][mode] = row
+            env.close()
+    return out
+
+
+def bench_render(cfg: BenchConfig) -> dict:
+    return {t: panorama_rates(t, cfg.render_frames, cfg.repeats, cfg.render_poses) for t in cfg.towns}
+
+
+def bench_vlm(cfg: BenchConfig) -> dict:
+    return dialogue_rates(cfg.towns[-1], cfg.vlm_queries, cfg.repeats)
+
+
+def bench_train(cfg: BenchConfig) -> dict:
+    """Training steps/s per method and env count (one measurement each: a rollout plus an update)."""
+    return {
+        method: {str(n): training_rate(method, n, cfg.train_n_steps) for n in cfg.train_n_envs}
+        for method in METHODS
+    }
+
+
+def bench_memory(cfg: BenchConfig) -> dict:
+    town = cfg.towns[0]
+    return {
+        "env_process_peak_mb": env_bench.env_process_peak_mb(town, "all", min(cfg.env_steps, 200)),
+        "reset_memory": env_bench.reset_memory(town, cfg.resets),
+    }
+
+
+def bench_peers(cfg: BenchConfig, env: dict) -> dict:
+    """highway-env beside our camera-free env with regular traffic (per simulated second)."""
+    ours = env.get(cfg.towns[0], {}).get("regular", {}).get("steps_per_s", {}).get("median")
+    if ours is None:
+        return {"skipped": "needs the env section (camera-free, regular traffic) for the ratio"}
+    ours_sim = ours * 0.1  # 10 Hz control
+    return {"ours_sim_s_per_wall_s": round(ours_sim, 1), **peer_rates(cfg.peer_steps, cfg.repeats, ours_sim)}
+
+
+def run_bench(cfg: BenchConfig, log=print) -> dict:
+    """Runs the configured sections in order; `log` gets one line per finished section."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # the env figures are one-core figures
+    result: dict[str, Any] = {"machine": machine_info(), "config": dataclasses.asdict(cfg)}
+    t_start = time.perf_counter()
+    try:
+        for section in cfg.sections:
+            t0 = time.perf_counter()
+            if section == "physics":
+                result[section] = bench_physics(cfg)
+            elif section == "env":
+                result[section] = bench_env(cfg, result.get("physics", {}))
+            elif section == "peers":
+                result[section] = bench_peers(cfg, result.get("env", {}))
+            else:
+                result[section] = globals()[f"bench_{section}"](cfg)
+            log(f"{section}: {time.perf_counter() - t0:.1f} s")
+    finally:
+        torch.set_num_threads(threads)
+    result["machine"]["gl_renderer"] = gl_renderer_string()
+    result["wall_s"] = round(time.perf_counter() - t_start, 1)
+    return result
+
+
+def write_json(result: dict, path: Path) -> Path:
+    """Writes the result atomically (a crash never leaves half a file)."""
+    path = Path(path)
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(result, indent=2)))
+    return path
+
+
+def _fig(d: dict, unit: str) -> str:
+    lo, hi = d["spread"]
+    return f"{d['median']:g} {unit} [{lo:g}-{hi:g}]"
+
+
+def table_rows(result: dict) -> list[tuple[str, str, str]]:
+    """(section, what, figure) rows of a bench result, for a readable table."""
+    rows = []
+    for town, r in result.get("physics", {}).items():
+        rows.append(
+            ("physics", f"{town} mj_step (regular traffic)", _fig(r["mj_substeps_per_s"], "substeps/s"))
+        )
+    for town, modes in result.get("env", {}).items():
+        for mode, r in modes.items():
+            extra = f", overhead {r['overhead_ratio']}" if "overhead_ratio" in r else ""
+            rows.append(("env", f"{town} {mode}", _fig(r["steps_per_s"], "steps/s") + extra))
+    for town, r in result.get("render", {}).items():
+        for v in r.values():
+            if isinstance(v, dict):
+                label = f"{town} six views {v['view']}"
+                rows.append(("render", label, _fig(v["panoramas_per_s"], "panoramas/s")))
+    for name, v in result.get("vlm", {}).items():
+        if isinstance(v, dict):
+            rows.append(("vlm", f"{name} backend", _fig(v, "dialogues/s")))
+    for method, by_n in result.get("train", {}).items():
+        for n, v in by_n.items():
+            rows.append(("train", f"{method}, {n} env(s)", f"{v['train_steps_per_s']:g} steps/s"))
+    mem = result.get("memory", {})
+    if mem:
+        rows.append(("memory", "env process peak (six cameras)", f"{mem['env_process_peak_mb']:g} MB"))
+        r = mem["reset_memory"]
+        rows.append(
+            ("memory", f"RSS over {r['resets']} resets", f"{r['rss_before_mb']} -> {r['rss_after_mb']} MB")
+        )
+    peers = result.get("peers", {})
+    for env_id, v in peers.items():
+        if isinstance(v, dict) and "steps_per_s" in v:
+            what = f"{_fig(v['steps_per_s'], 'steps/s')}, {v['sim_s_per_wall_s']} sim s/s"
+            rows.append(("peers", f"highway-env {env_id}", f"{what}; ours/peer {v['ours_over_peer_sim_s']}x"))
+    if "skipped" in peers:
+        rows.append(("peers", "highway-env", peers["skipped"]))
+    return rows

@@ -1,0 +1,53 @@
+"""PPO training steps/s per method: one rollout of n_steps (one torch thread) and one update (all cores)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.utils import configure_logger
+
+from covlm_mj.agents.config import resolve_config
+from covlm_mj.agents.train import build_model, make_vec_env
+
+
+class _Noop(BaseCallback):
+    def _on_step(self) -> bool:
+        return True
+
+
+def training_rate(method: str, n_envs: int = 1, n_steps: int = 1024, preset: str = "fast") -> dict:
+    """Seconds of one rollout and one PPO update of `method` with `n_envs` envs (n_steps per env).
+
+    `train_steps_per_s` = env steps of the rollout / (collect + update): what `covlm train` sees.
+    """
+    cfg = resolve_config(method, preset, sets=[f"ppo.n_steps={n_steps}", f"run.n_envs={n_envs}"])
+    batch = min(cfg.ppo.batch_size, n_steps * n_envs)  # tiny budgets: one full minibatch, no warning
+    cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, batch_size=batch))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    venv = make_vec_env(cfg)
+    try:
+        model = build_model(cfg, venv)
+        model._logger = configure_logger(0, None, "", False)
+        _, callback = model._setup_learn(n_steps, _Noop())
+        model.collect_rollouts(venv, callback, model.rollout_buffer, n_rollout_steps=n_steps)  # warm-up
+        t0 = time.perf_counter()
+        model.collect_rollouts(venv, callback, model.rollout_buffer, n_rollout_steps=n_steps)
+        collect = time.perf_counter() - t0
+        torch.set_num_threads(os.cpu_count() or 1)
+        t0 = time.perf_counter()
+        model.train()
+        update = time.perf_counter() - t0
+    finally:
+        venv.close()
+        torch.set_num_threads(threads)
+    steps = n_steps * n_envs
+    return {
+        "collect_steps_per_s": round(steps / collect, 1),
+        "update_s": round(update, 3),
+        "train_steps_per_s": round(steps / (collect + update), 1),
+    }

@@ -1,0 +1,56 @@
+"""`covlm bench`: the JSON it writes has every section's keys; figures are medians with spread."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from cli.main import app
+from covlm_mj.bench.env import overhead_ratio
+from covlm_mj.bench.suite import SECTIONS, BenchConfig, table_rows
+from covlm_mj.bench.timing import Figure
+
+
+def test_figure_is_median_and_spread():
+    fig = Figure.of([3.0, 1.0, 10.0, 2.0])
+    assert fig.median == 2.5 and fig.spread == (1.0, 10.0) and fig.repeats == 4
+    assert fig.to_dict(0) == {"median": 2.0, "spread": [1.0, 10.0]}  # round(2.5) = 2, banker's rounding
+    with pytest.raises(ValueError, match="at least one"):
+        Figure.of([])
+
+
+def test_overhead_ratio_is_step_time_over_the_floor():
+    # 10 substeps at 50k/s = 200 us, + 300 us render = 500 us floor; 1000 steps/s = 1000 us -> 2.0
+    assert overhead_ratio(1000.0, 50_000.0, 10, 300e-6) == pytest.approx(2.0)
+    assert overhead_ratio(5000.0, 50_000.0, 10, 0.0) == pytest.approx(1.0)
+
+
+def test_bad_config_names_the_value():
+    with pytest.raises(ValueError, match="unknown bench section.*'?gpu'?.*allowed: physics"):
+        BenchConfig(sections=("gpu",))
+    with pytest.raises(ValueError, match="unknown town 'atlantis'"):
+        BenchConfig.quick(towns=("atlantis",))
+
+
+def test_bench_quick_writes_every_section(tmp_path):
+    out = tmp_path / "bench.json"
+    result = CliRunner().invoke(app, ["bench", "--quick", "--repeats", "1", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    data = json.loads(out.read_text())
+    assert set(SECTIONS) <= set(data)
+    for key in ("cpu", "cores", "mujoco", "torch", "MUJOCO_GL", "gl_renderer"):
+        assert key in data["machine"]
+    town = data["config"]["towns"][0]
+    assert data["physics"][town]["mj_substeps_per_s"]["median"] > 0
+    assert set(data["env"][town]) == {"empty", "regular", "front", "all", "covlm"}
+    for mode in ("regular", "front", "all"):
+        assert data["env"][town][mode]["overhead_ratio"] > 0
+    assert {"env", "seg_vlm", "internvl"} <= set(data["render"][town])
+    assert data["vlm"]["seg"]["median"] > 0 and data["vlm"]["oracle"]["median"] > 0
+    assert set(data["train"]) == {"rl", "mrl", "covlm"}
+    assert data["train"]["rl"]["1"]["train_steps_per_s"] > 0
+    assert data["memory"]["env_process_peak_mb"] > 0
+    assert "published" in data["peers"] or "skipped" in data["peers"]
+    rows = table_rows(data)
+    assert {r[0] for r in rows} == set(SECTIONS)
+    assert "steps/s" in result.output and "panoramas/s" in result.output
