@@ -16,10 +16,11 @@ if TYPE_CHECKING:
     import mujoco
 
 Piece = tuple[np.ndarray, np.ndarray]
+THIN_M = 0.05  # pieces thinner than this are drawn as their top face only
 
 
 # --- 2-D helpers ---------------------------------------------------------------------------------
-def simplify(points: np.ndarray, tol: float = 0.02, max_len: float = 25.0) -> np.ndarray:
+def simplify(points: np.ndarray, tol: float = 0.05, max_len: float = 25.0) -> np.ndarray:
     """Drop nearly collinear vertices (Douglas-Peucker, `tol` m); split segments longer than `max_len`."""
     pts = np.asarray(points, dtype=float)
     if len(pts) <= 2:
@@ -145,10 +146,16 @@ def rectangle(center: np.ndarray, length: float, width: float, yaw: float) -> np
 def prism(
     loop: np.ndarray, top: np.ndarray, z0: float, z1: float, z1_loop: np.ndarray | None = None
 ) -> Piece:
-    """Extrude a counter-clockwise loop with top-face triangles `top` from z0 to z1 (no bottom face)."""
+    """Extrude a counter-clockwise loop with top-face triangles `top` from z0 to z1 (no bottom face).
+
+    Pieces thinner than THIN_M (road surfaces, markings) get no side walls: a 1-2 cm wall is below a
+    pixel in every camera, and walls were two thirds of the triangles the renderer rasterised.
+    """
     n = len(loop)
     zt = np.full(n, z1) if z1_loop is None else z1_loop
     verts = np.vstack([np.c_[loop, zt], np.c_[loop, np.full(n, z0)]])
+    if float(np.max(zt)) - z0 < THIN_M:
+        return verts, np.asarray(top)  # the bottom ring stays: it keeps the mesh a solid for MuJoCo
     k = np.arange(n)
     k1 = (k + 1) % n
     walls = np.vstack([np.stack([n + k, n + k1, k1], 1), np.stack([n + k, k1, k], 1)])

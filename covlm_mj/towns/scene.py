@@ -100,6 +100,9 @@ class SceneConfig:
     offscreen: tuple[int, int] = (1920, 1080)
     skybox: bool = True
     shadows: bool = False  # a shadow map pass roughly doubles the cost of an RGB render
+    # capsules / cylinders (pedestrians, wheels) as 12 x 6 facets instead of MuJoCo's 28 x 16: in traffic
+    # they were ~20 % of the panorama's triangles, and 12 facets stay round at camera resolutions
+    primitive_slices: tuple[int, int] = (12, 6)
 
 
 def build_scene(town: Town, cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
@@ -318,6 +321,7 @@ def _visual(spec: mujoco.MjSpec, bounds: tuple[float, float, float, float], cfg:
     vis.map.znear = cfg.znear / extent
     vis.map.zfar = cfg.zfar / extent
     vis.global_.offwidth, vis.global_.offheight = cfg.offscreen
+    vis.quality.numslices, vis.quality.numstacks = cfg.primitive_slices
     vis.headlight.ambient = [0.38, 0.38, 0.38]
     vis.headlight.diffuse = [0.35, 0.35, 0.35]
     vis.headlight.specular = [0.05, 0.05, 0.05]
