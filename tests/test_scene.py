@@ -221,3 +221,25 @@ def test_deterministic() -> None:
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
     for field in ("mesh_vert", "mesh_face", "mesh_vertadr", "mesh_faceadr"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+
+
+@pytest.mark.parametrize("name,budget", [("town02", 10_000), ("town03", 16_000)])
+def test_triangle_budget(name: str, budget: int, models) -> None:
+    """The renderer's cost is its triangles: thin pieces have no walls, curves are simplified to 5 cm."""
+    assert models[name].nmeshface < budget
+
+
+def test_thin_pieces_have_no_walls_and_kerbs_keep_the_road_side() -> None:
+    from covlm_mj.towns.meshes import offset_ribbon
+
+    pts = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 0.0]])
+    _, faces = offset_ribbon(pts, -1.0, 1.0, 0.0, 0.02)
+    assert len(faces) == 4  # the top only
+    for walls, side in (("left", 1.0), ("right", -1.0)):
+        verts, faces = offset_ribbon(pts, -1.0, 1.0, 0.0, 0.15, walls=walls)
+        tris = verts[faces]
+        upright = tris[np.ptp(tris[:, :, 2], axis=1) > 0]
+        along = upright[np.ptp(upright[:, :, 0], axis=1) > 0]  # not the end caps
+        assert len(along) == 4 and np.allclose(along[:, :, 1], side)
+    with pytest.raises(ValueError, match="walls must be"):
+        offset_ribbon(pts, -1.0, 1.0, 0.0, 0.15, walls="top")

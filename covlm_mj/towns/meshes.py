@@ -144,22 +144,28 @@ def rectangle(center: np.ndarray, length: float, width: float, yaw: float) -> np
 
 # --- 3-D pieces ----------------------------------------------------------------------------------
 def prism(
-    loop: np.ndarray, top: np.ndarray, z0: float, z1: float, z1_loop: np.ndarray | None = None
+    loop: np.ndarray,
+    top: np.ndarray,
+    z0: float,
+    z1: float,
+    z1_loop: np.ndarray | None = None,
+    walls: np.ndarray | None = None,
 ) -> Piece:
     """Extrude a counter-clockwise loop with top-face triangles `top` from z0 to z1 (no bottom face).
 
     Pieces thinner than THIN_M (road surfaces, markings) get no side walls: a 1-2 cm wall is below a
     pixel in every camera, and walls were two thirds of the triangles the renderer rasterised.
+    `walls` (a bool per loop edge k -> k+1) keeps only some walls, e.g. a kerb's road-facing side.
     """
     n = len(loop)
     zt = np.full(n, z1) if z1_loop is None else z1_loop
     verts = np.vstack([np.c_[loop, zt], np.c_[loop, np.full(n, z0)]])
     if float(np.max(zt)) - z0 < THIN_M:
         return verts, np.asarray(top)  # the bottom ring stays: it keeps the mesh a solid for MuJoCo
-    k = np.arange(n)
+    k = np.arange(n) if walls is None else np.flatnonzero(walls)
     k1 = (k + 1) % n
-    walls = np.vstack([np.stack([n + k, n + k1, k1], 1), np.stack([n + k, k1, k], 1)])
-    return verts, np.vstack([top, walls])
+    sides = np.vstack([np.stack([n + k, n + k1, k1], 1), np.stack([n + k, k1, k], 1)])
+    return verts, np.vstack([top, sides])
 
 
 def polygon_prism(poly: np.ndarray, z0: float, z1: float) -> Piece:
@@ -170,21 +176,31 @@ def polygon_prism(poly: np.ndarray, z0: float, z1: float) -> Piece:
     return prism(poly, triangulate(poly), z0, z1)
 
 
-def ribbon(left: np.ndarray, right: np.ndarray, z0: float, z1: float) -> Piece:
-    """A thin prism between two paired edge polylines (left and right seen in the direction of travel)."""
+def ribbon(left: np.ndarray, right: np.ndarray, z0: float, z1: float, walls: str = "both") -> Piece:
+    """A thin prism between two paired edge polylines (left and right seen in the direction of travel);
+    `walls` = "left" or "right" keeps the side wall of that edge only (plus the two end caps)."""
     n = len(left)
     loop = np.vstack([right, left[::-1]])  # counter-clockwise seen from above
     i = np.arange(n - 1)
     li, li1 = 2 * n - 1 - i, 2 * n - 2 - i
     top = np.vstack([np.stack([i, i + 1, li1], 1), np.stack([i, li1, li], 1)])
-    return prism(loop, top, z0, z1)
+    if walls not in ("both", "left", "right"):
+        raise ValueError(f"walls must be 'both', 'left' or 'right', got {walls!r}")
+    keep = None
+    if walls != "both":
+        keep = np.ones(2 * n, bool)  # edge k joins loop vertices k and k+1: 0..n-2 right, n..2n-2 left
+        keep[n : 2 * n - 1] = walls == "left"
+        keep[: n - 1] = walls == "right"
+    return prism(loop, top, z0, z1, walls=keep)
 
 
-def offset_ribbon(points: np.ndarray, d_right: float, d_left: float, z0: float, z1: float) -> Piece:
+def offset_ribbon(
+    points: np.ndarray, d_right: float, d_left: float, z0: float, z1: float, walls: str = "both"
+) -> Piece:
     """A ribbon between lateral offsets d_right < d_left (left +) of a centreline."""
     points = dedupe(points)
     vn = vertex_normals(points)
-    return ribbon(points + vn * d_left, points + vn * d_right, z0, z1)
+    return ribbon(points + vn * d_left, points + vn * d_right, z0, z1, walls)
 
 
 def box(center: np.ndarray, length: float, width: float, yaw: float, z0: float, z1: float) -> Piece:

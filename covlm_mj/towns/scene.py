@@ -182,8 +182,12 @@ def _carriageway(acc, pts: np.ndarray, rw: float, lw: float, sidewalk: float, cf
     """Road surface from -rw to +lw (left +) along `pts`, with kerbed sidewalks of width `sidewalk`."""
     acc.add("road", offset_ribbon(pts, -rw, lw, 0.0, cfg.road_z), split=True)
     if sidewalk > 0:
-        acc.add("sidewalk", offset_ribbon(pts, -rw - sidewalk, -rw, 0.0, cfg.sidewalk_z), split=True)
-        acc.add("sidewalk", offset_ribbon(pts, lw, lw + sidewalk, 0.0, cfg.sidewalk_z), split=True)
+        # kerb walls on the road side only: the outer wall is always hidden behind the sidewalk's top
+        right = offset_ribbon(pts, -rw - sidewalk, -rw, 0.0, cfg.sidewalk_z, walls="left")
+        acc.add("sidewalk", right, split=True)
+        acc.add(
+            "sidewalk", offset_ribbon(pts, lw, lw + sidewalk, 0.0, cfg.sidewalk_z, walls="right"), split=True
+        )
 
 
 def _junction(acc: MeshAccumulator, town: Town, junction: Junction, spans, cfg: SceneConfig) -> None:
