@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
 
@@ -20,9 +19,9 @@ def bench(
 ) -> None:
     """Benchmark the testbed: physics floor, env steps/s per sensor mode, overhead ratio, panoramas/s,
     dialogues/s, PPO training steps/s, memory, and highway-env beside it when installed."""
+    from cli.main import _fail, console
     from covlm_mj.bench.suite import BenchConfig, run_bench, table_rows, write_json
 
-    console = Console(soft_wrap=True)
     overrides: dict = {}
     if towns:
         overrides["towns"] = tuple(towns)
@@ -33,8 +32,7 @@ def bench(
     try:
         cfg = BenchConfig.quick(**overrides) if quick else BenchConfig(**overrides)
     except ValueError as err:
-        console.print(f"[red]error:[/red] {err}", highlight=False)
-        raise typer.Exit(2) from None
+        _fail(err)
     result = run_bench(cfg, log=lambda line: console.print(f"[dim]{line}[/dim]"))
     m = result["machine"]
     title = (

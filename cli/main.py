@@ -37,6 +37,36 @@ def _fail(err: Exception) -> None:
     raise typer.Exit(2)
 
 
+def print_eval_tables(results: list, episodes: int) -> None:
+    """The eval table (one row per run and town) and, when a method has several seeds, the by-method
+    table; `eval` and `sweep` both print these."""
+    from covlm_mj.agents.eval_plots import town_label
+    from covlm_mj.agents.evaluate import cell, method_groups
+    from covlm_mj.env.metrics import METRIC_COLUMNS
+
+    def two_lines(m: dict, column: str) -> str:
+        return cell(m, column).replace(" [", "\n[")  # mean, then its CI below it
+
+    out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
+
+    table = Table(title=f"{episodes} episodes per row: mean [95% CI over episodes]")
+    for name in ("method", "run", "town", *METRIC_COLUMNS, "collisions"):
+        table.add_column(name, overflow="fold")
+    for _, m in results:
+        cells = [two_lines(m, c) for c in METRIC_COLUMNS]
+        table.add_row(m["method"], m["run"], town_label(m["town"]), *cells, f"{m['collision_rate']:.2f}")
+    out_console.print(table)
+    groups = method_groups(results)
+    if any(g["seeds"] > 1 for g in groups):
+        table = Table(title="by method: mean [95% CI over training seeds, then episodes]")
+        for name in ("method", "seeds", "town", *METRIC_COLUMNS):
+            table.add_column(name, overflow="fold")
+        for g in groups:
+            cells = [two_lines(g, c) for c in METRIC_COLUMNS]
+            table.add_row(g["method"], str(g["seeds"]), town_label(g["town"]), *cells)
+        out_console.print(table)
+
+
 @towns_app.command("list")
 def towns_list() -> None:
     """List the named towns (and aliases) with their size and junctions."""
@@ -240,9 +270,7 @@ def eval_(
 ) -> None:
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
-    from covlm_mj.agents.eval_plots import town_label
-    from covlm_mj.agents.evaluate import cell, evaluate_many, method_groups, write_results
-    from covlm_mj.env.metrics import METRIC_COLUMNS
+    from covlm_mj.agents.evaluate import evaluate_many, write_results
 
     try:
         results = evaluate_many(model, town, episodes, seed, density, routes, workers, out, progress=True)
@@ -252,27 +280,7 @@ def eval_(
     except ValueError as err:
         _fail(err)
 
-    def two_lines(m: dict, column: str) -> str:
-        return cell(m, column).replace(" [", "\n[")  # mean, then its CI below it
-
-    out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
-
-    table = Table(title=f"{episodes} episodes per row: mean [95% CI over episodes]")
-    for name in ("method", "run", "town", *METRIC_COLUMNS, "collisions"):
-        table.add_column(name, overflow="fold")
-    for _, m in results:
-        cells = [two_lines(m, c) for c in METRIC_COLUMNS]
-        table.add_row(m["method"], m["run"], town_label(m["town"]), *cells, f"{m['collision_rate']:.2f}")
-    out_console.print(table)
-    groups = method_groups(results)
-    if any(g["seeds"] > 1 for g in groups):
-        table = Table(title="by method: mean [95% CI over training seeds, then episodes]")
-        for name in ("method", "seeds", "town", *METRIC_COLUMNS):
-            table.add_column(name, overflow="fold")
-        for g in groups:
-            cells = [two_lines(g, c) for c in METRIC_COLUMNS]
-            table.add_row(g["method"], str(g["seeds"]), town_label(g["town"]), *cells)
-        out_console.print(table)
+    print_eval_tables(results, episodes)
     if out is not None:
         for path in write_results(out, results):
             console.print(f"wrote {path}")
@@ -339,6 +347,13 @@ def render_episode(
         f"route {100 * summary['route_completion']:.0f}%"
     )
 
+
+# commands in their own modules (imported last: they use this module's console and _fail)
+from cli.bench_cmd import bench  # noqa: E402
+from cli.sweep_cmd import sweep  # noqa: E402
+
+app.command("bench")(bench)
+app.command("sweep")(sweep)
 
 if __name__ == "__main__":
     app()

@@ -1,0 +1,393 @@
+"""Sweeps: train and evaluate every (method, seed) as a job, on Ray or in local processes, then one table.
+
+Layout of a sweep folder OUT:
+
+    OUT/sweep.json                 jobs, status, attempts, wall times, engine, commit (rewritten as jobs end)
+    OUT/episodes.csv, metrics.*    every finished job's evaluations, by `evaluate.write_results`
+    OUT/runs/<method>-seed<k>/     the job's training run (train.py's layout), plus
+        eval/                      its evaluations (write_results again: episodes.csv, metrics.*)
+        done.json                  written atomically once training and evaluation both finished
+        error.log                  the traceback of its last failure, if any
+
+Restarting the same command skips jobs whose done.json matches the current training config and eval
+settings; a job with a final model.zip is only re-evaluated; a job with a checkpoint resumes from it
+(`train.resume`); any other partial run directory is trained again from scratch. A run directory trained
+with a different config is refused (use another OUT). A failed job (an exception, or its process or Ray
+worker dying) is retried once, resuming from what the first attempt left.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import shutil
+import subprocess
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch as th
+
+from covlm_mj.agents import train as training
+from covlm_mj.agents.callbacks import CHECKPOINT, atomic_write
+from covlm_mj.agents.config import METHODS, ConfigError, TrainConfig, load_run_config, resolve_config
+from covlm_mj.agents.eval_routes import routes_town
+from covlm_mj.agents.evaluate import Result, evaluate_many, write_results
+from covlm_mj.agents.sweep_engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
+from covlm_mj.agents.train import CONFIG, MODEL
+from covlm_mj.towns.registry import load_town
+
+DONE = "done.json"
+SWEEP = "sweep.json"
+EVAL_DIR = "eval"
+ERROR_LOG = "error.log"
+#: Config keys that may change between restarts without invalidating a run (where or how fast it runs).
+UNCHECKED_KEYS = ("run.out_dir", "run.rollout_threads", "run.update_threads")
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """What a sweep trains and evaluates, where it writes, and how its jobs are run."""
+
+    methods: tuple[str, ...] = METHODS
+    seeds: tuple[int, ...] = (0,)
+    out: Path = Path("runs/sweep")
+    train_town: str = "seen"
+    towns: tuple[str, ...] = ("seen", "unseen")  # evaluation towns
+    timesteps: int | None = None  # None: the preset's
+    preset: str = "fast"
+    episodes: int = 10
+    sets: tuple[str, ...] = ()  # `--set key.path=value`, for every job
+    routes: tuple[str, ...] = ()  # eval-routes files used instead of the towns' shipped ones
+    workers: int | None = None  # evaluation processes per job (None: cpus_per_job)
+    engine: str = "auto"
+    address: str | None = None  # a Ray cluster to join (None: start a local Ray)
+    cpus_per_job: int = 1
+    parallel: int | None = None  # jobs at once (None: cores // cpus_per_job)
+    retries: int = 1
+
+    def __post_init__(self) -> None:
+        """Reject bad values with one line that names the value and what is allowed."""
+        unknown = [m for m in self.methods if m not in METHODS]
+        if not self.methods or unknown:
+            bad = repr(unknown[0]) if unknown else "none"
+            raise ValueError(f"unknown --methods {bad}; choose from {', '.join(METHODS)}")
+        if not self.seeds:
+            raise ValueError("--seeds: give at least one seed, e.g. 0,1,2 or 0-2")
+        if not self.towns:
+            raise ValueError("--towns: give at least one evaluation town")
+        checks = {
+            "--episodes": self.episodes,
+            "--cpus-per-job": self.cpus_per_job,
+            "--timesteps": 1 if self.timesteps is None else self.timesteps,
+            "--parallel": 1 if self.parallel is None else self.parallel,
+            "--workers": 1 if self.workers is None else self.workers,
+        }
+        for name, value in checks.items():
+            if value < 1:
+                raise ValueError(f"{name} must be >= 1, got {value}")
+        if self.retries < 0:
+            raise ValueError(f"retries must be >= 0, got {self.retries}")
+
+    @property
+    def jobs_at_once(self) -> int:
+        """How many jobs run at the same time on this machine."""
+        return self.parallel or max((os.cpu_count() or 1) // self.cpus_per_job, 1)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One (method, seed): train `cfg` into `run_dir`, evaluate it on `towns`, mark it done."""
+
+    method: str
+    seed: int
+    run_dir: Path
+    cfg: TrainConfig
+    towns: tuple[str, ...]
+    episodes: int
+    routes: tuple[str, ...]
+    workers: int
+    cpus: int
+
+    @property
+    def name(self) -> str:
+        """`<method>-seed<k>`, also the run name in the tables."""
+        return self.run_dir.name
+
+    @property
+    def eval_dir(self) -> Path:
+        """Where the job's evaluations are written."""
+        return self.run_dir / EVAL_DIR
+
+    def eval_spec(self) -> dict[str, Any]:
+        """The evaluation settings a done marker must match."""
+        return {"towns": list(self.towns), "episodes": self.episodes, "routes": list(self.routes)}
+
+
+@dataclass
+class SweepReport:
+    """A finished sweep: the engine, every job's record, the gathered results and the files written."""
+
+    engine: str
+    records: list[JobRecord]
+    results: list[Result] = field(default_factory=list)
+    paths: list[Path] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[JobRecord]:
+        """The jobs that failed every attempt."""
+        return [r for r in self.records if r.status == "failed"]
+
+
+def parse_seeds(spec: str) -> tuple[int, ...]:
+    """`0,1,2`, `0-2` or a mix (`0-2,5`) -> seeds in order, duplicates dropped."""
+    seeds: list[int] = []
+    for part in (p.strip() for p in spec.split(",")):
+        lo, sep, hi = part.partition("-")
+        if not (lo.isdigit() and (hi.isdigit() if sep else True)) or (sep and int(hi) < int(lo)):
+            raise ValueError(f"bad --seeds {spec!r} at {part!r}; use seeds >= 0 as 0,1,2 or a range 0-2")
+        seeds += range(int(lo), int(hi) + 1) if sep else [int(lo)]
+    return tuple(dict.fromkeys(seeds))
+
+
+def split_list(values: list[str] | tuple[str, ...]) -> tuple[str, ...]:
+    """Repeated options and comma lists alike: `["rl,mrl", "covlm"]` -> `("rl", "mrl", "covlm")`."""
+    return tuple(dict.fromkeys(v.strip() for item in values for v in item.split(",") if v.strip()))
+
+
+def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def config_difference(saved: dict[str, Any], wanted: dict[str, Any]) -> str | None:
+    """The first config key (not one of UNCHECKED_KEYS) whose value differs, as `key: old -> new`."""
+    a, b = _flat(json.loads(json.dumps(saved))), _flat(json.loads(json.dumps(wanted)))
+    for key in sorted(set(a) | set(b)):
+        if key not in UNCHECKED_KEYS and a.get(key) != b.get(key):
+            return f"{key}: {a.get(key)!r} -> {b.get(key)!r}"
+    return None
+
+
+def _absolute(town: str) -> str:
+    """A town given as a file path made absolute (names and aliases unchanged)."""
+    return str(Path(town).resolve()) if Path(town).is_file() else town
+
+
+def plan_jobs(cfg: SweepConfig) -> list[Job]:
+    """Every job, its config resolved and checked (towns, routes, an existing run's config) up front."""
+    for town in (cfg.train_town, *cfg.towns):
+        load_town(town)
+    evaluated = {load_town(t).name for t in cfg.towns}
+    for path in cfg.routes:
+        if not Path(path).is_file():
+            raise ValueError(f"--routes {path}: no such file")
+        if routes_town(path) not in evaluated:
+            raise ValueError(
+                f"{path}: eval routes of town {routes_town(path)!r}, which is not evaluated here"
+            )
+    runs = cfg.out.resolve() / "runs"  # absolute: workers (Ray's above all) may run in another folder
+    towns = tuple(_absolute(t) for t in cfg.towns)
+    jobs = []
+    for method in cfg.methods:
+        for seed in cfg.seeds:
+            run: dict[str, Any] = {"seed": seed, "out_dir": str(runs), "update_threads": cfg.cpus_per_job}
+            if cfg.timesteps is not None:
+                run["timesteps"] = cfg.timesteps
+            overrides = {"env": {"town": _absolute(cfg.train_town)}, "run": run}
+            train_cfg = resolve_config(method, cfg.preset, overrides, list(cfg.sets))
+            routes = tuple(str(Path(r).resolve()) for r in cfg.routes)
+            workers = cfg.workers or cfg.cpus_per_job
+            run_dir = runs / f"{method}-seed{seed}"
+            job = Job(
+                method, seed, run_dir, train_cfg, towns, cfg.episodes, routes, workers, cfg.cpus_per_job
+            )
+            _check_existing(job)
+            jobs.append(job)
+    return jobs
+
+
+def _check_existing(job: Job) -> None:
+    """Refuse a run directory trained (or being trained) with another config."""
+    if not (job.run_dir / CONFIG).is_file():
+        return
+    try:
+        saved = load_run_config(job.run_dir / CONFIG).to_dict()
+    except ConfigError as err:
+        raise ValueError(f"{err}; remove {job.run_dir} to train that job again") from None
+    diff = config_difference(saved, job.cfg.to_dict())
+    if diff is not None:
+        raise ValueError(
+            f"{job.run_dir} was trained with another config ({diff}); use another --out or remove it"
+        )
+
+
+def is_done(job: Job) -> dict[str, Any] | None:
+    """The job's done marker when it matches the job (config and eval settings) and its files exist."""
+    try:
+        data = json.loads((job.run_dir / DONE).read_text())
+    except (OSError, ValueError):
+        return None
+    files = all((job.eval_dir / n).is_file() for n in ("episodes.csv", "metrics.json"))
+    same = data.get("eval") == job.eval_spec() and not config_difference(
+        data.get("config", {}), job.cfg.to_dict()
+    )
+    return data if files and same else None
+
+
+def _train_phase(job: Job) -> str:
+    """Reuse a final model, resume from a checkpoint, or train from scratch; says which."""
+    if (job.run_dir / MODEL).is_file() and (job.run_dir / CONFIG).is_file():
+        return "reused"
+    if (job.run_dir / CHECKPOINT).is_file() and (job.run_dir / CONFIG).is_file():
+        training.resume(job.run_dir, progress=False)
+        return "resumed"
+    if job.run_dir.exists():
+        shutil.rmtree(job.run_dir)  # a run that stopped before its first checkpoint: nothing to keep
+    training.train(job.cfg, run_dir=job.run_dir, progress=False)
+    return "trained"
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Train (or resume, or reuse) and evaluate one job, then write its done.json; returns that record.
+
+    Runs in a worker process (Ray task or spawned process) with torch limited to the job's CPUs."""
+    th.set_num_threads(job.cpus)
+    try:
+        start = time.monotonic()
+        phase = _train_phase(job)
+        trained = time.monotonic()
+        shutil.rmtree(job.eval_dir, ignore_errors=True)  # no stale files of other eval settings
+        results = evaluate_many(
+            [job.run_dir],
+            job.towns,
+            job.episodes,
+            routes=list(job.routes),
+            workers=job.workers,
+            out=job.eval_dir,
+        )
+        write_results(job.eval_dir, results)
+        record = {
+            "job": job.name,
+            "method": job.method,
+            "seed": job.seed,
+            "train": phase,
+            "train_s": round(trained - start, 2),
+            "eval_s": round(time.monotonic() - trained, 2),
+            "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            "eval": job.eval_spec(),
+            "config": job.cfg.to_dict(),
+        }
+        atomic_write(job.run_dir / DONE, lambda p: Path(p).write_text(json.dumps(record, indent=2)))
+        (job.run_dir / ERROR_LOG).unlink(missing_ok=True)  # an earlier attempt's failure, now stale
+        return record
+    except BaseException:
+        atomic_write(job.run_dir / ERROR_LOG, lambda p: Path(p).write_text(traceback.format_exc()))
+        raise
+
+
+def _value(text: str) -> Any:
+    """A CSV cell back to the value write_results wrote (None, bool, int, float or the string)."""
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+def load_results(eval_dir: Path) -> list[Result]:
+    """A job's evaluations read back from its write_results files: (episode rows, metrics) pairs."""
+    evaluations = json.loads((eval_dir / "metrics.json").read_text())["evaluations"]
+    with (eval_dir / "episodes.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    out = []
+    for m in evaluations:
+        mine = [r for r in rows if r["run"] == m["run"] and r["town"] == m["town"]]
+        out.append(([{k: _value(v) for k, v in r.items() if k not in ("run", "method")} for r in mine], m))
+    return out
+
+
+def git_commit() -> dict[str, Any]:
+    """The code's commit (`git rev-parse HEAD`) and whether tracked files differ from it; None outside git."""
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no") if commit else None
+    return {"commit": commit, "dirty": bool(status) if status is not None else None}
+
+
+def _write_sweep_json(cfg: SweepConfig, engine: str, why: str, meta: dict, records: list[JobRecord]) -> None:
+    data = {
+        **meta,
+        "engine": engine,
+        "engine_reason": why,
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(cfg).items()},
+        "jobs": [dataclasses.asdict(r) for r in records],
+    }
+    atomic_write(cfg.out / SWEEP, lambda p: Path(p).write_text(json.dumps(data, indent=2)))
+
+
+def _make_engine(name: str, cfg: SweepConfig, job_fn: Callable[[Job], dict]) -> LocalEngine | RayEngine:
+    if name == "ray":
+        return RayEngine(job_fn, cfg.cpus_per_job, cfg.jobs_at_once * cfg.cpus_per_job, cfg.address)
+    return LocalEngine(job_fn, cfg.jobs_at_once)
+
+
+def run_sweep(
+    cfg: SweepConfig, log: Callable[[str], Any] = print, job_fn: Callable[[Job], dict] = run_job
+) -> SweepReport:
+    """Run every job not already done (retrying a failed one `cfg.retries` times), then write the
+    combined tables of all finished jobs to cfg.out. `job_fn` must be importable by the workers."""
+    engine_name, why = resolve_engine(cfg.engine, cfg.address)
+    jobs = plan_jobs(cfg)
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    meta = {**git_commit(), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    records = {j.name: JobRecord(j.name, j.method, j.seed, str(j.run_dir)) for j in jobs}
+    todo: deque[Job] = deque()
+    for job in jobs:
+        done = is_done(job)
+        if done is None:
+            todo.append(job)
+            continue
+        rec = records[job.name]
+        rec.status = "skipped"
+        rec.train, rec.train_s, rec.eval_s = done["train"], done["train_s"], done["eval_s"]
+    skipped = len(jobs) - len(todo)
+    log(f"engine: {engine_name} ({why}); {len(jobs)} jobs: {skipped} skipped (done), {len(todo)} to run")
+    save = lambda: _write_sweep_json(cfg, engine_name, why, meta, list(records.values()))  # noqa: E731
+    save()
+    if todo:
+        drive(_make_engine(engine_name, cfg, job_fn), todo, records, cfg.retries, log, save)
+    report = SweepReport(engine_name, list(records.values()))
+    for job in jobs:
+        if records[job.name].status in ("done", "skipped"):
+            report.results += load_results(job.eval_dir)
+    if report.results:
+        report.paths = write_results(cfg.out, report.results)
+    meta["finished"] = time.strftime("%Y-%m-%dT%H:%M:%S")
+    save()
+    report.paths.append(cfg.out / SWEEP)
+    return report
