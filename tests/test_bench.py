@@ -48,7 +48,7 @@ def test_bench_quick_writes_every_section(tmp_path):
     assert {"env", "seg_vlm", "internvl"} <= set(data["render"][town])
     assert data["vlm"]["seg"]["median"] > 0 and data["vlm"]["oracle"]["median"] > 0
     assert set(data["train"]) == {"rl", "mrl", "covlm"}
-    assert data["train"]["rl"]["1"]["train_steps_per_s"] > 0
+    assert data["train"]["rl"]["1"]["train_steps_per_s"]["median"] > 0
     assert data["memory"]["env_process_peak_mb"] > 0
     assert "published" in data["peers"] or "skipped" in data["peers"]
     rows = table_rows(data)

@@ -113,9 +113,11 @@ def bench_vlm(cfg: BenchConfig) -> dict:
 
 
 def bench_train(cfg: BenchConfig) -> dict:
-    """Training steps/s per method and env count (one measurement each: a rollout plus an update)."""
+    """Training steps/s per method and env count (medians of `repeats` rollout + update pairs)."""
     return {
-        method: {str(n): training_rate(method, n, cfg.train_n_steps) for n in cfg.train_n_envs}
+        method: {
+            str(n): training_rate(method, n, cfg.train_n_steps, repeats=cfg.repeats) for n in cfg.train_n_envs
+        }
         for method in METHODS
     }
 
@@ -195,7 +197,7 @@ def table_rows(result: dict) -> list[tuple[str, str, str]]:
             rows.append(("vlm", f"{name} backend", _fig(v, "dialogues/s")))
     for method, by_n in result.get("train", {}).items():
         for n, v in by_n.items():
-            rows.append(("train", f"{method}, {n} env(s)", f"{v['train_steps_per_s']:g} steps/s"))
+            rows.append(("train", f"{method}, {n} env(s)", _fig(v["train_steps_per_s"], "steps/s")))
     mem = result.get("memory", {})
     if mem:
         rows.append(("memory", "env process peak (six cameras)", f"{mem['env_process_peak_mb']:g} MB"))

@@ -12,6 +12,7 @@ from stable_baselines3.common.utils import configure_logger
 
 from covlm_mj.agents.config import resolve_config
 from covlm_mj.agents.train import build_model, make_vec_env
+from covlm_mj.bench.timing import Figure
 
 
 class _Noop(BaseCallback):
@@ -19,35 +20,42 @@ class _Noop(BaseCallback):
         return True
 
 
-def training_rate(method: str, n_envs: int = 1, n_steps: int = 1024, preset: str = "fast") -> dict:
-    """Seconds of one rollout and one PPO update of `method` with `n_envs` envs (n_steps per env).
+def training_rate(
+    method: str, n_envs: int = 1, n_steps: int = 1024, preset: str = "fast", repeats: int = 1
+) -> dict:
+    """Rollouts of n_steps per env (one torch thread) and PPO updates (all cores) of `method`, after a
+    warm-up rollout; medians over `repeats` rollout + update pairs on the same model.
 
-    `train_steps_per_s` = env steps of the rollout / (collect + update): what `covlm train` sees.
+    `train_steps_per_s` = env steps of a rollout / (collect + update): what `covlm train` sees.
     """
     cfg = resolve_config(method, preset, sets=[f"ppo.n_steps={n_steps}", f"run.n_envs={n_envs}"])
     batch = min(cfg.ppo.batch_size, n_steps * n_envs)  # tiny budgets: one full minibatch, no warning
     cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, batch_size=batch))
     threads = torch.get_num_threads()
-    torch.set_num_threads(1)
+    steps = n_steps * n_envs
+    collect, update = [], []
     venv = make_vec_env(cfg)
     try:
+        torch.set_num_threads(1)
         model = build_model(cfg, venv)
         model._logger = configure_logger(0, None, "", False)
         _, callback = model._setup_learn(n_steps, _Noop())
         model.collect_rollouts(venv, callback, model.rollout_buffer, n_rollout_steps=n_steps)  # warm-up
-        t0 = time.perf_counter()
-        model.collect_rollouts(venv, callback, model.rollout_buffer, n_rollout_steps=n_steps)
-        collect = time.perf_counter() - t0
-        torch.set_num_threads(os.cpu_count() or 1)
-        t0 = time.perf_counter()
-        model.train()
-        update = time.perf_counter() - t0
+        for _ in range(max(repeats, 1)):
+            torch.set_num_threads(1)
+            t0 = time.perf_counter()
+            model.collect_rollouts(venv, callback, model.rollout_buffer, n_rollout_steps=n_steps)
+            collect.append(time.perf_counter() - t0)
+            torch.set_num_threads(os.cpu_count() or 1)
+            t0 = time.perf_counter()
+            model.train()
+            update.append(time.perf_counter() - t0)
     finally:
         venv.close()
         torch.set_num_threads(threads)
-    steps = n_steps * n_envs
+    total = Figure.of([steps / (c + u) for c, u in zip(collect, update, strict=True)])
     return {
-        "collect_steps_per_s": round(steps / collect, 1),
-        "update_s": round(update, 3),
-        "train_steps_per_s": round(steps / (collect + update), 1),
+        "collect_steps_per_s": round(steps / Figure.of(collect).median, 1),
+        "update_s": round(Figure.of(update).median, 3),
+        "train_steps_per_s": total.to_dict(),
     }
