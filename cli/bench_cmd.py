@@ -16,11 +16,12 @@ def bench(
         [], "--section", help="Only these: physics, env, render, vlm, train, memory, peers (repeatable)."
     ),
     repeats: int | None = typer.Option(None, min=1, help="Repeats per figure (median and spread)."),
+    markdown: Path | None = typer.Option(None, "--md", help="Also write the table as Markdown here."),
 ) -> None:
     """Benchmark the testbed: physics floor, env steps/s per sensor mode, overhead ratio, panoramas/s,
     dialogues/s, PPO training steps/s, memory, and highway-env beside it when installed."""
     from cli.main import _fail, console
-    from covlm_mj.bench.suite import BenchConfig, run_bench, table_rows, write_json
+    from covlm_mj.bench.suite import BenchConfig, run_bench, table_rows, write_json, write_markdown
 
     overrides: dict = {}
     if towns:
@@ -46,3 +47,5 @@ def bench(
         table.add_row(*row)
     console.print(table)
     console.print(f"wrote {write_json(result, out)} ({result['wall_s']} s)")
+    if markdown is not None:
+        console.print(f"wrote {write_markdown(result, markdown)}")

@@ -34,7 +34,9 @@ def test_bad_config_names_the_value():
 
 def test_bench_quick_writes_every_section(tmp_path):
     out = tmp_path / "bench.json"
-    result = CliRunner().invoke(app, ["bench", "--quick", "--repeats", "1", "--out", str(out)])
+    md = tmp_path / "bench.md"
+    args = ["bench", "--quick", "--repeats", "1", "--out", str(out), "--md", str(md)]
+    result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
     assert set(SECTIONS) <= set(data)
@@ -54,3 +56,5 @@ def test_bench_quick_writes_every_section(tmp_path):
     rows = table_rows(data)
     assert {r[0] for r in rows} == set(SECTIONS)
     assert "steps/s" in result.output and "panoramas/s" in result.output
+    table = md.read_text().splitlines()
+    assert table[0].startswith("Machine: ") and len(table) == 4 + len(rows)

@@ -171,6 +171,13 @@ def write_json(result: dict, path: Path) -> Path:
     return path
 
 
+def write_markdown(result: dict, path: Path) -> Path:
+    """Writes `markdown(result)` atomically."""
+    path = Path(path)
+    atomic_write(path, lambda tmp: Path(tmp).write_text(markdown(result)))
+    return path
+
+
 def _fig(d: dict, unit: str) -> str:
     lo, hi = d["spread"]
     return f"{d['median']:g} {unit} [{lo:g}-{hi:g}]"
@@ -213,3 +220,18 @@ def table_rows(result: dict) -> list[tuple[str, str, str]]:
     if "skipped" in peers:
         rows.append(("peers", "highway-env", peers["skipped"]))
     return rows
+
+
+def markdown(result: dict) -> str:
+    """The bench result as a Markdown table under a one-line machine header."""
+    m = result["machine"]
+    lines = [
+        f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, MuJoCo {m['mujoco']}, "
+        f"torch {m['torch']}; GL {m['MUJOCO_GL']} ({m.get('gl_renderer', '?')}); load at start "
+        f"{m['load_avg']}. Figures: median [min-max] over {result['config']['repeats']} repeats.",
+        "",
+        "| section | what | figure |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in table_rows(result)]
+    return "\n".join(lines) + "\n"
