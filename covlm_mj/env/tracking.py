@@ -24,6 +24,9 @@ class RouteTracker:
         self._len = np.linalg.norm(seg, axis=1)
         self._dir = seg / self._len[:, None]
         self._back, self._ahead = window_back, window_ahead
+        # per segment: start x, y, unit direction x, y, length (Python floats for the per-step loop)
+        self._seg = np.column_stack([self._start, self._dir, self._len]).tolist()
+        self._s = np.asarray(route.s, float).tolist()
         self.index = 0  # segment the ego is on
         self.s = 0.0  # arc length of the ego's projection
         self.deviation = 0.0  # signed lateral offset (m), left +
@@ -31,21 +34,27 @@ class RouteTracker:
         self.max_s = 0.0
 
     def update(self, x: float, y: float, yaw: float) -> None:
-        """Project (x, y) onto the route near the previous match and update the ego's route state."""
+        """Project (x, y) onto the route near the previous match and update the ego's route state.
+
+        Plain Python over the ~10 candidate segments: numpy's per-call overhead made this 3x slower.
+        """
         lo = max(self.index - self._back, 0)
-        hi = min(self.index + self._ahead, len(self._len))
-        rel = np.array([x, y]) - self._start[lo:hi]
-        d = self._dir[lo:hi]
-        t = np.clip(rel[:, 0] * d[:, 0] + rel[:, 1] * d[:, 1], 0.0, self._len[lo:hi])
-        foot = rel - d * t[:, None]
-        k = int(np.argmin(foot[:, 0] ** 2 + foot[:, 1] ** 2))
-        i = lo + k
-        self.index = i
-        u = self._dir[i]
-        self.s = float(self.route.s[i] + t[k])
+        hi = min(self.index + self._ahead, len(self._seg))
+        best, best_d2, best_t, best_r = lo, math.inf, 0.0, (0.0, 0.0)
+        for i in range(lo, hi):
+            sx, sy, dx, dy, length = self._seg[i]
+            rx, ry = x - sx, y - sy
+            t = min(max(rx * dx + ry * dy, 0.0), length)
+            fx, fy = rx - dx * t, ry - dy * t
+            d2 = fx * fx + fy * fy
+            if d2 < best_d2:
+                best, best_d2, best_t, best_r = i, d2, t, (rx, ry)
+        self.index = best
+        _, _, dx, dy, _ = self._seg[best]
+        self.s = self._s[best] + best_t
         self.max_s = max(self.max_s, self.s)
-        self.deviation = float(u[0] * rel[k, 1] - u[1] * rel[k, 0])
-        err = yaw - math.atan2(u[1], u[0])
+        self.deviation = dx * best_r[1] - dy * best_r[0]
+        err = yaw - math.atan2(dy, dx)
         self.heading_error = (err + math.pi) % (2 * math.pi) - math.pi
 
     def mark_complete(self) -> None:
