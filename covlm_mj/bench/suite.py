@@ -35,15 +35,15 @@ class BenchConfig:
     towns: tuple[str, ...] = ("town02", "town03")
     sections: tuple[str, ...] = SECTIONS
     repeats: int = 3
-    env_steps: int = 2000
+    env_steps: int = 1000
     physics_substeps: int = 20000
-    render_frames: int = 40
+    render_frames: int = 20
     render_poses: int = 8
     vlm_queries: int = 200
     train_n_steps: int = 1024
     train_n_envs: tuple[int, ...] = (1, 2)
     resets: int = 1000
-    peer_steps: int = 500
+    peer_steps: int = 300
 
     def __post_init__(self) -> None:
         bad = [s for s in self.sections if s not in SECTIONS]
