@@ -11,10 +11,12 @@ import time
 
 import numpy as np
 
-from covlm_mj.bench.timing import Figure
+from covlm_mj.bench.timing import Figure, gl_renderer_string
 from covlm_mj.sensors import CameraRigConfig, SegmentationRenderer, add_camera_rig
 from covlm_mj.sim.world import World
 from covlm_mj.towns.registry import load_town
+
+GL_RENDERER: dict[str, str] = {}  # the GL renderer string, read while a benchmark context is current
 
 #: view sizes (width, height): the env's default, the `seg` reasoner's, InternVL's (H = 448)
 PANORAMA_SIZES = {"env": (128, 64), "seg_vlm": (256, 128), "internvl": (896, 448)}
@@ -57,6 +59,7 @@ def panorama_rates(town: str, frames: int, repeats: int, n_poses: int = 8, seed:
     for name, (width, height) in PANORAMA_SIZES.items():
         scale = max(width // 128, 1) ** 2
         renderer = SegmentationRenderer(world.model, CameraRigConfig(width=width, height=height))
+        GL_RENDERER.setdefault("name", gl_renderer_string())
         try:
             result = measure(renderer.render, world, pose_list, max(frames // scale, 2), repeats)
         finally:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +19,7 @@ import torch
 from covlm_mj.agents.callbacks import atomic_write
 from covlm_mj.bench import env as env_bench
 from covlm_mj.bench.peers import peer_rates
-from covlm_mj.bench.render import panorama_rates
+from covlm_mj.bench.render import GL_RENDERER, panorama_rates
 from covlm_mj.bench.timing import Figure, gl_renderer_string, machine_info, repeat
 from covlm_mj.bench.train import training_rate
 from covlm_mj.bench.vlm import dialogue_rates
@@ -143,6 +144,7 @@ def run_bench(cfg: BenchConfig, log=print) -> dict:
     """Runs the configured sections in order; `log` gets one line per finished section."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the env figures are one-core figures
+    os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe on the calling thread too (before any context)
     result: dict[str, Any] = {"machine": machine_info(), "config": dataclasses.asdict(cfg)}
     t_start = time.perf_counter()
     try:
@@ -159,7 +161,7 @@ def run_bench(cfg: BenchConfig, log=print) -> dict:
             log(f"{section}: {time.perf_counter() - t0:.1f} s")
     finally:
         torch.set_num_threads(threads)
-    result["machine"]["gl_renderer"] = gl_renderer_string()
+    result["machine"]["gl_renderer"] = GL_RENDERER.get("name") or gl_renderer_string()
     result["wall_s"] = round(time.perf_counter() - t_start, 1)
     return result
 
