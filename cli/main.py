@@ -41,7 +41,7 @@ def print_eval_tables(results: list, episodes: int) -> None:
     """The eval table (one row per run and town) and, when a method has several seeds, the by-method
     table; `eval` and `sweep` both print these."""
     from covlm_mj.agents.eval_plots import town_label
-    from covlm_mj.agents.evaluate import cell, method_groups
+    from covlm_mj.agents.evaluate import OUTCOME_COLUMNS, cell, method_groups, outcome_cells
     from covlm_mj.env.metrics import METRIC_COLUMNS
 
     def two_lines(m: dict, column: str) -> str:
@@ -50,11 +50,11 @@ def print_eval_tables(results: list, episodes: int) -> None:
     out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
 
     table = Table(title=f"{episodes} episodes per row: mean [95% CI over episodes]")
-    for name in ("method", "run", "town", *METRIC_COLUMNS, "collisions"):
+    for name in ("method", "run", "town", *METRIC_COLUMNS, *(h for h, _ in OUTCOME_COLUMNS)):
         table.add_column(name, overflow="fold")
     for _, m in results:
         cells = [two_lines(m, c) for c in METRIC_COLUMNS]
-        table.add_row(m["method"], m["run"], town_label(m["town"]), *cells, f"{m['collision_rate']:.2f}")
+        table.add_row(m["method"], m["run"], town_label(m["town"]), *cells, *outcome_cells(m))
     out_console.print(table)
     groups = method_groups(results)
     if any(g["seeds"] > 1 for g in groups):

@@ -215,7 +215,10 @@ def test_cli_two_models_give_two_rows_and_the_files_agree(run, short_routes, tmp
             lo, hi = evaluation["ci"][column]
             assert lo <= evaluation[column] + 1e-9 and evaluation[column] <= hi + 1e-9
     table = (out / "metrics.md").read_text()
-    assert table.count("| mrl |") == 3 and "By method" in table  # two runs, one pooled row
+    paper, outcomes = table.split("Outcomes")
+    assert paper.count("| mrl |") == 3 and "By method" in paper  # two runs, one pooled row
+    assert outcomes.count("| mrl |") == 2 and "| - | - |" in outcomes  # no VLM columns for mrl
+    assert "agreement" in result.output and "off-route" in result.output
     assert (out / "metrics.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -269,3 +272,25 @@ def test_plot_curves_overlays_runs(run, tmp_path):
     assert out.read_bytes()[:4] == b"\x89PNG"
     bad = CliRunner().invoke(app, ["plot-curves", str(tmp_path), "--out", str(out)])
     assert bad.exit_code == 2 and "no episodes.csv" in bad.output
+
+
+def test_action_meta_action_follows_the_prototypes():
+    from covlm_mj.agents.consistency import action_meta_action
+    from covlm_mj.vlm.meta_actions import MetaAction
+
+    assert action_meta_action([-0.8, 0.1]) == MetaAction.SLOW
+    assert action_meta_action([0.9, -0.2]) == MetaAction.FAST
+    assert action_meta_action([0.1, 0.7]) == MetaAction.LEFT
+    assert action_meta_action([0.1, -0.7]) == MetaAction.RIGHT
+
+
+def test_covlm_eval_reports_fallbacks_and_agreement(tmp_path, short_routes):
+    covlm = train(tiny_config("covlm", tmp_path / "runs", timesteps=128), progress=False)
+    rows, metrics = evaluate(covlm, "town03", episodes=2, routes=short_routes)
+    assert metrics["vlm_queries"] == sum(r["vlm_queries"] for r in rows) > 0
+    assert 0.0 <= metrics["vlm_fallback_rate"] <= 1.0
+    per_step = [r["meta_action_agreement"] for r in rows]
+    assert all(0.0 <= a <= 1.0 for a in per_step)
+    steps = [r["steps"] for r in rows]
+    pooled = sum(a * n for a, n in zip(per_step, steps, strict=True)) / sum(steps)
+    assert metrics["meta_action_agreement"] == pytest.approx(pooled)

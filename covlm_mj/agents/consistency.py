@@ -33,6 +33,12 @@ ACTION_PROTOTYPES = np.array(
 assert [m.name for m in MetaAction] == ["SLOW", "FAST", "LEFT", "RIGHT", "IDLE"]
 
 
+def action_meta_action(action: np.ndarray) -> int:
+    """The meta-action an action [throttle, steer] is closest to: the argmax of its `action`-prototype
+    scores (what the `action` head's agreement counts); used to measure agreement in evaluation."""
+    return int(np.argmax(ACTION_PROTOTYPES @ np.asarray(action, np.float32).reshape(2)))
+
+
 class ConsistencyHead(nn.Module):
     """Scores an action against the five meta-action prototypes; the loss and agreement rate come from it."""
 

@@ -25,10 +25,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch as th
 from rich.progress import track
 
 from covlm_mj.agents.callbacks import atomic_write
+from covlm_mj.agents.consistency import action_meta_action
 from covlm_mj.agents.eval_plots import plot_metrics, town_label
 from covlm_mj.agents.eval_routes import (
     ROUTES_SEED,
@@ -45,12 +47,21 @@ from covlm_mj.agents.video import base_env
 from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
 from covlm_mj.sim.traffic_config import DENSITIES
 from covlm_mj.towns.registry import load_town
-from covlm_mj.vlm.guidance import find_guidance
+from covlm_mj.vlm.guidance import META_ACTION_KEY, find_guidance
 
 EVAL_SEED_OFFSET = ROUTES_SEED  # evaluation episodes never reuse a training seed
 SUMMARY_FIELDS = tuple(f.name for f in dataclasses.fields(EpisodeSummary))
 
 Result = tuple[list[dict[str, Any]], dict[str, Any]]  # per-episode rows, metrics of one (model, town)
+#: Outcome columns beside the paper's table: (header, metrics key); the VLM ones exist for covlm only.
+OUTCOME_COLUMNS = (
+    ("collisions", "rate_collision"),
+    ("off-route", "rate_off_route"),
+    ("stuck", "rate_stuck"),
+    ("timeouts", "rate_timeout"),
+    ("VLM fallbacks", "vlm_fallback_rate"),
+    ("agreement", "meta_action_agreement"),
+)
 
 
 @dataclass(frozen=True)
@@ -129,8 +140,12 @@ class EpisodeRunner:
         venv.set_options({"route": task.entry.route})
         venv.seed(task.seed)
         obs = venv.reset()
+        steps = agreed = 0
         while True:
             action, _ = policy.predict(obs, deterministic=True)
+            if guidance is not None:  # does the action point to the meta-action the policy was shown?
+                agreed += action_meta_action(action[0]) == int(np.argmax(obs[META_ACTION_KEY][0]))
+            steps += 1
             obs, _, dones, infos = venv.step(action)
             if dones[0]:
                 break
@@ -148,6 +163,7 @@ class EpisodeRunner:
             after = guidance.stats()
             row["vlm_queries"] = after["queries"] - before["queries"]
             row["vlm_fallbacks"] = after["fallbacks"] - before["fallbacks"]
+            row["meta_action_agreement"] = agreed / steps
         text = ""
         if log is not None and log.exists():
             with log.open(encoding="utf-8") as f:
@@ -247,6 +263,9 @@ def evaluate(
         queries = sum(r["vlm_queries"] for r in rows)
         metrics["vlm_queries"] = queries
         metrics["vlm_fallback_rate"] = sum(r["vlm_fallbacks"] for r in rows) / queries if queries else 0.0
+        steps = sum(r["steps"] for r in rows)
+        agreed = sum(r["meta_action_agreement"] * r["steps"] for r in rows)
+        metrics["meta_action_agreement"] = agreed / steps if steps else 0.0
     metrics["ci"] = {c: [lo, hi] for c, (_, lo, hi) in episode_intervals(rows).items()}
     return rows, metrics
 
@@ -315,6 +334,16 @@ def method_groups(results: Sequence[Result]) -> list[dict[str, Any]]:
     return out
 
 
+def outcome_cells(metrics: dict[str, Any]) -> list[str]:
+    """Episode-outcome rates (0 when no episode ended so) and, for covlm, the VLM fallback rate and how
+    often the policy's action agreed with the meta-action (`-` for methods without guidance)."""
+    vlm = "vlm_queries" in metrics
+    return [
+        f"{metrics.get(key, 0.0):.2f}" if vlm or not key.startswith(("vlm", "meta")) else "-"
+        for _, key in OUTCOME_COLUMNS
+    ]
+
+
 def cell(metrics: dict[str, Any], column: str) -> str:
     """`mean [lo, hi]` of one metric."""
     return format_interval((metrics[column], *metrics["ci"][column]))
@@ -338,6 +367,13 @@ def _markdown(results: Sequence[Result], groups: Sequence[dict[str, Any]]) -> st
         for g in groups:
             cells = " | ".join(cell(g, c) for c in METRIC_COLUMNS)
             lines.append(f"| {g['method']} | {g['seeds']} | {town_label(g['town'])} | {cells} |")
+    lines += ["", "Outcomes (fraction of episodes; agreement: fraction of steps):", ""]
+    lines.append("| method | run | town | " + " | ".join(h for h, _ in OUTCOME_COLUMNS) + " |")
+    lines.append("|" + "---|" * (len(OUTCOME_COLUMNS) + 3))
+    for _, m in results:
+        lines.append(
+            f"| {m['method']} | {m['run']} | {town_label(m['town'])} | {' | '.join(outcome_cells(m))} |"
+        )
     note = "Cells: mean [95% percentile-bootstrap CI over episodes]."
     return "\n".join([*lines, "", note]) + "\n"
 

@@ -24,7 +24,8 @@ from covlm_mj.vlm.embedding import PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
 from covlm_mj.vlm.prompts import DrivingContext, Prompts, load_prompts
 
-GUIDANCE_KEYS = ("meta_action", "plan_embedding")
+META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
+GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding")
 
 
 @dataclass
