@@ -1,11 +1,11 @@
 """`covlm bench`: the JSON it writes has every section's keys; figures are medians with spread."""
 
 import json
+import subprocess
+import sys
 
 import pytest
-from typer.testing import CliRunner
 
-from cli.main import app
 from covlm_mj.bench.env import overhead_ratio
 from covlm_mj.bench.suite import SECTIONS, BenchConfig, table_rows
 from covlm_mj.bench.timing import Figure
@@ -36,8 +36,10 @@ def test_bench_quick_writes_every_section(tmp_path):
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"
     args = ["bench", "--quick", "--repeats", "1", "--out", str(out), "--md", str(md)]
-    result = CliRunner().invoke(app, args)
-    assert result.exit_code == 0, result.output
+    # a process of its own, as a user runs it: the bench's single-threaded llvmpipe stays out of this one
+    result = subprocess.run([sys.executable, "-m", "cli.main", *args], capture_output=True, text=True)
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output
     data = json.loads(out.read_text())
     assert set(SECTIONS) <= set(data)
     for key in ("cpu", "cores", "mujoco", "torch", "MUJOCO_GL", "gl_renderer"):
@@ -55,6 +57,6 @@ def test_bench_quick_writes_every_section(tmp_path):
     assert "published" in data["peers"] or "skipped" in data["peers"]
     rows = table_rows(data)
     assert {r[0] for r in rows} == set(SECTIONS)
-    assert "steps/s" in result.output and "panoramas/s" in result.output
+    assert "steps/s" in output and "panoramas/s" in output
     table = md.read_text().splitlines()
     assert table[0].startswith("Machine: ") and len(table) == 4 + len(rows)

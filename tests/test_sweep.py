@@ -63,7 +63,8 @@ def test_local_sweep_combines_the_jobs_eval_files(swept):
         assert [{k: r[k] for k in own_rows[0]} for r in mine] == own_rows
     (group,) = combined["methods"]
     assert group["seeds"] == 2 and group["runs"] == ["mrl-seed0", "mrl-seed1"]
-    assert (out / "metrics.md").read_text().count("| mrl |") == 3 and (out / "metrics.png").is_file()
+    paper = (out / "metrics.md").read_text().split("Outcomes")[0]
+    assert paper.count("| mrl |") == 3 and (out / "metrics.png").is_file()
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["engine"] == "local" and meta["commit"] and meta["finished"]
     assert [(j["name"], j["status"], j["attempts"], j["train"]) for j in meta["jobs"]] == [

@@ -144,7 +144,7 @@ def run_bench(cfg: BenchConfig, log=print) -> dict:
     """Runs the configured sections in order; `log` gets one line per finished section."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the env figures are one-core figures
-    os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe on the calling thread too (before any context)
+    os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe on the calling thread (before any context)
     result: dict[str, Any] = {"machine": machine_info(), "config": dataclasses.asdict(cfg)}
     t_start = time.perf_counter()
     try:
