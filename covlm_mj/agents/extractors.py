@@ -56,8 +56,8 @@ class DrivingExtractor(BaseFeaturesExtractor):
 def class_onehot(ids: th.Tensor) -> th.Tensor:
     """(B, K, H, W) class ids -> (B, K * NUM_CLASSES, H, W) float one-hot, view-major channels.
 
-    A scatter into a zeroed float buffer: 3x faster than `one_hot(...).permute(...).float()`, which
-    built an int64 tensor and copied it twice (it was half of the CNN's forward time).
+    A scatter into a zeroed float buffer, instead of `one_hot(...).permute(...).float()`, which built an
+    int64 tensor and copied it twice.
     """
     ids = ids.long().clamp_(0, NUM_CLASSES - 1)
     batch, views, height, width = ids.shape

@@ -36,7 +36,7 @@ class RouteTracker:
     def update(self, x: float, y: float, yaw: float) -> None:
         """Project (x, y) onto the route near the previous match and update the ego's route state.
 
-        Plain Python over the ~10 candidate segments: numpy's per-call overhead made this 3x slower.
+        Plain Python over the ~10 candidate segments: ten tiny numpy calls cost more than the loop.
         """
         lo = max(self.index - self._back, 0)
         hi = min(self.index + self._ahead, len(self._seg))

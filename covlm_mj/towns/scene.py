@@ -100,8 +100,8 @@ class SceneConfig:
     offscreen: tuple[int, int] = (1920, 1080)
     skybox: bool = True
     shadows: bool = False  # a shadow map pass roughly doubles the cost of an RGB render
-    # capsules / cylinders (pedestrians, wheels) as 12 x 6 facets instead of MuJoCo's 28 x 16: in traffic
-    # they were ~20 % of the panorama's triangles, and 12 facets stay round at camera resolutions
+    # capsules / cylinders (pedestrians, wheels) as 12 x 6 facets instead of MuJoCo's 28 x 16: fewer
+    # triangles per pedestrian in traffic scenes, and 12 facets stay round at camera resolutions
     primitive_slices: tuple[int, int] = (12, 6)
 
 
