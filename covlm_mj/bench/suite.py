@@ -140,6 +140,18 @@ def bench_peers(cfg: BenchConfig, env: dict) -> dict:
     return {"ours_sim_s_per_wall_s": round(ours_sim, 1), **peer_rates(cfg.peer_steps, cfg.repeats, ours_sim)}
 
 
+#: section -> runner(cfg, results so far): env uses the physics floor, peers our env figure
+SECTION_RUNNERS = {
+    "physics": lambda cfg, _: bench_physics(cfg),
+    "env": lambda cfg, r: bench_env(cfg, r.get("physics", {})),
+    "render": lambda cfg, _: bench_render(cfg),
+    "vlm": lambda cfg, _: bench_vlm(cfg),
+    "train": lambda cfg, _: bench_train(cfg),
+    "memory": lambda cfg, _: bench_memory(cfg),
+    "peers": lambda cfg, r: bench_peers(cfg, r.get("env", {})),
+}
+
+
 def run_bench(cfg: BenchConfig, log=print) -> dict:
     """Runs the configured sections in order; `log` gets one line per finished section."""
     threads = torch.get_num_threads()
@@ -150,14 +162,7 @@ def run_bench(cfg: BenchConfig, log=print) -> dict:
     try:
         for section in cfg.sections:
             t0 = time.perf_counter()
-            if section == "physics":
-                result[section] = bench_physics(cfg)
-            elif section == "env":
-                result[section] = bench_env(cfg, result.get("physics", {}))
-            elif section == "peers":
-                result[section] = bench_peers(cfg, result.get("env", {}))
-            else:
-                result[section] = globals()[f"bench_{section}"](cfg)
+            result[section] = SECTION_RUNNERS[section](cfg, result)
             log(f"{section}: {time.perf_counter() - t0:.1f} s")
     finally:
         torch.set_num_threads(threads)

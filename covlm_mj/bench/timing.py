@@ -6,7 +6,6 @@ import os
 import platform
 import resource
 import statistics
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -33,14 +32,6 @@ class Figure:
 def repeat(measure: Callable[[], float], repeats: int) -> Figure:
     """Runs `measure` (returning a rate or a time) `repeats` times."""
     return Figure.of([float(measure()) for _ in range(max(repeats, 1))])
-
-
-def rate(fn: Callable[[], object], n: int) -> float:
-    """Calls per second of `fn` over `n` calls."""
-    t0 = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return n / (time.perf_counter() - t0)
 
 
 def cpu_model() -> str:
