@@ -7,6 +7,8 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
+from covlm_mj.cli.common import console, fail
+
 
 def bench(
     quick: bool = typer.Option(False, help="A ~20-second run: one town, small budgets, one env per run."),
@@ -20,7 +22,6 @@ def bench(
 ) -> None:
     """Benchmark the testbed: physics floor, env steps/s per sensor mode, overhead ratio, panoramas/s,
     dialogues/s, PPO training steps/s, memory, and highway-env beside it when installed."""
-    from cli.main import _fail, console
     from covlm_mj.bench.suite import BenchConfig, run_bench, table_rows, write_json, write_markdown
 
     overrides: dict = {}
@@ -33,7 +34,7 @@ def bench(
     try:
         cfg = BenchConfig.quick(**overrides) if quick else BenchConfig(**overrides)
     except ValueError as err:
-        _fail(err)
+        fail(err)
     result = run_bench(cfg, log=lambda line: console.print(f"[dim]{line}[/dim]"))
     m = result["machine"]
     title = (

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import typer
-from rich.console import Console
 from rich.table import Table
+
+from covlm_mj.cli.bench_cmd import bench
+from covlm_mj.cli.common import console, fail, print_eval_tables
+from covlm_mj.cli.sweep_cmd import sweep
 
 app = typer.Typer(help="COVLM-RL on a MuJoCo driving testbed.", no_args_is_help=True, add_completion=False)
 towns_app = typer.Typer(help="List and draw towns.", no_args_is_help=True)
@@ -17,7 +19,6 @@ vlm_app = typer.Typer(
     help="The chain-of-thought VLM step: ask a backend, parse a plan.", no_args_is_help=True
 )
 app.add_typer(vlm_app, name="vlm")
-console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
 
 
 @app.callback()
@@ -28,43 +29,7 @@ def _main() -> None:
     gl = os.environ.get("MUJOCO_GL")
     if gl is not None and gl.strip().lower() not in ("egl", "osmesa", "glfw"):
         hint = "use MUJOCO_GL=egl (Debian libegl1) or MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa (libosmesa6)"
-        _fail(ValueError(f"MUJOCO_GL={gl!r} is not an off-screen GL backend: {hint}"))
-
-
-def _fail(err: Exception) -> None:
-    """Print a one-line error and exit with status 2."""
-    console.print(f"[red]error:[/red] {err}", highlight=False)
-    raise typer.Exit(2)
-
-
-def print_eval_tables(results: list, episodes: int) -> None:
-    """The eval table (one row per run and town) and, when a method has several seeds, the by-method
-    table; `eval` and `sweep` both print these."""
-    from covlm_mj.agents.eval_plots import town_label
-    from covlm_mj.agents.evaluate import OUTCOME_COLUMNS, cell, method_groups, outcome_cells
-    from covlm_mj.env.metrics import METRIC_COLUMNS
-
-    def two_lines(m: dict, column: str) -> str:
-        return cell(m, column).replace(" [", "\n[")  # mean, then its CI below it
-
-    out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
-
-    table = Table(title=f"{episodes} episodes per row: mean [95% CI over episodes]")
-    for name in ("method", "run", "town", *METRIC_COLUMNS, *(h for h, _ in OUTCOME_COLUMNS)):
-        table.add_column(name, overflow="fold")
-    for _, m in results:
-        cells = [two_lines(m, c) for c in METRIC_COLUMNS]
-        table.add_row(m["method"], m["run"], town_label(m["town"]), *cells, *outcome_cells(m))
-    out_console.print(table)
-    groups = method_groups(results)
-    if any(g["seeds"] > 1 for g in groups):
-        table = Table(title="by method: mean [95% CI over training seeds, then episodes]")
-        for name in ("method", "seeds", "town", *METRIC_COLUMNS):
-            table.add_column(name, overflow="fold")
-        for g in groups:
-            cells = [two_lines(g, c) for c in METRIC_COLUMNS]
-            table.add_row(g["method"], str(g["seeds"]), town_label(g["town"]), *cells)
-        out_console.print(table)
+        fail(ValueError(f"MUJOCO_GL={gl!r} is not an off-screen GL backend: {hint}"))
 
 
 @towns_app.command("list")
@@ -107,7 +72,7 @@ def towns_show(
         route = None if route_seed is None else loaded.planner.random_route(np.random.default_rng(route_seed))
         save_map(loaded, out, route=route)
     except ValueError as err:
-        _fail(err)
+        fail(err)
     console.print(f"wrote {out}")
 
 
@@ -144,7 +109,7 @@ def vlm_ask(
         cfg = GuidanceConfig(backend=backend, model=model, base_url=base_url)
         dialogue, views = ask_once(town, seed, cfg, step, density)
     except ValueError as err:
-        _fail(err)
+        fail(err)
     png.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(png), compose_panorama(views, H=224)[..., ::-1])
     turns = ("Identification", "Prediction", "Planning")
@@ -172,7 +137,7 @@ def drive(
     try:
         summaries, metrics = run_episodes(town, episodes, seed, progress=True, density=density)
     except ValueError as err:
-        _fail(err)
+        fail(err)
     table = Table(*METRIC_COLUMNS, "collisions", title=f"pure pursuit on {town}, {episodes} episodes")
     table.add_row(*(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}")
     console.print(table)
@@ -238,7 +203,7 @@ def train(
         console.print(f"[yellow]{err}[/yellow]")
         raise typer.Exit(130) from None
     except ValueError as err:
-        _fail(err)
+        fail(err)
     console.print(f"run directory: {run_dir}")
 
 
@@ -278,7 +243,7 @@ def eval_(
         console.print("[yellow]interrupted; no results written[/yellow]")
         raise typer.Exit(130) from None
     except ValueError as err:
-        _fail(err)
+        fail(err)
 
     print_eval_tables(results, episodes)
     if out is not None:
@@ -299,10 +264,10 @@ def plot_curves(
     for run in run_dirs:
         csv = run / "episodes.csv" if run.is_dir() else run
         if not csv.is_file():
-            _fail(ValueError(f"{run}: no episodes.csv (not a training run directory)"))
+            fail(ValueError(f"{run}: no episodes.csv (not a training run directory)"))
         data = read_episodes(csv)
         if data and not {"timesteps", "reward", "speed_mean", "distance_m"} <= set(data):
-            _fail(
+            fail(
                 ValueError(
                     f"{csv}: not a training episodes.csv (needs timesteps, reward, speed_mean, distance_m)"
                 )
@@ -341,16 +306,12 @@ def render_episode(
         summary = record_episode(venv, act, out, seed, fps=fps, view_width=view_width)
         venv.close()
     except ValueError as err:
-        _fail(err)
+        fail(err)
     console.print(
         f"wrote {out}: {summary['frames']} frames, {summary['termination_reason']}, "
         f"route {100 * summary['route_completion']:.0f}%"
     )
 
-
-# commands in their own modules (imported last: they use this module's console and _fail)
-from cli.bench_cmd import bench  # noqa: E402
-from cli.sweep_cmd import sweep  # noqa: E402
 
 app.command("bench")(bench)
 app.command("sweep")(sweep)

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import typer
 
+from covlm_mj.cli.common import console, fail, print_eval_tables
+
 
 def sweep(
     methods: list[str] = typer.Option(
@@ -39,7 +41,6 @@ def sweep(
     """Train every method x seed and evaluate each run, as parallel jobs; then the `eval` tables of all
     finished runs (runs of one method pool their seeds). Failed jobs are retried once; finished ones are
     skipped when the sweep is run again."""
-    from cli.main import _fail, console, print_eval_tables
     from covlm_mj.agents.sweep import SweepConfig, parse_seeds, run_sweep, split_list
 
     try:
@@ -65,7 +66,7 @@ def sweep(
         console.print(f"[yellow]interrupted; run the same command again to continue ({out})[/yellow]")
         raise typer.Exit(130) from None
     except ValueError as err:
-        _fail(err)
+        fail(err)
     if report.results:
         print_eval_tables(report.results, episodes)
     else:

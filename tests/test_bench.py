@@ -37,7 +37,9 @@ def test_bench_quick_writes_every_section(tmp_path):
     md = tmp_path / "bench.md"
     args = ["bench", "--quick", "--repeats", "1", "--out", str(out), "--md", str(md)]
     # a process of its own, as a user runs it: the bench's single-threaded llvmpipe stays out of this one
-    result = subprocess.run([sys.executable, "-m", "cli.main", *args], capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "covlm_mj.cli.main", *args], capture_output=True, text=True
+    )
     output = result.stdout + result.stderr
     assert result.returncode == 0, output
     data = json.loads(out.read_text())

@@ -7,7 +7,7 @@ import json
 import cv2
 from typer.testing import CliRunner
 
-from cli.main import app
+from covlm_mj.cli.main import app
 
 runner = CliRunner()
 

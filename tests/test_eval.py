@@ -14,7 +14,6 @@ import yaml
 from test_train import tiny_config
 from typer.testing import CliRunner
 
-from cli.main import app
 from covlm_mj.agents.eval_plots import plot_metrics
 from covlm_mj.agents.eval_routes import (
     ROUTES_SEED,
@@ -29,6 +28,7 @@ from covlm_mj.agents.eval_routes import (
 from covlm_mj.agents.evaluate import evaluate, plan_tasks, town_routes
 from covlm_mj.agents.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
 from covlm_mj.agents.train import train
+from covlm_mj.cli.main import app
 from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
 from covlm_mj.towns.registry import load_town
 

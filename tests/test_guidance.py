@@ -6,7 +6,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv
 from typer.testing import CliRunner
 
-from cli.main import app
+from covlm_mj.cli.main import app
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.vlm.backends.base import VLMBackend

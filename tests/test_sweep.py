@@ -16,9 +16,9 @@ from test_train import TINY
 from typer.testing import CliRunner
 
 import covlm_mj.agents.sweep as sweep_module
-from cli.main import app
 from covlm_mj.agents.sweep import Job, parse_seeds, run_job, split_list
 from covlm_mj.agents.sweep_engines import resolve_engine
+from covlm_mj.cli.main import app
 
 runner = CliRunner()
 

@@ -10,10 +10,10 @@ import pytest
 import torch as th
 from typer.testing import CliRunner
 
-from cli.main import app
 from covlm_mj.agents.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
 from covlm_mj.agents.config import ConfigError, resolve_config
 from covlm_mj.agents.train import load_model, load_run, resume, train
+from covlm_mj.cli.main import app
 
 TINY = [
     "ppo.n_steps=128",
@@ -165,7 +165,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     cmd = [
         sys.executable,
         "-m",
-        "cli.main",
+        "covlm_mj.cli.main",
         "train",
         "--method",
         "mrl",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 from typer.testing import CliRunner
 
-from cli.main import app
+from covlm_mj.cli.main import app
 
 
 def test_render_episode_writes_a_readable_video(tmp_path):

@@ -16,9 +16,10 @@ import dacite
 import yaml
 
 from covlm_mj.env.driving_env import EnvConfig
+from covlm_mj.resources import configs_dir
 from covlm_mj.vlm.config import GuidanceConfig
 
-CONFIGS_DIR = Path(__file__).resolve().parents[2] / "configs"
+CONFIGS_DIR = configs_dir()
 METHODS = ("rl", "mrl", "covlm")
 
 #: What each method changes: RL sees the front segmentation camera; M-RL adds the map-topology

@@ -21,11 +21,12 @@ import numpy as np
 import yaml
 
 from covlm_mj.env.driving_env import EnvConfig
+from covlm_mj.resources import assets_dir
 from covlm_mj.sim.traffic_config import DENSITIES
 from covlm_mj.towns.registry import Town, load_town
 from covlm_mj.towns.routing import Route
 
-ROUTES_DIR = Path(__file__).resolve().parents[2] / "assets" / "eval_routes"
+ROUTES_DIR = assets_dir("eval_routes")
 ROUTES_VERSION = 1
 ROUTES_SEED = 1_000_000  # evaluation seeds start here: training seeds are small integers
 LENGTH_TOLERANCE_M = 0.05  # a rebuilt route may differ from its stored length by this much (rounding)

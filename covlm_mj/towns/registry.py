@@ -7,11 +7,12 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from covlm_mj.resources import assets_dir
 from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.routing import RoutePlanner
 from covlm_mj.towns.schema import TownFileError, TownSpec, load_town_spec
 
-TOWNS_DIR = Path(__file__).resolve().parents[2] / "assets" / "towns"
+TOWNS_DIR = assets_dir("towns")
 ALIASES = {"seen": "town02", "unseen": "town03"}
 TOWN_SUFFIXES = (".yaml", ".yml", ".json")
 

@@ -27,6 +27,7 @@ import networkx as nx
 import numpy as np
 import yaml
 
+from covlm_mj.resources import assets_dir
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sim.road_users import RoadUsers
 from covlm_mj.sim.traffic import PARK_Z, PATH_LEN, TRAFFIC_GROUP
@@ -36,7 +37,7 @@ from covlm_mj.towns.registry import Town
 from covlm_mj.towns.routing import Route
 
 PARKED_PREFIX = "scenario_parked_"
-SCENARIOS_DIR = Path(__file__).resolve().parents[3] / "assets" / "scenarios"
+SCENARIOS_DIR = assets_dir("scenarios")
 DEFAULT_FILE = SCENARIOS_DIR / "default.yaml"
 EXTRA_SLOTS = (2, 1)  # (vehicles, pedestrians) a scenario may spawn at once
 VEHICLE_SIZE = (4.5, 1.8, 1.5)

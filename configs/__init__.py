@@ -1,0 +1,1 @@
+"""Training presets shipped with covlm_mj; installed as covlm_mj.configs."""
