@@ -171,6 +171,7 @@ def train(
     """Train a policy (PPO; COVLM-RL adds VLM guidance and the consistency loss)."""
     from covlm_mj.agents import train as training
     from covlm_mj.agents.config import resolve_config
+    from covlm_mj.vlm.guidance import GuidanceFailure
 
     try:
         if resume is not None:
@@ -195,14 +196,19 @@ def train(
             if lam is not None or no_consistency:
                 overrides["consistency"] = {"coef": 0.0 if no_consistency else lam}
             cfg = resolve_config(method, preset, overrides, set_)
-            console.print(
-                f"training {cfg.method} on {cfg.env.town} for {cfg.run.timesteps} steps (seed {seed})"
-            )
+            planned = training.planned_timesteps(cfg, cfg.run.timesteps)
+            console.print(f"training {cfg.method} on {cfg.env.town} for {planned:,} steps (seed {seed})")
+            if planned != cfg.run.timesteps:
+                console.print(
+                    f"note: {cfg.run.timesteps:,} steps asked; PPO trains whole rollouts of "
+                    f"{training.rollout_size(cfg):,} steps (ppo.n_steps {cfg.ppo.n_steps} x {cfg.run.n_envs} "
+                    f"envs), so it runs {planned:,}"
+                )
             run_dir = training.train(cfg, run_dir=run_dir)
     except KeyboardInterrupt as err:
         console.print(f"[yellow]{err}[/yellow]")
         raise typer.Exit(130) from None
-    except ValueError as err:
+    except (ValueError, GuidanceFailure) as err:
         fail(err)
     console.print(f"run directory: {run_dir}")
 
@@ -236,13 +242,14 @@ def eval_(
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
     from covlm_mj.agents.evaluate import evaluate_many, write_results
+    from covlm_mj.vlm.guidance import GuidanceFailure
 
     try:
         results = evaluate_many(model, town, episodes, seed, density, routes, workers, out, progress=True)
     except KeyboardInterrupt:
         console.print("[yellow]interrupted; no results written[/yellow]")
         raise typer.Exit(130) from None
-    except ValueError as err:
+    except (ValueError, GuidanceFailure) as err:
         fail(err)
 
     print_eval_tables(results, episodes)

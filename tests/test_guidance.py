@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 from typer.testing import CliRunner
 
@@ -13,7 +14,7 @@ from covlm_mj.vlm.backends.base import VLMBackend
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import converse
 from covlm_mj.vlm.embedding import PlanEmbedder
-from covlm_mj.vlm.guidance import Guidance, GuidanceVecEnv
+from covlm_mj.vlm.guidance import Guidance, GuidanceFailure, GuidanceVecEnv
 from covlm_mj.vlm.meta_actions import MetaAction
 
 
@@ -95,3 +96,73 @@ def test_cli_vlm_parse_and_ask(tmp_path):
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "Identification" in result.output and "Meta-action:" in result.output and png.is_file()
+
+
+def test_terminal_observation_carries_the_guidance_it_ended_with():
+    env_fn = lambda: DrivingEnv(  # noqa: E731
+        town="town02", traffic=TrafficConfig(density="empty"), max_episode_steps=4
+    )
+    backend = CountingBackend()
+    cfg = GuidanceConfig(every_n_steps=100, view_width=128, view_height=64, embedding="hashing")
+    venv = GuidanceVecEnv(DummyVecEnv([env_fn]), Guidance(cfg, backend, PlanEmbedder(hashing=True)))
+    venv.seed(0)
+    obs = venv.reset()
+    for _ in range(4):
+        _, _, dones, infos = venv.step(np.array([[0.3, 0.0]], np.float32))
+    assert dones[0] and infos[0]["TimeLimit.truncated"]
+    terminal = infos[0]["terminal_observation"]
+    assert set(terminal) == set(venv.observation_space.spaces)  # what SB3 bootstraps a truncation from
+    np.testing.assert_array_equal(terminal["meta_action"], obs["meta_action"][0])
+    np.testing.assert_array_equal(terminal["plan_embedding"], obs["plan_embedding"][0])
+    venv.close()
+
+
+def test_too_many_fallbacks_abort_with_one_line_naming_the_cause():
+    env_fn = lambda: DrivingEnv(town="town02", traffic=TrafficConfig(density="empty"))  # noqa: E731
+    backend = CountingBackend()
+    cfg = GuidanceConfig(
+        every_n_steps=1, view_width=128, view_height=64, embedding="hashing", fallback_window=10
+    )
+    venv = GuidanceVecEnv(DummyVecEnv([env_fn]), Guidance(cfg, backend, PlanEmbedder(hashing=True)))
+    venv.reset()
+    backend.fail = True
+    action = np.array([[0.3, 0.0]], np.float32)
+    for _ in range(2):  # 2 of 3 queries fell back, but the 10-query window is not full yet
+        venv.step(action)
+    with pytest.raises(GuidanceFailure) as caught:
+        for _ in range(8):  # query 10 fills the window: 9 of 10 fell back > 20 %
+            venv.step(action)
+    assert len(backend.batches) == 10
+    message = str(caught.value)
+    assert (
+        "'counting'" in message
+        and "9 of the last 10" in message
+        and "ConnectionError: server down" in message
+    )
+    assert "\n" not in message
+    venv.close()
+
+
+def test_fallbacks_below_the_limit_do_not_abort():
+    env_fn = lambda: DrivingEnv(town="town02", traffic=TrafficConfig(density="empty"))  # noqa: E731
+    backend = CountingBackend()
+    cfg = GuidanceConfig(every_n_steps=1, view_width=128, view_height=64, fallback_window=5)
+    venv = GuidanceVecEnv(DummyVecEnv([env_fn]), Guidance(cfg, backend, PlanEmbedder(hashing=True)))
+    venv.reset()
+    for k in range(20):  # every fifth query fails: 20 % is at the limit, not over it
+        backend.fail = k % 5 == 0
+        venv.step(np.array([[0.3, 0.0]], np.float32))
+    assert venv.stats()["fallbacks"] == 4
+    venv.close()
+
+
+def test_describe_names_what_ran():
+    venv, _ = make(n_envs=1)
+    assert venv.describe() == {
+        "backend": "counting",
+        "model": None,
+        "embedder": "hashing",
+        "embedder_dir": None,
+        "embedding_dim": 384,
+    }
+    venv.close()

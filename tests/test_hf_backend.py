@@ -142,6 +142,40 @@ def test_model_errors_become_fallbacks(hf, tiny_model):
     assert all(d.fallback for d in dialogues) and backend.stats.fallbacks == 2
 
 
+def strip_tokenizer_template(folder) -> None:
+    """Leave the checkpoint with no chat template in its tokenizer files."""
+    import json
+
+    (folder / "chat_template.jinja").unlink(missing_ok=True)
+    config = json.loads((folder / "tokenizer_config.json").read_text())
+    config.pop("chat_template", None)
+    (folder / "tokenizer_config.json").write_text(json.dumps(config))
+
+
+def test_chat_template_from_the_processor_files(hf, tiny_model, tmp_path):
+    import json
+    import shutil
+
+    folder = tmp_path / "processor-template"
+    shutil.copytree(tiny_model, folder)
+    strip_tokenizer_template(folder)
+    (folder / "chat_template.json").write_text(json.dumps({"chat_template": TEMPLATE}))
+    backend = hf.HFBackend(str(folder), max_new_tokens=4)
+    assert backend.tokenizer.chat_template == TEMPLATE
+    dialogues = backend.query(make_queries(2))
+    assert not any(d.fallback for d in dialogues) and backend.stats.fallbacks == 0
+
+
+def test_no_chat_template_anywhere_is_an_error_at_load(hf, tiny_model, tmp_path):
+    import shutil
+
+    folder = tmp_path / "no-template"
+    shutil.copytree(tiny_model, folder)
+    strip_tokenizer_template(folder)
+    with pytest.raises(ValueError, match="no chat template"):
+        hf.HFBackend(str(folder), max_new_tokens=4)
+
+
 def test_options(hf):
     assert hf.resolve_dtype("auto", "cpu") == torch.float32
     assert hf.resolve_dtype("bfloat16", "cpu") == torch.bfloat16

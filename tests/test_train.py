@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from covlm_mj.agents.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
 from covlm_mj.agents.config import ConfigError, resolve_config
-from covlm_mj.agents.train import load_model, load_run, resume, train
+from covlm_mj.agents.train import GUIDANCE_RECORD, load_model, load_run, resume, train
 from covlm_mj.cli.main import app
 
 TINY = [
@@ -52,6 +52,36 @@ def test_covlm_run_directory_has_everything(tmp_path):
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (1, 2) and cfg.method == "covlm"
     venv.close()
+
+
+def test_covlm_with_truncated_episodes_finishes(tmp_path):
+    """Time-limit truncations make SB3 bootstrap from the terminal observation, guidance keys included."""
+    run = train(tiny_config("covlm", tmp_path, extra=["env.max_episode_steps=15"]), progress=False)
+    rows = (run / "episodes.csv").read_text().splitlines()[1:]
+    assert len(rows) >= 256 // 15 and all(",timeout," in r for r in rows)
+    assert json.loads((run / STATE).read_text())["num_timesteps"] == 256
+
+
+def test_run_records_the_embedder_that_ran(tmp_path):
+    run = train(tiny_config("covlm", tmp_path, timesteps=128), progress=False)
+    record = json.loads((run / GUIDANCE_RECORD).read_text())
+    assert record["backend"] == "seg" and record["embedder"] == "hashing"
+    minilm = [s for s in TINY] + ["run.timesteps=128", f"run.out_dir={tmp_path}", "guidance.embedding=minilm"]
+    run = train(resolve_config("covlm", "fast", sets=minilm), progress=False)
+    record = json.loads((run / GUIDANCE_RECORD).read_text())
+    assert record["embedder"] == "all-MiniLM-L6-v2" and record["embedding_dim"] == 384
+    assert "minilm" in record["embedder_dir"].lower()
+
+
+def test_cli_says_when_timesteps_round_up_to_whole_rollouts(tmp_path):
+    run = tmp_path / "run"
+    sets = [a for s in TINY for a in ("--set", s)]
+    args = ["train", "--method", "mrl", "--timesteps", "100", "--run-dir", str(run), *sets]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "for 128 steps" in result.output
+    assert "100 steps asked" in result.output and "rollouts of 128 steps" in result.output
+    assert json.loads((run / STATE).read_text())["num_timesteps"] == 128
 
 
 def test_rl_sees_the_segmentation_camera(tmp_path):

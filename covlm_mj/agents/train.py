@@ -2,13 +2,16 @@
 
 A run directory `runs/<method>-<town>-<seed>-<time>/` holds config.yaml (the resolved config),
 episodes.csv, tb/ (TensorBoard), checkpoint.zip + vecnormalize.pkl + state.json (atomic, every M steps
-and on Ctrl-C), model.zip (final), dialogues.jsonl (sampled VLM decisions) and curves.png (Fig. 4).
+and on Ctrl-C), model.zip (final), dialogues.jsonl (sampled VLM decisions), guidance.json (the VLM
+backend and plan embedder that actually ran) and curves.png (Fig. 4). PPO trains in whole rollouts
+(n_steps x n_envs), so a request is rounded up to the next whole rollout (`planned_timesteps`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import signal
 import time
 from functools import partial
@@ -39,10 +42,28 @@ from covlm_mj.agents.extractors import IMAGE_KEY, DrivingExtractor
 from covlm_mj.agents.plots import plot_training_curves
 from covlm_mj.agents.ppo import ConsistencyPolicy, ConsistencyPPO
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.vlm.guidance import GUIDANCE_KEYS, GuidanceVecEnv, find_guidance, make_guidance
+from covlm_mj.vlm.guidance import (
+    GUIDANCE_KEYS,
+    GuidanceFailure,
+    GuidanceVecEnv,
+    find_guidance,
+    make_guidance,
+)
 
 MODEL = "model.zip"
 CONFIG = "config.yaml"
+GUIDANCE_RECORD = "guidance.json"  # the backend and embedder that actually ran (not just the config)
+
+
+def rollout_size(cfg: TrainConfig) -> int:
+    """Steps PPO collects between updates: n_steps per env times the number of envs."""
+    return cfg.ppo.n_steps * cfg.run.n_envs
+
+
+def planned_timesteps(cfg: TrainConfig, steps: int) -> int:
+    """The steps PPO will actually take for a request of `steps`: whole rollouts, rounded up."""
+    rollout = rollout_size(cfg)
+    return math.ceil(max(steps, 0) / rollout) * rollout
 
 
 def _make_env(env_cfg: EnvConfig, in_subprocess: bool) -> Monitor:
@@ -137,8 +158,23 @@ def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) 
         run_dir / CONFIG, lambda p: Path(p).write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     )
     venv = make_vec_env(cfg, dialogue_log=run_dir / "dialogues.jsonl")
+    record_guidance(venv, run_dir)
     model = build_model(cfg, venv, tensorboard_log=str(run_dir / "tb"))
     return _learn(model, cfg, run_dir, cfg.run.timesteps, progress, reset=True)
+
+
+def record_guidance(venv: VecEnv, run_dir: Path) -> None:
+    """Write what the guidance really runs (backend, model, embedder) to the run's guidance.json."""
+    guidance = find_guidance(venv)
+    if guidance is not None:
+        record = json.dumps(guidance.describe(), indent=2)
+        atomic_write(run_dir / GUIDANCE_RECORD, lambda p: Path(p).write_text(record))
+
+
+def steps_done(run_dir: Path) -> int:
+    """The step counter of a run's last checkpoint (0 without one)."""
+    state = run_dir / STATE
+    return int(json.loads(state.read_text())["num_timesteps"]) if state.exists() else 0
 
 
 def resume(run_dir: Path | str, progress: bool = True) -> Path:
@@ -155,12 +191,10 @@ def resume(run_dir: Path | str, progress: bool = True) -> Path:
         if not stats.is_file():
             raise ConfigError(f"{stats}: missing (the checkpoint was saved with observation normalisation)")
         venv = VecNormalize.load(str(stats), venv.venv)
+    record_guidance(venv, run_dir)
     model = load_model(ckpt, cfg, venv)
     model.tensorboard_log = str(run_dir / "tb")
-    done = (
-        int(json.loads((run_dir / STATE).read_text())["num_timesteps"]) if (run_dir / STATE).exists() else 0
-    )
-    return _learn(model, cfg, run_dir, max(cfg.run.timesteps - done, 0), progress, reset=False)
+    return _learn(model, cfg, run_dir, max(cfg.run.timesteps - steps_done(run_dir), 0), progress, reset=False)
 
 
 def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device: str = "cpu") -> PPO:
@@ -233,6 +267,7 @@ def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bo
         ]
     )
     interrupted = False
+    steps = planned_timesteps(cfg, steps)  # whole rollouts: the progress bar's total is what will run
     try:
         with stop.installed():
             if steps > 0:
@@ -246,6 +281,10 @@ def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bo
         interrupted = stop.requested
     except KeyboardInterrupt:  # a second Ctrl-C, or one outside the step loop
         interrupted = True
+    except GuidanceFailure:  # keep what was learned, then report the failing VLM
+        save_checkpoint(model, run_dir)
+        model.get_env().close()
+        raise
     save_checkpoint(model, run_dir)
     if not interrupted:
         atomic_write(run_dir / MODEL, model.save, suffix=".zip")

@@ -25,11 +25,19 @@ class GuidanceConfig:
     base_url: str | None = None  # openai: e.g. http://127.0.0.1:8000/v1
     timeout_s: float = 30.0
     prompts_file: str | None = None
+    # A run whose VLM keeps failing is not guided: abort when more than this share of the last
+    # `fallback_window` queries fell back (1.0 never aborts).
+    max_fallback_rate: float = 0.2
+    fallback_window: int = 100
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown VLM backend {self.backend!r}; choose one of {', '.join(BACKENDS)}")
         if self.embedding not in EMBEDDINGS:
             raise ValueError(f"unknown embedding {self.embedding!r}; choose one of {', '.join(EMBEDDINGS)}")
+        if not 0.0 <= self.max_fallback_rate <= 1.0:
+            raise ValueError(f"max_fallback_rate must be in [0, 1], got {self.max_fallback_rate}")
+        if self.fallback_window < 1:
+            raise ValueError(f"fallback_window must be >= 1, got {self.fallback_window}")
         if self.every_n_steps < 1:
             raise ValueError(f"every_n_steps must be >= 1, got {self.every_n_steps}")

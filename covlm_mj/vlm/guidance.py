@@ -3,12 +3,15 @@
 `GuidanceVecEnv` wraps any SB3 VecEnv of `DrivingEnv`s. At each step, the envs whose N-step period is
 up (or whose episode just restarted) are asked for their VLM inputs (six class images + driving
 context) in one round trip, the backend answers all of them in ONE batched call, and every env's
-observation gains `meta_action` (one-hot, 5) and `plan_embedding` (d). `info["vlm"]` names the dialogue
-and whether it was a fallback.
+observation gains `meta_action` (one-hot, 5) and `plan_embedding` (d), the terminal observations of
+finished episodes included. `info["vlm"]` names the dialogue and whether it was a fallback. When the
+backend keeps failing (more than `max_fallback_rate` of the last `fallback_window` queries fell back), it
+raises `GuidanceFailure` rather than train or evaluate an unguided policy as if it were guided.
 """
 
 from __future__ import annotations
 
+from collections import Counter, deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,6 +29,10 @@ from covlm_mj.vlm.prompts import DrivingContext, Prompts, load_prompts
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
 GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding")
+
+
+class GuidanceFailure(RuntimeError):
+    """The VLM fell back too often to call the run guided; the message names the backend and the cause."""
 
 
 @dataclass
@@ -64,10 +71,11 @@ def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBack
 
 
 def make_guidance(cfg: GuidanceConfig) -> Guidance:
-    """Backend + embedder for a guidance config."""
+    """Backend + embedder for a guidance config; the embedder loads now, so a missing model fails first."""
     embedder = None
     if cfg.plan_embedding:
         embedder = PlanEmbedder(hashing=cfg.embedding == "hashing")
+        embedder.name  # noqa: B018 - loads the weights (EmbedderUnavailable names the fix)
     return Guidance(cfg, make_backend(cfg), embedder)
 
 
@@ -95,6 +103,7 @@ class GuidanceVecEnv(VecEnvWrapper):
         self._log = DialogueLog(dialogue_log) if dialogue_log is not None else None
         self._sample_every, self._decisions = max(sample_every, 1), 0
         self._privileged = self.backend.name == "oracle"
+        self._recent: deque[str | None] = deque(maxlen=self.cfg.fallback_window)  # error or None per query
 
     # --- VecEnv API ------------------------------------------------------------------------------
     def reset(self):
@@ -108,6 +117,7 @@ class GuidanceVecEnv(VecEnvWrapper):
         self._since += 1
         for i in np.flatnonzero(dones):
             self.backend.reset(int(i))
+            self._augment_terminal(int(i), infos[i])
         due = np.flatnonzero((self._since >= self.cfg.every_n_steps) | dones)
         if len(due):
             self._query(due)
@@ -144,8 +154,35 @@ class GuidanceVecEnv(VecEnvWrapper):
             self._dialogues[i] = d
             self._since[i] = 0
             self._decisions += 1
+            self._recent.append(d.error if d.fallback else None)
             if self._log is not None and self._decisions % self._sample_every == 1 % self._sample_every:
                 self._log.write(d, env=int(i), time_s=float(q.time_s))
+        self._check_fallback_rate()
+
+    def _check_fallback_rate(self) -> None:
+        """Raise GuidanceFailure once the last `fallback_window` queries fell back too often."""
+        if len(self._recent) < self._recent.maxlen or self.cfg.max_fallback_rate >= 1.0:
+            return
+        errors = [e for e in self._recent if e is not None]
+        if len(errors) / len(self._recent) > self.cfg.max_fallback_rate:
+            cause, _ = Counter(errors).most_common(1)[0]
+            n = len(self._recent)
+            raise GuidanceFailure(
+                f"VLM backend {self.backend.name!r} fell back in {len(errors)} of the last {n} "
+                f"queries (limit {self.cfg.max_fallback_rate:.0%}, guidance.max_fallback_rate): {cause}"
+            )
+
+    def _augment_terminal(self, i: int, info: dict[str, Any]) -> None:
+        """Give a finished episode's terminal observation the guidance it ended with (SB3 bootstraps
+        from it when the episode was truncated)."""
+        terminal = info.get("terminal_observation")
+        if terminal is None:
+            return
+        terminal = dict(terminal)
+        terminal["meta_action"] = self._meta[i].copy()
+        if self.embedder is not None:
+            terminal["plan_embedding"] = self._emb[i].copy()
+        info["terminal_observation"] = terminal
 
     def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         obs = dict(obs)
@@ -153,6 +190,17 @@ class GuidanceVecEnv(VecEnvWrapper):
         if self.embedder is not None:
             obs["plan_embedding"] = self._emb.copy()
         return obs
+
+    def describe(self) -> dict[str, Any]:
+        """What actually runs: the backend (and its model) and the plan embedder, for the run's record."""
+        out: dict[str, Any] = {"backend": self.backend.name, "model": getattr(self.backend, "model_id", None)}
+        if self.embedder is not None:
+            out["embedder"] = self.embedder.name
+            out["embedder_dir"] = str(self.embedder.model_dir) if self.embedder.model_dir else None
+            out["embedding_dim"] = self.embedder.dim
+        else:
+            out["embedder"] = None
+        return out
 
     def stats(self) -> dict[str, Any]:
         """Backend counters: queries, fallbacks and unparsed plans, with the fallback rate."""

@@ -51,6 +51,7 @@ class VLMBackend(ABC):
     """Base class: subclasses implement `_query`; `query` adds fallbacks, counting and per-stream memory."""
 
     name = "base"
+    model_id: str | None = None  # the model a served or in-process backend runs, for the run's record
 
     def __init__(self, prompts: Prompts | None = None):
         self.prompts = prompts or Prompts()

@@ -33,6 +33,7 @@ with `pixel_values` from our tiling (untested here: no GPU, no weights). In a se
 from __future__ import annotations
 
 import inspect
+import json
 import logging
 import os
 from collections.abc import Sequence
@@ -90,6 +91,46 @@ def _tile_size(vision_config: Any) -> tuple[int, int]:
     return int(size), int(patch)
 
 
+#: Where a processor keeps its chat template when the tokenizer has none (older and newer layouts).
+PROCESSOR_TEMPLATE_FILES = ("chat_template.jinja", "chat_template.json", "processor_config.json")
+
+
+def _model_file(model: str, name: str, common: dict[str, Any]) -> Path | None:
+    """A file of a local model folder, or of a Hub checkpoint (cached or fetched), or None if it has none."""
+    folder = Path(model).expanduser()
+    if folder.is_dir():
+        return folder / name if (folder / name).is_file() else None
+    try:
+        from huggingface_hub import hf_hub_download
+
+        return Path(
+            hf_hub_download(
+                model, name, revision=common.get("revision"), local_files_only=common["local_files_only"]
+            )
+        )
+    except Exception:  # noqa: BLE001 - missing file, offline cache miss: try the next place
+        return None
+
+
+def processor_chat_template(model: str, common: dict[str, Any]) -> str | None:
+    """The chat template saved with the model's processor (`chat_template.jinja`, or the `chat_template`
+    key of `chat_template.json` / `processor_config.json`), or None when there is none."""
+    for name in PROCESSOR_TEMPLATE_FILES:
+        path = _model_file(model, name, common)
+        if path is None:
+            continue
+        text = path.read_text(encoding="utf-8")
+        if name.endswith(".jinja"):
+            return text
+        try:
+            template = json.loads(text).get("chat_template")
+        except (ValueError, AttributeError):
+            continue
+        if isinstance(template, str) and template:
+            return template
+    return None
+
+
 class HFBackend(VLMBackend):
     """In-process transformers VLM: greedy three-turn CO-CoT over the panorama, batched across streams."""
 
@@ -126,6 +167,7 @@ class HFBackend(VLMBackend):
         self.model = AutoModelForImageTextToText.from_pretrained(self.model_id, dtype=self.dtype, **common)
         self.model.to(device).eval()
         self.tokenizer = AutoTokenizer.from_pretrained(self.model_id, **common)
+        self._ensure_chat_template(common)
         self.tokenizer.padding_side = "left"
         if self.tokenizer.pad_token_id is None:
             self.tokenizer.pad_token = self.tokenizer.eos_token
@@ -138,10 +180,26 @@ class HFBackend(VLMBackend):
             from transformers import AutoProcessor
 
             self.processor = AutoProcessor.from_pretrained(self.model_id, **common)
+            if not getattr(self.processor, "chat_template", None):
+                self.processor.chat_template = self.tokenizer.chat_template
             self.processor.tokenizer.padding_side = "left"
             self.tile = 448
         forward = inspect.signature(self.model.forward).parameters
         self.reuse_features = reuse_image_features and self.internvl and "mm_encoder_outputs" in forward
+
+    def _ensure_chat_template(self, common: dict[str, Any]) -> None:
+        """Take the processor's chat template when the tokenizer has none; no template at all is an error
+        now, not a fallback on every query later."""
+        if self.tokenizer.chat_template:
+            return
+        template = processor_chat_template(self.model_id, common)
+        if template is None:
+            raise ValueError(
+                f"hf model {self.model_id}: no chat template (neither the tokenizer's nor a processor's "
+                f"{', '.join(PROCESSOR_TEMPLATE_FILES)}): add one to the checkpoint"
+            )
+        log.info("hf model %s: chat template taken from the processor's files", self.model_id)
+        self.tokenizer.chat_template = template
 
     def _setup_internvl(self, config: Any) -> None:
         """Image-token convention of transformers' InternVL (as InternVLProcessor expands it)."""

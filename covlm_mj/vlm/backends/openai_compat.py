@@ -88,7 +88,7 @@ class OpenAIBackend(VLMBackend):
         client: Any = None,
     ):
         super().__init__(prompts)
-        self.model = model
+        self.model = self.model_id = model
         self.max_tokens = max_tokens
         self.image_height = image_height
         self.image_format = image_format
