@@ -10,6 +10,7 @@ from rich.table import Table
 
 from covlm_mj.cli.bench_cmd import bench
 from covlm_mj.cli.common import console, fail, print_eval_tables
+from covlm_mj.cli.doctor_cmd import doctor
 from covlm_mj.cli.sweep_cmd import sweep
 
 app = typer.Typer(help="COVLM-RL on a MuJoCo driving testbed.", no_args_is_help=True, add_completion=False)
@@ -147,11 +148,51 @@ def drive(
         console.print(f"wrote {out}")
 
 
+def _train_overrides(options: dict, given: set[str]) -> dict:
+    """The config overrides of `covlm train`'s options; only those in `given` (all for a new run)."""
+    o = {k: v for k, v in options.items() if k in given}
+    out: dict = {"env": {}, "run": {}}
+    for key, section, field in (
+        ("town", "env", "town"), ("seed", "run", "seed"), ("n_envs", "run", "n_envs"),
+        ("timesteps", "run", "timesteps"), ("checkpoint_every", "run", "checkpoint_every"),
+        ("out_dir", "run", "out_dir"),
+    ):  # fmt: skip
+        if o.get(key) is not None:
+            out[section][field] = o[key]
+    if o.get("method") is not None:
+        out["method"] = o["method"]
+    if o.get("density") is not None:
+        out["env"]["traffic"] = {"density": o["density"]}
+    if o.get("with_seg_image"):
+        out["env"]["seg_camera"] = "front"
+    guidance = {
+        k: o[n] for n, k in (("backend", "backend"), ("every", "every_n_steps")) if o.get(n) is not None
+    }
+    if o.get("no_plan_embedding"):
+        guidance["plan_embedding"] = False
+    if guidance:
+        out["guidance"] = guidance
+    if o.get("lam") is not None or o.get("no_consistency"):
+        out["consistency"] = {"coef": 0.0 if o.get("no_consistency") else o["lam"]}
+    return {k: v for k, v in out.items() if v != {}}
+
+
+def _given(ctx: typer.Context) -> set[str]:
+    """The options the user typed (or set through the environment), not left at their defaults."""
+    defaults = ("DEFAULT", "DEFAULT_MAP")  # by name: typer may ship its own click and enum
+    return {
+        name for name in ctx.params if getattr(ctx.get_parameter_source(name), "name", "") not in defaults
+    }
+
+
 @app.command()
 def train(
+    ctx: typer.Context,
     method: str = typer.Option("covlm", help="rl, mrl or covlm."),
     town: str = typer.Option("seen", help="Training town: name, alias or path."),
-    timesteps: int | None = typer.Option(None, min=1, help="Environment steps (default: the preset's)."),
+    timesteps: int | None = typer.Option(
+        None, min=1, help="Environment steps (default: the preset's); with --resume, the run's new total."
+    ),
     seed: int = typer.Option(0, help="Seed of everything in the run."),
     n_envs: int = typer.Option(1, min=1, help="Parallel envs (subprocesses when > 1)."),
     preset: str = typer.Option("fast", help="paper, fast, or a YAML file."),
@@ -167,35 +208,35 @@ def train(
     run_dir: Path | None = typer.Option(None, help="Exact run directory (instead of a new one in out-dir)."),
     set_: list[str] = typer.Option([], "--set", help="Any config value, e.g. --set ppo.n_steps=512."),
     resume: Path | None = typer.Option(None, help="Continue this run directory from its last checkpoint."),
+    override: bool = typer.Option(
+        False, help="With --resume: apply options that change the run's config (otherwise refused)."
+    ),
 ) -> None:
-    """Train a policy (PPO; COVLM-RL adds VLM guidance and the consistency loss)."""
+    """Train a policy (PPO; COVLM-RL adds VLM guidance and the consistency loss). SIGINT (Ctrl-C) and
+    SIGTERM save a checkpoint and exit with 130 and 143."""
     from covlm_mj.agents import train as training
     from covlm_mj.agents.config import resolve_config
     from covlm_mj.vlm.guidance import GuidanceFailure
 
+    options = dict(ctx.params)
+    given = _given(ctx)
     try:
         if resume is not None:
-            run_dir = training.resume(resume)
+            misplaced = sorted(given & {"preset", "run_dir", "out_dir"})
+            if misplaced:
+                raise ValueError(f"--{misplaced[0].replace('_', '-')} applies to new runs, not to --resume")
+            overrides = _train_overrides({**options, "timesteps": None}, given)
+            cfg, changes = training.resume_config(resume, timesteps, overrides, set_, override)
+            done = training.steps_done(resume)
+            console.print(f"resuming {resume} at step {done:,} of {cfg.run.timesteps:,}")
+            for change in changes:
+                console.print(f"changed: {change}")
+            run_dir = training.resume(resume, True, timesteps, overrides, set_, override)
         else:
-            overrides: dict = {"env": {"town": town}, "run": {"seed": seed, "n_envs": n_envs}}
-            if timesteps is not None:
-                overrides["run"]["timesteps"] = timesteps
-            if checkpoint_every is not None:
-                overrides["run"]["checkpoint_every"] = checkpoint_every
-            if out_dir is not None:
-                overrides["run"]["out_dir"] = out_dir
-            if density is not None:
-                overrides["env"]["traffic"] = {"density": density}
-            guidance = {k: v for k, v in (("backend", backend), ("every_n_steps", every)) if v is not None}
-            if no_plan_embedding:
-                guidance["plan_embedding"] = False
-            if guidance:
-                overrides["guidance"] = guidance
-            if with_seg_image:
-                overrides["env"]["seg_camera"] = "front"
-            if lam is not None or no_consistency:
-                overrides["consistency"] = {"coef": 0.0 if no_consistency else lam}
-            cfg = resolve_config(method, preset, overrides, set_)
+            if override:
+                raise ValueError("--override applies with --resume only")
+            all_options = given | {"town", "seed", "n_envs"}  # a new run: the CLI's defaults count
+            cfg = resolve_config(method, preset, _train_overrides(options, all_options), set_)
             planned = training.planned_timesteps(cfg, cfg.run.timesteps)
             console.print(f"training {cfg.method} on {cfg.env.town} for {planned:,} steps (seed {seed})")
             if planned != cfg.run.timesteps:
@@ -207,7 +248,7 @@ def train(
             run_dir = training.train(cfg, run_dir=run_dir)
     except KeyboardInterrupt as err:
         console.print(f"[yellow]{err}[/yellow]")
-        raise typer.Exit(130) from None
+        raise typer.Exit(getattr(err, "exit_code", 130)) from None
     except (ValueError, GuidanceFailure) as err:
         fail(err)
     console.print(f"run directory: {run_dir}")
@@ -242,9 +283,14 @@ def eval_(
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
     from covlm_mj.agents.evaluate import evaluate_many, write_results
+    from covlm_mj.agents.rundir import is_checkpoint, run_config
     from covlm_mj.vlm.guidance import GuidanceFailure
 
     try:
+        for path in model:
+            _, _, model_file = run_config(path)
+            if is_checkpoint(model_file):
+                console.print(f"note: {path} has no model.zip (an interrupted run): evaluating {model_file}")
         results = evaluate_many(model, town, episodes, seed, density, routes, workers, out, progress=True)
     except KeyboardInterrupt:
         console.print("[yellow]interrupted; no results written[/yellow]")
@@ -321,6 +367,7 @@ def render_episode(
 
 
 app.command("bench")(bench)
+app.command("doctor")(doctor)
 app.command("sweep")(sweep)
 
 if __name__ == "__main__":

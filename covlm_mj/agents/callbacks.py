@@ -9,6 +9,7 @@ import os
 import signal
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -103,20 +104,27 @@ class EpisodeLogger(BaseCallback):
 
 
 class CheckpointEvery(BaseCallback):
-    """Saves a checkpoint every `every` environment steps (counted across all envs)."""
+    """Saves a checkpoint every `every` environment steps (counted across all envs) and every `minutes`
+    of wall time, whichever comes first, so a killed run loses little however slow its steps are."""
 
-    def __init__(self, run_dir: Path, every: int):
+    def __init__(self, run_dir: Path, every: int, minutes: float = 0.0):
         super().__init__()
         self.run_dir, self.every = run_dir, max(int(every), 1)
+        self.seconds = minutes * 60.0 if minutes > 0 else float("inf")
         self._next = None
+        self._last = 0.0
 
     def _on_training_start(self) -> None:
         self._next = (self.num_timesteps // self.every + 1) * self.every
+        self._last = time.monotonic()
 
     def _on_step(self) -> bool:
-        if self.num_timesteps >= self._next:
+        due_time = time.monotonic() - self._last >= self.seconds
+        if self.num_timesteps >= self._next or due_time:
             save_checkpoint(self.model, self.run_dir)
-            self._next += self.every
+            self._last = time.monotonic()
+            while self._next <= self.num_timesteps:
+                self._next += self.every
         return True
 
 
@@ -139,30 +147,55 @@ class TorchThreads(BaseCallback):
         return True
 
 
+#: Exit codes after a clean stop: the shell's 128 + signal number, as if the signal had killed the process.
+STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Training stopped on a signal after saving its checkpoint; `exit_code` is 130 (SIGINT) or 143
+    (SIGTERM)."""
+
+    def __init__(self, message: str, exit_code: int = 130):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
 class StopOnSignal(BaseCallback):
-    """The first Ctrl-C (SIGINT) asks training to stop after the current step, so that the run saves a
-    checkpoint and exits cleanly; a second one interrupts at once (KeyboardInterrupt)."""
+    """The first SIGINT (Ctrl-C) or SIGTERM (`timeout`, schedulers, `docker stop`) asks training to stop
+    after the current step, so that the run saves a checkpoint and exits cleanly; a second one
+    interrupts at once (KeyboardInterrupt)."""
 
     def __init__(self):
         super().__init__()
-        self.requested = False
+        self.signal: signal.Signals | None = None
+
+    @property
+    def requested(self) -> bool:
+        """Whether a stop signal arrived."""
+        return self.signal is not None
+
+    @property
+    def exit_code(self) -> int:
+        """130 after SIGINT, 143 after SIGTERM."""
+        return STOP_SIGNALS.get(self.signal, 130) if self.signal is not None else 0
 
     def _handler(self, signum, frame) -> None:
         if self.requested:
             raise KeyboardInterrupt
-        self.requested = True
+        self.signal = signal.Signals(signum)
 
     @contextlib.contextmanager
     def installed(self):
-        """Install the handler for the duration of a `with` block (main thread only)."""
+        """Install the handlers for the duration of a `with` block (main thread only)."""
         if threading.current_thread() is not threading.main_thread():
             yield self
             return
-        previous = signal.signal(signal.SIGINT, self._handler)
+        previous = {sig: signal.signal(sig, self._handler) for sig in STOP_SIGNALS}
         try:
             yield self
         finally:
-            signal.signal(signal.SIGINT, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
     def _on_step(self) -> bool:
         return not self.requested

@@ -63,6 +63,26 @@ class PPOConfig:
     log_std_init: float = 0.0
     normalize_observations: bool = True  # VecNormalize on the vector keys (not on images)
 
+    def __post_init__(self) -> None:
+        _at_least(self, 1, "n_steps", "batch_size", "n_epochs", "features_dim")
+        _at_least(self, 0.0, "learning_rate", "learning_rate_end", "ent_coef", "vf_coef", "max_grad_norm")
+        for name in ("gamma", "gae_lambda"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"ppo.{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.clip_range <= 0:
+            raise ValueError(f"ppo.clip_range must be > 0, got {self.clip_range}")
+        if not self.net_arch or min(self.net_arch) < 1:
+            arch = list(self.net_arch)
+            raise ValueError(f"ppo.net_arch must be a non-empty list of sizes >= 1, got {arch}")
+
+
+def _at_least(cfg: Any, low: float, *names: str) -> None:
+    """Reject fields below `low`, naming the key (`ppo.n_steps must be >= 1, got 0`)."""
+    section = {"PPOConfig": "ppo", "RunConfig": "run"}.get(type(cfg).__name__, type(cfg).__name__)
+    for name in names:
+        if getattr(cfg, name) < low:
+            raise ValueError(f"{section}.{name} must be >= {low}, got {getattr(cfg, name)}")
+
 
 @dataclass(frozen=True)
 class ConsistencyConfig:
@@ -82,10 +102,16 @@ class RunConfig:
     n_envs: int = 1
     out_dir: str = "runs"
     checkpoint_every: int = 50_000
+    checkpoint_minutes: float = 10.0  # also checkpoint after this much wall time (0 = by steps only)
     dialogue_sample_every: int = 50  # keep one dialogue in this many in the run's JSONL
     device: str = "cpu"
     rollout_threads: int = 1  # torch threads while collecting: more mostly contend with the simulator
     update_threads: int = 0  # torch threads in the PPO update (0 = all cores)
+
+    def __post_init__(self) -> None:
+        positive = ("timesteps", "n_envs", "checkpoint_every", "dialogue_sample_every", "rollout_threads")
+        _at_least(self, 1, *positive)
+        _at_least(self, 0, "checkpoint_minutes", "update_threads")
 
 
 @dataclass(frozen=True)
@@ -191,3 +217,32 @@ def load_run_config(path: Path | str) -> TrainConfig:
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: not a run config (a mapping is expected, got {type(data).__name__})")
     return build_config(data, source=str(path))
+
+
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mapping -> {"ppo.n_steps": 1024, ...}."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, dict) and value:
+            out.update(flatten(value, f"{path}."))
+        else:
+            out[path] = value
+    return out
+
+
+def config_changes(old: TrainConfig, new: TrainConfig, ignore: tuple[str, ...] = ()) -> list[str]:
+    """The keys where `new` differs from `old`, as "key: old -> new" (keys in `ignore` left out)."""
+    a, b = flatten(old.to_dict()), flatten(new.to_dict())
+    keys = [k for k in dict.fromkeys([*a, *b]) if k not in ignore and a.get(k) != b.get(k)]
+    return [f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in keys]
+
+
+def apply_overrides(
+    cfg: TrainConfig, overrides: dict[str, Any] | None = None, sets: list[str] | None = None
+) -> TrainConfig:
+    """A saved config with option overrides and `--set` items on top (what `--resume --override` runs)."""
+    data = cfg.to_dict()
+    for layer in (overrides or {}, parse_set(sets or [])):
+        data = deep_merge(data, layer)
+    return build_config(data, source="the resumed run's config with overrides")

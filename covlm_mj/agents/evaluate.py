@@ -41,6 +41,7 @@ from covlm_mj.agents.eval_routes import (
     routes_town,
 )
 from covlm_mj.agents.eval_routes import routes_path as shipped_routes
+from covlm_mj.agents.rundir import is_checkpoint
 from covlm_mj.agents.stats import bootstrap_settings, episode_intervals, format_interval, seed_intervals
 from covlm_mj.agents.train import load_model, load_run, run_config
 from covlm_mj.agents.video import base_env
@@ -255,6 +256,7 @@ def evaluate(
         "run": run_dir.name,
         "run_dir": str(run_dir),
         "model": str(model_path),
+        "model_is_checkpoint": is_checkpoint(model_path),  # an interrupted run: no final model.zip
         "town": route_set.town,
         "routes": route_set.source,
         **aggregate([EpisodeSummary(**{k: r[k] for k in SUMMARY_FIELDS}) for r in rows]),

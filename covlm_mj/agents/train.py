@@ -13,7 +13,6 @@ import dataclasses
 import json
 import math
 import signal
-import time
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -28,20 +27,36 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 from covlm_mj.agents.callbacks import (
     CHECKPOINT,
-    NORMALIZE_STATS,
-    STATE,
     CheckpointEvery,
     EpisodeLogger,
     StopOnSignal,
     TorchThreads,
+    TrainingInterrupted,
     atomic_write,
     save_checkpoint,
 )
-from covlm_mj.agents.config import ConfigError, TrainConfig, load_run_config
+from covlm_mj.agents.config import (
+    ConfigError,
+    TrainConfig,
+    apply_overrides,
+    config_changes,
+    load_run_config,
+)
 from covlm_mj.agents.extractors import IMAGE_KEY, DrivingExtractor
 from covlm_mj.agents.plots import plot_training_curves
 from covlm_mj.agents.ppo import ConsistencyPolicy, ConsistencyPPO
+from covlm_mj.agents.rundir import (
+    CONFIG,
+    GUIDANCE_RECORD,
+    MODEL,
+    fresh_run_dir,
+    load_normalize_stats,
+    new_run_dir,
+    run_config,
+    steps_done,
+)
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.towns.registry import resolve_town
 from covlm_mj.vlm.guidance import (
     GUIDANCE_KEYS,
     GuidanceFailure,
@@ -49,10 +64,6 @@ from covlm_mj.vlm.guidance import (
     find_guidance,
     make_guidance,
 )
-
-MODEL = "model.zip"
-CONFIG = "config.yaml"
-GUIDANCE_RECORD = "guidance.json"  # the backend and embedder that actually ran (not just the config)
 
 
 def rollout_size(cfg: TrainConfig) -> int:
@@ -67,8 +78,9 @@ def planned_timesteps(cfg: TrainConfig, steps: int) -> int:
 
 
 def _make_env(env_cfg: EnvConfig, in_subprocess: bool) -> Monitor:
-    if in_subprocess:  # Ctrl-C goes to the main process, which saves a checkpoint and closes workers
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if in_subprocess:  # stop signals go to the main process, which saves a checkpoint and closes workers
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
     return Monitor(DrivingEnv(env_cfg))
 
 
@@ -133,34 +145,24 @@ def venv_embedder(venv: VecEnv):
     return guidance.embedder
 
 
-def new_run_dir(cfg: TrainConfig) -> Path:
-    """runs/<method>-<town>-<seed>-<time>/ (a suffix keeps two runs started in one second apart)."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    town = Path(cfg.env.town).stem
-    base = Path(cfg.run.out_dir) / f"{cfg.method}-{town}-{cfg.run.seed}-{stamp}"
-    path, k = base, 1
-    while path.exists():
-        path, k = base.with_name(f"{base.name}-{k}"), k + 1
-    path.mkdir(parents=True)
-    return path
+def _write_config(cfg: TrainConfig, run_dir: Path) -> None:
+    text = yaml.safe_dump(cfg.to_dict(), sort_keys=False)
+    atomic_write(run_dir / CONFIG, lambda p: Path(p).write_text(text))
 
 
 def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) -> Path:
-    """Train from scratch into a new run directory; returns it."""
+    """Train from scratch into a new run directory; returns it. If set-up fails, no directory is left."""
     th.set_num_threads(cfg.run.rollout_threads)
-    if run_dir is not None and (Path(run_dir) / CONFIG).exists():
-        raise ConfigError(
-            f"{run_dir} already holds a run: continue it with --resume, or pick a new directory"
-        )
-    run_dir = Path(run_dir) if run_dir is not None else new_run_dir(cfg)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write(
-        run_dir / CONFIG, lambda p: Path(p).write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
-    )
-    venv = make_vec_env(cfg, dialogue_log=run_dir / "dialogues.jsonl")
-    record_guidance(venv, run_dir)
-    model = build_model(cfg, venv, tensorboard_log=str(run_dir / "tb"))
-    return _learn(model, cfg, run_dir, cfg.run.timesteps, progress, reset=True)
+    with fresh_run_dir(Path(run_dir) if run_dir is not None else new_run_dir(cfg)) as path:
+        _write_config(cfg, path)
+        venv = make_vec_env(cfg, dialogue_log=path / "dialogues.jsonl")
+        try:
+            record_guidance(venv, path)
+            model = build_model(cfg, venv, tensorboard_log=str(path / "tb"))
+        except BaseException:
+            venv.close()
+            raise
+    return _learn(model, cfg, path, cfg.run.timesteps, progress, reset=True)
 
 
 def record_guidance(venv: VecEnv, run_dir: Path) -> None:
@@ -171,30 +173,60 @@ def record_guidance(venv: VecEnv, run_dir: Path) -> None:
         atomic_write(run_dir / GUIDANCE_RECORD, lambda p: Path(p).write_text(record))
 
 
-def steps_done(run_dir: Path) -> int:
-    """The step counter of a run's last checkpoint (0 without one)."""
-    state = run_dir / STATE
-    return int(json.loads(state.read_text())["num_timesteps"]) if state.exists() else 0
+def resume_config(
+    run_dir: Path | str,
+    timesteps: int | None = None,
+    overrides: dict[str, Any] | None = None,
+    sets: list[str] | None = None,
+    override: bool = False,
+) -> tuple[TrainConfig, list[str]]:
+    """The config a resumed run continues with, and what changed: `timesteps` sets a new total (longer
+    or shorter); other changes alter the run's identity and are refused unless `override`."""
+    cfg = load_run_config(Path(run_dir) / CONFIG)
+    new = apply_overrides(cfg, overrides, sets)
+    if new.env.town != cfg.env.town and resolve_town(new.env.town) == resolve_town(cfg.env.town):
+        new = dataclasses.replace(new, env=dataclasses.replace(new.env, town=cfg.env.town))  # an alias
+    if timesteps is not None:
+        new = dataclasses.replace(new, run=dataclasses.replace(new.run, timesteps=timesteps))
+    identity = config_changes(cfg, new, ignore=("run.timesteps",))
+    if identity and not override:
+        raise ConfigError(
+            f"{run_dir} is a {cfg.method} run; resuming it with {'; '.join(identity)} would change what "
+            "it is: start a new run, or pass --override to apply the change"
+        )
+    return new, config_changes(cfg, new)
 
 
-def resume(run_dir: Path | str, progress: bool = True) -> Path:
-    """Continue a run from its last checkpoint up to its configured total timesteps."""
+def resume(
+    run_dir: Path | str,
+    progress: bool = True,
+    timesteps: int | None = None,
+    overrides: dict[str, Any] | None = None,
+    sets: list[str] | None = None,
+    override: bool = False,
+) -> Path:
+    """Continue a run from its last checkpoint up to its total timesteps (a new total if given). A total
+    already reached stops at once and writes the final model from the checkpoint."""
     run_dir = Path(run_dir)
-    cfg = load_run_config(run_dir / CONFIG)
-    th.set_num_threads(cfg.run.rollout_threads)
+    cfg, changes = resume_config(run_dir, timesteps, overrides, sets, override)
     ckpt = run_dir / CHECKPOINT
     if not ckpt.is_file():
         raise ConfigError(f"{run_dir}: no {CHECKPOINT} to resume from")
+    done = steps_done(run_dir)
+    th.set_num_threads(cfg.run.rollout_threads)
     venv = make_vec_env(cfg, dialogue_log=run_dir / "dialogues.jsonl")
-    if isinstance(venv, VecNormalize):
-        stats = run_dir / NORMALIZE_STATS
-        if not stats.is_file():
-            raise ConfigError(f"{stats}: missing (the checkpoint was saved with observation normalisation)")
-        venv = VecNormalize.load(str(stats), venv.venv)
+    try:
+        if isinstance(venv, VecNormalize):
+            venv = load_normalize_stats(run_dir, venv.venv)
+        model = load_model(ckpt, cfg, venv)
+    except BaseException:
+        venv.close()
+        raise
+    if changes:
+        _write_config(cfg, run_dir)
     record_guidance(venv, run_dir)
-    model = load_model(ckpt, cfg, venv)
     model.tensorboard_log = str(run_dir / "tb")
-    return _learn(model, cfg, run_dir, max(cfg.run.timesteps - steps_done(run_dir), 0), progress, reset=False)
+    return _learn(model, cfg, run_dir, max(cfg.run.timesteps - done, 0), progress, reset=False)
 
 
 def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device: str = "cpu") -> PPO:
@@ -210,25 +242,6 @@ def load_model(path: Path, cfg: TrainConfig, venv: VecEnv | None = None, device:
         saved = "covlm" if isinstance(model.policy, ConsistencyPolicy) else "rl/mrl"
         raise ConfigError(f"{path}: a {saved} model, but the run config says method {cfg.method!r}")
     return model
-
-
-def run_config(path: Path | str) -> tuple[Path, TrainConfig, Path]:
-    """Run directory, config and model file of a run (directory or model zip), checked before any env."""
-    path = Path(path)
-    if not path.exists():
-        raise ConfigError(f"{path}: no such run directory or model file")
-    run_dir = path if path.is_dir() else path.parent
-    if not (run_dir / CONFIG).is_file():
-        raise ConfigError(f"{run_dir}: not a run directory (no {CONFIG})")
-    cfg = load_run_config(run_dir / CONFIG)
-    model = (
-        path
-        if path.is_file()
-        else next((run_dir / n for n in (MODEL, CHECKPOINT) if (run_dir / n).is_file()), None)
-    )
-    if model is None:
-        raise ConfigError(f"{run_dir}: no {MODEL} or {CHECKPOINT} in the run directory")
-    return run_dir, cfg, model
 
 
 def load_run(
@@ -247,10 +260,7 @@ def load_run(
         cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, dialogue_sample_every=1))
     venv = make_vec_env(cfg, n_envs=1, town=town, dialogue_log=dialogue_log)
     if isinstance(venv, VecNormalize):
-        stats = run_dir / NORMALIZE_STATS
-        if not stats.is_file():
-            raise ConfigError(f"{stats}: missing (the model was trained with observation normalisation)")
-        venv = VecNormalize.load(str(stats), venv.venv)
+        venv = load_normalize_stats(run_dir, venv.venv)
         venv.training = False
     model = load_model(model_path, cfg, venv)
     return cfg, model, venv
@@ -261,7 +271,7 @@ def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bo
     callbacks = CallbackList(
         [
             EpisodeLogger(run_dir / "episodes.csv"),
-            CheckpointEvery(run_dir, cfg.run.checkpoint_every),
+            CheckpointEvery(run_dir, cfg.run.checkpoint_every, cfg.run.checkpoint_minutes),
             TorchThreads(cfg.run.rollout_threads, cfg.run.update_threads),
             stop,
         ]
@@ -292,5 +302,7 @@ def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bo
         plot_training_curves([(cfg.method, run_dir / "episodes.csv")], run_dir / "curves.png")
     model.get_env().close()
     if interrupted:
-        raise KeyboardInterrupt(f"interrupted; checkpoint saved in {run_dir}")
+        name = stop.signal.name if stop.signal is not None else "SIGINT"
+        code = stop.exit_code or 130
+        raise TrainingInterrupted(f"interrupted by {name}; checkpoint saved in {run_dir}", code)
     return run_dir
