@@ -251,3 +251,77 @@ def test_image_data_url_round_trip(oa):
     assert oa.image_data_url(image, "jpeg").startswith("data:image/jpeg;base64,")
     with pytest.raises(ValueError):
         oa.image_data_url(image, "gif")
+
+
+class HangingServer:
+    """Accepts TCP connections and never answers (a server stuck behind its accept queue); stops itself."""
+
+    def __init__(self, lifetime: float = 30.0):
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(64)
+        self.sock.settimeout(0.1)
+        self.url = f"http://127.0.0.1:{self.sock.getsockname()[1]}/v1"
+        self.connections: list[socket.socket] = []
+        self.end = time.monotonic() + lifetime
+        self.thread = threading.Thread(target=self._accept, daemon=True)
+        self.thread.start()
+
+    def _accept(self) -> None:
+        while time.monotonic() < self.end:
+            try:
+                conn, _ = self.sock.accept()
+            except (TimeoutError, OSError):
+                continue
+            self.connections.append(conn)  # held open, never read or answered
+
+    def stop(self) -> None:
+        self.end = 0.0
+        self.thread.join(timeout=2)
+        for c in self.connections:
+            c.close()
+        self.sock.close()
+
+
+def test_circuit_breaker_bounds_a_hanging_server(oa, caplog):
+    import logging
+
+    server = HangingServer()
+    try:
+        backend = backend_for(
+            oa, server.url, timeout=0.3, deadline_s=0.5, breaker_failures=2, breaker_cooldown_s=60.0
+        )
+        start = time.perf_counter()
+        with caplog.at_level(logging.WARNING):
+            for _ in range(20):
+                dialogues = backend.query(make_queries(2))
+                assert all(d.fallback for d in dialogues)
+        elapsed = time.perf_counter() - start
+        backend.close()
+    finally:
+        server.stop()
+    assert elapsed < 3.0  # two queries wait for their deadline; the other 18 skip the server
+    assert backend.stats.queries == 40 and backend.stats.fallbacks == 40
+    assert backend.breaker.times_opened == 1 and len(server.connections) <= 4
+    said = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+    assert sum(server.url in m for m in said) == 1  # the breaker said so once, with the URL
+    assert len(said) <= 3  # not a line per failed query
+
+
+def test_breaker_half_opens_after_the_cooldown_and_closes_on_success(oa):
+    now = [0.0]
+    breaker = oa.CircuitBreaker("http://vlm:8000/v1", failures=2, cooldown_s=10.0, clock=lambda: now[0])
+    breaker.record(False, "ConnectError")
+    breaker.check()  # one failure: still closed
+    breaker.record(False, "ConnectError")
+    with pytest.raises(oa.CircuitOpen, match="vlm:8000"):
+        breaker.check()
+    now[0] = 10.5
+    breaker.check()  # cooldown over: one query may go through
+    breaker.record(False, "ConnectError")  # it failed: open again for another cooldown
+    with pytest.raises(oa.CircuitOpen):
+        breaker.check()
+    now[0] = 21.0
+    breaker.check()
+    breaker.record(True)
+    assert breaker.opened_at is None and breaker.consecutive == 0 and breaker.times_opened == 2

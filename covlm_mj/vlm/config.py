@@ -23,7 +23,11 @@ class GuidanceConfig:
     dtype: str = "float32"
     max_new_tokens: int = 96
     base_url: str | None = None  # openai: e.g. http://127.0.0.1:8000/v1
-    timeout_s: float = 30.0
+    timeout_s: float = 30.0  # openai: read timeout of one request
+    connect_timeout_s: float = 3.0  # openai: connecting to the server
+    deadline_s: float = 60.0  # openai: a whole three-turn query
+    breaker_failures: int = 3  # openai: failed queries in a row that open the circuit breaker
+    breaker_cooldown_s: float = 30.0  # openai: how long an open breaker stops calling the server
     prompts_file: str | None = None
     # A run whose VLM keeps failing is not guided: abort when more than this share of the last
     # `fallback_window` queries fell back (1.0 never aborts).

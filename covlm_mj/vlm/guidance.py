@@ -67,7 +67,11 @@ def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBack
     kwargs = {"model": cfg.model} if cfg.model else {}
     if cfg.base_url:
         kwargs["base_url"] = cfg.base_url
-    return OpenAIBackend(prompts=prompts, timeout=cfg.timeout_s, max_tokens=cfg.max_new_tokens, **kwargs)
+    return OpenAIBackend(
+        prompts=prompts, timeout=cfg.timeout_s, connect_timeout=cfg.connect_timeout_s,
+        deadline_s=cfg.deadline_s, breaker_failures=cfg.breaker_failures,
+        breaker_cooldown_s=cfg.breaker_cooldown_s, max_tokens=cfg.max_new_tokens, **kwargs,
+    )  # fmt: skip
 
 
 def make_guidance(cfg: GuidanceConfig) -> Guidance:

@@ -57,6 +57,7 @@ class VLMBackend(ABC):
         self.prompts = prompts or Prompts()
         self.stats = BackendStats()
         self._last: dict[int, Dialogue] = {}
+        self._logged: set[str] = set()
 
     @abstractmethod
     def _query(self, queries: list[Query]) -> list[Dialogue]:
@@ -72,7 +73,10 @@ class VLMBackend(ABC):
                 raise RuntimeError(f"{self.name} answered {len(dialogues)} of {len(queries)} queries")
         except Exception as err:  # noqa: BLE001 - any backend failure degrades, it never kills a run
             message = f"{type(err).__name__}: {err}"
-            log.warning("VLM backend %s failed, using fallback plans: %s", self.name, message)
+            if type(err).__name__ not in self._logged and not getattr(err, "quiet", False):
+                self._logged.add(type(err).__name__)  # once per kind of failure; all are counted
+                log.warning("VLM backend %s failed, using fallback plans (further %s failures are counted, "
+                            "not logged): %s", self.name, type(err).__name__, message)  # fmt: skip
             if len(self.stats.errors) < 20:
                 self.stats.errors.append(message)
             dialogues = [self._fallback(q, message) for q in queries]

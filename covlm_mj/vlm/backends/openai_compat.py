@@ -4,7 +4,10 @@ The panorama (`compose_panorama` of `Query.views`, 6H x 2H) goes as a base64 PNG
 part of the first user message; every turn resends the whole history (system, user 1 + image, answer 1,
 ...), so the server needs no session state. The batch's conversations run concurrently in a thread pool;
 decoding is greedy (`temperature=0`). Any failure (timeout, HTTP error, server down, a reply without
-text) raises inside `_query`, and `VLMBackend.query` turns it into counted fallback plans.
+text) raises inside `_query`, and `VLMBackend.query` turns it into counted fallback plans. Connecting
+has its own short timeout, a whole query (three turns) a total deadline, and a circuit breaker stops
+calling a server that failed `breaker_failures` queries in a row for `breaker_cooldown_s` seconds (said
+once, with the URL), so a dead server costs a run a few seconds, not a timeout per query.
 
 The server does its own image preprocessing (for InternVL: the same dynamic tiling, 12 tiles + thumbnail
 for a 6 x 448 by 2 x 448 panorama). Launch lines (GPU machine; then point `base_url` at it)::
@@ -23,7 +26,9 @@ LMDeploy or vLLM builds that still support InternVL2 remote code (`--trust-remot
 from __future__ import annotations
 
 import base64
+import logging
 import os
+import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Any
@@ -35,6 +40,52 @@ from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
 from covlm_mj.vlm.panorama import compose_panorama
 from covlm_mj.vlm.prompts import Prompts
+
+log = logging.getLogger(__name__)
+
+
+class CircuitOpen(ConnectionError):
+    """The breaker is open: the server failed too often lately and is not called for a while."""
+
+    quiet = True  # the breaker said so when it opened; each skipped query is only counted
+
+
+class CircuitBreaker:
+    """Opens after `failures` consecutive failed queries, for `cooldown_s`; then lets one query through
+    (half-open) and closes again on its success."""
+
+    def __init__(self, url: str, failures: int = 3, cooldown_s: float = 30.0, clock=time.monotonic):
+        self.url, self.failures, self.cooldown_s, self.clock = url, max(1, failures), cooldown_s, clock
+        self.consecutive = 0
+        self.opened_at: float | None = None
+        self.times_opened = 0
+
+    def check(self) -> None:
+        """Raise CircuitOpen while the breaker is open."""
+        if self.opened_at is not None and self.clock() - self.opened_at < self.cooldown_s:
+            left = self.cooldown_s - (self.clock() - self.opened_at)
+            raise CircuitOpen(
+                f"not calling {self.url} for another {left:.0f} s ({self.consecutive} failures)"
+            )
+
+    def record(self, ok: bool, error: str = "") -> None:
+        """Count a query's outcome; open (and say so, once per opening) after too many failures."""
+        if ok:
+            if self.opened_at is not None:
+                log.warning("VLM server %s answers again; calling it for every query", self.url)
+            self.consecutive, self.opened_at = 0, None
+            return
+        self.consecutive += 1
+        if self.consecutive >= self.failures and (
+            self.opened_at is None or self.clock() - self.opened_at >= self.cooldown_s
+        ):
+            if self.opened_at is None:
+                log.warning(
+                    "VLM server %s failed %d queries in a row (%s): using fallback plans, retrying every "
+                    "%.0f s", self.url, self.consecutive, error, self.cooldown_s,
+                )  # fmt: skip
+            self.opened_at = self.clock()
+            self.times_opened += 1
 
 
 def image_data_url(image: np.ndarray, fmt: str = "png", jpeg_quality: int = 90) -> str:
@@ -78,6 +129,10 @@ class OpenAIBackend(VLMBackend):
         base_url: str = "http://localhost:8000/v1",
         api_key: str | None = None,
         timeout: float = 30.0,
+        connect_timeout: float = 3.0,
+        deadline_s: float = 60.0,
+        breaker_failures: int = 3,
+        breaker_cooldown_s: float = 30.0,
         max_retries: int = 1,
         max_workers: int = 8,
         max_tokens: int = 256,
@@ -94,11 +149,16 @@ class OpenAIBackend(VLMBackend):
         self.image_format = image_format
         self.labels = labels
         self.extra_body = extra_body
+        self.base_url = base_url
+        self.deadline_s = deadline_s
+        self._deadline = float("inf")  # of the query in flight
+        self.breaker = CircuitBreaker(base_url, breaker_failures, breaker_cooldown_s)
         if client is None:
-            from openai import OpenAI
+            from openai import OpenAI, Timeout  # Timeout: httpx's (or httpx2's), re-exported
 
             key = api_key if api_key is not None else os.environ.get("OPENAI_API_KEY", "EMPTY")
-            client = OpenAI(base_url=base_url, api_key=key, timeout=timeout, max_retries=max_retries)
+            limits = Timeout(timeout, connect=min(connect_timeout, timeout))
+            client = OpenAI(base_url=base_url, api_key=key, timeout=limits, max_retries=max_retries)
         self.client = client
         self._pool = ThreadPoolExecutor(max_workers=max(1, max_workers), thread_name_prefix="covlm-openai")
 
@@ -124,14 +184,28 @@ class OpenAIBackend(VLMBackend):
         return text.strip()
 
     def ask(self, histories: list[list[Message]], images: Sequence[Any]) -> list[str]:
-        """One turn for every conversation of the batch, concurrently (the `converse` callback)."""
+        """One turn for every conversation of the batch, concurrently (the `converse` callback); raises
+        TimeoutError once the query's total deadline has passed."""
         futures = [self._pool.submit(self.complete, h, url) for h, url in zip(histories, images, strict=True)]
-        wait(futures)  # no request of this turn outlives it, even when one fails
+        left = self._deadline - time.monotonic()
+        _, pending = wait(futures, timeout=max(left, 0.0))
+        if pending:
+            for f in pending:
+                f.cancel()
+            raise TimeoutError(f"query deadline of {self.deadline_s:g} s passed ({self.base_url})")
         return [f.result() for f in futures]  # re-raises the first failure
 
     def _query(self, queries: list[Query]) -> list[Dialogue]:
-        urls = list(self._pool.map(self.panorama_url, queries))
-        return converse(self.ask, self.prompts, [q.context for q in queries], urls, self.name)
+        self.breaker.check()
+        self._deadline = time.monotonic() + self.deadline_s
+        try:
+            urls = list(self._pool.map(self.panorama_url, queries))
+            dialogues = converse(self.ask, self.prompts, [q.context for q in queries], urls, self.name)
+        except Exception as err:
+            self.breaker.record(False, f"{type(err).__name__}: {err}")
+            raise
+        self.breaker.record(True)
+        return dialogues
 
     def close(self) -> None:
         """Stop the worker threads and the HTTP client."""
