@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
-from covlm_mj.cli.common import console, fail
+from covlm_mj.cli.common import at_least, console, fail
 
 
 def bench(
@@ -17,7 +17,9 @@ def bench(
     sections: list[str] = typer.Option(
         [], "--section", help="Only these: physics, env, render, vlm, train, memory, peers (repeatable)."
     ),
-    repeats: int | None = typer.Option(None, min=1, help="Repeats per figure (median and spread)."),
+    repeats: int | None = typer.Option(
+        None, callback=at_least(1), help="Repeats per figure (median and spread)."
+    ),
     markdown: Path | None = typer.Option(None, "--md", help="Also write the table as Markdown here."),
 ) -> None:
     """Benchmark the testbed: physics floor, env steps/s per sensor mode, overhead ratio, panoramas/s,

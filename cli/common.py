@@ -1,20 +1,45 @@
-"""What every command shares: the console, the one-line error, the eval table printers."""
+"""What every command shares: the consoles, the one-line error, the eval table printers."""
 
 from __future__ import annotations
 
+import os
 import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
+err_console = Console(stderr=True, soft_wrap=True, highlight=False)
+DEBUG_ENV = "COVLM_DEBUG"  # =1: show tracebacks (as --debug does)
 
 
-def fail(err: Exception) -> None:
-    """Print a one-line error and exit with status 2."""
-    console.print(f"[red]error:[/red] {err}", highlight=False)
-    raise typer.Exit(2)
+def debugging() -> bool:
+    """Whether the user asked for tracebacks (--debug or COVLM_DEBUG=1)."""
+    return os.environ.get(DEBUG_ENV, "") not in ("", "0")
+
+
+def error_line(message: object) -> None:
+    """Print `error: ...` as one line on stderr (newlines in the message folded)."""
+    err_console.print(f"[red]error:[/red] {escape(' '.join(str(message).split()))}")
+
+
+def fail(err: Exception | str, code: int = 2) -> None:
+    """Print a one-line error on stderr and exit with status `code` (2: bad input)."""
+    error_line(err)
+    raise typer.Exit(code)
+
+
+def at_least(low: float):
+    """A Typer option callback that rejects values below `low`, naming the value given."""
+
+    def check(value):
+        if value is not None and value < low:
+            raise typer.BadParameter(f"{value} is too small (the minimum is {low})")
+        return value
+
+    return check
 
 
 def print_eval_tables(results: list, episodes: int) -> None:

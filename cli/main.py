@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import typer
 from rich.table import Table
 
 from covlm_mj.cli.bench_cmd import bench
-from covlm_mj.cli.common import console, fail, print_eval_tables
+from covlm_mj.cli.common import DEBUG_ENV, at_least, console, debugging, error_line, fail, print_eval_tables
 from covlm_mj.cli.doctor_cmd import doctor
 from covlm_mj.cli.sweep_cmd import sweep
 
@@ -23,10 +24,14 @@ app.add_typer(vlm_app, name="vlm")
 
 
 @app.callback()
-def _main() -> None:
+def _main(
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks (also: COVLM_DEBUG=1)."),
+) -> None:
     """COVLM-RL on a MuJoCo driving testbed."""
     import os
 
+    if debug:
+        os.environ[DEBUG_ENV] = "1"
     gl = os.environ.get("MUJOCO_GL")
     if gl is not None and gl.strip().lower() not in ("egl", "osmesa", "glfw"):
         hint = "use MUJOCO_GL=egl (Debian libegl1) or MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa (libosmesa6)"
@@ -95,7 +100,7 @@ def vlm_ask(
     backend: str = typer.Option("seg", help="seg, oracle, hf or openai."),
     model: str | None = typer.Option(None, help="hf: hub id or local folder; openai: served model name."),
     base_url: str | None = typer.Option(None, help="openai: server URL, e.g. http://127.0.0.1:8000/v1."),
-    step: int = typer.Option(0, min=0, help="Drive this many steps (scripted) before asking."),
+    step: int = typer.Option(0, callback=at_least(0), help="Drive this many steps (scripted) before asking."),
     density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
     png: Path = typer.Option(Path("panorama.png"), help="Where to save the panorama the VLM saw."),
 ) -> None:
@@ -124,7 +129,7 @@ def vlm_ask(
 @app.command()
 def drive(
     town: str = typer.Option("seen", help="Town name, alias (seen/unseen) or path to a town file."),
-    episodes: int = typer.Option(5, min=1, help="Number of episodes."),
+    episodes: int = typer.Option(5, callback=at_least(1), help="Number of episodes."),
     seed: int = typer.Option(0, help="Seed of the first episode (episode k uses seed + k)."),
     density: str = typer.Option(
         "empty", help="Traffic: empty, regular or dense (the driver ignores traffic)."
@@ -191,10 +196,12 @@ def train(
     method: str = typer.Option("covlm", help="rl, mrl or covlm."),
     town: str = typer.Option("seen", help="Training town: name, alias or path."),
     timesteps: int | None = typer.Option(
-        None, min=1, help="Environment steps (default: the preset's); with --resume, the run's new total."
+        None,
+        callback=at_least(1),
+        help="Environment steps (default: the preset's); with --resume, the run's new total.",
     ),
     seed: int = typer.Option(0, help="Seed of everything in the run."),
-    n_envs: int = typer.Option(1, min=1, help="Parallel envs (subprocesses when > 1)."),
+    n_envs: int = typer.Option(1, callback=at_least(1), help="Parallel envs (subprocesses when > 1)."),
     preset: str = typer.Option("fast", help="paper, fast, or a YAML file."),
     backend: str | None = typer.Option(None, help="VLM backend for covlm: seg, oracle, hf, openai."),
     lam: float | None = typer.Option(None, "--lambda", help="Consistency loss weight (0 = plain PPO)."),
@@ -203,7 +210,9 @@ def train(
     no_consistency: bool = typer.Option(False, help="Ablation: lambda = 0."),
     no_plan_embedding: bool = typer.Option(False, help="Ablation: no plan embedding in the observation."),
     with_seg_image: bool = typer.Option(False, help="Ablation: covlm also sees the front segmentation view."),
-    checkpoint_every: int | None = typer.Option(None, min=1, help="Checkpoint period in steps."),
+    checkpoint_every: int | None = typer.Option(
+        None, callback=at_least(1), help="Checkpoint period in steps."
+    ),
     out_dir: str | None = typer.Option(None, help="Parent folder of the run directory (default runs/)."),
     run_dir: Path | None = typer.Option(None, help="Exact run directory (instead of a new one in out-dir)."),
     set_: list[str] = typer.Option([], "--set", help="Any config value, e.g. --set ppo.n_steps=512."),
@@ -308,7 +317,7 @@ def eval_(
 def plot_curves(
     run_dirs: list[Path] = typer.Argument(..., help="Training run directories (each with an episodes.csv)."),
     out: Path = typer.Option(Path("curves.png"), "--out", "-o", help="PNG file to write."),
-    window: int = typer.Option(20, min=1, help="Moving-average window (episodes)."),
+    window: int = typer.Option(20, callback=at_least(1), help="Moving-average window (episodes)."),
 ) -> None:
     """Overlay the training curves (episode reward, speed, survived distance; the paper's Fig. 4) of runs."""
     from covlm_mj.agents.plots import plot_training_curves, read_episodes
@@ -345,9 +354,9 @@ def render_episode(
     backend: str | None = typer.Option(
         None, help="Show this VLM backend's dialogue (scripted/random policies)."
     ),
-    fps: float = typer.Option(10.0, min=1.0, help="Frames per second of the video."),
+    fps: float = typer.Option(10.0, callback=at_least(1.0), help="Frames per second of the video."),
     view_width: int = typer.Option(
-        256, min=32, help="Width of each camera view in the video (height = width/2)."
+        256, callback=at_least(32), help="Width of each camera view in the video (height = width/2)."
     ),
 ) -> None:
     """Run one episode and write an MP4: six segmentation views, bird's-eye map, bars, VLM dialogue."""
@@ -370,5 +379,27 @@ app.command("bench")(bench)
 app.command("doctor")(doctor)
 app.command("sweep")(sweep)
 
+
+def main() -> None:
+    """The `covlm` console script: the app, with every error as one line on stderr and no traceback
+    unless --debug or COVLM_DEBUG=1 asks for one. Exit codes: 2 bad input, 1 an unexpected error, 130
+    and 143 stopped by SIGINT and SIGTERM."""
+    try:
+        code = app(standalone_mode=False)
+    except typer.TyperException as err:  # usage errors: bad option values, unknown options
+        hint = f" (see covlm {err.ctx.info_name} --help)" if getattr(err, "ctx", None) is not None else ""
+        error_line(f"{err.format_message()}{hint}")
+        code = getattr(err, "exit_code", 2)
+    except (KeyboardInterrupt, typer.Abort):
+        error_line("interrupted")
+        code = 130
+    except Exception as err:  # noqa: BLE001 - the last resort: one line, the traceback on request
+        if debugging():
+            raise
+        error_line(f"{type(err).__name__}: {err} (rerun with --debug for the traceback)")
+        code = 1
+    sys.exit(code if isinstance(code, int) else 0)
+
+
 if __name__ == "__main__":
-    app()
+    main()
