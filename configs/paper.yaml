@@ -12,3 +12,8 @@ ppo:
   batch_size: 64
   net_arch: [500, 300]
   features_dim: 256
+# The paper's reward parameters exactly: a minimum speed of 0 km/h (the package default is 15 km/h, since
+# with 0 a car that stands still, centred, earns the full reward per step).
+env:
+  reward:
+    min_speed_kmh: 0.0

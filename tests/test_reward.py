@@ -20,11 +20,11 @@ from covlm_mj.env.reward import (
     std_factor,
 )
 
-CFG = RewardConfig()
+CFG = RewardConfig(min_speed_kmh=0.0)  # the paper's parameters exactly (configs/paper.yaml)
 
 
-def test_defaults_are_the_papers() -> None:
-    assert CFG.min_speed_kmh == 0.0
+def test_defaults_are_the_papers_but_the_minimum_speed() -> None:
+    assert RewardConfig() == RewardConfig(**{**CFG.__dict__, "min_speed_kmh": 15.0})
     assert CFG.max_speed_kmh == 28.8
     assert CFG.target_speed_kmh == 25.0
     assert CFG.max_distance_m == 4.0
@@ -232,3 +232,28 @@ def test_step_is_cheap() -> None:
         r(24.0, 0.01 * (i % 17), 0.05, False)
     per_step = (time.perf_counter() - t0) / n
     assert per_step < 2e-4  # generous: the env's whole step budget is ~1 ms
+
+
+def test_standing_still_scores_less_than_following_the_lane() -> None:
+    """Under the registered env's defaults (what rl-zoo3 and gym.make users train on)."""
+    import gymnasium as gym
+
+    import covlm_mj  # noqa: F401 - registers the ids
+    from covlm_mj.agents.pure_pursuit import PurePursuitAgent
+    from covlm_mj.sim.traffic_config import TrafficConfig
+
+    def episode_return(act, seed: int) -> float:
+        env = gym.make("covlm/town02-v0", traffic=TrafficConfig(density="empty"))
+        obs, _ = env.reset(seed=seed)
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(act(obs))
+            total, done = total + float(reward), terminated or truncated
+        env.close()
+        return total
+
+    brake = lambda obs: np.array([-1.0, 0.0], np.float32)  # noqa: E731
+    driver = PurePursuitAgent()
+    for seed in (0, 1):
+        still, driving = episode_return(brake, seed), episode_return(driver.act, seed)
+        assert still < 0.0 < driving, (seed, still, driving)

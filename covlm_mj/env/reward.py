@@ -25,9 +25,12 @@ __all__ = [
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Reward parameters; the defaults are the paper's (DESIGN.md, "The paper, in numbers")."""
+    """Reward parameters; the defaults are the paper's (DESIGN.md, "The paper, in numbers") except the
+    minimum speed: with the paper's 0 km/h the speed factor is 1 at any speed below the target, standing
+    still included, so a policy earns full reward by braking. 15 km/h (CARLA-SB3's reward_fn5 default)
+    makes the speed factor v / 15 below it; `configs/paper.yaml` restores 0 for exact reproduction."""
 
-    min_speed_kmh: float = 0.0
+    min_speed_kmh: float = 15.0
     max_speed_kmh: float = 28.8
     target_speed_kmh: float = 25.0
     max_distance_m: float = 4.0  # max distance from the lane centre
