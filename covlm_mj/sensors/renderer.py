@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import importlib
 import os
 import sys
 import weakref
@@ -24,7 +23,7 @@ import weakref
 import mujoco
 import numpy as np
 
-from covlm_mj.sensors import RenderBackendError, backend_hint, resolve_backend
+from covlm_mj.sensors import RenderBackendError
 from covlm_mj.sensors.cameras import (
     CAMERA_NAMES,
     GRID_COLS,
@@ -33,6 +32,7 @@ from covlm_mj.sensors.cameras import (
     CameraRigConfig,
     camera_pose,
 )
+from covlm_mj.sensors.gl_backend import CONTEXT_PIDS, context_class, create_context, explain
 
 #: numpy mirror of ``mjvGeom`` (mjvisualize.h); validated against the bindings before use.
 _MJV_GEOM = np.dtype(
@@ -65,7 +65,7 @@ _FORKED_WITH_GL: list[int] = []  # set in a fork child whose parent had created 
 
 def _after_fork_in_child() -> None:
     egl = sys.modules.get("mujoco.egl")
-    if _ATEXIT or getattr(egl, "EGL_DISPLAY", None) is not None:
+    if _ATEXIT or CONTEXT_PIDS or getattr(egl, "EGL_DISPLAY", None) is not None:
         _FORKED_WITH_GL.append(os.getppid())
     _LIVE.clear()
 
@@ -81,22 +81,6 @@ def _close_all() -> None:
             renderer.close()
         except Exception:
             pass
-
-
-def _gl_context_class(backend: str | None) -> tuple[str, type]:
-    """The GLContext class of `backend`, or a RenderBackendError saying what to set/install."""
-    name = resolve_backend(backend)
-    loaded = sys.modules.get("OpenGL.platform")
-    current = type(getattr(loaded, "PLATFORM", None)).__module__.rsplit(".", 1)[-1] if loaded else None
-    if current not in (None, "NoneType", name):
-        raise RenderBackendError(
-            f"{name} rendering is impossible in this process: PyOpenGL was already loaded for {current!r} "
-            f"(PyOpenGL picks one platform per process): {backend_hint(name)}"
-        )
-    try:
-        return name, importlib.import_module(f"mujoco.{name}").GLContext
-    except Exception as err:  # ImportError, OSError, AttributeError from PyOpenGL's loader
-        raise RenderBackendError(f"{name} rendering is unavailable ({err}): {backend_hint(name)}") from None
 
 
 def _geom_array(scene: mujoco.MjvScene) -> np.ndarray | None:
@@ -155,7 +139,7 @@ class SegmentationRenderer:
         self.rig = CameraRig(rig_cfg)
         self.geom_class = np.clip(model.geom_user[:, 0], 0, 255).astype(np.uint8) if segmentation else None
         w, h = rig_cfg.width, rig_cfg.height
-        self.backend, context_cls = _gl_context_class(backend)
+        self.backend, context_cls = context_class(backend)
         if _FORKED_WITH_GL and os.environ.get("LP_NUM_THREADS") != "0":
             raise RenderBackendError(
                 f"this process was forked from pid {_FORKED_WITH_GL[0]} after it created a GL context; "
@@ -223,11 +207,10 @@ class SegmentationRenderer:
 
     def _create_contexts(self, context_cls: type, width: int, height: int) -> None:
         """GL context + MjrContext with an off-screen buffer of at least width x height."""
+        self._gl = create_context(self.backend, context_cls, width, height)
         vis = self.model.vis
         saved = (vis.global_.offwidth, vis.global_.offheight, vis.quality.offsamples, vis.quality.numquads)
         try:
-            self._gl = context_cls(width, height)
-            self._gl.make_current()
             vis.global_.offwidth, vis.global_.offheight = max(saved[0], width), max(saved[1], height)
             if not self.rgb:  # ids need no anti-aliasing (its resolve blit costs); flat box faces: same
                 vis.quality.offsamples, vis.quality.numquads = 0, 1  # pixels, 16x fewer triangles
@@ -238,9 +221,7 @@ class SegmentationRenderer:
                 atexit.register(_close_all)
         except Exception as err:
             self.close()
-            msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-            hint = backend_hint(self.backend)
-            raise RenderBackendError(f"{self.backend} context creation failed ({msg}): {hint}") from None
+            raise RenderBackendError(explain(self.backend, err, "context creation failed")) from None
         finally:
             vis.global_.offwidth, vis.global_.offheight = saved[:2]
             vis.quality.offsamples, vis.quality.numquads = saved[2:]
