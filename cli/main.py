@@ -84,13 +84,36 @@ def towns_show(
 
 @vlm_app.command("parse")
 def vlm_parse(
-    text: str = typer.Argument(..., help="A plan text, e.g. 'Slow down for the pedestrian.'"),
+    text: str | None = typer.Argument(
+        None, help="A plan text, e.g. 'Slow down for the pedestrian.', or - to read it from stdin."
+    ),
+    file: Path | None = typer.Option(None, "--file", "-f", help="Read the plan text from this file."),
+    fallback: bool = typer.Option(
+        True, "--fallback/--no-fallback", help="MiniLM nearest-prototype fallback if the rules read nothing."
+    ),
 ) -> None:
-    """Convert a plan text to a meta-action (the paper's Convert) and print it as JSON."""
-    from covlm_mj.vlm.parser import parse_plan
+    """Convert a plan text to a meta-action (the paper's Convert) and print it as JSON: the action, the rule
+    that decided (tag, tag_value, instruction, drivelm, negation, keyword, semantic_fallback, none), how, and
+    what the semantic fallback did (its similarity scores when it ran)."""
+    import sys
 
-    r = parse_plan(text)
-    print(json.dumps({**r.to_dict(), "meta_action": r.meta_action.name}))
+    from covlm_mj.vlm.parser import parse_plan
+    from covlm_mj.vlm.plan_semantics import default_fallback
+
+    if (text is None) == (file is None):
+        fail(ValueError("give the plan as TEXT, as - (stdin) or as --file PATH, exactly one of them"))
+    if file is not None:
+        try:
+            text = file.read_text(encoding="utf-8", errors="replace")
+        except OSError as err:
+            fail(ValueError(f"cannot read plan file {file}: {err.strerror or err}"))
+    elif text == "-":
+        text = sys.stdin.read()
+    r = parse_plan(text or "", default_fallback() if fallback else None)
+    out = r.to_dict(full=True)
+    if out["fallback"] is None:
+        out["fallback"] = {"status": "not_needed" if fallback else "off"}
+    print(json.dumps(out))
 
 
 @vlm_app.command("ask")
@@ -361,9 +384,10 @@ def render_episode(
 ) -> None:
     """Run one episode and write an MP4: six segmentation views, bird's-eye map, bars, VLM dialogue."""
     from covlm_mj.agents.episodes import build_episode_runner
-    from covlm_mj.agents.video import record_episode
+    from covlm_mj.agents.video import check_video_path, record_episode
 
     try:
+        check_video_path(out)
         venv, act = build_episode_runner(policy, town, density, scenario, backend, seed)
         summary = record_episode(venv, act, out, seed, fps=fps, view_width=view_width)
         venv.close()

@@ -161,7 +161,13 @@ def parse_set(items: list[str]) -> dict[str, Any]:
         *parents, leaf = key.split(".")
         for part in parents:
             node = node.setdefault(part, {})
-        node[leaf] = yaml.safe_load(raw)
+            if not isinstance(node, dict):
+                raise ConfigError(f"--set {item!r}: {part!r} is set to a value and also used as a section")
+        try:
+            node[leaf] = yaml.safe_load(raw)
+        except yaml.YAMLError as err:
+            problem = getattr(err, "problem", None) or type(err).__name__
+            raise ConfigError(f"--set {item!r}: the value is not valid YAML ({problem})") from None
     return out
 
 
@@ -187,6 +193,21 @@ def build_config(data: dict[str, Any], source: str = "config") -> TrainConfig:
         raise ConfigError(f"{source}: {err}") from None
 
 
+def _read_yaml(path: Path, what: str) -> Any:
+    """A YAML file's content; an unreadable or malformed file is one ConfigError naming it."""
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read {what} ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: {what} is not UTF-8 text (byte {err.start})") from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or type(err).__name__
+        raise ConfigError(f"{path}: {what} is not valid YAML ({problem}{where})") from None
+
+
 def resolve_config(
     method: str, preset: str = "paper", overrides: dict[str, Any] | None = None, sets: list[str] | None = None
 ) -> TrainConfig:
@@ -194,7 +215,7 @@ def resolve_config(
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     path = preset_path(preset)
-    preset_data = yaml.safe_load(path.read_text()) or {}
+    preset_data = _read_yaml(path, "preset") or {}
     if not isinstance(preset_data, dict):
         raise ConfigError(f"{path}: a preset must be a mapping")
     data = TrainConfig(method=method, preset=preset).to_dict()
@@ -207,13 +228,7 @@ def resolve_config(
 def load_run_config(path: Path | str) -> TrainConfig:
     """The resolved config saved in a run directory (config.yaml)."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read run config ({err.strerror})") from None
-    except yaml.YAMLError as err:
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise ConfigError(f"{path}: not valid YAML ({first})") from None
+    data = _read_yaml(path, "run config")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: not a run config (a mapping is expected, got {type(data).__name__})")
     return build_config(data, source=str(path))

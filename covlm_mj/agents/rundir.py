@@ -40,7 +40,7 @@ def fresh_run_dir(path: Path) -> Iterator[Path]:
         raise ConfigError(f"--run-dir {path}: exists and is not a directory")
     if (path / CONFIG).exists():
         raise ConfigError(f"{path} already holds a run: continue it with --resume, or pick a new directory")
-    made = not path.exists()
+    missing = [p for p in (path, *path.parents) if not p.exists()]  # what this call creates
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -49,8 +49,8 @@ def fresh_run_dir(path: Path) -> Iterator[Path]:
     try:
         yield path
     except BaseException:
-        if made:
-            shutil.rmtree(path, ignore_errors=True)
+        if missing:
+            shutil.rmtree(missing[-1], ignore_errors=True)
         else:
             for child in set(path.iterdir()) - before:
                 shutil.rmtree(child, ignore_errors=True) if child.is_dir() else child.unlink()

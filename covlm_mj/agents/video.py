@@ -3,6 +3,7 @@ the VLM's dialogue and meta-action, written as MP4 with OpenCV."""
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 from typing import Any
@@ -124,6 +125,23 @@ class EpisodeVideo:
     def close(self) -> None:
         """Finish the file."""
         self.writer.release()
+
+
+VIDEO_SUFFIXES = (".mp4",)
+
+
+def check_video_path(out: Path | str) -> Path:
+    """`out` if an MP4 can be written there; otherwise a ValueError naming the path and the problem.
+    Checked before the episode runs, so a bad path costs nothing and leaves nothing behind."""
+    out = Path(out)
+    if out.suffix.lower() not in VIDEO_SUFFIXES:
+        raise ValueError(f"--out {out}: the video must be an .mp4 file")
+    if out.is_dir():
+        raise ValueError(f"--out {out}: is a directory; give a file name ending in .mp4")
+    folder = next((p for p in out.absolute().parents if p.exists()), Path("/"))
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {out}: cannot write in {folder}")
+    return out
 
 
 def record_episode(

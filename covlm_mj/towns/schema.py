@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-Point = tuple[float, float]
+from covlm_mj.towns.layout_checks import coincident_nodes, degenerate_piece, overlapping_roads
+
+COORDINATE_LIMIT_M = 100_000.0  # |x|, |y| at most 100 km: far beyond any town, far below float trouble
+Coordinate = Annotated[float, Field(ge=-COORDINATE_LIMIT_M, le=COORDINATE_LIMIT_M)]
+Point = tuple[Coordinate, Coordinate]
 
 
 class TownFileError(ValueError):
@@ -22,7 +26,7 @@ class TownFileError(ValueError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class RoadSpec(_Model):
@@ -178,6 +182,7 @@ class TownSpec(_Model):
             if road.id in road_ids:
                 raise ValueError(f"roads[{i}].id: duplicate road id {road.id!r}")
             road_ids.add(road.id)
+        self._check_layout()
         for i, junction in enumerate(self.junctions):
             if junction.node not in self.nodes:
                 raise ValueError(f"junctions[{i}].node: unknown node {junction.node!r} (known: {known})")
@@ -187,6 +192,26 @@ class TownSpec(_Model):
                 if item.road not in road_ids:
                     raise ValueError(f"{group}[{i}].road: unknown road {item.road!r} (known: {roads})")
         return self
+
+    def _check_layout(self) -> None:
+        """Distinct nodes, roads with length, no roads overlapping away from their shared nodes."""
+        problem = coincident_nodes(self.nodes)
+        if problem:
+            raise ValueError(f"nodes: {problem}")
+        shapes = []
+        for i, road in enumerate(self.roads):
+            points = [self.nodes[road.start], *road.via, self.nodes[road.end]]
+            bad = degenerate_piece(points)
+            if bad is not None:
+                raise ValueError(
+                    f"roads[{i}] (id {road.id!r}): point {bad} of from/via/to repeats the one before it "
+                    f"({list(points[bad])}): a road needs length between its points"
+                )
+            half = sum(road.lanes) * (road.lane_width or self.lane_width) / 2.0
+            shapes.append((road.id, road.start, road.end, points, half))
+        problem = overlapping_roads(shapes)
+        if problem:
+            raise ValueError(f"roads: {problem}")
 
     def road(self, road_id: str) -> RoadSpec:
         """The road with this id."""
@@ -215,9 +240,11 @@ def load_town_spec(path: Path | str) -> TownSpec:
     """Read and validate a town file (.yaml, .yml or .json)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise TownFileError(f"{path}: cannot read town file ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise TownFileError(f"{path}: not UTF-8 text (byte {err.start}: {err.reason})") from None
     try:
         data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
     except (yaml.YAMLError, json.JSONDecodeError) as err:
