@@ -325,3 +325,23 @@ def test_breaker_half_opens_after_the_cooldown_and_closes_on_success(oa):
     breaker.check()
     breaker.record(True)
     assert breaker.opened_at is None and breaker.consecutive == 0 and breaker.times_opened == 2
+
+
+def test_training_with_the_server_down_stops_with_one_line(oa, tmp_path, capsys):
+    """The breaker keeps a dead server cheap; the fallback-rate limit ends the unguided run."""
+    from test_bad_input import run_cli
+    from test_train import TINY
+
+    with socket.socket() as s:  # a port that nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    sets = [*TINY, f"guidance.base_url=http://127.0.0.1:{port}/v1", "guidance.embedding=hashing"]
+    sets += ["guidance.every_n_steps=1", "guidance.fallback_window=20", "guidance.model=test-vlm"]
+    args = ["train", "--backend", "openai", "--timesteps", "1024", "--run-dir", str(tmp_path / "run")]
+    start = time.perf_counter()
+    code, _, err = run_cli([*args, *[a for s in sets for a in ("--set", s)]], tmp_path, capsys)
+    assert time.perf_counter() - start < 60
+    lines = [line for line in err.strip().splitlines() if line.startswith("error:")]
+    assert code == 2 and len(lines) == 1, err
+    assert "fell back in 20 of the last 20 queries" in lines[0] and f"127.0.0.1:{port}" in err
+    assert (tmp_path / "run" / "checkpoint.zip").is_file()  # what it had learned is kept
