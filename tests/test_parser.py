@@ -1,15 +1,22 @@
-"""Tests for the plan parser (the paper's Convert, text -> meta-action): tags, instructions, DriveLM."""
+"""Tests for the plan parser (the paper's Convert, text -> meta-action): tags, instructions, DriveLM,
+negation and contrast, the labelled corpus and `covlm vlm parse` (the fallback: test_plan_semantics.py)."""
 
 from __future__ import annotations
 
+import json
 import time
+from collections import Counter
+from pathlib import Path
 
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from typer.testing import CliRunner
 
+from covlm_mj.cli.main import app
 from covlm_mj.vlm.meta_actions import DESCRIPTIONS, MetaAction
-from covlm_mj.vlm.parser import ParseResult, parse_plan
+from covlm_mj.vlm.parser import RULES, ParseResult, parse_plan
 
 S, F, L, R, I = MetaAction.SLOW, MetaAction.FAST, MetaAction.LEFT, MetaAction.RIGHT, MetaAction.IDLE  # noqa: E741
 
@@ -199,7 +206,7 @@ def test_any_text_gives_a_meta_action(text: str) -> None:
     result = parse_plan(text)
     assert isinstance(result.meta_action, MetaAction)
     assert isinstance(result.parsed, bool) and isinstance(result.evidence, str)
-    assert result.rule in {"tag", "instruction", "drivelm", "none"}
+    assert result.rule in {"tag", "instruction", "drivelm", "none"} | set(RULES)
 
 
 _VOCAB = [
@@ -214,3 +221,132 @@ def test_appended_tag_wins(text: str) -> None:
     result = parse_plan(text + "\nMeta-action: LEFT")
     assert result.meta_action == MetaAction.LEFT
     assert result.rule == "tag"
+
+
+# --- negation, contrast, paraphrase, wrong formats: (text, action, rule) ------------------------------
+MORE_CASES: list[tuple[str, MetaAction, str]] = [
+    ("Do not accelerate.", I, "negation"),
+    ("Do not change lanes.", I, "negation"),
+    ("Do not accelerate or turn right.", I, "negation"),  # "or" carries the negation
+    ("No braking is needed here.", I, "negation"),
+    ("Don't turn left, keep straight.", I, "instruction"),
+    ("Although there is a car ahead, it is far, so accelerate.", F, "instruction"),
+    ("Though the bus is slowing down, overtake it on the left.", L, "instruction"),
+    ("We're going slowly, so speed up.", F, "instruction"),  # a state, then an instruction
+    ("We are stopped at the light; accelerate when it turns green.", F, "instruction"),
+    ("The ego vehicle is driving slowly while the lane is free, so it should speed up.", F, "instruction"),
+    ("It is tempting to overtake on the left, but the safe choice is to slow down.", S, "instruction"),
+    ("We could speed up, but keeping the current speed is safer.", I, "instruction"),
+    ("Instead of changing lanes to the left, slow down behind the truck.", S, "instruction"),
+    ("Keep right to let the faster car pass.", R, "instruction"),  # "to let ... pass" is its purpose
+    ("The road is empty, so it should accelerate.", F, "instruction"),  # "it" is the ego, not the road
+    ("The stopped truck blocks our lane; change to the left lane.", L, "instruction"),
+    ("Take the next right.", R, "instruction"),
+    ("Hang a left after the bridge.", L, "instruction"),
+    ("At the roundabout, take the second exit.", R, "instruction"),
+    ("Take the exit on the left.", L, "instruction"),
+    ("Proceed quickly through the junction.", F, "instruction"),
+    ("Get up to speed with the traffic.", F, "instruction"),
+    ("Let off the gas.", S, "instruction"),
+    ("The driver should slow down for the cyclist.", S, "instruction"),  # LLaVA: "the driver" is the ego
+    ("The car should turn right at the intersection.", R, "instruction"),
+    ("The car in front is braking.", I, "none"),
+    ("Meta-action: TURN_LEFT", L, "tag_value"),
+    ("Meta-action: LANE_CHANGE_RIGHT", R, "tag_value"),
+    ('{"action": "accelerate", "reason": "clear road"}', F, "tag_value"),
+    ("<answer>FAST</answer>", F, "tag"),
+    ("The answer is (C) LEFT.", L, "tag"),
+    ("Accelerate to pass the truck.\n\n**Meta-action:** **Right**", R, "tag"),
+    ("Fast - clear road.", F, "tag"),
+    ("Right lane.", R, "keyword"),
+    ("The ego vehicle is slightly steering to the right. The ego vehicle is driving slowly.", R, "drivelm"),
+]
+
+
+@pytest.mark.parametrize(("text", "expected", "rule"), MORE_CASES)
+def test_more_cases(text: str, expected: MetaAction, rule: str) -> None:
+    test_cases(text, expected, rule)
+
+
+def test_rule_detail_names_how() -> None:
+    assert parse_plan("Meta-action: SLOW").detail == "meta_action_line"
+    assert "safety order" in parse_plan("Slow down, then turn left.").detail
+    assert parse_plan("Do not accelerate.").detail == "only negated: FAST"
+    full = parse_plan("Turn left.").to_dict(full=True)
+    assert set(full) == {"meta_action", "parsed", "evidence", "rule", "detail", "fallback"}
+    assert full["fallback"] is None  # not asked for
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.sampled_from(_VOCAB), max_size=30).map(" ".join), st.sampled_from(list(MetaAction)))
+def test_meta_action_line_beats_prose(prose: str, action: MetaAction) -> None:
+    result = parse_plan(f"{prose}\nMeta-action: {action.name.lower()}")
+    assert result.meta_action == action and result.rule == "tag"
+
+
+# --- the labelled corpus --------------------------------------------------------------------------------
+DATA = Path(__file__).parent / "data"
+CORPUS: list[dict[str, str]] = yaml.safe_load((DATA / "plan_corpus.yaml").read_text(encoding="utf-8"))
+HELDOUT: list[dict[str, str]] = yaml.safe_load((DATA / "plan_heldout.yaml").read_text(encoding="utf-8"))
+STYLES = {"internvl", "qwen", "llava", "gpt", "drivelm", "terse", "verbose", "wrong_format"}
+
+
+def _accuracy(entries: list[dict[str, str]]) -> tuple[float, list[str]]:
+    misses = [f"{e['style']}: {e['label']} {e['text'][:80]!r}" for e in entries
+              if parse_plan(e["text"]).meta_action.name != e["label"]]  # fmt: skip
+    return 1 - len(misses) / len(entries), misses
+
+
+def test_corpus_is_large_and_varied() -> None:
+    assert len(CORPUS) >= 300
+    assert all(set(e) == {"text", "label", "style"} for e in CORPUS + HELDOUT)
+    assert {e["label"] for e in CORPUS} == {a.name for a in MetaAction}
+    styles = Counter(e["style"] for e in CORPUS)
+    assert STYLES <= set(styles) and min(styles.values()) >= 20, styles
+    assert len({e["text"] for e in CORPUS + HELDOUT}) == len(CORPUS) + len(HELDOUT)  # no duplicates
+    tagged = sum("meta-action" in e["text"].lower() for e in CORPUS)
+    assert 60 < tagged < len(CORPUS) - 60  # with and without a Meta-action line
+
+
+def test_corpus_accuracy_rules() -> None:
+    accuracy, misses = _accuracy(CORPUS)
+    assert accuracy >= 0.97, misses
+
+
+# --- covlm vlm parse ------------------------------------------------------------------------------------
+def _cli(*args: str, input: str | None = None) -> tuple[int, str]:
+    result = CliRunner().invoke(app, ["vlm", "parse", *args], input=input)
+    return result.exit_code, result.output
+
+
+def test_cli_json_names_the_rule() -> None:
+    cases = [("Meta-action: SLOW", "tag"), ("Take the next right.", "instruction"),
+             ("Do not accelerate.", "negation"), ("Meta-action: TURN_LEFT", "tag_value")]  # fmt: skip
+    for text, rule in cases:
+        code, out = _cli(text, "--no-fallback")
+        data = json.loads(out)
+        assert code == 0 and data["rule"] == rule and data["detail"] and data["fallback"] == {"status": "off"}
+    code, out = _cli("Turn left at the junction.")
+    assert json.loads(out)["fallback"] == {"status": "not_needed"}
+
+
+def test_cli_reads_stdin_and_files(tmp_path: Path) -> None:
+    code, out = _cli("-", input="The pedestrian may cross.\nMeta-action: SLOW\n")
+    assert code == 0 and json.loads(out)["meta_action"] == "SLOW"
+    plan = tmp_path / "plan.txt"
+    plan.write_text("Take the next right.", encoding="utf-8")
+    code, out = _cli("--file", str(plan))
+    assert code == 0 and json.loads(out)["meta_action"] == "RIGHT"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--file", "/no/such/plan.txt"], "cannot read plan file"),
+        ([], "exactly one"),
+        (["x", "-f", "y"], "exactly one"),
+    ],
+)
+def test_cli_bad_input_is_one_line(args: list[str], message: str) -> None:
+    code, out = _cli(*args)
+    assert code == 2 and message in out and len(out.strip().splitlines()) == 1
