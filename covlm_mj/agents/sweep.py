@@ -324,7 +324,8 @@ def load_results(eval_dir: Path) -> list[Result]:
 
 
 def git_commit() -> dict[str, Any]:
-    """The code's commit (`git rev-parse HEAD`) and whether tracked files differ from it; None outside git."""
+    """The code's commit (`git rev-parse HEAD`) and whether tracked files differ from it; None outside a
+    checkout of this repo (an installed wheel, even one in a venv inside some other git work tree)."""
     root = Path(__file__).resolve().parents[2]
 
     def git(*args: str) -> str | None:
@@ -334,6 +335,9 @@ def git_commit() -> dict[str, Any]:
             return None
         return done.stdout.strip() if done.returncode == 0 else None
 
+    top = git("rev-parse", "--show-toplevel")
+    if top is None or Path(top).resolve() != root:
+        return {"commit": None, "dirty": None}
     commit = git("rev-parse", "HEAD")
     status = git("status", "--porcelain", "--untracked-files=no") if commit else None
     return {"commit": commit, "dirty": bool(status) if status is not None else None}
