@@ -345,3 +345,28 @@ def test_training_with_the_server_down_stops_with_one_line(oa, tmp_path, capsys)
     assert code == 2 and len(lines) == 1, err
     assert "fell back in 20 of the last 20 queries" in lines[0] and f"127.0.0.1:{port}" in err
     assert (tmp_path / "run" / "checkpoint.zip").is_file()  # what it had learned is kept
+
+
+def test_guided_openai_plans_get_the_semantic_fallback(oa, server_factory, monkeypatch):
+    """make_guidance gives free-text backends the MiniLM fallback: a plan no rule reads still decides."""
+    from covlm_mj.vlm.config import GuidanceConfig
+    from covlm_mj.vlm.guidance import make_guidance
+
+    server = server_factory()
+    monkeypatch.setattr(server, "respond", lambda path, body: (200, _reply("Nip into the left lane.")))
+    cfg = GuidanceConfig(backend="openai", base_url=server.url, model="test-vlm", max_new_tokens=64)
+    guidance = make_guidance(cfg)
+    assert guidance.backend.plan_fallback is not None
+    (dialogue,) = guidance.backend.query(make_queries(1))
+    assert dialogue.meta_action.name == "LEFT" and dialogue.parsed and not dialogue.fallback
+    hashing = make_guidance(GuidanceConfig(backend="openai", base_url=server.url, embedding="hashing"))
+    assert hashing.backend.plan_fallback is None  # no sentence embedder, no semantic fallback
+    assert make_guidance(GuidanceConfig(backend="seg")).backend.plan_fallback is None  # templated plans
+
+
+def _reply(text: str) -> dict:
+    message = {"role": "assistant", "content": text}
+    return {
+        "id": "cmpl-1", "object": "chat.completion", "created": 0, "model": "test-vlm",
+        "choices": [{"index": 0, "message": message, "finish_reason": "stop"}],
+    }  # fmt: skip

@@ -13,11 +13,14 @@ import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.vlm.parser import parse_plan
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
+
+if TYPE_CHECKING:
+    from covlm_mj.vlm.plan_semantics import SemanticFallback
 
 TURNS = ("identification", "prediction", "planning")
 
@@ -80,9 +83,15 @@ def idle_fallback(backend: str, context: DrivingContext, error: str) -> Dialogue
 
 
 def converse(
-    ask: AskBatch, prompts: Prompts, contexts: Sequence[DrivingContext], images: Sequence[Any], backend: str
+    ask: AskBatch,
+    prompts: Prompts,
+    contexts: Sequence[DrivingContext],
+    images: Sequence[Any],
+    backend: str,
+    fallback: SemanticFallback | None = None,
 ) -> list[Dialogue]:
-    """Run the three turns for every conversation of the batch; parse each final plan."""
+    """Run the three turns for every conversation of the batch; parse each final plan (with the semantic
+    fallback for plans no rule reads, when given)."""
     histories = [[Message("system", prompts.system)] for _ in contexts]
     user_turns = [prompts.turns(c) for c in contexts]
     seconds: list[float] = []
@@ -98,7 +107,7 @@ def converse(
             history.append(Message("assistant", str(reply)))
     dialogues = []
     for context, history in zip(contexts, histories, strict=True):
-        result = parse_plan(history[-1].content)
+        result = parse_plan(history[-1].content, fallback)
         per_conversation = [s / max(len(contexts), 1) for s in seconds]
         dialogues.append(
             Dialogue(

@@ -23,12 +23,14 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import Dialogue, DialogueLog
-from covlm_mj.vlm.embedding import PlanEmbedder
+from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
+from covlm_mj.vlm.plan_semantics import SemanticFallback
 from covlm_mj.vlm.prompts import DrivingContext, Prompts, load_prompts
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
 GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding")
+FREE_TEXT_BACKENDS = ("hf", "openai")  # models that write their own plans (seg and oracle use templates)
 
 
 class GuidanceFailure(RuntimeError):
@@ -80,7 +82,10 @@ def make_guidance(cfg: GuidanceConfig) -> Guidance:
     if cfg.plan_embedding:
         embedder = PlanEmbedder(hashing=cfg.embedding == "hashing")
         embedder.name  # noqa: B018 - loads the weights (EmbedderUnavailable names the fix)
-    return Guidance(cfg, make_backend(cfg), embedder)
+    backend = make_backend(cfg)
+    if cfg.backend in FREE_TEXT_BACKENDS and embedder is not None and embedder.name != HASHING_NAME:
+        backend.plan_fallback = SemanticFallback(embedder)  # MiniLM reads paraphrases no rule reads
+    return Guidance(cfg, backend, embedder)
 
 
 class GuidanceVecEnv(VecEnvWrapper):

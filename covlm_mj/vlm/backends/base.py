@@ -52,6 +52,7 @@ class VLMBackend(ABC):
 
     name = "base"
     model_id: str | None = None  # the model a served or in-process backend runs, for the run's record
+    plan_fallback: Any = None  # a SemanticFallback for free-text plans no parser rule reads (hf, openai)
 
     def __init__(self, prompts: Prompts | None = None):
         self.prompts = prompts or Prompts()

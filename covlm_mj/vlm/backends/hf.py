@@ -306,7 +306,8 @@ class HFBackend(VLMBackend):
 
     def _query(self, queries: list[Query]) -> list[Dialogue]:
         images = self._images(queries)
-        return converse(self.ask, self.prompts, [q.context for q in queries], images, self.name)
+        contexts = [q.context for q in queries]
+        return converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)
 
     def close(self) -> None:
         """Drop the model (and the GPU memory it holds)."""
@@ -371,4 +372,5 @@ class InternVLChatBackend(VLMBackend):
             torch.from_numpy(panorama_pixel_values(q.views, self.tile, self.max_tiles)).to(self.dtype).cuda()
             for q in queries
         ]
-        return converse(self.ask, self.prompts, [q.context for q in queries], images, self.name)
+        contexts = [q.context for q in queries]
+        return converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)

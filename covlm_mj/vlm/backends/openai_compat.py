@@ -200,7 +200,8 @@ class OpenAIBackend(VLMBackend):
         self._deadline = time.monotonic() + self.deadline_s
         try:
             urls = list(self._pool.map(self.panorama_url, queries))
-            dialogues = converse(self.ask, self.prompts, [q.context for q in queries], urls, self.name)
+            contexts = [q.context for q in queries]
+            dialogues = converse(self.ask, self.prompts, contexts, urls, self.name, self.plan_fallback)
         except Exception as err:
             self.breaker.record(False, f"{type(err).__name__}: {err}")
             raise
