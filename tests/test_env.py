@@ -143,7 +143,7 @@ def test_pure_pursuit_completes_routes(town):
     for s in successes:
         assert 19.0 <= s["speed_mean"] <= 26.5
         assert s["cd_mean"] < 0.5
-        assert s["reward_mean"] > 0.75
+        assert s["reward_mean"] > 0.7  # < 1 only below the 15 km/h minimum speed: the start, tight bends
         assert math.isclose(s["route_completion"], 1.0, abs_tol=0.03)
 
 

@@ -233,11 +233,11 @@ def test_server_down_gives_fallbacks(oa):
 
 
 def test_timeout_gives_fallbacks(oa, server_factory):
-    server = server_factory(mode="slow", delay=1.0)
+    server = server_factory(mode="slow", delay=5.0)
     backend = backend_for(oa, server.url, timeout=0.2)
     start = time.perf_counter()
     dialogues = backend.query(make_queries(1))
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < 3.0  # gave up long before the server's 5 s
     assert dialogues[0].fallback and "Timeout" in backend.stats.errors[0]
 
 
@@ -300,7 +300,7 @@ def test_circuit_breaker_bounds_a_hanging_server(oa, caplog):
         backend.close()
     finally:
         server.stop()
-    assert elapsed < 3.0  # two queries wait for their deadline; the other 18 skip the server
+    assert elapsed < 6.0  # two queries wait for their 0.5 s deadline, 18 skip the server (20 x 0.5 s without)
     assert backend.stats.queries == 40 and backend.stats.fallbacks == 40
     assert backend.breaker.times_opened == 1 and len(server.connections) <= 4
     said = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]

@@ -102,15 +102,14 @@ def _classes_below(model: mujoco.MjModel, xy, distance: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", list(TOWNS))
-def test_builds_and_compiles_fast(name: str) -> None:
+def test_builds_and_compiles(name: str) -> None:
+    """The scene compiles (its build time is printed; speed is measured in benchmarks/, not asserted)."""
     t0 = time.perf_counter()
     spec = build_scene(TOWNS[name])
     t1 = time.perf_counter()
     model = spec.compile()
     t2 = time.perf_counter()
-    assert t2 - t1 < 1.0, f"compile took {t2 - t1:.2f} s"
-    assert t1 - t0 < 2.0, f"building the spec took {t1 - t0:.2f} s"
-    assert model.nuser_geom == 1
+    assert model.nuser_geom == 1 and model.ngeom > 0
     print(f"{name}: build {t1 - t0:.3f} s, compile {t2 - t1:.3f} s, ngeom {model.ngeom}, nmesh {model.nmesh}")
 
 
