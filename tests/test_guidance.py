@@ -166,3 +166,28 @@ def test_describe_names_what_ran():
         "embedding_dim": 384,
     }
     venv.close()
+
+
+def test_a_changed_camera_rig_reaches_the_seg_reasoner_in_training(tmp_path, monkeypatch):
+    """The seg reasoner's ground model uses the rig the views were rendered with, not the default one."""
+    from test_train import tiny_config
+
+    from covlm_mj.agents.train import make_vec_env
+    from covlm_mj.vlm.backends.seg import SegBackend
+
+    seen = []
+    original = SegBackend._rig
+
+    def spy(self, rig_cfg, views):
+        seen.append(rig_cfg)
+        return original(self, rig_cfg, views)
+
+    monkeypatch.setattr(SegBackend, "_rig", spy)
+    cfg = tiny_config("covlm", tmp_path, extra=["env.camera.mount_height=2.4", "env.camera.hfov_deg=100"])
+    venv = make_vec_env(cfg)
+    venv.reset()
+    venv.step(np.zeros((1, 2), np.float32))
+    venv.close()
+    assert seen and all(r is not None for r in seen)
+    assert {(r.mount_height, r.hfov_deg) for r in seen} == {(2.4, 100.0)}
+    assert {(r.width, r.height) for r in seen} == {(cfg.guidance.view_width, cfg.guidance.view_height)}

@@ -48,7 +48,6 @@ def ask_once(
     Returns the dialogue and the six views it saw (for the panorama picture)."""
     from covlm_mj.vlm.backends.base import Query
     from covlm_mj.vlm.guidance import make_backend
-    from covlm_mj.vlm.prompts import DrivingContext
 
     overrides: dict[str, Any] = {"traffic": TrafficConfig(density=density)} if density else {}
     env = DrivingEnv(EnvConfig(town=town), **overrides)
@@ -60,7 +59,7 @@ def ask_once(
             break
     backend = make_backend(guidance)
     x = env.vlm_inputs(guidance.view_width, guidance.view_height, privileged=backend.name == "oracle")
-    query = Query(x["views"], DrivingContext(**x["context"]), 0, x["time_s"], x.get("privileged"), x["rig"])
+    query = Query.from_inputs(x)
     dialogue = backend.query([query])[0]
     backend.close()
     env.close()

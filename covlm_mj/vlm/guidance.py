@@ -26,7 +26,7 @@ from covlm_mj.vlm.dialogue import Dialogue, DialogueLog
 from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
 from covlm_mj.vlm.plan_semantics import SemanticFallback
-from covlm_mj.vlm.prompts import DrivingContext, Prompts, load_prompts
+from covlm_mj.vlm.prompts import Prompts, load_prompts
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
 GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding")
@@ -150,10 +150,7 @@ class GuidanceVecEnv(VecEnvWrapper):
             self._privileged,
             indices=indices.tolist(),
         )
-        queries = [
-            Query(x["views"], DrivingContext(**x["context"]), int(i), x["time_s"], x.get("privileged"))
-            for i, x in zip(indices, inputs, strict=True)
-        ]
+        queries = [Query.from_inputs(x, int(i)) for i, x in zip(indices, inputs, strict=True)]
         dialogues = self.backend.query(queries)
         if self.embedder is not None:
             self._emb[indices] = self.embedder.embed([d.plan for d in dialogues])

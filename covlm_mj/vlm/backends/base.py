@@ -30,6 +30,13 @@ class Query:
     privileged: dict[str, Any] | None = None  # simulator state, for the oracle backend only
     rig: Any = None  # the CameraRigConfig the views were rendered with (the seg backend's camera model)
 
+    @classmethod
+    def from_inputs(cls, inputs: dict[str, Any], stream: int = 0) -> Query:
+        """The query of one env's `DrivingEnv.vlm_inputs()`: the one place a Query is built from an env."""
+        x = inputs
+        context = DrivingContext(**x["context"])
+        return cls(x["views"], context, int(stream), float(x["time_s"]), x.get("privileged"), x.get("rig"))
+
 
 @dataclass
 class BackendStats:
