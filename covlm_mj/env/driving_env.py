@@ -4,7 +4,8 @@ Action: Box(-1, 1, (2,)) = [throttle (negative = brake), steer (+1 = left)]; out
 clipped, NaN or infinite values raise ValueError. Observation: a Dict of the terms in
 `covlm_mj.env.observations`. Reward: the paper's (see `covlm_mj.env.reward`). An episode ends on
 collision, leaving the route, a heading error past the limit, getting stuck, or success (within
-`success_radius_m` of the last waypoint); it is truncated after `max_episode_steps`.
+`success_radius_m` of the last waypoint); it is truncated after `max_episode_steps`. Rendering:
+`render_mode="rgb_array"` makes `render()` return the episode video's composite frame (`covlm_mj.env.render`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 
 from covlm_mj.env.metrics import EpisodeRecorder
 from covlm_mj.env.observations import ManeuverPrior, ObservationTerm, SegCamera, VehicleMeasures, Waypoints
+from covlm_mj.env.render import FrameComposer
 from covlm_mj.env.reward import LaneReward, RewardConfig
 from covlm_mj.env.tracking import RouteTracker
 from covlm_mj.semantics import SemanticClass
@@ -74,13 +76,31 @@ class EnvConfig:
 class DrivingEnv(gym.Env):
     """Route following in a MuJoCo town with a wheeled ego car (Gymnasium API)."""
 
-    metadata = {"render_modes": [], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, config: EnvConfig | None = None, **overrides: Any):
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        *,
+        render_mode: str | None = None,
+        render_width: int = 256,
+        **overrides: Any,
+    ):
+        """`render_mode`: None or "rgb_array" (Gymnasium's; gym.make passes it); `render_width`: width of
+        each camera view in the rendered frame (frame = (2h + 190) x (3w + 2h), h = w / 2 for the default
+        rig). Other keywords override `config`'s fields."""
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            allowed = ", ".join(repr(m) for m in (None, *self.metadata["render_modes"]))
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use one of {allowed}")
+        self.render_mode, self.render_width = render_mode, render_width
+        self._composer: FrameComposer | None = None  # created on the first render(): no GL before that
         cfg = config or EnvConfig()
         if overrides:
             cfg = EnvConfig(**{**cfg.__dict__, **overrides})
         self.cfg = cfg
+        if render_width < 32:
+            raise ValueError(f"render_width must be >= 32, got {render_width}")
+        self.camera_config(render_width, render_width * cfg.camera.height // cfg.camera.width)  # aspect ok
         self.town = load_town(cfg.town)
         self.scenario = (
             make_scenario(cfg.scenario, route_length_m=cfg.route_length_m) if cfg.scenario else None
@@ -136,6 +156,7 @@ class DrivingEnv(gym.Env):
         self.reward_fn.reset()
         self.recorder.reset()
         self.last_action = np.zeros(2)
+        self.last_reason = "running"
         self.steps = 0
         self.slow_steps = 0
         self.distance = 0.0
@@ -172,6 +193,7 @@ class DrivingEnv(gym.Env):
         t = self.tracker
         reward = self.reward_fn(self.speed_kmh, t.deviation, t.heading_error, failed)
         self.recorder.record(self.speed_kmh, abs(t.deviation), reward, step_distance)
+        self.last_reason = reason
         info = self._info(reason)
         if terminated or truncated:
             info["summary"] = self.recorder.summary(
@@ -179,7 +201,25 @@ class DrivingEnv(gym.Env):
             ).to_dict()
         return self._observation(), float(reward), terminated, truncated, info
 
+    def render(self) -> np.ndarray | None:
+        """The composite frame (H, W, 3) RGB uint8 of the current state (six segmentation views, bird's-eye
+        map, bars); None, with a warning, when the env was made without a render_mode."""
+        if self.render_mode is None:
+            env_id = self.spec.id if self.spec is not None else "covlm/town02-v0"
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. You can specify the "
+                f'render_mode at initialization, e.g. gym.make("{env_id}", render_mode="rgb_array")'
+            )
+            return None
+        if self.tracker is None:
+            raise gym.error.ResetNeeded("Cannot call env.render() before calling env.reset()")
+        if self._composer is None:
+            self._composer = FrameComposer(self, self.render_width)
+        frame = self._composer.compose(self._info(self.last_reason))
+        return np.ascontiguousarray(frame[..., ::-1])  # BGR -> RGB
+
     def close(self) -> None:
+        """Frees the GL renderers (views and render()); a later call creates them again."""
         for renderer in self._renderers.values():
             renderer.close()
         self._renderers.clear()
