@@ -44,29 +44,20 @@ def at_least(low: float):
 
 def print_eval_tables(results: list, episodes: int) -> None:
     """The eval table (one row per run and town) and, when a method has several seeds, the by-method
-    table; `eval` and `sweep` both print these."""
-    from covlm_mj.agents.eval_plots import town_label
-    from covlm_mj.agents.evaluate import OUTCOME_COLUMNS, cell, method_groups, outcome_cells
-    from covlm_mj.env.metrics import METRIC_COLUMNS
-
-    def two_lines(m: dict, column: str) -> str:
-        return cell(m, column).replace(" [", "\n[")  # mean, then its CI below it
+    table; `eval` and `sweep` both print these, with the rows of metrics.md."""
+    from covlm_mj.agents.eval_results import group_rows, method_groups, run_rows
 
     out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
 
-    table = Table(title=f"{episodes} episodes per row: mean [95% CI over episodes]")
-    for name in ("method", "run", "town", *METRIC_COLUMNS, *(h for h, _ in OUTCOME_COLUMNS)):
-        table.add_column(name, overflow="fold")
-    for _, m in results:
-        cells = [two_lines(m, c) for c in METRIC_COLUMNS]
-        table.add_row(m["method"], m["run"], town_label(m["town"]), *cells, *outcome_cells(m))
-    out_console.print(table)
+    def show(title: str, header: list[str], rows: list[list[str]]) -> None:
+        table = Table(title=title)
+        for name in header:
+            table.add_column(name, overflow="fold")
+        for row in rows:
+            table.add_row(*(c.replace(" [", "\n[") for c in row))  # mean, then its CI below it
+        out_console.print(table)
+
+    show(f"{episodes} episodes per row: mean [95% CI over episodes]", *run_rows(results))
     groups = method_groups(results)
     if any(g["seeds"] > 1 for g in groups):
-        table = Table(title="by method: mean [95% CI over training seeds, then episodes]")
-        for name in ("method", "seeds", "town", *METRIC_COLUMNS):
-            table.add_column(name, overflow="fold")
-        for g in groups:
-            cells = [two_lines(g, c) for c in METRIC_COLUMNS]
-            table.add_row(g["method"], str(g["seeds"]), town_label(g["town"]), *cells)
-        out_console.print(table)
+        show("by method: mean [95% CI over training seeds, then episodes]", *group_rows(groups))

@@ -314,7 +314,8 @@ def eval_(
 ) -> None:
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
-    from covlm_mj.agents.evaluate import evaluate_many, write_results
+    from covlm_mj.agents.eval_results import write_results
+    from covlm_mj.agents.evaluate import evaluate_many
     from covlm_mj.agents.rundir import is_checkpoint, run_config
     from covlm_mj.vlm.guidance import GuidanceFailure
 

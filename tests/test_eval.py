@@ -25,7 +25,8 @@ from covlm_mj.agents.eval_routes import (
     routes_path,
     write_routes,
 )
-from covlm_mj.agents.evaluate import evaluate, plan_tasks, town_routes
+from covlm_mj.agents.eval_runner import plan_tasks, town_routes
+from covlm_mj.agents.evaluate import evaluate
 from covlm_mj.agents.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
 from covlm_mj.agents.train import train
 from covlm_mj.cli.main import app

@@ -205,7 +205,7 @@ def _read_yaml(path: Path, what: str) -> Any:
         mark = getattr(err, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(err, "problem", None) or type(err).__name__
-        raise ConfigError(f"{path}: {what} is not valid YAML ({problem}{where})") from None
+        raise ConfigError(f"{path}: not valid YAML ({problem}{where}; a {what} file)") from None
 
 
 def resolve_config(

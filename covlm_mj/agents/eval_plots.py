@@ -35,7 +35,7 @@ def town_label(town: str) -> str:
 def plot_metrics(groups: Sequence[dict[str, Any]], out: Path) -> Path:
     """One PNG, a panel per metric: a bar per method in each evaluated town, error bars = the CIs.
 
-    `groups` are `evaluate.method_groups` entries (method, town, metric means and `ci` [lo, hi])."""
+    `groups` are `eval_results.method_groups` entries (method, town, metric means and `ci` [lo, hi])."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -3,7 +3,7 @@
 Layout of a sweep folder OUT:
 
     OUT/sweep.json                 jobs, status, attempts, wall times, engine, commit (rewritten as jobs end)
-    OUT/episodes.csv, metrics.*    every finished job's evaluations, by `evaluate.write_results`
+    OUT/episodes.csv, metrics.*    every finished job's evaluations, by `eval_results.write_results`
     OUT/runs/<method>-seed<k>/     the job's training run (train.py's layout), plus
         eval/                      its evaluations (write_results again: episodes.csv, metrics.*)
         done.json                  written atomically once training and evaluation both finished
@@ -37,8 +37,9 @@ import torch as th
 from covlm_mj.agents import train as training
 from covlm_mj.agents.callbacks import CHECKPOINT, atomic_write
 from covlm_mj.agents.config import METHODS, ConfigError, TrainConfig, load_run_config, resolve_config
+from covlm_mj.agents.eval_results import Result, write_results
 from covlm_mj.agents.eval_routes import routes_town
-from covlm_mj.agents.evaluate import Result, evaluate_many, write_results
+from covlm_mj.agents.evaluate import evaluate_many
 from covlm_mj.agents.sweep_engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
 from covlm_mj.agents.train import CONFIG, MODEL
 from covlm_mj.towns.registry import load_town

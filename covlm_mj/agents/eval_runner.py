@@ -1,0 +1,195 @@
+"""Evaluation episodes: which episodes to run (route, seed, traffic) and running them, in this process or
+in a pool of forkserver workers, each with its own envs (one per density and scenario).
+
+Episode k drives route k mod n of the town's eval-routes file (`covlm_mj.agents.eval_routes`, n = 50 for
+the shipped towns) with seed `entry.seed + seed + (k // n) * n`: the first n episodes are the file's routes
+with their own seeds, later ones cycle through the routes again with new seeds. Traffic is the entry's
+density (null: the run's own) unless `density` overrides it. Every episode is reset from its seed and
+route, so the results are the same whatever the number of workers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import os
+import signal
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from rich.progress import track
+
+from covlm_mj.agents.consistency import action_meta_action
+from covlm_mj.agents.eval_routes import (
+    ROUTES_SEED,
+    EvalRoute,
+    EvalRouteSet,
+    generate_eval_routes,
+    load_eval_routes,
+    routes_town,
+)
+from covlm_mj.agents.eval_routes import routes_path as shipped_routes
+from covlm_mj.agents.train import load_run, run_config
+from covlm_mj.agents.video import base_env
+from covlm_mj.env.metrics import EpisodeSummary
+from covlm_mj.sim.traffic_config import DENSITIES
+from covlm_mj.towns.registry import load_town
+from covlm_mj.vlm.guidance import META_ACTION_KEY, find_guidance
+
+EVAL_SEED_OFFSET = ROUTES_SEED  # evaluation episodes never reuse a training seed
+SUMMARY_FIELDS = tuple(f.name for f in dataclasses.fields(EpisodeSummary))
+
+
+@dataclass(frozen=True)
+class Task:
+    """One evaluation episode: its index, route entry, seed and env group."""
+
+    episode: int
+    entry: EvalRoute
+    seed: int
+    density: str | None
+    scenario: str | None
+
+
+def plan_tasks(routes: EvalRouteSet, episodes: int, seed: int = 0, density: str | None = None) -> list[Task]:
+    """The episodes to run: route k mod n with seed entry.seed + seed + (k // n) * n."""
+    if episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    if density is not None and density not in DENSITIES:
+        raise ValueError(f"unknown traffic density {density!r}; valid densities: {', '.join(DENSITIES)}")
+    n = len(routes)
+    out = []
+    for k in range(episodes):
+        entry = routes.routes[k % n]
+        out.append(Task(k, entry, entry.seed + seed + (k // n) * n, density or entry.density, entry.scenario))
+    return out
+
+
+RoutesArg = Path | str | EvalRouteSet | Sequence[Path | str] | None
+
+
+def town_routes(town: str, routes: RoutesArg = None) -> EvalRouteSet:
+    """The route set for `town`: a given set or file, the given file whose `town` is this town, its
+    shipped file, or (a town without one) routes generated the way the shipped ones were."""
+    if isinstance(routes, EvalRouteSet):
+        return routes
+    loaded = load_town(town)
+    if isinstance(routes, (str, Path)):
+        return load_eval_routes(loaded, routes)
+    for path in routes or ():
+        if routes_town(path) == loaded.name:
+            return load_eval_routes(loaded, path)
+    if shipped_routes(loaded.name).is_file():
+        return load_eval_routes(loaded)
+    return generate_eval_routes(loaded)
+
+
+class EpisodeRunner:
+    """Runs evaluation episodes of one trained run; one env per (density, scenario), built on first use."""
+
+    def __init__(self, model: Path | str, town: str, log_dir: Path | None = None):
+        """Nothing is built until the first episode."""
+        self.model, self.town, self.log_dir = model, town, log_dir
+        self.cfg = run_config(model)[1]
+        self.envs: dict[tuple[str | None, str | None], tuple[Any, Any, Path | None]] = {}
+
+    def _env(self, key: tuple[str | None, str | None]) -> tuple[Any, Any, Path | None]:
+        if key not in self.envs:
+            density, scenario = key
+            traffic = self.cfg.env.traffic
+            if density is not None:
+                traffic = dataclasses.replace(traffic, density=density)
+            log = None
+            if self.log_dir is not None:
+                log = self.log_dir / f"{os.getpid()}-{len(self.envs)}.jsonl"
+            overrides = {"traffic": traffic, "scenario": scenario}
+            _, policy, venv = load_run(self.model, town=self.town, env_overrides=overrides, dialogue_log=log)
+            self.envs[key] = (policy, venv, log)
+        return self.envs[key]
+
+    def episode(self, task: Task) -> tuple[dict[str, Any], str]:
+        """One deterministic episode: its row and the dialogue log lines it wrote."""
+        policy, venv, log = self._env((task.density, task.scenario))
+        offset = log.stat().st_size if log is not None and log.exists() else 0
+        guidance = find_guidance(venv)
+        before = guidance.stats() if guidance is not None else None
+        venv.set_options({"route": task.entry.route})
+        venv.seed(task.seed)
+        obs = venv.reset()
+        steps = agreed = 0
+        while True:
+            action, _ = policy.predict(obs, deterministic=True)
+            if guidance is not None:  # does the action point to the meta-action the policy was shown?
+                agreed += action_meta_action(action[0]) == int(np.argmax(obs[META_ACTION_KEY][0]))
+            steps += 1
+            obs, _, dones, infos = venv.step(action)
+            if dones[0]:
+                break
+        env = base_env(venv)
+        row: dict[str, Any] = {
+            "episode": task.episode,
+            "route": task.entry.index,
+            "seed": task.seed,
+            "town": env.town.name,
+            "density": env.cfg.traffic.density,
+            "scenario": env.cfg.scenario,
+            **{k: infos[0]["summary"][k] for k in SUMMARY_FIELDS},
+        }
+        if guidance is not None:
+            after = guidance.stats()
+            row["vlm_queries"] = after["queries"] - before["queries"]
+            row["vlm_fallbacks"] = after["fallbacks"] - before["fallbacks"]
+            row["meta_action_agreement"] = agreed / steps
+        text = ""
+        if log is not None and log.exists():
+            with log.open(encoding="utf-8") as f:
+                f.seek(offset)
+                text = f.read()
+        return row, text
+
+    def close(self) -> None:
+        """Close every env."""
+        for _, venv, _ in self.envs.values():
+            venv.close()
+        self.envs.clear()
+
+
+_RUNNER: EpisodeRunner | None = None
+
+
+def _init_worker(model: str, town: str, log_dir: str | None) -> None:
+    """Worker process: Ctrl-C is the parent's to handle; the run's rollout torch threads; its own runner."""
+    global _RUNNER
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _RUNNER = EpisodeRunner(model, town, Path(log_dir) if log_dir else None)
+    th.set_num_threads(_RUNNER.cfg.run.rollout_threads)
+
+
+def _run_task(task: Task) -> tuple[dict[str, Any], str]:
+    assert _RUNNER is not None
+    return _RUNNER.episode(task)
+
+
+def run_tasks(
+    model: Path | str, town: str, tasks: Sequence[Task], workers: int, log_dir: Path | None, label: str | None
+) -> Iterable[tuple[dict[str, Any], str]]:
+    """The tasks' results in task order, in this process (workers = 1) or in a forkserver pool."""
+    show = (lambda it: track(it, total=len(tasks), description=label)) if label else (lambda it: it)
+    if workers <= 1:
+        runner = EpisodeRunner(model, town, log_dir)
+        threads = th.get_num_threads()
+        th.set_num_threads(runner.cfg.run.rollout_threads)  # more threads only contend with the simulator
+        try:
+            yield from show(runner.episode(t) for t in tasks)
+        finally:
+            runner.close()
+            th.set_num_threads(threads)
+        return
+    ctx = multiprocessing.get_context("forkserver")
+    args = (str(model), town, str(log_dir) if log_dir else None)
+    with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker, initargs=args) as pool:
+        yield from show(pool.imap(_run_task, tasks))
