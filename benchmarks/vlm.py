@@ -15,8 +15,8 @@ from collections import Counter
 
 import numpy as np
 
-from covlm_mj.agents.pure_pursuit import PurePursuitAgent
 from covlm_mj.bench.vlm import VIEW, answer, collect
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.oracle import OracleBackend

@@ -45,7 +45,7 @@ def at_least(low: float):
 def print_eval_tables(results: list, episodes: int) -> None:
     """The eval table (one row per run and town) and, when a method has several seeds, the by-method
     table; `eval` and `sweep` both print these, with the rows of metrics.md."""
-    from covlm_mj.agents.eval_results import group_rows, method_groups, run_rows
+    from covlm_mj.evaluation.results import group_rows, method_groups, run_rows
 
     out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
 

@@ -130,7 +130,7 @@ def vlm_ask(
     """Render the six views at one moment, save the panorama, print the three-turn dialogue."""
     import cv2
 
-    from covlm_mj.agents.episodes import ask_once
+    from covlm_mj.evaluation.episodes import ask_once
     from covlm_mj.vlm.config import GuidanceConfig
     from covlm_mj.vlm.panorama import compose_panorama
 
@@ -160,7 +160,7 @@ def drive(
     out: Path | None = typer.Option(None, help="Write the per-episode summaries and the aggregate as JSON."),
 ) -> None:
     """Drive random routes with the scripted pure-pursuit agent and print the paper's metrics."""
-    from covlm_mj.agents.rollout import run_episodes
+    from covlm_mj.env.drivers.rollout import run_episodes
     from covlm_mj.env.metrics import METRIC_COLUMNS
 
     try:
@@ -246,8 +246,8 @@ def train(
 ) -> None:
     """Train a policy (PPO; COVLM-RL adds VLM guidance and the consistency loss). SIGINT (Ctrl-C) and
     SIGTERM save a checkpoint and exit with 130 and 143."""
-    from covlm_mj.agents import train as training
-    from covlm_mj.agents.config import resolve_config
+    from covlm_mj.training import train as training
+    from covlm_mj.training.config import resolve_config
     from covlm_mj.vlm.guidance import GuidanceFailure
 
     options = dict(ctx.params)
@@ -314,9 +314,9 @@ def eval_(
 ) -> None:
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
-    from covlm_mj.agents.eval_results import write_results
-    from covlm_mj.agents.evaluate import evaluate_many
-    from covlm_mj.agents.rundir import is_checkpoint, run_config
+    from covlm_mj.evaluation.evaluate import evaluate_many
+    from covlm_mj.evaluation.results import write_results
+    from covlm_mj.training.rundir import is_checkpoint, run_config
     from covlm_mj.vlm.guidance import GuidanceFailure
 
     try:
@@ -344,7 +344,7 @@ def plot_curves(
     window: int = typer.Option(20, callback=at_least(1), help="Moving-average window (episodes)."),
 ) -> None:
     """Overlay the training curves (episode reward, speed, survived distance; the paper's Fig. 4) of runs."""
-    from covlm_mj.agents.plots import plot_training_curves, read_episodes
+    from covlm_mj.viz.curves import plot_training_curves, read_episodes
 
     runs = []
     for run in run_dirs:
@@ -384,8 +384,8 @@ def render_episode(
     ),
 ) -> None:
     """Run one episode and write an MP4: six segmentation views, bird's-eye map, bars, VLM dialogue."""
-    from covlm_mj.agents.episodes import build_episode_runner
-    from covlm_mj.agents.video import check_video_path, record_episode
+    from covlm_mj.evaluation.episodes import build_episode_runner
+    from covlm_mj.viz.video import check_video_path, record_episode
 
     try:
         check_video_path(out)

@@ -41,7 +41,7 @@ def sweep(
     """Train every method x seed and evaluate each run, as parallel jobs; then the `eval` tables of all
     finished runs (runs of one method pool their seeds). Failed jobs are retried once; finished ones are
     skipped when the sweep is run again."""
-    from covlm_mj.agents.sweep import SweepConfig, parse_seeds, run_sweep, split_list
+    from covlm_mj.experiments.sweep import SweepConfig, parse_seeds, run_sweep, split_list
 
     try:
         cfg = SweepConfig(

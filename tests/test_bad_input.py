@@ -15,9 +15,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from covlm_mj.agents.config import ConfigError, flatten, resolve_config
 from covlm_mj.cli.main import main
 from covlm_mj.towns.schema import TownFileError, parse_town_spec
+from covlm_mj.training.config import ConfigError, flatten, resolve_config
 
 BASE_TOWN = {
     "name": "tee",
@@ -166,7 +166,7 @@ def tiny_run(tmp_path_factory):
     """A finished 128-step mrl run (shared by the cases that need a run directory)."""
     from test_train import tiny_config
 
-    from covlm_mj.agents.train import train
+    from covlm_mj.training.train import train
 
     return train(tiny_config("mrl", tmp_path_factory.mktemp("runs"), timesteps=128), progress=False)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from covlm_mj.agents.config import ConfigError, build_config, load_run_config, resolve_config
+from covlm_mj.training.config import ConfigError, build_config, load_run_config, resolve_config
 
 
 def test_paper_preset_has_the_papers_numbers():

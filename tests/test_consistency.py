@@ -8,9 +8,9 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from covlm_mj.agents.consistency import ConsistencyHead
-from covlm_mj.agents.extractors import DrivingExtractor
-from covlm_mj.agents.ppo import ConsistencyPolicy, ConsistencyPPO
+from covlm_mj.rl.consistency import ConsistencyHead
+from covlm_mj.rl.extractors import DrivingExtractor
+from covlm_mj.rl.ppo import ConsistencyPolicy, ConsistencyPPO
 from covlm_mj.vlm.meta_actions import MetaAction, one_hot
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from covlm_mj.agents.pure_pursuit import PurePursuitAgent
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.vlm.backends.base import Query

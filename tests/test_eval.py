@@ -14,8 +14,10 @@ import yaml
 from test_train import tiny_config
 from typer.testing import CliRunner
 
-from covlm_mj.agents.eval_plots import plot_metrics
-from covlm_mj.agents.eval_routes import (
+from covlm_mj.cli.main import app
+from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
+from covlm_mj.evaluation.evaluate import evaluate
+from covlm_mj.evaluation.routes import (
     ROUTES_SEED,
     EvalRoutesError,
     generate_entries,
@@ -25,13 +27,11 @@ from covlm_mj.agents.eval_routes import (
     routes_path,
     write_routes,
 )
-from covlm_mj.agents.eval_runner import plan_tasks, town_routes
-from covlm_mj.agents.evaluate import evaluate
-from covlm_mj.agents.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
-from covlm_mj.agents.train import train
-from covlm_mj.cli.main import app
-from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
+from covlm_mj.evaluation.runner import plan_tasks, town_routes
+from covlm_mj.evaluation.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
 from covlm_mj.towns.registry import load_town
+from covlm_mj.training.train import train
+from covlm_mj.viz.eval_plots import plot_metrics
 
 SUMMARY_FIELDS = [f for f in EpisodeSummary.__dataclass_fields__]
 
@@ -276,7 +276,7 @@ def test_plot_curves_overlays_runs(run, tmp_path):
 
 
 def test_action_meta_action_follows_the_prototypes():
-    from covlm_mj.agents.consistency import action_meta_action
+    from covlm_mj.rl.consistency import action_meta_action
     from covlm_mj.vlm.meta_actions import MetaAction
 
     assert action_meta_action([-0.8, 0.1]) == MetaAction.SLOW

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 
-from covlm_mj.agents.extractors import DrivingExtractor, class_onehot
+from covlm_mj.rl.extractors import DrivingExtractor, class_onehot
 from covlm_mj.semantics import NUM_CLASSES
 
 

@@ -172,7 +172,7 @@ def test_a_changed_camera_rig_reaches_the_seg_reasoner_in_training(tmp_path, mon
     """The seg reasoner's ground model uses the rig the views were rendered with, not the default one."""
     from test_train import tiny_config
 
-    from covlm_mj.agents.train import make_vec_env
+    from covlm_mj.training.train import make_vec_env
     from covlm_mj.vlm.backends.seg import SegBackend
 
     seen = []

@@ -18,10 +18,10 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecVideoRecorder
 
 import covlm_mj  # noqa: F401  (registers the ids)
-from covlm_mj.agents.video import EpisodeVideo
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.semantics import PALETTE
 from covlm_mj.sensors.cameras import tile_panorama
+from covlm_mj.viz.video import EpisodeVideo
 
 ENV_ID = "covlm/town02-v0"
 WIDTH = 128  # camera view width in the frame: (2 * 64 + 190) x (3 * 128 + 2 * 64)

@@ -13,10 +13,10 @@ import pytest
 from test_train import TINY, tiny_config
 from typer.testing import CliRunner
 
-from covlm_mj.agents import train as training
-from covlm_mj.agents.callbacks import CHECKPOINT, STATE
-from covlm_mj.agents.config import ConfigError, load_run_config
 from covlm_mj.cli.main import app
+from covlm_mj.training import train as training
+from covlm_mj.training.callbacks import CHECKPOINT, STATE
+from covlm_mj.training.config import ConfigError, load_run_config
 
 SETS = [a for s in TINY for a in ("--set", s)]
 
@@ -108,7 +108,7 @@ def test_wall_time_checkpoints(tmp_path):
     import dataclasses
 
     cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, checkpoint_minutes=1e-9))
-    from covlm_mj.agents.callbacks import CheckpointEvery
+    from covlm_mj.training.callbacks import CheckpointEvery
 
     saves: list[int] = []
     original = CheckpointEvery._on_step

@@ -15,10 +15,10 @@ from test_eval import short_routes  # noqa: F401 - a fixture: three short town03
 from test_train import TINY
 from typer.testing import CliRunner
 
-import covlm_mj.agents.sweep as sweep_module
-from covlm_mj.agents.sweep import Job, parse_seeds, run_job, split_list
-from covlm_mj.agents.sweep_engines import resolve_engine
+import covlm_mj.experiments.sweep as sweep_module
 from covlm_mj.cli.main import app
+from covlm_mj.experiments.engines import resolve_engine
+from covlm_mj.experiments.sweep import Job, parse_seeds, run_job, split_list
 
 runner = CliRunner()
 

@@ -10,10 +10,10 @@ import pytest
 import torch as th
 from typer.testing import CliRunner
 
-from covlm_mj.agents.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
-from covlm_mj.agents.config import ConfigError, resolve_config
-from covlm_mj.agents.train import GUIDANCE_RECORD, load_model, load_run, resume, train
 from covlm_mj.cli.main import app
+from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
+from covlm_mj.training.config import ConfigError, resolve_config
+from covlm_mj.training.train import GUIDANCE_RECORD, load_model, load_run, resume, train
 
 TINY = [
     "ppo.n_steps=128",

@@ -1,5 +1,5 @@
 # Evaluation routes of town02 (format v1): generated once by
-# `python -m covlm_mj.agents.eval_routes town02`; committed data, do not edit by hand.
+# `python -m covlm_mj.evaluation.routes town02`; committed data, do not edit by hand.
 version: 1
 town: town02
 generator_seed: 1000000

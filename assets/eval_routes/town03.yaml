@@ -1,5 +1,5 @@
 # Evaluation routes of town03 (format v1): generated once by
-# `python -m covlm_mj.agents.eval_routes town03`; committed data, do not edit by hand.
+# `python -m covlm_mj.evaluation.routes town03`; committed data, do not edit by hand.
 version: 1
 town: town03
 generator_seed: 1000000

@@ -13,8 +13,8 @@ import time
 import mujoco
 import numpy as np
 
-from covlm_mj.agents.pure_pursuit import PurePursuitAgent
 from covlm_mj.bench.timing import peak_rss_mb, rss_mb
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.sim.traffic_config import TrafficConfig
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import torch
 
-from covlm_mj.agents.callbacks import atomic_write
+from covlm_mj.atomic import atomic_write
 from covlm_mj.bench import env as env_bench
 from covlm_mj.bench.peers import peer_rates
 from covlm_mj.bench.render import GL_RENDERER, panorama_rates

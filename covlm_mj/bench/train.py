@@ -10,9 +10,9 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import configure_logger
 
-from covlm_mj.agents.config import resolve_config
-from covlm_mj.agents.train import build_model, make_vec_env
 from covlm_mj.bench.timing import Figure
+from covlm_mj.training.config import resolve_config
+from covlm_mj.training.train import build_model, make_vec_env
 
 
 class _Noop(BaseCallback):

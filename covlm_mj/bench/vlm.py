@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import time
 
-from covlm_mj.agents.pure_pursuit import PurePursuitAgent
 from covlm_mj.bench.timing import Figure
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.oracle import OracleBackend

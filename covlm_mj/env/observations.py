@@ -8,7 +8,7 @@ meta-action and plan embedding for COVLM-RL, segmentation images for RL).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from gymnasium import spaces
@@ -17,8 +17,8 @@ from covlm_mj.semantics import NUM_CLASSES
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CameraRigConfig
 from covlm_mj.towns.network import RoadOption
 
-if TYPE_CHECKING:
-    from covlm_mj.env.driving_env import DrivingEnv
+#: A DrivingEnv, typed loosely: driving_env imports this module, so it cannot import driving_env back.
+DrivingEnv = Any
 
 MAX_SPEED_KMH = 200.0
 MANEUVER_HORIZON_M = 100.0

@@ -1,7 +1,7 @@
 """The composite frame of a DrivingEnv: six segmentation views in the rig layout, a bird's-eye map, speed /
 action bars, a status line and (for episode videos) the VLM's dialogue.
 
-One drawing function for both `DrivingEnv.render()` and `covlm_mj.agents.video.EpisodeVideo`, so the
+One drawing function for both `DrivingEnv.render()` and `covlm_mj.viz.video.EpisodeVideo`, so the
 Gymnasium video wrappers and `covlm render-episode` show the same picture. It lives at env level (it
 reads env state; the VLM dialogue is duck-typed, never imported) so the env may use it.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import textwrap
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import cv2
 import numpy as np
@@ -19,8 +19,8 @@ from covlm_mj.semantics import PALETTE
 from covlm_mj.sensors.cameras import CAMERA_NAMES, tile_panorama
 from covlm_mj.towns.mapview import COLORS, MapCanvas
 
-if TYPE_CHECKING:
-    from covlm_mj.env.driving_env import DrivingEnv
+#: A DrivingEnv, typed loosely: driving_env imports this module, so it cannot import driving_env back.
+DrivingEnv = Any
 
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 NPC_COLOR = (142, 0, 0)  # BGR of the vehicle class colour

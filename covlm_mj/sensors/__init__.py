@@ -11,7 +11,7 @@ import os
 import sys
 
 BACKENDS = ("egl", "osmesa")
-_LIBS = {"egl": ("EGL", "libegl1"), "osmesa": ("OSMesa", "libosmesa6")}
+GL_LIBRARIES = {"egl": ("EGL", "libegl1"), "osmesa": ("OSMesa", "libosmesa6")}
 _ENV = {"egl": "MUJOCO_GL=egl", "osmesa": "MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa"}
 
 
@@ -21,7 +21,7 @@ class RenderBackendError(RuntimeError):
 
 def backend_hint(backend: str) -> str:
     """What to set and install for `backend` (one line)."""
-    lib, package = _LIBS[backend]
+    lib, package = GL_LIBRARIES[backend]
     return f"run with {_ENV[backend]} and install the Debian package {package} (provides lib{lib}.so)"
 
 
@@ -47,8 +47,10 @@ def check_gl_backend(backend: str | None = None) -> str:
             f"{name} rendering: PYOPENGL_PLATFORM is {platform!r} (must be unset or {name}): "
             + backend_hint(name)
         )
-    if ctypes.util.find_library(_LIBS[name][0]) is None:
-        raise RenderBackendError(f"{name} rendering: lib{_LIBS[name][0]}.so not found: {backend_hint(name)}")
+    if ctypes.util.find_library(GL_LIBRARIES[name][0]) is None:
+        raise RenderBackendError(
+            f"{name} rendering: lib{GL_LIBRARIES[name][0]}.so not found: {backend_hint(name)}"
+        )
     return name
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from covlm_mj.sensors import _LIBS, BACKENDS, RenderBackendError, backend_hint, resolve_backend
+from covlm_mj.sensors import BACKENDS, GL_LIBRARIES, RenderBackendError, backend_hint, resolve_backend
 
 #: pids of the processes that made a GL context here (a fork child inherits the list: see renderer.py).
 CONTEXT_PIDS: list[int] = []
@@ -30,7 +30,7 @@ _PROBE_XML = """<mujoco><visual><global offwidth="{s}" offheight="{s}"/></visual
 
 def library_missing(name: str) -> bool:
     """Whether the dynamic loader cannot find `name`'s GL library (libEGL, libOSMesa)."""
-    return ctypes.util.find_library(_LIBS[name][0]) is None
+    return ctypes.util.find_library(GL_LIBRARIES[name][0]) is None
 
 
 def loaded_for(name: str) -> str | None:
@@ -47,7 +47,7 @@ def _first_line(err: BaseException) -> str:
 def explain(name: str, err: BaseException, what: str = "rendering is unavailable") -> str:
     """One line for a failed `name` import or context: the most likely cause first, then the fix."""
     if library_missing(name):
-        return f"{name} rendering: lib{_LIBS[name][0]}.so not found: {backend_hint(name)}"
+        return f"{name} rendering: lib{GL_LIBRARIES[name][0]}.so not found: {backend_hint(name)}"
     other = loaded_for(name)
     if other is not None:
         return (

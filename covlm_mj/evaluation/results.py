@@ -9,10 +9,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from covlm_mj.agents.callbacks import atomic_write
-from covlm_mj.agents.eval_plots import plot_metrics, town_label
-from covlm_mj.agents.stats import bootstrap_settings, format_interval, seed_intervals
+from covlm_mj.atomic import atomic_write
 from covlm_mj.env.metrics import METRIC_COLUMNS
+from covlm_mj.evaluation.stats import bootstrap_settings, format_interval, seed_intervals
+from covlm_mj.viz.eval_plots import plot_metrics, town_label
 
 Result = tuple[list[dict[str, Any]], dict[str, Any]]  # per-episode rows, metrics of one (model, town)
 #: Outcome columns beside the paper's table: (header, metrics key); the VLM ones exist for covlm only.

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from rich.progress import track
 
-from covlm_mj.agents.pure_pursuit import PurePursuitAgent
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
 from covlm_mj.sim.traffic_config import TrafficConfig

@@ -18,8 +18,8 @@ from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 from stable_baselines3.common.utils import explained_variance
 from torch.nn import functional as F
 
-from covlm_mj.agents.buffers import MetaActionRolloutBuffer
-from covlm_mj.agents.consistency import ConsistencyHead, PrototypeMode
+from covlm_mj.rl.buffers import MetaActionRolloutBuffer
+from covlm_mj.rl.consistency import ConsistencyHead, PrototypeMode
 
 
 class ConsistencyPolicy(MultiInputActorCriticPolicy):

@@ -1,7 +1,7 @@
 """Evaluation episodes: which episodes to run (route, seed, traffic) and running them, in this process or
 in a pool of forkserver workers, each with its own envs (one per density and scenario).
 
-Episode k drives route k mod n of the town's eval-routes file (`covlm_mj.agents.eval_routes`, n = 50 for
+Episode k drives route k mod n of the town's eval-routes file (`covlm_mj.evaluation.routes`, n = 50 for
 the shipped towns) with seed `entry.seed + seed + (k // n) * n`: the first n episodes are the file's routes
 with their own seeds, later ones cycle through the routes again with new seeds. Traffic is the entry's
 density (null: the run's own) unless `density` overrides it. Every episode is reset from its seed and
@@ -23,8 +23,9 @@ import numpy as np
 import torch as th
 from rich.progress import track
 
-from covlm_mj.agents.consistency import action_meta_action
-from covlm_mj.agents.eval_routes import (
+from covlm_mj.env.metrics import EpisodeSummary
+from covlm_mj.env.vec_env import base_env
+from covlm_mj.evaluation.routes import (
     ROUTES_SEED,
     EvalRoute,
     EvalRouteSet,
@@ -32,12 +33,11 @@ from covlm_mj.agents.eval_routes import (
     load_eval_routes,
     routes_town,
 )
-from covlm_mj.agents.eval_routes import routes_path as shipped_routes
-from covlm_mj.agents.train import load_run, run_config
-from covlm_mj.agents.video import base_env
-from covlm_mj.env.metrics import EpisodeSummary
+from covlm_mj.evaluation.routes import routes_path as shipped_routes
+from covlm_mj.rl.consistency import action_meta_action
 from covlm_mj.sim.traffic_config import DENSITIES
 from covlm_mj.towns.registry import load_town
+from covlm_mj.training.train import load_run, run_config
 from covlm_mj.vlm.guidance import META_ACTION_KEY, find_guidance
 
 EVAL_SEED_OFFSET = ROUTES_SEED  # evaluation episodes never reuse a training seed

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from covlm_mj.agents.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
-from covlm_mj.agents.config import ConfigError, TrainConfig, load_run_config
+from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
+from covlm_mj.training.config import ConfigError, TrainConfig, load_run_config
 
 MODEL = "model.zip"
 CONFIG = "config.yaml"

@@ -34,15 +34,16 @@ from typing import Any
 
 import torch as th
 
-from covlm_mj.agents import train as training
-from covlm_mj.agents.callbacks import CHECKPOINT, atomic_write
-from covlm_mj.agents.config import METHODS, ConfigError, TrainConfig, load_run_config, resolve_config
-from covlm_mj.agents.eval_results import Result, write_results
-from covlm_mj.agents.eval_routes import routes_town
-from covlm_mj.agents.evaluate import evaluate_many
-from covlm_mj.agents.sweep_engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
-from covlm_mj.agents.train import CONFIG, MODEL
+from covlm_mj.atomic import atomic_write
+from covlm_mj.evaluation.evaluate import evaluate_many
+from covlm_mj.evaluation.results import Result, write_results
+from covlm_mj.evaluation.routes import routes_town
+from covlm_mj.experiments.engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
 from covlm_mj.towns.registry import load_town
+from covlm_mj.training import train as training
+from covlm_mj.training.callbacks import CHECKPOINT
+from covlm_mj.training.config import METHODS, ConfigError, TrainConfig, load_run_config, resolve_config
+from covlm_mj.training.train import CONFIG, MODEL
 
 DONE = "done.json"
 SWEEP = "sweep.json"

@@ -25,27 +25,28 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
-from covlm_mj.agents.callbacks import (
+from covlm_mj.atomic import atomic_write
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.rl.extractors import IMAGE_KEY, DrivingExtractor
+from covlm_mj.rl.ppo import ConsistencyPolicy, ConsistencyPPO
+from covlm_mj.towns.registry import resolve_town
+from covlm_mj.training.callbacks import (
     CHECKPOINT,
     CheckpointEvery,
     EpisodeLogger,
     StopOnSignal,
     TorchThreads,
     TrainingInterrupted,
-    atomic_write,
     save_checkpoint,
 )
-from covlm_mj.agents.config import (
+from covlm_mj.training.config import (
     ConfigError,
     TrainConfig,
     apply_overrides,
     config_changes,
     load_run_config,
 )
-from covlm_mj.agents.extractors import IMAGE_KEY, DrivingExtractor
-from covlm_mj.agents.plots import plot_training_curves
-from covlm_mj.agents.ppo import ConsistencyPolicy, ConsistencyPPO
-from covlm_mj.agents.rundir import (
+from covlm_mj.training.rundir import (
     CONFIG,
     GUIDANCE_RECORD,
     MODEL,
@@ -55,8 +56,7 @@ from covlm_mj.agents.rundir import (
     run_config,
     steps_done,
 )
-from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.towns.registry import resolve_town
+from covlm_mj.viz.curves import plot_training_curves
 from covlm_mj.vlm.guidance import (
     GUIDANCE_KEYS,
     GuidanceFailure,

@@ -5,7 +5,7 @@ indices are not promised to be), the route length it had when generated, the tra
 critical-object scenario and the episode seed. Loading validates the file against the town and rebuilds every
 `Route` with the town's planner; a key that no longer exists, or a route whose length changed because the
 town was edited, is an error naming the file and the entry. The shipped files were generated once with
-`python -m covlm_mj.agents.eval_routes town02` (and town03) from seeds 10**6 + k, disjoint from training
+`python -m covlm_mj.evaluation.routes town02` (and town03) from seeds 10**6 + k, disjoint from training
 seeds.
 """
 
@@ -148,7 +148,7 @@ def write_routes(path: Path, data: dict[str, Any]) -> Path:
     """Write an eval-routes file (YAML, one flow-style line per entry)."""
     header = (
         f"# Evaluation routes of {data['town']} (format v{data['version']}): generated once by\n"
-        f"# `python -m covlm_mj.agents.eval_routes {data['town']}`; committed data, do not edit by hand.\n"
+        f"# `python -m covlm_mj.evaluation.routes {data['town']}`; committed data, do not edit by hand.\n"
     )
     routes = "".join(
         "  - " + yaml.safe_dump(e, default_flow_style=True, sort_keys=False, width=1000).strip() + "\n"
@@ -242,7 +242,7 @@ def _parse_entry(entry: Any, k: int, lanes: dict, town: Town, source: str) -> Ev
     ):
         raise EvalRoutesError(
             f"{where}: the rebuilt route is {route.length:.2f} m long, the file says {stored!r} m "
-            f"(was the town edited? regenerate with `python -m covlm_mj.agents.eval_routes {town.name}`)"
+            f"(was the town edited? regenerate with `python -m covlm_mj.evaluation.routes {town.name}`)"
         )
     return EvalRoute(k, route, ends[0], ends[1], float(stored), density, scenario, seed)
 
@@ -257,7 +257,7 @@ def _known_scenario(spec: Any) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`python -m covlm_mj.agents.eval_routes TOWN`: write the town's eval-routes file (once)."""
+    """`python -m covlm_mj.evaluation.routes TOWN`: write the town's eval-routes file (once)."""
     p = argparse.ArgumentParser(description=main.__doc__)
     p.add_argument("town", help="town name or alias")
     p.add_argument("-n", type=int, default=50, help="number of routes (default 50)")

@@ -12,18 +12,11 @@ import cv2
 from rich.progress import Progress
 from stable_baselines3.common.vec_env import VecEnv
 
-from covlm_mj.agents.rollout import Policy
+from covlm_mj.env.drivers.rollout import Policy
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.env.render import FrameComposer
+from covlm_mj.env.vec_env import base_env
 from covlm_mj.vlm.guidance import find_guidance
-
-
-def base_env(venv: VecEnv) -> DrivingEnv:
-    """The single DrivingEnv at the bottom of a (wrapped) one-env DummyVecEnv."""
-    inner = venv
-    while hasattr(inner, "venv"):
-        inner = inner.venv
-    return inner.envs[0].unwrapped
 
 
 class EpisodeVideo:

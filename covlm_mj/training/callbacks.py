@@ -7,7 +7,6 @@ import csv
 import json
 import os
 import signal
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -16,6 +15,8 @@ from typing import Any
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
+
+from covlm_mj.atomic import atomic_write
 
 EPISODE_FIELDS = (
     "timesteps",
@@ -32,19 +33,6 @@ EPISODE_FIELDS = (
 CHECKPOINT = "checkpoint.zip"
 NORMALIZE_STATS = "vecnormalize.pkl"
 STATE = "state.json"
-
-
-def atomic_write(path: Path, write: Any, suffix: str = "") -> None:
-    """Write a file through a temporary sibling and os.replace, so a crash never leaves half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def save_checkpoint(model: Any, run_dir: Path) -> None:

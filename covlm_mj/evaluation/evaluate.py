@@ -1,6 +1,6 @@
 """Evaluate trained runs: deterministic episodes on the fixed eval routes, the paper's metrics with CIs.
 
-Episode k drives route k mod n of the town's eval-routes file (`covlm_mj.agents.eval_routes`, n = 50 for
+Episode k drives route k mod n of the town's eval-routes file (`covlm_mj.evaluation.routes`, n = 50 for
 the shipped towns) with seed `entry.seed + seed + (k // n) * n`: the first n episodes are the file's routes
 with their own seeds, later ones cycle through the routes again with new seeds (for the shipped files,
 whose entry seeds are 10**6 + k, episode k always gets seed 10**6 + seed + k). Traffic is the entry's density
@@ -18,18 +18,18 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from covlm_mj.agents.callbacks import atomic_write
-from covlm_mj.agents.eval_results import Result
-from covlm_mj.agents.eval_routes import (
+from covlm_mj.atomic import atomic_write
+from covlm_mj.env.metrics import EpisodeSummary, aggregate
+from covlm_mj.evaluation.results import Result
+from covlm_mj.evaluation.routes import (
     EvalRouteSet,
     routes_town,
 )
-from covlm_mj.agents.eval_runner import SUMMARY_FIELDS, RoutesArg, plan_tasks, run_tasks, town_routes
-from covlm_mj.agents.rundir import is_checkpoint
-from covlm_mj.agents.stats import episode_intervals
-from covlm_mj.agents.train import load_model, run_config
-from covlm_mj.env.metrics import EpisodeSummary, aggregate
+from covlm_mj.evaluation.runner import SUMMARY_FIELDS, RoutesArg, plan_tasks, run_tasks, town_routes
+from covlm_mj.evaluation.stats import episode_intervals
 from covlm_mj.towns.registry import load_town
+from covlm_mj.training.rundir import is_checkpoint
+from covlm_mj.training.train import load_model, run_config
 
 
 def evaluate(

@@ -8,11 +8,11 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from covlm_mj.agents.pure_pursuit import PurePursuitAgent
-from covlm_mj.agents.rollout import Policy
-from covlm_mj.agents.train import load_run
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
+from covlm_mj.env.drivers.rollout import Policy
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.training.train import load_run
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.guidance import GuidanceVecEnv, make_guidance
 

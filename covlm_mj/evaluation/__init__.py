@@ -1,0 +1,1 @@
+"""Evaluation: fixed eval routes, deterministic episodes, bootstrap statistics and result files."""

@@ -1,0 +1,1 @@
+"""Experiments: methods x seeds train + eval jobs (sweeps) on Ray or local processes."""

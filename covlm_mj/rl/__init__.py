@@ -1,0 +1,1 @@
+"""Learning: the features extractor, ConsistencyPPO with its meta-action buffer, the consistency loss."""

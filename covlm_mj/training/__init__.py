@@ -1,0 +1,1 @@
+"""Training runs: dataclass configs, the vectorised envs and model, callbacks, run directories, resume."""

@@ -1,0 +1,1 @@
+"""Pictures of runs: episode videos, training curves (the paper's Fig. 4) and evaluation bars (Fig. 5)."""
