@@ -6,15 +6,14 @@ import dataclasses
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.common.vec_env import VecEnv
 
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.drivers.rollout import Policy
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sim.traffic_config import TrafficConfig
-from covlm_mj.training.train import load_run
+from covlm_mj.training.train import guided_vec_env, load_run
 from covlm_mj.vlm.config import GuidanceConfig
-from covlm_mj.vlm.guidance import GuidanceVecEnv, make_guidance
 
 
 def build_episode_runner(
@@ -30,9 +29,7 @@ def build_episode_runner(
         _, model, venv = load_run(policy, town=town, env_overrides=overrides)
         return venv, lambda obs: model.predict(obs, deterministic=True)[0]
     cfg = dataclasses.replace(EnvConfig(town=town), **overrides)
-    venv: VecEnv = DummyVecEnv([lambda: DrivingEnv(cfg)])
-    if backend is not None:
-        venv = GuidanceVecEnv(venv, make_guidance(GuidanceConfig(backend=backend)))
+    venv = guided_vec_env(cfg, GuidanceConfig(backend=backend) if backend is not None else None)
     if policy == "random":
         rng = np.random.default_rng(seed)
         return venv, lambda obs: rng.uniform(-1.0, 1.0, (1, 2)).astype(np.float32)

@@ -57,6 +57,7 @@ from covlm_mj.training.rundir import (
     steps_done,
 )
 from covlm_mj.viz.curves import plot_training_curves
+from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.guidance import (
     GUIDANCE_KEYS,
     GuidanceFailure,
@@ -84,16 +85,29 @@ def _make_env(env_cfg: EnvConfig, in_subprocess: bool) -> Monitor:
     return Monitor(DrivingEnv(env_cfg))
 
 
+def guided_vec_env(
+    env_cfg: EnvConfig,
+    guidance: GuidanceConfig | None = None,
+    n_envs: int = 1,
+    dialogue_log: Path | None = None,
+    sample_every: int = 50,
+) -> VecEnv:
+    """K DrivingEnvs (subprocesses when K > 1) with VLM guidance when a GuidanceConfig is given: the one
+    builder of guided envs, for training, evaluation, videos and scripted episodes alike."""
+    thunks = [partial(_make_env, env_cfg, n_envs > 1) for _ in range(n_envs)]
+    venv: VecEnv = SubprocVecEnv(thunks, start_method="forkserver") if n_envs > 1 else DummyVecEnv(thunks)
+    if guidance is not None:
+        venv = GuidanceVecEnv(venv, make_guidance(guidance), dialogue_log, sample_every)
+    return venv
+
+
 def make_vec_env(
     cfg: TrainConfig, n_envs: int | None = None, town: str | None = None, dialogue_log: Path | None = None
 ) -> VecEnv:
     """The method's envs: K copies (subprocesses when K > 1), VLM guidance for covlm, VecNormalize."""
-    n = n_envs or cfg.run.n_envs
     env_cfg = cfg.env if town is None else dataclasses.replace(cfg.env, town=town)
-    thunks = [partial(_make_env, env_cfg, n > 1) for _ in range(n)]
-    venv: VecEnv = SubprocVecEnv(thunks, start_method="forkserver") if n > 1 else DummyVecEnv(thunks)
-    if cfg.guidance is not None:
-        venv = GuidanceVecEnv(venv, make_guidance(cfg.guidance), dialogue_log, cfg.run.dialogue_sample_every)
+    n, every = n_envs or cfg.run.n_envs, cfg.run.dialogue_sample_every
+    venv = guided_vec_env(env_cfg, cfg.guidance, n, dialogue_log, every)
     if cfg.ppo.normalize_observations:
         keys = [k for k in venv.observation_space.spaces if k != IMAGE_KEY and k not in GUIDANCE_KEYS]
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, norm_obs_keys=keys)
