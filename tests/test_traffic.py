@@ -67,8 +67,8 @@ def test_follower_stops_behind_stopped_car():
     min_gap = np.inf
     for _ in range(400):
         tm.step(DT)
-        min_gap = min(min_gap, tm.s[lead] - tm.s[follow] - 2 * tm.hl[0])
-    assert tm.s[lead] == 70.0 and tm.v[follow] < 0.05
+        min_gap = min(min_gap, tm.s[lead] - tm.s[follow] - 2 * tm.state.half_length_m[0])
+    assert tm.s[lead] == 70.0 and tm.state.speed_mps[follow] < 0.05
     assert MIN_GAP - 0.5 < min_gap < MIN_GAP + 1.5
 
 
@@ -142,8 +142,9 @@ def test_car_stops_for_crossing_pedestrian_then_drives_on():
         rel = peds.xy[0] - tm.xy[car]
         c, s = math.cos(tm.heading[car]), math.sin(tm.heading[car])
         along, lat = rel @ (c, s), rel @ (-s, c)
-        clear = max(abs(along) - tm.hl[car], abs(lat) - tm.hw[car]) - 0.3  # footprint to body surface
-        min_clear, min_speed = min(min_clear, clear), min(min_speed, tm.v[car])
+        half_length, half_width = tm.state.half_length_m[car], tm.state.half_width_m[car]
+        clear = max(abs(along) - half_length, abs(lat) - half_width) - 0.3  # footprint to body surface
+        min_clear, min_speed = min(min_clear, clear), min(min_speed, tm.state.speed_mps[car])
     assert min_clear > 0.3 and min_speed < 0.1
     assert tm.s[car] > 50.0 or tm.lane[car] != lane  # drove on once the pedestrian had crossed
 
@@ -267,7 +268,7 @@ def test_lane_change_moves_smoothly_to_the_adjacent_lane():
         tm.step(DT)
         assert np.hypot(*(tm.xy[car] - prev)) < 1.0
         prev = tm.xy[car].copy()
-    assert tm.lane[car] == target and not tm.lc_on[car]
+    assert tm.lane[car] == target and not tm.state.lane_changing[car]
     assert abs(town.network.lanes[target].centerline.project(tm.xy[car]).d) < 0.05
 
 
@@ -306,3 +307,18 @@ def test_bad_density_and_pool_errors():
     tm = TrafficManager(pool_model(2), town.network)
     with pytest.raises(ValueError, match="pool"):
         tm.reset(np.random.default_rng(0), n_vehicles=3)
+
+
+def test_vehicle_arrays_are_views_of_the_first_leader_entries():
+    tm = TrafficManager(pool_model(3), load_town("town02").network)
+    tm.reset(np.random.default_rng(0), n_vehicles=2)
+    st = tm.state
+    pairs = [
+        (st.lane, st.entry_lane),
+        (st.s_m, st.entry_s_m),
+        (st.half_length_m, st.entry_half_length_m),
+        (st.speed_mps, st.entry_speed_mps),
+    ]
+    for vehicle, entries in pairs:
+        assert len(vehicle) == st.pool < len(entries) and np.shares_memory(vehicle, entries[: st.pool])
+    assert tm.lane is st.lane and tm.s is st.s_m and tm.xy is st.xy and tm.active is st.active

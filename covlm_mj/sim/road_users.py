@@ -77,7 +77,7 @@ class RoadUsers:
         ped.step(world.dt, self._vehicle_xy)
         veh.step(world.dt, self._ego_xy, yaw, speed, ped.road_positions())
         self.write()
-        if self.cfg.collision_radius is not None and veh._phase == 0:  # with the traffic plan
+        if self.cfg.collision_radius is not None and veh.plan_phase == 0:  # with the traffic plan
             self._cull_collisions()
 
     def _cull_collisions(self) -> None:

@@ -5,11 +5,16 @@ vehicle x lane table of path offsets), so one update is a few dozen numpy operat
 vehicles. Leaders: the nearest vehicle ahead on the vehicle's own lanes (a car that just turned off into a
 sibling connector counts while the two still overlap, a lane-changing car counts on both lanes), a car
 about to merge into the same next lane when it is nearer the merge point, the ego and pedestrians off the
-sidewalk on every lane that passes close to them, and a stop line (see :mod:`traffic_step`). Junction
+sidewalk on every lane that passes close to them, and a stop line (see :mod:`.traffic_step`). Junction
 rule: before entering a junction lane that crosses or merges with others, a car waits while another car,
 the ego or a pedestrian is inside (or a car is committed to) a conflicting lane short of its conflict
 point; among waiting cars the first to arrive goes first, so waiting cars cannot deadlock each other.
 Roundabout ring lanes have priority: only entering cars wait.
+
+Three modules, imported in this order only: :mod:`.traffic_state` (the named arrays of
+:class:`TrafficState` and the scalar per-vehicle bookkeeping), :mod:`.traffic_step` (the vectorised
+update of a state, given the static lane table and parameters) and this one (the manager: spawning,
+scenario controls, mocap writes).
 """
 
 from __future__ import annotations
@@ -22,20 +27,20 @@ import mujoco
 import numpy as np
 
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.sim.lanetable import MAX_SIBLINGS, lane_table
+from covlm_mj.sim.lanetable import lane_table as build_lane_table
 from covlm_mj.sim.traffic_config import DENSITIES, IDMParams, PedestrianParams, TrafficConfig
-from covlm_mj.sim.traffic_step import INVALID, MAX_OBSTACLE_ENTRIES, step_vehicles
+from covlm_mj.sim.traffic_state import PATH_LEN, LaneLookup, TrafficState, choose_successor, refresh_vehicle
+from covlm_mj.sim.traffic_step import step_vehicles, update_poses
 from covlm_mj.sim.world import SpecExtension
 from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.routing import Route
 
 __all__ = ["DENSITIES", "IDMParams", "PedestrianParams", "TrafficConfig", "TrafficManager", "VehicleStates"]
-__all__ += ["add_traffic_bodies", "VEHICLE_PREFIX", "PEDESTRIAN_PREFIX", "PARK_Z"]
+__all__ += ["TrafficState", "add_traffic_bodies", "VEHICLE_PREFIX", "PEDESTRIAN_PREFIX", "PARK_Z", "PATH_LEN"]
 
 VEHICLE_PREFIX, PEDESTRIAN_PREFIX = "npc_vehicle_", "npc_pedestrian_"
 PARK_Z = -500.0  # unused pool slots wait far below the ground (beyond every camera's far plane)
 TRAFFIC_GROUP = 2  # drawn by default; contype 0 / conaffinity 2: they touch the ego chassis only
-PATH_LEN = 8  # lanes per vehicle path buffer (>= 64 m: lanes are >= 8 m long)
 _COLORS = [(0.1, 0.2, 0.6), (0.7, 0.7, 0.72), (0.1, 0.1, 0.1), (0.5, 0.1, 0.1), (0.9, 0.9, 0.9)]
 
 
@@ -110,37 +115,19 @@ class VehicleStates:
 class TrafficManager:
     """NPC vehicles of a world: spawns them (seeded), advances them each control step, writes mocap poses.
 
-    Per-vehicle arrays cover the whole pool; slots past the highest active one are skipped. `lane`, `s`,
-    `hl`, `v` are the first `pool` entries of the leader-entry buffers (see :mod:`traffic_step`)."""
+    The vehicles' arrays live in `state` (a :class:`TrafficState`, replaced at every reset) and cover the
+    whole pool; slots from `state.n_used` on are skipped. `lane_table` and `lanes` are static lane data.
+    `lane`, `s`, `xy`, `heading`, `active` are the state's arrays (read them, do not rebind them); use
+    the methods to change a vehicle."""
 
     def __init__(self, model: mujoco.MjModel, network: RoadNetwork, cfg: TrafficConfig | None = None):
         cfg = cfg or TrafficConfig()
-        self.cfg, self.network, self.p = cfg, network, cfg.idm
-        self.t = t = lane_table(network)
+        self.cfg, self.network, self.idm = cfg, network, cfg.idm
+        self.lane_table = t = build_lane_table(network)
+        self.lanes = LaneLookup.build(t, self.idm)
         self._ids = mocap_ids(model, VEHICLE_PREFIX)
         self._mocap = mocap_index(self._ids)
-        self.pool = n = len(self._ids)
-        L = t.n
-        self.v_curve = np.sqrt(self.p.lateral_accel * t.min_radius)
-        names = ("length", "inv_ds", "off", "nseg", "is_road", "has_conflict", "merge_target", "in_junction")
-        self._lists = {k: getattr(t, k).tolist() for k in (*names, "speed_limit")}
-        self._lists["v_curve"] = self.v_curve.tolist()
-        good = [[int(x) for x in succ if not t.avoid[x]] for succ in t.successors]
-        self._succ = [g or succ.tolist() for g, succ in zip(good, t.successors, strict=True)]
-        size = n + n * (MAX_SIBLINGS + 1) + MAX_OBSTACLE_ENTRIES  # vehicles, then pseudo-entries
-        self.e_lane, self.e_s, self.e_hl, self.e_v = np.full(size, L, np.intp), *np.zeros((3, size))
-        self.lane, self.s, self.hl, self.v = self.e_lane[:n], self.e_s[:n], self.e_hl[:n], self.e_v[:n]
-        self.hw = np.zeros(n)
-        self.path, self.cum = np.zeros((n, PATH_LEN), np.intp), np.zeros((n, PATH_LEN + 1))
-        self.D = np.full((n, L + 1), INVALID)
-        # per-vehicle copies of lane attributes, refreshed when a vehicle changes lane (see _row)
-        self.cur_len, self.cur_inv = np.zeros(n), np.ones(n)
-        self.cur_off, self.cur_kmax = np.zeros(n, np.intp), np.zeros(n, np.intp)
-        self.approach_ok, self.merge_ok = np.zeros(n, bool), np.zeros(n, bool)
-        self.occ_lane, self.occ_sub = np.full(size, L, np.intp), np.zeros(size)  # junction occupancy
-        self.sib_lane, self.sib_ov = np.full((n, MAX_SIBLINGS), L, np.intp), np.zeros((n, MAX_SIBLINGS))
-        self.vk2, self.end_s = np.zeros((n, 3)), np.full(n, np.inf)
-        self.gapbuf, self.vbuf, self.ar = np.zeros((n, 3)), np.zeros((n, 3)), np.arange(n)
+        self.pool = len(self._ids)
         length, width, _ = cfg.vehicle_size
         road = np.flatnonzero(t.is_road[:-1] & ~t.avoid[:-1])
         sl = [np.arange(length / 2 + 3, t.length[i] - length / 2 - 3, cfg.spawn_spacing) for i in road]
@@ -149,229 +136,149 @@ class TrafficManager:
         self._slot_xy = t.locate(self._slot_lane, self._slot_s)[0]
         self.reset(np.random.default_rng(0), n_vehicles=0)
 
+    # --- the state's public arrays ---------------------------------------------------------------
+    @property
+    def lane(self) -> np.ndarray:
+        """(pool,) current lane of each slot (the dummy lane `lane_table.n` for a parked slot)."""
+        return self.state.lane
+
+    @property
+    def s(self) -> np.ndarray:
+        """(pool,) arc length of each vehicle's centre on its lane (m)."""
+        return self.state.s_m
+
+    @property
+    def xy(self) -> np.ndarray:
+        """(pool, 2) world position of each vehicle's centre (m)."""
+        return self.state.xy
+
+    @property
+    def heading(self) -> np.ndarray:
+        """(pool,) world heading of each vehicle (rad)."""
+        return self.state.heading_rad
+
+    @property
+    def active(self) -> np.ndarray:
+        """(pool,) bool: the slot drives in the world (else it is parked below the ground)."""
+        return self.state.active
+
+    @property
+    def plan_phase(self) -> int:
+        """Control steps since the last traffic plan (0: the last `step` planned)."""
+        return self.state.plan_phase
+
     # --- episode ---------------------------------------------------------------------------------
     def reset(self, rng: np.random.Generator, ego_route: Route | None = None, n_vehicles: int | None = None):
         """Clears the pool and spawns `n_vehicles` (default: the config's count) on random road lanes,
         `spawn_spacing` slots apart and `spawn_clearance` from the ego's start."""
-        n, L = self.pool, self.t.n
+        n = self.pool
         want = self.cfg.counts[0] if n_vehicles is None else n_vehicles
         if want > n:
             raise ValueError(f"{want} vehicles asked for; the model's pool has {n} (see add_traffic_bodies)")
-        self.rng = np.random.default_rng(int(rng.integers(0, 2**63 - 1)))
+        rng = np.random.default_rng(int(rng.integers(0, 2**63 - 1)))
         length, width, _ = self.cfg.vehicle_size
-        self.e_lane[:], self.e_s[:], self.e_v[:], self.hl[:], self.hw[:] = L, 0.0, 0.0, length / 2, width / 2
-        self.path[:], self.cum[:], self.D[:], self.end_s[:] = L, 0.0, INVALID, np.inf
-        self.active, self.frozen = np.zeros(n, bool), np.ones(n, bool)
-        self.vfac, self.v_override = np.ones(n), np.full(n, np.nan)
-        self.stopped, self.committed = np.zeros(n, bool), np.zeros(n, bool)
-        self.t_arrive, self.time = np.full(n, np.inf), 0.0
-        self.lc_on, self.lc_old = np.zeros(n, bool), np.full(n, L, np.intp)
-        self.lc_d0, self.lc_ds, self.lc_prog, self.lc_total = (
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros(n),
-            np.ones(n),
-        )
-        self.xy, self.heading = np.zeros((n, 2)), np.zeros(n)
-        self._m, self._dirty, self._flags, self.n_lane_changes, self.n_dead = 0, True, (False, False), 0, 0
-        self._phase, self._ds = 0, None  # plan phase and the planned displacement per step
+        self.state = st = TrafficState.allocate(n, self.lane_table.n, length / 2, width / 2, rng)
+        self._dirty = True
         for i in range(n):
-            self._row(i)
+            refresh_vehicle(st, self.lanes, i)
         ok = np.ones(len(self._slot_s), bool)
         if ego_route is not None:
             ok = np.hypot(*(self._slot_xy - ego_route.waypoints[0]).T) > self.cfg.spawn_clearance
         if want > ok.sum():
             warnings.warn(f"only {int(ok.sum())} spawn slots for {want} vehicles", stacklevel=2)
-        picks = self.rng.choice(np.flatnonzero(ok), size=min(want, int(ok.sum())), replace=False)
+        picks = st.rng.choice(np.flatnonzero(ok), size=min(want, int(ok.sum())), replace=False)
         for k in picks:
             lane = int(self._slot_lane[k])
-            speed = 0.5 * self.t.speed_limit[lane] * self.p.speed_factor[1]
+            speed = 0.5 * self.lane_table.speed_limit[lane] * self.idm.speed_factor[1]
             self.spawn_at(lane, float(self._slot_s[k]), speed)
-        self._poses()
+        update_poses(st, self.lane_table)
 
     # --- scenario controls -----------------------------------------------------------------------
     def spawn_at(self, lane: int, s: float, speed: float = 0.0, path: Sequence[int] = (), index=None) -> int:
         """Activates a free pool slot (or `index`) at arc length s of `lane`, driving on through `path`
         (lanes after `lane`) then random successors. Returns the slot index."""
-        free = np.flatnonzero(~self.active)
+        st = self.state
+        free = np.flatnonzero(~st.active)
         if index is None and not len(free):
             raise ValueError(f"all {self.pool} vehicle slots are in use")
         i = int(free[0]) if index is None else int(index)
-        lo, hi = self.p.speed_factor
-        self.active[i], self.lane[i], self.s[i], self.v[i] = True, lane, s, speed
-        self.vfac[i] = self.rng.uniform(lo, hi)
-        self.n_lane_changes -= int(self.lc_on[i])
-        self.v_override[i], self.stopped[i], self.committed[i], self.lc_on[i] = np.nan, False, False, False
-        self.t_arrive[i] = np.inf
+        lo, hi = self.idm.speed_factor
+        st.active[i], st.lane[i], st.s_m[i], st.speed_mps[i] = True, lane, s, speed
+        st.speed_factor[i] = st.rng.uniform(lo, hi)
+        st.n_lane_changes -= int(st.lane_changing[i])
+        st.desired_speed_override_mps[i], st.stopped[i], st.committed[i] = np.nan, False, False
+        st.lane_changing[i], st.arrival_time_s[i] = False, np.inf
         self.set_path(i, path)
-        self._m, self._dirty = max(self._m, i + 1), True
+        st.n_used, self._dirty = max(st.n_used, i + 1), True
         self._update_flags()
-        self._poses()
+        update_poses(st, self.lane_table)
         return i
 
     def remove(self, i: int) -> None:
         """Parks vehicle i (frees its slot)."""
-        self.active[i], self.lane[i], self.v[i], self.lc_on[i], self._dirty = (
-            False,
-            self.t.n,
-            0.0,
-            False,
-            True,
-        )
-        self.path[i] = self.t.n
-        self._row(i)
+        st = self.state
+        st.active[i], st.lane[i], st.speed_mps[i], st.lane_changing[i] = False, self.lane_table.n, 0.0, False
+        self._dirty = True
+        st.path[i] = self.lane_table.n
+        refresh_vehicle(st, self.lanes, i)
         self._update_flags()
 
     def set_path(self, i: int, lanes: Sequence[int] = ()) -> None:
         """Vehicle i drives on through `lanes` (successors of its lane, in order), then at random."""
-        self._ds = None
-        self.path[i, 0] = self.lane[i]
+        st = self.state
+        st.planned_ds_m = None
+        path = st.path
+        path[i, 0] = st.lane[i]
         for k in range(1, PATH_LEN):
-            self.path[i, k] = lanes[k - 1] if k - 1 < len(lanes) else self._choose(int(self.path[i, k - 1]))
-        self._row(i)
+            path[i, k] = (
+                lanes[k - 1] if k - 1 < len(lanes) else choose_successor(st, self.lanes, int(path[i, k - 1]))
+            )
+        refresh_vehicle(st, self.lanes, i)
 
     def set_stopped(self, i: int, stopped: bool = True) -> None:
         """Freezes vehicle i where it is (speed 0) or releases it."""
-        self.stopped[i] = stopped
+        self.state.stopped[i] = stopped
         if stopped:
-            self.v[i] = 0.0
+            self.state.speed_mps[i] = 0.0
         self._update_flags()
 
     def set_desired_speed(self, i: int, speed: float | None) -> None:
         """Overrides vehicle i's desired speed (m/s); None restores the lane-limit based one."""
-        self.v_override[i] = np.nan if speed is None else speed
+        self.state.desired_speed_override_mps[i] = np.nan if speed is None else speed
         self._update_flags()
 
     def change_lane(self, i: int, target: int | str, distance: float = 20.0) -> None:
         """Moves vehicle i onto the parallel lane `target` ("left", "right" or a lane index) over `distance`
         metres (smooth lateral S-curve); followers on the new lane react at once, on the old one until it
         has mostly left."""
-        a = int(self.lane[i])
+        st = self.state
+        a = int(st.lane[i])
         b = self.adjacent_lane(a, target) if isinstance(target, str) else int(target)
         if b < 0:
             raise ValueError(f"lane {self.network.lanes[a].key!r} has no lane to the {target}")
-        xy, _ = self.t.locate(np.array([a]), self.s[i : i + 1])
+        xy, _ = self.lane_table.locate(np.array([a]), st.s_m[i : i + 1])
         proj = self.network.lanes[b].centerline.project(xy[0])
-        self.n_lane_changes += int(not self.lc_on[i])
-        self.lc_on[i], self.lc_old[i], self.lc_ds[i] = True, a, self.s[i] - proj.s
-        self.lc_d0[i], self.lc_total[i], self.lc_prog[i] = proj.d, max(distance, 1.0), 0.0
-        self.lane[i], self.s[i], self.committed[i] = b, proj.s, False
+        st.n_lane_changes += int(not st.lane_changing[i])
+        st.lane_changing[i], st.lane_change_from[i], st.lane_change_s_shift_m[i] = True, a, st.s_m[i] - proj.s
+        st.lane_change_offset_m[i], st.lane_change_length_m[i] = proj.d, max(distance, 1.0)
+        st.lane_change_progress_m[i] = 0.0
+        st.lane[i], st.s_m[i], st.committed[i] = b, proj.s, False
         self.set_path(i)
         self._update_flags()
-        self._poses()
+        update_poses(st, self.lane_table)
 
     def adjacent_lane(self, lane: int, side: str) -> int:
         """The parallel lane to the "left" or "right" of `lane` (same road and direction), or -1."""
-        return int(self.t.adjacent[lane, {"left": 0, "right": 1}[side]])
+        return int(self.lane_table.adjacent[lane, {"left": 0, "right": 1}[side]])
 
     def vehicle_states(self) -> VehicleStates:
         """Positions, headings, speeds, footprints and lane positions of the active vehicles."""
-        i = np.flatnonzero(self.active)
-        xy, h, v, lane, s = self.xy[i], self.heading[i], self.v[i], self.lane[i], self.s[i]
-        return VehicleStates(i, xy, h, v, 2 * self.hl[i], 2 * self.hw[i], lane, s)
+        st = self.state
+        i = np.flatnonzero(st.active)
+        xy, h, v, lane, s = st.xy[i], st.heading_rad[i], st.speed_mps[i], st.lane[i], st.s_m[i]
+        return VehicleStates(i, xy, h, v, 2 * st.half_length_m[i], 2 * st.half_width_m[i], lane, s)
 
-    # --- internals -------------------------------------------------------------------------------
-    def _update_flags(self) -> None:
-        self._ds = None  # a scenario command: plan afresh next step
-        self.frozen[:] = self.stopped | ~self.active
-        m = self._m
-        self._flags = (bool(self.frozen[:m].any()), bool((~np.isnan(self.v_override[:m])).any()))
-
-    def _choose(self, lane: int) -> int:
-        """A random successor of `lane` (avoiding construction zones if it can); the dummy at a dead end."""
-        pool = self._succ[lane]
-        if len(pool) < 2:
-            return pool[0] if pool else self.t.n
-        return pool[int(self.rng.random() * len(pool))]
-
-    def _row(self, i: int) -> None:
-        """Refreshes vehicle i's path offsets (cum, D) and its copies of lane attributes (scalar code:
-        this runs only when a vehicle enters a new lane)."""
-        t, row, lists = self.t, self.D[i], self._lists
-        lens = lists["length"]
-        path = self.path[i].tolist()
-        lane, nxt, L = path[0], path[1], t.n
-        cum, c = [0.0], 0.0
-        for ln in path:
-            c += lens[ln]
-            cum.append(c)
-        self.cum[i] = cum
-        row[:] = INVALID
-        for k in range(PATH_LEN - 1, -1, -1):
-            row[path[k]] = cum[k]
-        if self.lc_on[i] and self.lc_old[i] != L:
-            row[self.lc_old[i]] = -self.lc_ds[i]
-        row[L] = INVALID
-        self.cur_len[i], self.cur_inv[i] = lens[lane], lists["inv_ds"][lane]
-        self.cur_off[i], self.cur_kmax[i] = lists["off"][lane], lists["nseg"][lane] - 1
-        active, committed, hl = bool(self.active[i]), bool(self.committed[i]), float(self.hl[i])
-        self.approach_ok[i] = (
-            active and lists["is_road"][lane] and lists["has_conflict"][nxt] and not committed
-        )
-        self.merge_ok[i] = active and lists["merge_target"][nxt]
-        if lists["in_junction"][lane]:
-            self.occ_lane[i], self.occ_sub[i] = lane, hl
-        elif committed:
-            self.occ_lane[i], self.occ_sub[i] = nxt, lens[lane] + hl
-        else:
-            self.occ_lane[i], self.occ_sub[i] = L, 0.0
-        self.sib_lane[i], self.sib_ov[i] = t.siblings[lane], t.sibling_overlap[lane]
-        f, limit, curve = float(self.vfac[i]), lists["speed_limit"], lists["v_curve"]
-        self.vk2[i] = [min(f * limit[x], curve[x]) ** 2 for x in path[:3]]
-        was_dead = self.end_s[i] < np.inf
-        end = next((cum[k] for k in (1, 2) if path[k] == L), np.inf) if active else np.inf
-        self.end_s[i] = end
-        self.n_dead += int(end < np.inf) - int(was_dead)
-
-    def _advance_lane(self, i: int) -> None:
-        while self.s[i] >= self.cur_len[i]:
-            if self.path[i, 1] == self.t.n:  # dead end
-                self.s[i], self.v[i] = self.cur_len[i] - 1e-3, 0.0
-                break
-            self.s[i] -= self.cur_len[i]
-            self.path[i, :-1] = self.path[i, 1:]
-            self.path[i, -1] = self._choose(int(self.path[i, -2]))
-            self.lane[i], self.committed[i], self.t_arrive[i] = self.path[i, 0], False, np.inf
-            self.lc_old[i] = self.t.n
-            self._row(i)
-
-    def _poses(self) -> None:
-        m, t = self._m, self.t
-        u = self.s[:m] * self.cur_inv[:m]
-        k = u.astype(np.intp)
-        np.minimum(k, self.cur_kmax[:m], out=k)
-        idx = self.cur_off[:m] + k
-        p = t.xyh[idx]
-        p += t.dxyh[idx] * (u - k)[:, None]
-        xy, h = p[:, :2], p[:, 2]
-        if self.n_lane_changes:
-            q = np.clip(self.lc_prog[:m] / self.lc_total[:m], 0.0, 1.0)
-            d = self.lc_d0[:m] * (1.0 - q * q * (3.0 - 2.0 * q)) * self.lc_on[:m]
-            dd = -self.lc_d0[:m] * 6.0 * q * (1.0 - q) / self.lc_total[:m]
-            xy = xy + d[:, None] * np.stack([-np.sin(h), np.cos(h)], axis=1)
-            h = h + np.arctan(dd) * self.lc_on[:m]
-        self.xy[:m], self.heading[:m] = xy, h
-
-    def write(self, data: mujoco.MjData) -> None:
-        """Writes every vehicle's mocap pose (parked slots below the ground)."""
-        m, ids = self._m, self._ids
-        if self._dirty:
-            park = ids[~self.active]
-            data.mocap_pos[park, 0], data.mocap_pos[park, 1:] = 6.0 * np.arange(len(park)), (0.0, PARK_Z)
-            data.mocap_quat[park] = (1.0, 0.0, 0.0, 0.0)
-            data.mocap_pos[ids[self.active], 2] = 0.0
-            self._dirty = False
-            self._all_active = bool(self.active[:m].all())
-        half = 0.5 * self.heading[:m]
-        if self._all_active:
-            sl = slice(int(ids[0]), int(ids[0]) + m) if isinstance(self._mocap, slice) else ids[:m]
-            data.mocap_pos[sl, :2] = self.xy[:m]
-            data.mocap_quat[sl, 0], data.mocap_quat[sl, 3] = np.cos(half), np.sin(half)
-        else:
-            a = np.flatnonzero(self.active[:m])
-            data.mocap_pos[ids[a], :2] = self.xy[a]
-            data.mocap_quat[ids[a], 0], data.mocap_quat[ids[a], 3] = np.cos(half[a]), np.sin(half[a])
-
+    # --- per step --------------------------------------------------------------------------------
     def step(
         self,
         dt: float,
@@ -382,4 +289,46 @@ class TrafficManager:
     ) -> None:
         """Advances every vehicle by dt seconds (IDM, junction rule), given the ego's pose and speed and the
         positions (P, 2) of pedestrians off the sidewalks; call `write` afterwards."""
-        step_vehicles(self, dt, ego_xy, ego_yaw, ego_speed, pedestrian_positions)
+        step_vehicles(
+            self.state,
+            self.lane_table,
+            self.lanes,
+            self.cfg,
+            dt,
+            ego_xy,
+            ego_yaw,
+            ego_speed,
+            pedestrian_positions,
+        )
+
+    def write(self, data: mujoco.MjData) -> None:
+        """Writes every vehicle's mocap pose (parked slots below the ground)."""
+        st, ids = self.state, self._ids
+        m, active = st.n_used, st.active
+        if self._dirty:
+            park = ids[~active]
+            data.mocap_pos[park, 0], data.mocap_pos[park, 1:] = 6.0 * np.arange(len(park)), (0.0, PARK_Z)
+            data.mocap_quat[park] = (1.0, 0.0, 0.0, 0.0)
+            data.mocap_pos[ids[active], 2] = 0.0
+            self._dirty = False
+            self._all_active = bool(active[:m].all())
+        half = 0.5 * st.heading_rad[:m]
+        if self._all_active:
+            sl = slice(int(ids[0]), int(ids[0]) + m) if isinstance(self._mocap, slice) else ids[:m]
+            data.mocap_pos[sl, :2] = st.xy[:m]
+            data.mocap_quat[sl, 0], data.mocap_quat[sl, 3] = np.cos(half), np.sin(half)
+        else:
+            a = np.flatnonzero(active[:m])
+            data.mocap_pos[ids[a], :2] = st.xy[a]
+            data.mocap_quat[ids[a], 0], data.mocap_quat[ids[a], 3] = np.cos(half[a]), np.sin(half[a])
+
+    # --- internals -------------------------------------------------------------------------------
+    def _update_flags(self) -> None:
+        """After a scenario command: plan afresh next step, refresh the frozen mask and the flags that let
+        the step skip the frozen / override code."""
+        st = self.state
+        st.planned_ds_m = None
+        st.frozen[:] = st.stopped | ~st.active
+        m = st.n_used
+        st.any_frozen = bool(st.frozen[:m].any())
+        st.any_override = bool((~np.isnan(st.desired_speed_override_mps[:m])).any())

@@ -179,7 +179,7 @@ class Scenario(ABC):
     def reset(self, rng: np.random.Generator, route: Route, users: RoadUsers, world: World) -> None:
         """Sets the event up on `route` (after ``users.reset``); writes the poses."""
         self.route, self.users, self.world, self.net = route, users, world, world.town.network
-        self.tm, self.peds, self.t = users.vehicles, users.pedestrians, users.vehicles.t
+        self.tm, self.peds, self.t = users.vehicles, users.pedestrians, users.vehicles.lane_table
         self.runs = _runs(route, self.net)
         self._reserved: list[int] = []
         self._active = bool(self._setup(rng))
