@@ -226,8 +226,8 @@ def test_world_pools_are_parked_and_classed():
     users.vehicles.remove(3)
     users.write()
     pos = world.data.mocap_pos
-    assert pos[users.vehicles._ids[3], 2] == PARK_Z
-    active = users.vehicles._ids[users.vehicles.active]
+    assert pos[users.vehicles.mocap_ids[3], 2] == PARK_Z
+    active = users.vehicles.mocap_ids[users.vehicles.active]
     assert np.allclose(pos[active, 2], 0.0)
     assert np.allclose(pos[active, :2], users.vehicles.xy[users.vehicles.active])
 

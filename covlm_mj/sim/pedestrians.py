@@ -81,9 +81,9 @@ class PedestrianManager:
         self.cfg = cfg or TrafficConfig()
         self.p = self.cfg.pedestrian_params
         self.town, self.w = town, sidewalks(town.network)
-        self._ids = mocap_ids(model, PEDESTRIAN_PREFIX)
-        self._mocap = mocap_index(self._ids)
-        self.pool = n = len(self._ids)
+        self.mocap_ids = mocap_ids(model, PEDESTRIAN_PREFIX)
+        self._mocap = mocap_index(self.mocap_ids)
+        self.pool = n = len(self.mocap_ids)
         self.pos = np.zeros((n, 3))  # what `write` copies into mocap_pos
         self.xy = self.pos[:, :2]
         self.reset(np.random.default_rng(0), 0)

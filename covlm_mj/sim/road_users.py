@@ -42,9 +42,8 @@ class RoadUsers:
         self._ego_xy = np.zeros(2)
         # collision culling: bodies (and their geoms) of both pools, and which are collidable now
         model = world.model
-        bodies = [
-            np.flatnonzero(np.isin(model.body_mocapid, m._ids)) for m in (self.vehicles, self.pedestrians)
-        ]
+        managers = (self.vehicles, self.pedestrians)
+        bodies = [np.flatnonzero(np.isin(model.body_mocapid, m.mocap_ids)) for m in managers]
         order = [np.argsort(model.body_mocapid[b]) for b in bodies]
         self._bodies = [b[o] for b, o in zip(bodies, order, strict=True)]  # in slot order
         self._geoms = [np.flatnonzero(np.isin(model.geom_bodyid, b)) for b in self._bodies]

@@ -125,9 +125,9 @@ class TrafficManager:
         self.cfg, self.network, self.idm = cfg, network, cfg.idm
         self.lane_table = t = build_lane_table(network)
         self.lanes = LaneLookup.build(t, self.idm)
-        self._ids = mocap_ids(model, VEHICLE_PREFIX)
-        self._mocap = mocap_index(self._ids)
-        self.pool = len(self._ids)
+        self.mocap_ids = mocap_ids(model, VEHICLE_PREFIX)
+        self._mocap = mocap_index(self.mocap_ids)
+        self.pool = len(self.mocap_ids)
         length, width, _ = cfg.vehicle_size
         road = np.flatnonzero(t.is_road[:-1] & ~t.avoid[:-1])
         sl = [np.arange(length / 2 + 3, t.length[i] - length / 2 - 3, cfg.spawn_spacing) for i in road]
@@ -303,7 +303,7 @@ class TrafficManager:
 
     def write(self, data: mujoco.MjData) -> None:
         """Writes every vehicle's mocap pose (parked slots below the ground)."""
-        st, ids = self.state, self._ids
+        st, ids = self.state, self.mocap_ids
         m, active = st.n_used, st.active
         if self._dirty:
             park = ids[~active]

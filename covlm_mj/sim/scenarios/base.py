@@ -93,7 +93,7 @@ def scenario_extension(
 
 
 @dataclass(frozen=True)
-class _Run:
+class Run:
     """Consecutive route waypoints [i0, i1) on one lane; route s = lane s + off; `k`: index in lane_path."""
 
     lane: int
@@ -103,7 +103,7 @@ class _Run:
     k: int
 
 
-def _runs(route: Route, network: RoadNetwork) -> list[_Run]:
+def route_runs(route: Route, network: RoadNetwork) -> list[Run]:
     """The route split into per-lane runs, with the route-s offset of each lane."""
     cut = np.flatnonzero(np.diff(route.lanes)) + 1
     out, k, path = [], 0, route.lane_path
@@ -112,22 +112,22 @@ def _runs(route: Route, network: RoadNetwork) -> list[_Run]:
         while k < len(path) - 1 and path[k] != lane:
             k += 1
         off = float(route.s[m] - network.lanes[lane].centerline.project(route.waypoints[m]).s)
-        out.append(_Run(lane, a, b, off, k))
+        out.append(Run(lane, a, b, off, k))
     return out
 
 
-def _frame_point(network: RoadNetwork, lane: int, s: float, d: float = 0.0) -> tuple[np.ndarray, float]:
+def frame_point(network: RoadNetwork, lane: int, s: float, d: float = 0.0) -> tuple[np.ndarray, float]:
     """(xy, heading) at lane position (s, d)."""
     cl = network.lanes[lane].centerline
     h = float(cl.heading_at(s))
     return cl.point_at(s) + d * np.array([-np.sin(h), np.cos(h)]), h
 
 
-def _draw(rng: np.random.Generator, r: tuple[float, float]) -> float:
+def draw(rng: np.random.Generator, r: tuple[float, float]) -> float:
     return float(rng.uniform(r[0], r[1]))
 
 
-def _goal_after(town: Town, rng: np.random.Generator, lane: int, s0: float, lo: float, hi: float):
+def goal_after(town: Town, rng: np.random.Generator, lane: int, s0: float, lo: float, hi: float):
     """A random road-lane point (lane, s) between lo and hi metres of driving after (lane, s0), or None."""
     lanes = town.network.lanes
     dist = nx.single_source_dijkstra_path_length(town.planner.graph, lane, cutoff=hi + s0)
@@ -180,7 +180,7 @@ class Scenario(ABC):
         """Sets the event up on `route` (after ``users.reset``); writes the poses."""
         self.route, self.users, self.world, self.net = route, users, world, world.town.network
         self.tm, self.peds, self.t = users.vehicles, users.pedestrians, users.vehicles.lane_table
-        self.runs = _runs(route, self.net)
+        self.runs = route_runs(route, self.net)
         self._reserved: list[int] = []
         self._active = bool(self._setup(rng))
         users.write()
@@ -219,7 +219,7 @@ class Scenario(ABC):
                 return run, float(a)
         return None
 
-    def _path_after(self, run: _Run) -> tuple[int, ...]:
+    def _path_after(self, run: Run) -> tuple[int, ...]:
         return self.route.lane_path[run.k + 1 : run.k + PATH_LEN]
 
     def _clear(self, lanes: dict[int, tuple[float, float]], xy=None, radius: float = 0.0) -> None:
@@ -236,7 +236,7 @@ class Scenario(ABC):
         tm = self.tm
         if tm.pool == 0:
             return None
-        xy, _ = _frame_point(self.net, lane, s)
+        xy, _ = frame_point(self.net, lane, s)
         self._clear({}, xy, 8.0)
         index = None
         if tm.active.all():

@@ -14,9 +14,9 @@ from covlm_mj.sim.scenarios.base import (
     VEHICLE_SIZE,
     CriticalObject,
     Scenario,
-    _draw,
-    _frame_point,
-    _goal_after,
+    draw,
+    frame_point,
+    goal_after,
     register_scenario,
 )
 from covlm_mj.sim.traffic import mocap_ids
@@ -52,13 +52,13 @@ class CutIn(Scenario):
         cand = [i for i in range(t.n) if ok[i] and not t.avoid[i] and lanes[i].length > need]
         for _ in range(self.plan_tries if cand else 0):
             lane, s0 = int(rng.choice(cand)), float(rng.uniform(1.0, 4.0))
-            goal = _goal_after(town, rng, lane, s0, *self.route_length_m)
+            goal = goal_after(town, rng, lane, s0, *self.route_length_m)
             if goal is not None:
                 return town.planner.plan((lane, s0), goal)
         return None
 
     def _setup(self, rng: np.random.Generator) -> bool:
-        trig, self.lead, self.gap0 = (_draw(rng, r) for r in (self.trigger_m, self.lead_m, self.start_gap_m))
+        trig, self.lead, self.gap0 = (draw(rng, r) for r in (self.trigger_m, self.lead_m, self.start_gap_m))
         self.slot, self.phase, self.v_set = None, 0, -1.0
         if self.tm.pool == 0:
             return False
@@ -81,7 +81,7 @@ class CutIn(Scenario):
 
     def _spawn(self, ego_s: float, v_ego: float) -> None:
         e = ego_s - self.run.off
-        xy, _ = _frame_point(self.net, self.run.lane, min(e + self.gap0, self.trig_s + self.lead))
+        xy, _ = frame_point(self.net, self.run.lane, min(e + self.gap0, self.trig_s + self.lead))
         adj_line = self.net.lanes[self.adj].centerline
         s_adj = min(max(adj_line.project(xy).s, 3.0), adj_line.length - 3.0)
         self.a2l = self.net.lanes[self.run.lane].centerline.project(adj_line.point_at(s_adj)).s - s_adj
@@ -140,7 +140,7 @@ class PedestrianSteppingOut(Scenario):
 
     def _setup(self, rng: np.random.Generator) -> bool:
         dist, self.trig, self.speed = (
-            _draw(rng, r) for r in (self.distance_m, self.trigger_m, self.walk_speed_mps)
+            draw(rng, r) for r in (self.distance_m, self.trigger_m, self.walk_speed_mps)
         )
         self.state, self.ped, self.ego_s = 0, None, float(self.route.s[0])
         parked = mocap_ids(self.world.model, PARKED_PREFIX)
@@ -159,15 +159,15 @@ class PedestrianSteppingOut(Scenario):
         d_car = -(outer + self.curb_gap_m + width / 2)
         inner = (lane.lane_number + 0.5) * lane.width + (road.left_width if forward else road.right_width)
         d_end = inner + (road.sidewalk / 2 if road.sidewalk > 0 else 1.0)
-        xy, h = _frame_point(self.net, run.lane, s_car, d_car)
+        xy, h = frame_point(self.net, run.lane, s_car, d_car)
         z = self.world.cfg.scene.sidewalk_z if road.sidewalk > 0 else 0.0
         self.car_xy, self.car_s = xy, s_car + run.off
         data = self.world.data
         data.mocap_pos[parked[0]] = (*xy, z)
         data.mocap_quat[parked[0]] = (np.cos(h / 2), 0.0, 0.0, np.sin(h / 2))
         s_ped = s_car + length / 2 + self.ahead_of_car_m
-        self.start, _ = _frame_point(self.net, run.lane, s_ped, d_car)
-        self.end, _ = _frame_point(self.net, run.lane, s_ped, d_end)
+        self.start, _ = frame_point(self.net, run.lane, s_ped, d_car)
+        self.end, _ = frame_point(self.net, run.lane, s_ped, d_end)
         self.ped_s, self.lane, self.lane_s = s_ped + run.off, run.lane, s_ped
         self.ped = self._pedestrian(self.start)
         return True
@@ -209,7 +209,7 @@ class StoppedVehicle(Scenario):
     stop_speed_mps: float = 0.3
 
     def _setup(self, rng: np.random.Generator) -> bool:
-        dist = _draw(rng, self.distance_m)
+        dist = draw(rng, self.distance_m)
         self.slot, self.released, self.t_near, self.t_stop = None, False, None, None
         spot = self._road_spot(dist, VEHICLE_SIZE[0] / 2 + 1.0, VEHICLE_SIZE[0] / 2 + 1.0)
         if spot is None or self.tm.pool == 0:

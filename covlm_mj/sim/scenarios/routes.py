@@ -13,13 +13,13 @@ from covlm_mj.sim.road_users import RoadUsers
 from covlm_mj.sim.scenarios.base import (
     SCENARIOS,
     CriticalObject,
+    Run,
     Scenario,
-    _draw,
-    _goal_after,
-    _Run,
-    _runs,
+    draw,
+    goal_after,
     make_scenario,
     register_scenario,
+    route_runs,
 )
 from covlm_mj.sim.world import World
 from covlm_mj.towns.geometry import wrap_angle
@@ -66,7 +66,7 @@ class OncomingTurn(Scenario):
             if ln.kind == "connector"
         )
 
-    def _turn(self, network: RoadNetwork, runs: list[_Run]) -> tuple[int, tuple[int, int]] | None:
+    def _turn(self, network: RoadNetwork, runs: list[Run]) -> tuple[int, tuple[int, int]] | None:
         """(index in runs, oncoming (lane, straight connector)) of the first suitable LEFT turn, or None."""
         for k, run in enumerate(runs[:-1]):
             if network.lanes[run.lane].option == RoadOption.LEFT and run.off >= self.min_distance_m:
@@ -81,12 +81,12 @@ class OncomingTurn(Scenario):
                 route = town.planner.random_route(rng, *self.route_length_m)
             except NoRouteError:
                 return None
-            if self._turn(town.network, _runs(route, town.network)) is not None:
+            if self._turn(town.network, route_runs(route, town.network)) is not None:
                 return route
         return None
 
     def _setup(self, rng: np.random.Generator) -> bool:
-        self.v_npc, self.slot, self.phase, self.v_set = _draw(rng, self.npc_speed_mps), None, 0, -1.0
+        self.v_npc, self.slot, self.phase, self.v_set = draw(rng, self.npc_speed_mps), None, 0, -1.0
         found = self._turn(self.net, self.runs)
         if found is None or self.tm.pool == 0:
             return False
@@ -197,7 +197,7 @@ class Construction(Scenario):
         span = np.array([c[2] - c[1] for c in cand])
         start, a, b = cand[int(rng.choice(len(cand), p=span / span.sum()))]
         s0 = float(rng.uniform(a, b))
-        goal = _goal_after(town, rng, lane, z1, *self.exit_m) or (lane, lanes[lane].length - 1.0)
+        goal = goal_after(town, rng, lane, z1, *self.exit_m) or (lane, lanes[lane].length - 1.0)
         route = _through_planner(town.network, lane).plan((start, s0), goal)
         return route if lane in route.lane_path else None
 
