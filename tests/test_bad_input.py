@@ -195,6 +195,7 @@ CLI_CASES = [
     ("train-set-type", ["train", "--set", "ppo.n_steps=many"], "many"),
     ("train-set-syntax", ["train", "--set", "ppo.n_steps"], "ppo.n_steps"),
     ("train-resume-missing", ["train", "--resume", "nowhere"], "nowhere"),
+    ("train-preset-yaml", ["train", "--preset", "BADYAML"], "not valid YAML"),
     ("eval-model", ["eval", "--model", "nowhere"], "nowhere"),
     ("eval-episodes", ["eval", "--model", "RUN", "--episodes", "0"], "--episodes must be >= 1, got 0"),
     ("eval-town", ["eval", "--model", "RUN", "--town", "atlantis"], "atlantis"),
@@ -228,6 +229,10 @@ CLI_CASES = [
 @pytest.mark.parametrize(("case", "args", "expected"), CLI_CASES, ids=[c[0] for c in CLI_CASES])
 def test_cli_bad_input_is_one_line(case, args, expected, tiny_run, tmp_path, capsys):
     args = [str(tiny_run) if a == "RUN" else a for a in args]
+    if "BADYAML" in args:
+        broken = tmp_path / "preset.yaml"
+        broken.write_text("ppo: {n_steps: [1\n")
+        args = [str(broken) if a == "BADYAML" else a for a in args]
     for k, a in enumerate(args):
         if a.startswith("BROKEN:"):
             name = a.split(":", 1)[1]
@@ -298,3 +303,15 @@ def test_fuzzed_set_values_raise_only_config_errors(key, value):
         assert "\n" not in str(err)
     except ValueError as err:  # a dataclass's own range check, through build_config
         raise AssertionError(f"not a ConfigError: {type(err).__name__}: {err}") from None
+
+
+def test_eval_says_when_it_uses_a_checkpoint(tiny_run, tmp_path, capsys):
+    import shutil
+
+    run = tmp_path / "interrupted"
+    shutil.copytree(tiny_run, run)
+    (run / "model.zip").unlink()
+    args = ["eval", "--model", str(run), "--episodes", "1", "--density", "empty"]
+    code, out, _ = run_cli(args, tmp_path, capsys)
+    assert code == 0
+    assert f"note: {run} has no model.zip (an interrupted run): evaluating {run / 'checkpoint.zip'}" in out
