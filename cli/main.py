@@ -13,13 +13,11 @@ from covlm_mj.cli.bench_cmd import bench
 from covlm_mj.cli.common import DEBUG_ENV, at_least, console, debugging, error_line, fail, print_eval_tables
 from covlm_mj.cli.doctor_cmd import doctor
 from covlm_mj.cli.sweep_cmd import sweep
+from covlm_mj.cli.towns_cmd import towns_app
+from covlm_mj.cli.vlm_cmd import vlm_app
 
 app = typer.Typer(help="COVLM-RL on a MuJoCo driving testbed.", no_args_is_help=True, add_completion=False)
-towns_app = typer.Typer(help="List and draw towns.", no_args_is_help=True)
 app.add_typer(towns_app, name="towns")
-vlm_app = typer.Typer(
-    help="The chain-of-thought VLM step: ask a backend, parse a plan.", no_args_is_help=True
-)
 app.add_typer(vlm_app, name="vlm")
 
 
@@ -36,117 +34,6 @@ def _main(
     if gl is not None and gl.strip().lower() not in ("egl", "osmesa", "glfw"):
         hint = "use MUJOCO_GL=egl (Debian libegl1) or MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa (libosmesa6)"
         fail(ValueError(f"MUJOCO_GL={gl!r} is not an off-screen GL backend: {hint}"))
-
-
-@towns_app.command("list")
-def towns_list() -> None:
-    """List the named towns (and aliases) with their size and junctions."""
-    from covlm_mj.towns.registry import ALIASES, available_towns, load_town
-
-    table = Table("town", "alias", "size (m)", "lanes", "junctions", "file")
-    for name, path in available_towns().items():
-        try:
-            town = load_town(path)
-        except ValueError as err:
-            table.add_row(name, "", "", "", f"[red]{err}[/red]", str(path))
-            continue
-        xmin, ymin, xmax, ymax = town.network.bounds()
-        kinds: dict[str, int] = {}
-        for j in town.network.junctions.values():
-            kinds[j.kind] = kinds.get(j.kind, 0) + 1
-        alias = ", ".join(a for a, t in ALIASES.items() if t == name)
-        junctions = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items()) if k not in ("bend", "dead_end"))
-        size = f"{xmax - xmin:.0f} x {ymax - ymin:.0f}"
-        table.add_row(name, alias, size, str(len(town.network.lanes)), junctions, str(path))
-    console.print(table)
-
-
-@towns_app.command("show")
-def towns_show(
-    town: str = typer.Argument(..., help="Town name, alias (seen/unseen) or path to a town file."),
-    out: Path = typer.Option(Path("map.png"), "--out", "-o", help="PNG file to write."),
-    route_seed: int | None = typer.Option(None, help="Also draw a random route drawn with this seed."),
-) -> None:
-    """Draw a top-down map of a town (lanes, junctions, buildings, parks) to a PNG."""
-    import numpy as np
-
-    from covlm_mj.towns.mapview import save_map
-    from covlm_mj.towns.registry import load_town
-
-    try:
-        loaded = load_town(town)
-        route = None if route_seed is None else loaded.planner.random_route(np.random.default_rng(route_seed))
-        save_map(loaded, out, route=route)
-    except ValueError as err:
-        fail(err)
-    console.print(f"wrote {out}")
-
-
-@vlm_app.command("parse")
-def vlm_parse(
-    text: str | None = typer.Argument(
-        None, help="A plan text, e.g. 'Slow down for the pedestrian.', or - to read it from stdin."
-    ),
-    file: Path | None = typer.Option(None, "--file", "-f", help="Read the plan text from this file."),
-    fallback: bool = typer.Option(
-        True, "--fallback/--no-fallback", help="MiniLM nearest-prototype fallback if the rules read nothing."
-    ),
-) -> None:
-    """Convert a plan text to a meta-action (the paper's Convert) and print it as JSON: the action, the rule
-    that decided (tag, tag_value, instruction, drivelm, negation, keyword, semantic_fallback, none), how, and
-    what the semantic fallback did (its similarity scores when it ran)."""
-    import sys
-
-    from covlm_mj.vlm.parser import parse_plan
-    from covlm_mj.vlm.plan_semantics import default_fallback
-
-    if (text is None) == (file is None):
-        fail(ValueError("give the plan as TEXT, as - (stdin) or as --file PATH, exactly one of them"))
-    if file is not None:
-        try:
-            text = file.read_text(encoding="utf-8", errors="replace")
-        except OSError as err:
-            fail(ValueError(f"cannot read plan file {file}: {err.strerror or err}"))
-    elif text == "-":
-        text = sys.stdin.read()
-    r = parse_plan(text or "", default_fallback() if fallback else None)
-    out = r.to_dict(full=True)
-    if out["fallback"] is None:
-        out["fallback"] = {"status": "not_needed" if fallback else "off"}
-    print(json.dumps(out))
-
-
-@vlm_app.command("ask")
-def vlm_ask(
-    town: str = typer.Option("seen", help="Town name, alias or path."),
-    seed: int = typer.Option(0, help="Episode seed."),
-    backend: str = typer.Option("seg", help="seg, oracle, hf or openai."),
-    model: str | None = typer.Option(None, help="hf: hub id or local folder; openai: served model name."),
-    base_url: str | None = typer.Option(None, help="openai: server URL, e.g. http://127.0.0.1:8000/v1."),
-    step: int = typer.Option(0, callback=at_least(0), help="Drive this many steps (scripted) before asking."),
-    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
-    png: Path = typer.Option(Path("panorama.png"), help="Where to save the panorama the VLM saw."),
-) -> None:
-    """Render the six views at one moment, save the panorama, print the three-turn dialogue."""
-    import cv2
-
-    from covlm_mj.evaluation.episodes import ask_once
-    from covlm_mj.vlm.config import GuidanceConfig
-    from covlm_mj.vlm.panorama import compose_panorama
-
-    try:
-        cfg = GuidanceConfig(backend=backend, model=model, base_url=base_url)
-        dialogue, views = ask_once(town, seed, cfg, step, density)
-    except ValueError as err:
-        fail(err)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(png), compose_panorama(views, H=224)[..., ::-1])
-    turns = ("Identification", "Prediction", "Planning")
-    for i, (label, message) in enumerate(zip(turns, dialogue.messages[1::2], strict=False)):
-        console.print(f"[bold]{label}[/bold] Q: {dialogue.messages[2 * i].content}", highlight=False)
-        console.print(f"  A: {message.content}", highlight=False)
-    flag = " (fallback: " + dialogue.error + ")" if dialogue.fallback else ""
-    console.print(f"meta-action: {dialogue.meta_action.name}{flag}; panorama saved to {png}")
 
 
 @app.command()

@@ -1,0 +1,56 @@
+"""`covlm towns`: list, draw (and, later, import and generate) towns."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.table import Table
+
+from covlm_mj.cli.common import console, fail
+
+towns_app = typer.Typer(help="List and draw towns.", no_args_is_help=True)
+
+
+@towns_app.command("list")
+def towns_list() -> None:
+    """List the named towns (and aliases) with their size and junctions."""
+    from covlm_mj.towns.registry import ALIASES, available_towns, load_town
+
+    table = Table("town", "alias", "size (m)", "lanes", "junctions", "file")
+    for name, path in available_towns().items():
+        try:
+            town = load_town(path)
+        except ValueError as err:
+            table.add_row(name, "", "", "", f"[red]{err}[/red]", str(path))
+            continue
+        xmin, ymin, xmax, ymax = town.network.bounds()
+        kinds: dict[str, int] = {}
+        for j in town.network.junctions.values():
+            kinds[j.kind] = kinds.get(j.kind, 0) + 1
+        alias = ", ".join(a for a, t in ALIASES.items() if t == name)
+        junctions = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items()) if k not in ("bend", "dead_end"))
+        size = f"{xmax - xmin:.0f} x {ymax - ymin:.0f}"
+        table.add_row(name, alias, size, str(len(town.network.lanes)), junctions, str(path))
+    console.print(table)
+
+
+@towns_app.command("show")
+def towns_show(
+    town: str = typer.Argument(..., help="Town name, alias (seen/unseen) or path to a town file."),
+    out: Path = typer.Option(Path("map.png"), "--out", "-o", help="PNG file to write."),
+    route_seed: int | None = typer.Option(None, help="Also draw a random route drawn with this seed."),
+) -> None:
+    """Draw a top-down map of a town (lanes, junctions, buildings, parks) to a PNG."""
+    import numpy as np
+
+    from covlm_mj.towns.mapview import save_map
+    from covlm_mj.towns.registry import load_town
+
+    try:
+        loaded = load_town(town)
+        route = None if route_seed is None else loaded.planner.random_route(np.random.default_rng(route_seed))
+        save_map(loaded, out, route=route)
+    except ValueError as err:
+        fail(err)
+    console.print(f"wrote {out}")
