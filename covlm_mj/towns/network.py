@@ -114,6 +114,8 @@ class RoadNetwork:
                 self._connect_roundabout(junction)
             elif junction.kind != "dead_end":
                 self._connect_junction(junction)
+        if spec.lane_roads:
+            self._build_explicit()
         self._index_segments()
 
     # --- construction ---------------------------------------------------------------------------
@@ -274,6 +276,69 @@ class RoadNetwork:
                     self._add_connector(junction, lane, after, RoadOption.RIGHT)
                 else:
                     self._add_connector(junction, before, lane, RoadOption.RIGHT)
+
+    def _build_explicit(self) -> None:
+        """Lanes given point by point (imported towns): a road per non-junction lane road (forward = its
+        right-hand driving lanes, innermost first), connectors for the driving lanes of junction roads."""
+        index: dict[str, int] = {}
+        members: dict[str, list[int]] = {}
+        for lr in self.spec.lane_roads:
+            drive = [ln for ln in lr.lanes if ln.kind == "driving"]
+            if not drive:
+                continue
+            if lr.junction is not None:
+                for ln in drive:
+                    line = Polyline(np.array(ln.center))
+                    turn = float(wrap_angle(line.seg_heading[-1] - line.seg_heading[0]))
+                    option = (
+                        RoadOption.STRAIGHT
+                        if abs(turn) < STRAIGHT_TOLERANCE
+                        else (RoadOption.LEFT if turn > 0 else RoadOption.RIGHT)
+                    )
+                    key = f"{lr.id}:{ln.id}"
+                    c = self._add_lane(
+                        key, "connector", line, float(np.mean(ln.width_at_points())), None, option, lr.junction
+                    )
+                    self.lanes[c].speed_limit_kmh = lr.speed_limit_kmh
+                    index[key] = c
+                    members.setdefault(lr.junction, []).append(c)
+                continue
+            fwd = sorted((ln for ln in drive if ln.id < 0), key=lambda ln: -ln.id)
+            bwd = sorted((ln for ln in drive if ln.id > 0), key=lambda ln: ln.id)
+            width = float(np.clip(np.mean([np.mean(ln.width_at_points()) for ln in drive]), 2.05, 6.0))
+            walks = [float(np.mean(ln.width_at_points())) for ln in lr.lanes if ln.kind == "sidewalk"]
+            sidewalk = float(np.clip(np.mean(walks), 0.0, 8.0)) if walks else 0.0
+            rs = RoadSpec.model_construct(
+                id=lr.id,
+                start="",
+                end="",
+                lanes=(len(fwd), len(bwd)),
+                lane_width=width,
+                sidewalk=sidewalk,
+                via=(),
+                speed_limit_kmh=lr.speed_limit_kmh,
+            )
+            road = Road(rs, Polyline(np.array(lr.line)), width, sidewalk)
+            for group, lanes in ((road.forward, fwd), (road.backward, bwd)):
+                for n, ln in enumerate(lanes):
+                    key = f"{lr.id}:{ln.id}"
+                    line = Polyline(np.array(ln.center))
+                    index[key] = self._add_lane(
+                        key, "road", line, float(np.mean(ln.width_at_points())), rs, lane_number=n
+                    )
+                    group.append(index[key])
+            self.roads[lr.id] = road
+        for lr in self.spec.lane_roads:
+            for ln in lr.lanes:
+                for succ in ln.successors:
+                    self._link(index[f"{lr.id}:{ln.id}"], index[succ])
+        for jid, lanes in members.items():
+            pts = np.vstack([self.lanes[i].centerline.points for i in lanes])
+            center = pts.mean(axis=0)
+            entering = {self.lanes[p].road for i in lanes for p in self.lanes[i].predecessors}
+            kind = {2: "bend", 3: "T", 4: "4-way"}.get(len(entering), "multi")
+            radius = float(np.linalg.norm(pts - center, axis=1).max())
+            self.junctions[jid] = Junction(jid, center, kind, radius, [])
 
     # --- queries ---------------------------------------------------------------------------------
     def _index_segments(self) -> None:

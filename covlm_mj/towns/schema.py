@@ -147,6 +147,44 @@ class ConstructionZoneSpec(_Model):
         return self
 
 
+Width = Annotated[float, Field(ge=0.0, le=40.0)]
+LaneKind = Literal["driving", "road", "shoulder", "sidewalk", "median", "parking"]
+
+
+class StripSpec(_Model):
+    """One lane given point by point (imported towns): its centre line in the direction of travel (right
+    lanes along the road's line, left lanes against it) and its width at each point. `driving` lanes are
+    lanes of the lane graph (with their successors, as `<lane road>:<id>` keys); the other kinds are drawn
+    surfaces: `road` (paved, not routed), `shoulder`, `sidewalk`, `median`, `parking`."""
+
+    id: int
+    kind: LaneKind
+    center: tuple[Point, ...] = Field(min_length=2)
+    widths: Width | tuple[Width, ...]  # one per centre point, or one for all
+    successors: tuple[str, ...] = ()
+
+    @model_validator(mode="after")
+    def _widths(self) -> StripSpec:
+        if isinstance(self.widths, tuple) and len(self.widths) != len(self.center):
+            raise ValueError(f"{len(self.widths)} widths for {len(self.center)} centre points")
+        return self
+
+    def width_at_points(self) -> tuple[float, ...]:
+        """The width at each centre point."""
+        return self.widths if isinstance(self.widths, tuple) else (self.widths,) * len(self.center)
+
+
+class LaneRoadSpec(_Model):
+    """A road (one lane section of an imported road) given lane by lane; `junction` names the junction a
+    connecting road belongs to (its driving lanes become junction connectors)."""
+
+    id: str
+    junction: str | None = None
+    speed_limit_kmh: float = Field(default=30.0, gt=0.0)
+    line: tuple[Point, ...] = Field(min_length=2)
+    lanes: tuple[StripSpec, ...]
+
+
 class TownSpec(_Model):
     """A whole town: the road network and its scenery."""
 
@@ -155,8 +193,9 @@ class TownSpec(_Model):
     seed: int = 0
     lane_width: float = Field(default=3.5, gt=2.0, le=6.0)
     sidewalk_width: float = Field(default=2.5, ge=0.0, le=8.0)
-    nodes: dict[str, Point]
-    roads: tuple[RoadSpec, ...]
+    nodes: dict[str, Point] = {}
+    roads: tuple[RoadSpec, ...] = ()
+    lane_roads: tuple[LaneRoadSpec, ...] = ()
     junctions: tuple[JunctionSpec, ...] = ()
     crosswalks: tuple[CrosswalkSpec, ...] = ()
     buildings: tuple[BuildingSpec, ...] = ()
@@ -164,12 +203,13 @@ class TownSpec(_Model):
     parks: tuple[ParkSpec, ...] = ()
     tree_rows: tuple[TreeRowSpec, ...] = ()
     props: tuple[PropSpec, ...] = ()
+    trees: tuple[Point, ...] = ()
     street_lights: tuple[StreetLightSpec, ...] = ()
     construction_zones: tuple[ConstructionZoneSpec, ...] = ()
 
     @model_validator(mode="after")
     def _references(self) -> TownSpec:
-        if not self.roads:
+        if not self.roads and not self.lane_roads:
             raise ValueError("roads: a town needs at least one road")
         known = ", ".join(sorted(self.nodes))
         road_ids: set[str] = set()
@@ -186,12 +226,40 @@ class TownSpec(_Model):
         for i, junction in enumerate(self.junctions):
             if junction.node not in self.nodes:
                 raise ValueError(f"junctions[{i}].node: unknown node {junction.node!r} (known: {known})")
+        road_ids |= self._check_lane_roads()
         roads = ", ".join(sorted(road_ids))
         for group in ("crosswalks", "street_lights", "construction_zones"):
             for i, item in enumerate(getattr(self, group)):
                 if item.road not in road_ids:
                     raise ValueError(f"{group}[{i}].road: unknown road {item.road!r} (known: {roads})")
         return self
+
+    def _check_lane_roads(self) -> set[str]:
+        """Unique lane-road ids and lane keys; successors name driving lanes. Returns the routed road ids."""
+        keys: dict[str, str] = {}
+        ids: set[str] = set()
+        for i, road in enumerate(self.lane_roads):
+            if road.id in ids:
+                raise ValueError(f"lane_roads[{i}].id: duplicate lane road id {road.id!r}")
+            ids.add(road.id)
+            for j, lane in enumerate(road.lanes):
+                key = f"{road.id}:{lane.id}"
+                if key in keys:
+                    raise ValueError(f"lane_roads[{i}].lanes[{j}].id: duplicate lane {key!r}")
+                keys[key] = lane.kind
+        for i, road in enumerate(self.lane_roads):
+            for j, lane in enumerate(road.lanes):
+                for k, succ in enumerate(lane.successors):
+                    if keys.get(succ) != "driving" or lane.kind != "driving":
+                        raise ValueError(
+                            f"lane_roads[{i}].lanes[{j}].successors[{k}]: {succ!r} is not a driving lane "
+                            "(successors join driving lanes to driving lanes)"
+                        )
+        return {
+            r.id
+            for r in self.lane_roads
+            if r.junction is None and any(ln.kind == "driving" for ln in r.lanes)
+        }
 
     def _check_layout(self) -> None:
         """Distinct nodes, roads with length, no roads overlapping away from their shared nodes."""
@@ -209,7 +277,7 @@ class TownSpec(_Model):
                 )
             half = sum(road.lanes) * (road.lane_width or self.lane_width) / 2.0
             shapes.append((road.id, road.start, road.end, points, half))
-        problem = overlapping_roads(shapes)
+        problem = overlapping_roads(shapes) if shapes else None
         if problem:
             raise ValueError(f"roads: {problem}")
 
@@ -246,7 +314,9 @@ def load_town_spec(path: Path | str) -> TownSpec:
     except UnicodeDecodeError as err:
         raise TownFileError(f"{path}: not UTF-8 text (byte {err.start}: {err.reason})") from None
     try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+        # libyaml's loader where PyYAML has it: imported towns are large (Town03: 0.5 MB, 40 s pure Python)
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        data = json.loads(text) if path.suffix == ".json" else yaml.load(text, Loader=loader)
     except (yaml.YAMLError, json.JSONDecodeError) as err:
         raise TownFileError(f"{path}: not valid {path.suffix.lstrip('.').upper() or 'YAML'}: {err}") from None
     if not isinstance(data, dict):
