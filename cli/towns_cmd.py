@@ -1,4 +1,4 @@
-"""`covlm towns`: list, draw (and, later, import and generate) towns."""
+"""`covlm towns`: list, draw and import (OpenDRIVE) towns."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from rich.table import Table
 
 from covlm_mj.cli.common import console, fail
 
-towns_app = typer.Typer(help="List and draw towns.", no_args_is_help=True)
+towns_app = typer.Typer(help="List, draw and import towns.", no_args_is_help=True)
 
 
 @towns_app.command("list")
@@ -53,4 +53,28 @@ def towns_show(
         save_map(loaded, out, route=route)
     except ValueError as err:
         fail(err)
+    console.print(f"wrote {out}")
+
+
+@towns_app.command("import")
+def towns_import(
+    xodr: Path = typer.Argument(..., help="OpenDRIVE file (.xodr), e.g. one of CARLA's towns."),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Town file to write (.yaml), e.g. assets/towns/NAME.yaml."
+    ),
+    name: str | None = typer.Option(None, help="Town name (default: the output file's stem)."),
+    seed: int = typer.Option(0, help="Seed of the generated scenery (buildings, trees, poles)."),
+    max_speed: float = typer.Option(40.0, "--max-speed", help="Cap on the file's speed limits (km/h)."),
+) -> None:
+    """Convert an OpenDRIVE map into a town file: lanes, junctions, surfaces and seeded scenery (flat)."""
+    from covlm_mj.towns.opendrive.convert import import_xodr
+
+    if out.suffix not in (".yaml", ".yml"):
+        fail(f"--out {out}: the town file must end in .yaml or .yml")
+    try:
+        report = import_xodr(xodr, out, name=name, seed=seed, max_speed_kmh=max_speed)
+    except ValueError as err:
+        fail(err)
+    for line in report.lines():
+        console.print(line)
     console.print(f"wrote {out}")

@@ -24,6 +24,7 @@ from covlm_mj.towns.scenery import (
     road_ends,
     town_bounds,
 )
+from covlm_mj.towns.strips import KIND_STYLE, junction_hulls, strip_shapes
 
 
 def _bgr(r: int, g: int, b: int) -> tuple[int, int, int]:
@@ -116,14 +117,18 @@ class MapCanvas:
         for park in town.spec.parks:
             self._fill(np.array(park.polygon, float), COLORS["park"])
         surfaces, sidewalks = [], []  # (polygon) lists
-        for road in net.roads.values():
+        if town.spec.lane_roads:
+            self._draw_strips()
+        explicit = {lr.id for lr in town.spec.lane_roads}
+        explicit_junctions = {lr.junction for lr in town.spec.lane_roads}
+        for road in (r for r in net.roads.values() if r.spec.id not in explicit):
             pts, rw, lw, sw = road.centerline.points, road.right_width, road.left_width, road.sidewalk
             surfaces.append(_band(pts, -rw, lw))
             if sw > 0:
                 sidewalks.append(_band(pts, -rw - sw, lw + sw))
         rings = []
         for junction in net.junctions.values():
-            if junction.kind == "dead_end":
+            if junction.kind == "dead_end" or not junction.roads:
                 continue
             ends = road_ends(town, junction)
             if junction.kind == "bend":
@@ -138,7 +143,7 @@ class MapCanvas:
             if junction.kind == "roundabout":
                 rings.append(junction)
         for lane in net.lanes:
-            if lane.kind == "connector":
+            if lane.kind == "connector" and lane.junction not in explicit_junctions:
                 surfaces.append(_band(lane.centerline.points, -lane.width / 2, lane.width / 2))
         for poly in sidewalks:
             self._fill(poly, COLORS["sidewalk"])
@@ -166,9 +171,17 @@ class MapCanvas:
             self._fill(rectangle(p.xy, 1.6, 0.5, p.yaw), COLORS["barrier"])
         for junction in net.junctions.values():
             label = _JUNCTION_LABELS.get(junction.kind)
-            if label:
+            if label and junction.roads:
                 at = self.world_to_px(junction.center)[0]
                 put_label(self._base, f"{junction.node} {label}", (int(at[0]) + 4, int(at[1]) - 4), 0.4)
+
+    def _draw_strips(self) -> None:
+        """Lanes given one by one (imported towns): junction hulls, then every lane in its kind's colour."""
+        for hull in junction_hulls(self.town.spec):
+            self._fill(hull, COLORS["road"])
+        shapes = strip_shapes(self.town.spec)
+        for shape in sorted(shapes, key=lambda sh: KIND_STYLE[sh.kind][2]):  # kerbed surfaces on top
+            self._fill(shape.polygon(), COLORS[KIND_STYLE[shape.kind][1]])
 
     def _draw_lane(self, lane) -> None:
         cl = lane.centerline

@@ -297,7 +297,13 @@ class RoadNetwork:
                     )
                     key = f"{lr.id}:{ln.id}"
                     c = self._add_lane(
-                        key, "connector", line, float(np.mean(ln.width_at_points())), None, option, lr.junction
+                        key,
+                        "connector",
+                        line,
+                        float(np.mean(ln.width_at_points())),
+                        None,
+                        option,
+                        lr.junction,
                     )
                     self.lanes[c].speed_limit_kmh = lr.speed_limit_kmh
                     index[key] = c

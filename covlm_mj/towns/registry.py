@@ -14,7 +14,7 @@ from covlm_mj.towns.schema import TownFileError, TownSpec, load_town_spec
 
 TOWNS_DIR = assets_dir("towns")
 ALIASES = {"seen": "town02", "unseen": "town03"}
-TOWN_SUFFIXES = (".yaml", ".yml", ".json")
+TOWN_SUFFIXES = (".yaml", ".yml", ".json", ".xodr")  # .xodr: OpenDRIVE, converted on first use
 
 
 class UnknownTownError(ValueError):
@@ -67,7 +67,12 @@ def resolve_town(name_or_path: str | Path) -> Path:
 
 @lru_cache(maxsize=16)
 def _load(path: Path, mtime: float) -> Town:
-    spec = load_town_spec(path)
+    if path.suffix == ".xodr":
+        from covlm_mj.towns.opendrive.cache import cached_town_file
+
+        spec = load_town_spec(cached_town_file(path))
+    else:
+        spec = load_town_spec(path)
     try:
         network = RoadNetwork(spec)
     except ValueError as err:

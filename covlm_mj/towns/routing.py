@@ -42,6 +42,18 @@ class Route:
         return RoadOption(int(self.options[j])), float(self.s[j] - self.s[index])
 
 
+def narrowed_lanes(network: RoadNetwork) -> frozenset[int]:
+    """Lanes that a construction zone narrows (the outermost lane of its direction): no route starts or
+    ends on them, since cones stand inside the lane there."""
+    out = set()
+    for zone in network.spec.construction_zones:
+        road = network.roads[zone.road]
+        group = road.forward if zone.direction == "forward" else road.backward
+        if group:
+            out.add(group[-1])
+    return frozenset(out)
+
+
 class RoutePlanner:
     """Shortest routes between lane points on a network's lane-connectivity graph."""
 
@@ -103,7 +115,8 @@ class RoutePlanner:
             raise ValueError(
                 f"route lengths must satisfy 0 < min <= max, got min={min_length}, max={max_length}"
             )
-        road_lanes = self.network.road_lanes()
+        narrowed = narrowed_lanes(self.network)
+        road_lanes = [lane for lane in self.network.road_lanes() if lane.index not in narrowed]
         weights = np.array([lane.length for lane in road_lanes])
         for _ in range(100):
             start = road_lanes[int(rng.choice(len(road_lanes), p=weights / weights.sum()))]
@@ -119,8 +132,9 @@ class RoutePlanner:
         lanes = self.network.lanes
         dist = nx.single_source_dijkstra_path_length(self.graph, start, cutoff=hi + s0 + lanes[start].length)
         candidates = []
+        narrowed = narrowed_lanes(self.network)
         for idx, d in dist.items():
-            if lanes[idx].kind != "road":
+            if lanes[idx].kind != "road" or idx in narrowed:
                 continue
             begin = d - s0 if idx != start else -s0
             a, b = max(lo, begin + 1.0), min(hi, begin + lanes[idx].length - 1.0)

@@ -50,6 +50,7 @@ from covlm_mj.towns.scenery import (
     road_ends,
     town_bounds,
 )
+from covlm_mj.towns.strips import add_strip_meshes
 
 VISUAL_GROUP = 0
 COLLISION_GROUP = 3
@@ -115,16 +116,23 @@ def build_scene(town: Town, cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
     acc = MeshAccumulator(cfg.chunk, origin=(x0, y0))
     colliders: list[Collider] = []
     spans = crosswalk_spans(town)
+    if town.spec.lane_roads:  # lanes given one by one (imported towns): draw them as they are
+        z = (cfg.road_z, cfg.sidewalk_z, cfg.marking_z, cfg.marking_width, cfg.dash)
+        add_strip_meshes(acc, town.spec, *z)
+    explicit = {lr.id for lr in town.spec.lane_roads}
     for road in net.roads.values():
+        if road.spec.id in explicit:
+            continue
         _road(acc, road, spans.get(road.spec.id, []), cfg)
         for span in spans.get(road.spec.id, []):
             _crosswalk(acc, road, span, cfg)
     for lane in net.lanes:
-        if lane.kind == "connector":
+        if lane.kind == "connector" and lane.key.split(":")[0] not in explicit:
             pts = simplify(lane.centerline.points)
             acc.add("road", offset_ribbon(pts, -lane.width / 2, lane.width / 2, 0.0, cfg.road_z), split=True)
     for junction in net.junctions.values():
-        _junction(acc, town, junction, spans, cfg)
+        if junction.roads:  # imported junctions have no node roads: their lanes are drawn above
+            _junction(acc, town, junction, spans, cfg)
     _add_scenery(acc, colliders, town, cfg)
     _materials(spec)
     _ground(spec, (x0, y0, x1, y1))

@@ -116,6 +116,7 @@ def place_scenery(town: Town) -> Scenery:
             disc = circle(junction.center, 0.6 * island, 16)
             spots = _scatter(disc, max(1, int(island / 4)), rng, None, spacing=4.0)
             out.trees += [tree(xy, ISLAND_Z) for xy in spots]
+    out.trees += [tree(np.array(xy, float)) for xy in spec.trees]
     for row in spec.tree_rows:
         a, e = np.array(row.start, float), np.array(row.end, float)
         n = int(np.floor(np.linalg.norm(e - a) / row.spacing + 1e-9))
@@ -177,7 +178,9 @@ def _construction(out: Scenery, road: Road, zone: ConstructionZoneSpec) -> None:
 def town_bounds(town: Town, margin: float) -> tuple[float, float, float, float]:
     """(xmin, ymin, xmax, ymax) of the town's roads, sidewalks and scenery, grown by `margin`."""
     spec, net = town.spec, town.network
-    edge = max(max(r.right_width, r.left_width) + r.sidewalk for r in net.roads.values())
+    edge = max((max(r.right_width, r.left_width) + r.sidewalk for r in net.roads.values()), default=0.0)
+    if spec.lane_roads:
+        edge = max(edge, 12.0)  # imported lanes: shoulders and sidewalks reach beyond the driving lanes
     x0, y0, x1, y1 = net.bounds(edge)
     pts = [np.array([(x0, y0), (x1, y1)])]
     for b in spec.buildings:
@@ -190,6 +193,7 @@ def town_bounds(town: Town, margin: float) -> tuple[float, float, float, float]:
         )
     pts += [np.array(park.polygon, float) for park in spec.parks]
     pts += [np.array([p.at], float) for p in spec.props]
+    pts += [np.array(spec.trees, float) + s for s in (-3.0, 3.0)] if spec.trees else []
     pts += [np.array([r.start, r.end], float) + s for r in spec.tree_rows for s in (-3.0, 3.0)]
     arr = np.vstack(pts)
     lo, hi = arr.min(axis=0) - margin, arr.max(axis=0) + margin

@@ -164,7 +164,9 @@ def import_xodr(
     """Convert `path` and write the town file `out` (atomically; nothing is written on an error)."""
     path, out = Path(path), Path(out)
     town, report = convert_xodr(path, name or out.stem, seed, max_speed_kmh)
-    header = f"{town['name']}: imported from {path.name} by `covlm towns import`.\n" + "\n".join(report.lines())
+    header = f"{town['name']}: imported from {path.name} by `covlm towns import`.\n" + "\n".join(
+        report.lines()
+    )
     text = dump_town(town, header)
     atomic_write(out, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
     return report

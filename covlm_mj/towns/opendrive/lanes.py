@@ -93,7 +93,8 @@ def _section(road: RoadDef, k: int, where: str) -> Section:
     s = np.linspace(s0, max(s1, s0 + 1e-6), n + 1)
     xy, hdg = reference_line(road.geometry, s, where)
     normal = np.stack([-np.sin(hdg), np.cos(hdg)], axis=1)
-    offset = poly_at(road.lane_offsets, s)
+    # records that start exactly at the section's end belong to the next section: take the left limit
+    offset = poly_at(road.lane_offsets, np.minimum(s, s1 - 1e-7) if k + 1 < len(road.sections) else s)
     z = poly_at(road.elevation, s)
     line = xy + normal * offset[:, None]
     strips: list[Strip] = []

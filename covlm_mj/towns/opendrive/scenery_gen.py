@@ -131,7 +131,9 @@ def _buildings(block: Polygon, rng: np.random.Generator, downtown: bool, taken: 
             n = np.array([-u[1], u[0]])
             center = (p0 + p1) / 2 + n * (d / 2 + 0.5)
             yaw = float(np.arctan2(u[1], u[0]))
-            corners = [center + sx * u * w / 2 + sy * n * d / 2 for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+            corners = [
+                center + sx * u * w / 2 + sy * n * d / 2 for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+            ]
             foot = Polygon(corners)
             if block.contains(foot) and taken.free(foot):
                 taken.add(foot.buffer(1.0, join_style="mitre"))
@@ -183,7 +185,9 @@ def _poles(sections: list[Section]) -> list[dict]:
                 i = int(np.argmin(np.linalg.norm(st.center - a, axis=1)))
                 xy = a + np.array([u[1], -u[0]]) * (st.widths[i] / 2 - 0.4)  # outer edge: right of travel
                 yaw = float(np.degrees(np.arctan2(u[1], u[0]))) + 90.0
-                out.append({"type": "pole", "at": [round(float(xy[0]), 2), round(float(xy[1]), 2)], "yaw": yaw})
+                out.append(
+                    {"type": "pole", "at": [round(float(xy[0]), 2), round(float(xy[1]), 2)], "yaw": yaw}
+                )
     return out
 
 

@@ -12,11 +12,13 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from covlm_mj.towns.schema import TownFileError
+
 GEOMETRY_KINDS = ("line", "arc", "spiral", "poly3", "paramPoly3")
 SPEED_UNITS = {"km/h": 1.0, "mph": 1.609344, "m/s": 3.6}
 
 
-class XodrError(ValueError):
+class XodrError(TownFileError):
     """An OpenDRIVE file that cannot be converted; the message names the file, road and lane."""
 
 
