@@ -79,3 +79,91 @@ def vlm_ask(
         console.print(f"  A: {message.content}", highlight=False)
     flag = " (fallback: " + dialogue.error + ")" if dialogue.fallback else ""
     console.print(f"meta-action: {dialogue.meta_action.name}{flag}; panorama saved to {png}")
+
+
+@vlm_app.command("dataset")
+def vlm_dataset(
+    out: Path = typer.Option(..., "--out", help="Dataset folder (created; a rerun resumes it)."),
+    town: str = typer.Option("seen", help="Seen town (train/val/test by seed)."),
+    episodes: int = typer.Option(20, callback=at_least(1), help="Episodes in the seen town."),
+    unseen_town: str | None = typer.Option("unseen", help="Town of the 'unseen' split ('' for none)."),
+    unseen_episodes: int | None = typer.Option(None, help="Episodes there (default: a fifth of --episodes)."),
+    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
+    scenario: str | None = typer.Option("all", help="A scenario name, 'all' (cycle them) or 'none'."),
+    every: int = typer.Option(10, callback=at_least(1), help="A moment every N control steps."),
+    seed: int = typer.Option(0, help="First episode seed."),
+    policy: str = typer.Option("pure_pursuit", help="Driver: pure_pursuit, expert (when installed), ..."),
+    max_steps: int = typer.Option(1000, callback=at_least(1), help="Steps per episode at most."),
+    view_width: int = typer.Option(256, help="Width of each recorded view (height: half of it)."),
+) -> None:
+    """Drive episodes and record every guidance moment: six class-id views (PNG), the context and the
+    oracle's three-turn dialogue with its labels (JSONL); splits by seed plus the unseen town; data card."""
+    import shlex
+    import sys
+
+    from covlm_mj.vlm.learned.dataset import DatasetConfig, record_dataset
+
+    cfg = DatasetConfig(
+        town=town, episodes=episodes, unseen_town=unseen_town or None, unseen_episodes=unseen_episodes,
+        density=density, scenario=None if scenario in (None, "none") else scenario, every=every, seed=seed,
+        policy=policy, view_width=view_width, view_height=view_width // 2, max_steps=max_steps,
+        command=shlex.join(["covlm", *sys.argv[1:]]),
+    )  # fmt: skip
+    try:
+        summary = record_dataset(cfg, out)
+    except (ValueError, KeyError, FileNotFoundError) as err:
+        fail(err)
+    console.print(json.dumps(summary))
+
+
+@vlm_app.command("train")
+def vlm_train(
+    data: Path = typer.Option(..., "--data", help="A dataset folder from `covlm vlm dataset`."),
+    out: Path = typer.Option(..., "--out", help="Model folder (loads with --backend hf --model OUT)."),
+    base: str = typer.Option("tiny", help="tiny (from scratch) or an InternVL-hf Hub id / folder."),
+    epochs: float = typer.Option(3.0, help="Passes over the train split."),
+    lora: bool = typer.Option(False, "--lora", help="Fine-tune LoRA adapters (peft), merged on save."),
+    batch_size: int = typer.Option(16, callback=at_least(1)),
+    lr: float | None = typer.Option(None, help="Peak learning rate (default by base / LoRA)."),
+    max_minutes: float | None = typer.Option(None, help="Stop after this long (with a checkpoint)."),
+    max_samples: int | None = typer.Option(None, help="Use at most this many training moments."),
+    threads: int | None = typer.Option(None, help="torch CPU threads."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from OUT's checkpoint."),
+) -> None:
+    """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
+    from covlm_mj.vlm.learned.train import TrainConfig, train
+
+    cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora,
+                      max_minutes=max_minutes, max_samples=max_samples, threads=threads)  # fmt: skip
+    try:
+        summary = train(cfg, data, out, resume=resume)
+    except (ValueError, FileNotFoundError, OSError) as err:
+        fail(err)
+    console.print(json.dumps(summary))
+
+
+@vlm_app.command("evaluate")
+def vlm_evaluate(
+    model: str = typer.Option(..., "--model", help="seg, or an hf model folder / Hub id."),
+    data: Path = typer.Option(..., "--data", help="A dataset folder."),
+    split: str = typer.Option("test", help="train, val, test or unseen."),
+    batch_size: int = typer.Option(16, callback=at_least(1)),
+    threads: int = typer.Option(1, callback=at_least(1), help="CPU threads for the timed queries."),
+    max_samples: int | None = typer.Option(None, help="Evaluate the first N moments only."),
+    out: Path | None = typer.Option(None, help="Write report.json and report.md into this folder."),
+) -> None:
+    """Meta-action and critical-object accuracy against the oracle, view and distance errors, parse,
+    fallback and disagreement rates, dialogues/s and model size, with 95 % CIs over episodes."""
+    from covlm_mj.atomic import atomic_write
+    from covlm_mj.vlm.learned.evaluate import EvalConfig, evaluate, report_markdown
+
+    cfg = EvalConfig(split=split, batch_size=batch_size, threads=threads, max_samples=max_samples)
+    try:
+        report = evaluate(model, data, cfg)
+    except (ValueError, FileNotFoundError, OSError) as err:
+        fail(err)
+    text = report_markdown(report)
+    console.print(text, highlight=False)
+    if out is not None:
+        atomic_write(out / "report.json", lambda p: Path(p).write_text(json.dumps(report, indent=1)))
+        atomic_write(out / "report.md", lambda p: Path(p).write_text(text))

@@ -100,10 +100,18 @@ def test_tiny_internvl_end_to_end(hf, tiny_model, monkeypatch):
         assert [m.role for m in d.messages] == ["user", "assistant"] * 3
         assert [m.image for m in d.messages] == [True] + [False] * 5
         assert d.backend == "hf" and len(d.turn_seconds) == 3
-        assert d.meta_action.name == "IDLE" and not d.parsed  # gibberish: unparsed IDLE
+        assert not d.parsed and d.choice["free"] is None  # gibberish: the free text reads as nothing
+        assert (
+            d.meta_action.name
+            == d.choice["constrained"]
+            == max(d.choice["scores"], key=d.choice["scores"].get)
+        )
         assert not re.search(r"(?i)slow|fast|left|right|idle", " ".join(d.answers()))
     assert any(a for d in dialogues for a in d.answers())  # the model did say something
     assert backend.stats.queries == 2 and backend.stats.fallbacks == 0 and backend.stats.unparsed == 2
+    assert backend.stats.constrained == 2
+    free = hf.HFBackend(str(tiny_model), max_new_tokens=8, constrained=False).query(make_queries(2))
+    assert all(d.meta_action.name == "IDLE" and d.choice is None for d in free)  # unparsed free text: IDLE
 
 
 def test_prompt_expands_image_tokens_like_internvl_processor(hf, tiny_model):

@@ -52,6 +52,7 @@ class Dialogue:
     fallback: bool = False
     error: str | None = None
     critical_object: str | None = None  # class of the critical object, when the backend knows it
+    choice: dict[str, Any] | None = None  # hf constrained choice: free-text parse, chosen label, scores
     id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
 
     @property

@@ -46,6 +46,8 @@ class BackendStats:
     fallbacks: int = 0
     unparsed: int = 0
     seconds: float = 0.0
+    constrained: int = 0  # hf: meta-actions taken by constrained choice over the five labels
+    disagreements: int = 0  # ... where that choice differs from the free-text parse
     errors: list[str] = field(default_factory=list)
 
     @property

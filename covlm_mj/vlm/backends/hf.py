@@ -21,6 +21,12 @@ Which part is generic and which InternVL-specific:
   tower runs once per decision and its features are reused for all three turns; otherwise `pixel_values`
   go with every turn.
 
+Constrained choice (`constrained=True`, the default): after the model has written its plan, each of the
+five labels is scored as the continuation of the plan's `Meta-action:` (its log-probability with the
+end-of-turn token, from one shared prefix pass whose cache is reused for the five continuations) and
+the best one becomes the meta-action; `Dialogue.choice` keeps the free-text parse beside it and
+`stats.disagreements` counts where the two differ.
+
 The paper's own checkpoint, `OpenGVLab/Mini-InternVL2-1B-DA-DriveLM` (InternViT-300M + Qwen2-0.5B,
 Hermes-2 template), is remote code: it needs `transformers<4.46`, `trust_remote_code=True` and a GPU
 (it calls `.cuda()`); it is served by `InternVLChatBackend` below through its own `model.chat(...)` API,
@@ -81,6 +87,40 @@ def chat_messages(history: Sequence[Message]) -> list[dict[str, Any]]:
         parts.append({"type": "text", "text": m.content})
         out.append({"role": m.role, "content": parts})
     return out
+
+
+def expand_image_token(text: str, token: str, start: str, end: str, n_tokens: int) -> str:
+    """InternVLProcessor's expansion of the chat's one image token: `start` + `token` x n + `end`."""
+    if text.count(token) != 1:
+        raise ValueError(f"expected one {token} in the rendered chat, found {text.count(token)}")
+    return text.replace(token, start + token * n_tokens + end, 1)
+
+
+def image_tokens_per_tile(config: Any) -> int:
+    """Visual tokens per tile of an InternVL config: (image size / patch size)^2 * downsample_ratio^2."""
+    tile, patch = _tile_size(config.vision_config)
+    return round((tile // patch) ** 2 * config.downsample_ratio**2)
+
+
+#: The plan's tag that constrained choice continues.
+META_KEY = "Meta-action:"
+
+
+def plan_prefix(plan: str) -> str:
+    """The plan up to and including its last `Meta-action:`, or the plan with such a line added."""
+    at = plan.rfind(META_KEY)
+    if at >= 0:
+        return plan[: at + len(META_KEY)]
+    return (plan.rstrip() + "\n" if plan.strip() else "") + META_KEY
+
+
+def common_prefix_length(rows: Sequence[Sequence[int]]) -> int:
+    """Length of the longest common prefix of several token lists."""
+    n = min(len(r) for r in rows)
+    for i in range(n):
+        if any(r[i] != rows[0][i] for r in rows[1:]):
+            return i
+    return n
 
 
 def _tile_size(vision_config: Any) -> tuple[int, int]:
@@ -151,8 +191,10 @@ class HFBackend(VLMBackend):
         trust_remote_code: bool = False,
         revision: str | None = None,
         reuse_image_features: bool = True,
+        constrained: bool = True,
     ):
         super().__init__(prompts)
+        self.constrained = constrained
         from transformers import AutoModelForImageTextToText, AutoTokenizer
 
         self.model_id = str(model)
@@ -204,8 +246,8 @@ class HFBackend(VLMBackend):
     def _setup_internvl(self, config: Any) -> None:
         """Image-token convention of transformers' InternVL (as InternVLProcessor expands it)."""
         tok = self.tokenizer
-        self.tile, patch = _tile_size(config.vision_config)
-        self.image_seq_length = round((self.tile // patch) ** 2 * config.downsample_ratio**2)
+        self.tile, _ = _tile_size(config.vision_config)
+        self.image_seq_length = image_tokens_per_tile(config)
         if getattr(config, "image_seq_length", self.image_seq_length) != self.image_seq_length:
             log.warning("config.image_seq_length %s != %s from the vision config; using the latter",
                         config.image_seq_length, self.image_seq_length)  # fmt: skip
@@ -226,12 +268,8 @@ class HFBackend(VLMBackend):
         text = self.tokenizer.apply_chat_template(
             chat_messages(history), tokenize=False, add_generation_prompt=True
         )
-        if text.count(self.image_token) != 1:
-            raise ValueError(
-                f"expected one {self.image_token} in the rendered chat, found {text.count(self.image_token)}"
-            )
-        expanded = self.start_image + self.image_token * (self.image_seq_length * tiles) + self.end_image
-        return text.replace(self.image_token, expanded, 1)
+        n = self.image_seq_length * tiles
+        return expand_image_token(text, self.image_token, self.start_image, self.end_image, n)
 
     def _internvl_inputs(
         self, histories: Sequence[Sequence[Message]], pixel_values: Sequence[np.ndarray]
@@ -307,7 +345,74 @@ class HFBackend(VLMBackend):
     def _query(self, queries: list[Query]) -> list[Dialogue]:
         images = self._images(queries)
         contexts = [q.context for q in queries]
-        return converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)
+        dialogues = converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)
+        if self.constrained and self.internvl:
+            for start in range(0, len(dialogues), self.batch_size):
+                chunk = dialogues[start : start + self.batch_size]
+                self.choose(chunk, images[start : start + self.batch_size])
+        return dialogues
+
+    # -- constrained choice -----------------------------------------------------------------------------
+    def label_scores(self, dialogues: Sequence[Dialogue], images: Sequence[Any]) -> np.ndarray:
+        """(dialogues, 5) log-probabilities of each MetaAction label (and the end of the turn) as the
+        continuation of the plan's `Meta-action:`, given the whole conversation and the image."""
+        from transformers.modeling_outputs import BaseModelOutputWithPooling
+
+        from covlm_mj.vlm.meta_actions import MetaAction
+
+        labels = [a.name for a in MetaAction]
+        eos = self.tokenizer.eos_token or ""
+        prefixes, continuations = [], []
+        for d, img in zip(dialogues, images, strict=True):
+            history = [Message("system", self.prompts.system), *d.messages[:-1]]
+            prompt = self._prompt(history, len(img["pixel_values"])) + plan_prefix(d.plan)
+            rows = [self.tokenizer(prompt + " " + label + eos, add_special_tokens=False)["input_ids"]
+                    for label in labels]  # fmt: skip
+            n = min(common_prefix_length(rows), min(len(r) for r in rows) - 1)
+            prefixes.append(rows[0][:n])
+            continuations += [r[n:] for r in rows]
+        pad = self.tokenizer.pad_token_id
+        width = max(len(p) for p in prefixes)
+        ids = torch.tensor([[pad] * (width - len(p)) + p for p in prefixes], device=self.device)
+        mask = torch.tensor([[0] * (width - len(p)) + [1] * len(p) for p in prefixes], device=self.device)
+        extra: dict[str, Any] = {}
+        if self.reuse_features:
+            feats = torch.cat([img["features"] for img in images])
+            extra["mm_encoder_outputs"] = {"image": BaseModelOutputWithPooling(pooler_output=feats)}
+        else:
+            pv = np.concatenate([img["pixel_values"] for img in images])
+            extra["pixel_values"] = torch.from_numpy(pv).to(self.device, self.dtype)
+        k = len(labels)
+        span = max(len(c) for c in continuations)
+        cont = torch.tensor([c + [pad] * (span - len(c)) for c in continuations], device=self.device)
+        valid = torch.tensor(
+            [[1] * len(c) + [0] * (span - len(c)) for c in continuations], device=self.device
+        )
+        with torch.inference_mode():
+            out = self.model(input_ids=ids, attention_mask=mask, use_cache=True, logits_to_keep=1, **extra)
+            cache = out.cache
+            cache.batch_repeat_interleave(k)
+            first = torch.log_softmax(out.logits[:, -1].float(), -1).repeat_interleave(k, 0)
+            attention = torch.cat([mask.repeat_interleave(k, 0), valid], dim=1)
+            nxt = self.model(input_ids=cont, attention_mask=attention, cache=cache, use_cache=False).logits
+        logp = torch.cat([first[:, None], torch.log_softmax(nxt[:, :-1].float(), -1)], dim=1)
+        picked = logp.gather(-1, cont[..., None])[..., 0] * valid
+        return picked.sum(-1).reshape(len(dialogues), k).cpu().numpy()
+
+    def choose(self, dialogues: Sequence[Dialogue], images: Sequence[Any]) -> None:
+        """Replace each dialogue's meta-action by the best-scoring label; keep the free parse beside it."""
+        from covlm_mj.vlm.meta_actions import MetaAction
+
+        scores = self.label_scores(dialogues, images)
+        for d, row in zip(dialogues, scores, strict=True):
+            best = MetaAction(int(np.argmax(row)))
+            d.choice = {
+                "free": d.meta_action.name if d.parsed else None, "constrained": best.name,
+                "scores": {a.name: round(float(v), 4) for a, v in zip(MetaAction, row, strict=True)},
+            }  # fmt: skip
+            self.stats.constrained += 1
+            self.stats.disagreements += d.choice["free"] != best.name
+            d.meta_action = best
 
     def close(self) -> None:
         """Drop the model (and the GPU memory it holds)."""

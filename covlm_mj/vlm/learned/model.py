@@ -1,0 +1,151 @@
+"""The learned VLM's model: a scaled-down InternVL built from scratch, or a real checkpoint to fine-tune,
+and the teacher-forcing encoding of one recorded dialogue.
+
+The tiny model is transformers' own `InternVLForConditionalGeneration` (InternViT vision tower, pixel
+shuffle, MLP projector, Qwen2 decoder) at small sizes and a small tile (64 px, 16 px patches: 4 visual
+tokens per tile, 13 tiles per panorama), so the `hf` backend loads it like any InternVL-hf checkpoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from covlm_mj.vlm.backends.hf import chat_messages, expand_image_token, image_tokens_per_tile
+from covlm_mj.vlm.dialogue import Message
+from covlm_mj.vlm.learned.tokenizer import IMAGE_TOKENS
+
+
+@dataclass(frozen=True)
+class TinyConfig:
+    """Sizes of the from-scratch InternVL (vision tower, decoder)."""
+
+    tile: int = 64
+    patch: int = 16
+    vision_hidden: int = 64
+    vision_layers: int = 2
+    vision_heads: int = 2
+    vision_intermediate: int = 128
+    hidden: int = 128
+    layers: int = 4
+    heads: int = 4
+    kv_heads: int = 2
+    intermediate: int = 384
+    max_positions: int = 2048
+
+
+def build_tiny(tokenizer: Any, cfg: TinyConfig = TinyConfig(), seed: int = 0) -> Any:
+    """A random-weight InternVL sized by `cfg`, with the tokenizer's vocabulary and special tokens."""
+    from transformers import InternVLConfig, InternVLForConditionalGeneration
+
+    image_token = tokenizer.convert_tokens_to_ids(IMAGE_TOKENS["context_image_token"])
+    config = InternVLConfig(
+        vision_config=dict(hidden_size=cfg.vision_hidden, num_hidden_layers=cfg.vision_layers,
+                           num_attention_heads=cfg.vision_heads, intermediate_size=cfg.vision_intermediate,
+                           image_size=cfg.tile, patch_size=cfg.patch),
+        text_config=dict(model_type="qwen2", vocab_size=len(tokenizer), hidden_size=cfg.hidden,
+                         intermediate_size=cfg.intermediate, num_hidden_layers=cfg.layers,
+                         num_attention_heads=cfg.heads, num_key_value_heads=cfg.kv_heads,
+                         max_position_embeddings=cfg.max_positions, tie_word_embeddings=True,
+                         bos_token_id=None, eos_token_id=tokenizer.eos_token_id,
+                         pad_token_id=tokenizer.pad_token_id),
+        image_token_id=image_token, image_seq_length=(cfg.tile // cfg.patch) ** 2 // 4,
+        tie_word_embeddings=True,
+    )  # fmt: skip
+    torch.manual_seed(seed)
+    model = InternVLForConditionalGeneration(config)
+    set_generation_tokens(model, tokenizer)
+    return model
+
+
+def set_generation_tokens(model: Any, tokenizer: Any) -> None:
+    """Greedy decoding stops at the end-of-turn token and pads with the tokenizer's pad token."""
+    model.generation_config.eos_token_id = tokenizer.eos_token_id
+    model.generation_config.pad_token_id = tokenizer.pad_token_id
+    model.generation_config.bos_token_id = None
+
+
+def load_base(path: str, local_files_only: bool | None = None) -> tuple[Any, Any]:
+    """(model, tokenizer) of an InternVL-hf checkpoint (Hub id or folder) to fine-tune, in float32."""
+    from transformers import AutoModelForImageTextToText, AutoTokenizer
+
+    from covlm_mj.vlm.backends.hf import offline_default
+
+    offline = offline_default(path) if local_files_only is None else local_files_only
+    model = AutoModelForImageTextToText.from_pretrained(path, dtype=torch.float32, local_files_only=offline)
+    if getattr(model.config, "model_type", "") != "internvl":
+        raise ValueError(f"{path}: model type {model.config.model_type!r}; training supports InternVL only")
+    tokenizer = AutoTokenizer.from_pretrained(path, local_files_only=offline)
+    if tokenizer.pad_token_id is None:
+        tokenizer.pad_token = tokenizer.eos_token
+    return model, tokenizer
+
+
+def add_lora(model: Any, rank: int = 8, alpha: int = 16, dropout: float = 0.0) -> Any:
+    """Wrap the decoder's attention and MLP projections with LoRA adapters (peft); the rest is frozen."""
+    try:
+        from peft import LoraConfig, get_peft_model
+    except ImportError as err:
+        raise ValueError("--lora needs peft: pip install 'covlm-mj[lora]'") from err
+    targets = r".*language_model.*\.(q_proj|k_proj|v_proj|o_proj|gate_proj|up_proj|down_proj)"
+    config = LoraConfig(r=rank, lora_alpha=alpha, lora_dropout=dropout, target_modules=targets)
+    return get_peft_model(model, config)
+
+
+def image_seq_length(model: Any) -> int:
+    """Visual tokens per tile of an InternVL model (as the hf backend computes it)."""
+    return image_tokens_per_tile(model.config)
+
+
+def encode_dialogue(
+    tokenizer: Any, system: str, messages: list[dict[str, str]], n_image_tokens: int
+) -> tuple[list[int], list[int]]:
+    """(input ids, labels) of one whole dialogue as the hf backend's prompts render it: labels are the
+    ids of the three assistant answers and their end-of-turn token, -100 elsewhere."""
+    history = [Message("system", system)] + [
+        Message(m["role"], m["content"], image=k == 0) for k, m in enumerate(messages)
+    ]
+    full = tokenizer.apply_chat_template(chat_messages(history), tokenize=False)
+    eos = tokenizer.eos_token
+    spans = []
+    for k in range(1, len(history), 2):  # each user message; its answer follows
+        prefix = tokenizer.apply_chat_template(
+            chat_messages(history[: k + 1]), tokenize=False, add_generation_prompt=True
+        )
+        if not full.startswith(prefix):
+            raise ValueError("the chat template does not render a conversation as the prefix of a longer one")
+        answer = history[k + 1].content + eos
+        if full[len(prefix) : len(prefix) + len(answer)] != answer:
+            raise ValueError("the chat template changes assistant answers; cannot locate them")
+        spans.append((len(prefix), len(prefix) + len(answer)))
+    image = IMAGE_TOKENS["context_image_token"]
+    where = full.index(image)
+    text = expand_image_token(full, image, IMAGE_TOKENS["start_image_token"],
+                              IMAGE_TOKENS["end_image_token"], n_image_tokens)  # fmt: skip
+    shift = len(text) - len(full)
+    spans = [(a + shift, b + shift) if a > where else (a, b) for a, b in spans]
+    enc = tokenizer(text, add_special_tokens=False, return_offsets_mapping=True)
+    ids, labels = enc["input_ids"], []
+    for i, (start, end) in zip(ids, enc["offset_mapping"], strict=True):
+        inside = any(a <= start and end <= b and end > start for a, b in spans)
+        labels.append(i if inside else -100)
+    return ids, labels
+
+
+def collate(
+    batch: list[tuple[list[int], list[int]]], pad_id: int, pixel_values: list[np.ndarray]
+) -> dict[str, torch.Tensor]:
+    """Right-padded input ids, attention mask and labels, and the batch's tiles concatenated."""
+    n = max(len(ids) for ids, _ in batch)
+    input_ids = torch.full((len(batch), n), pad_id, dtype=torch.long)
+    labels = torch.full((len(batch), n), -100, dtype=torch.long)
+    mask = torch.zeros((len(batch), n), dtype=torch.long)
+    for row, (ids, lab) in enumerate(batch):
+        input_ids[row, : len(ids)] = torch.tensor(ids)
+        labels[row, : len(lab)] = torch.tensor(lab)
+        mask[row, : len(ids)] = 1
+    pv = torch.from_numpy(np.concatenate(pixel_values))
+    return {"input_ids": input_ids, "attention_mask": mask, "labels": labels, "pixel_values": pv}

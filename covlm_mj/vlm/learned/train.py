@@ -1,0 +1,293 @@
+"""Teacher-forced training of a CO-CoT VLM on a recorded dataset, into a folder the `hf` backend loads.
+
+`base="tiny"` trains a tokenizer on the dataset's dialogues and builds a small InternVL from scratch
+(`model.TinyConfig`); any other value is an InternVL-hf checkpoint (Hub id or folder) fine-tuned in full
+or, with `lora=True`, through LoRA adapters (peft) that are merged into the saved weights. The loss is the
+cross-entropy of all three assistant answers (and their end-of-turn tokens) given the image and the
+conversation so far. Checkpoints (model, tokenizer, `trainer_state.pt` with the optimiser and step) are
+written file by file through temporary siblings, so a crash never leaves a half-written file;
+`resume=True` continues from them. Logs: `metrics.csv` always, TensorBoard in `tb/` when it imports,
+`loss.png` at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import random
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from covlm_mj.atomic import atomic_write
+from covlm_mj.vlm.learned.dataset import read_records, read_views
+from covlm_mj.vlm.learned.model import (
+    TinyConfig,
+    add_lora,
+    build_tiny,
+    collate,
+    encode_dialogue,
+    image_seq_length,
+    load_base,
+    set_generation_tokens,
+)
+from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+from covlm_mj.vlm.panorama import panorama_pixel_values
+
+STATE_FILE = "trainer_state.pt"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What to train on, from what, and how long."""
+
+    base: str = "tiny"
+    epochs: float = 3.0
+    batch_size: int = 16
+    lr: float | None = None  # None: 2e-3 (tiny), 2e-4 (LoRA), 5e-5 (full fine-tuning)
+    weight_decay: float = 0.01
+    warmup_steps: int = 20
+    lora: bool = False
+    lora_rank: int = 8
+    vocab_size: int = 1024
+    max_tiles: int = 12
+    max_samples: int | None = None
+    max_minutes: float | None = None  # stop (with a checkpoint) after this long
+    checkpoint_every: int = 200  # steps
+    val_samples: int = 64
+    seed: int = 0
+    threads: int | None = None
+    tiny: TinyConfig = field(default_factory=TinyConfig)
+
+    def learning_rate(self) -> float:
+        """The peak learning rate."""
+        if self.lr is not None:
+            return self.lr
+        return 2e-3 if self.base == "tiny" else 2e-4 if self.lora else 5e-5
+
+
+def _replace_files(src: Path, dst: Path) -> None:
+    """Move every file of `src` into `dst`, each with os.replace (atomic per file)."""
+    dst.mkdir(parents=True, exist_ok=True)
+    for path in src.iterdir():
+        if path.is_file():
+            os.replace(path, dst / path.name)
+
+
+def save_checkpoint(out: Path, model: Any, tokenizer: Any, state: dict[str, Any], lora: bool) -> None:
+    """Model (LoRA merged into a copy), tokenizer and trainer state, each file replaced atomically."""
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    try:
+        to_save = model
+        if lora:
+            import copy
+
+            to_save = copy.deepcopy(model).merge_and_unload()
+            model.save_pretrained(tmp / "adapter")
+            _replace_files(tmp / "adapter", out / "adapter")
+        to_save.save_pretrained(tmp)
+        tokenizer.save_pretrained(tmp)
+        _replace_files(tmp, out)
+        atomic_write(out / STATE_FILE, lambda p: torch.save(state, p))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+class Encoded:
+    """A split's dialogues, tokenised once; the images are decoded and tiled per batch."""
+
+    def __init__(self, root: Path, records: list[dict[str, Any]], tokenizer: Any, system: str, model: Any,
+                 tile: int, max_tiles: int):  # fmt: skip
+        self.root, self.records, self.tile, self.max_tiles = root, records, tile, max_tiles
+        probe = panorama_pixel_values(read_views(root / records[0]["views"]), tile, max_tiles)
+        n_image = image_seq_length(model) * len(probe)
+        self.rows = [encode_dialogue(tokenizer, system, r["messages"], n_image) for r in records]
+
+    def batch(self, indices: list[int], pad_id: int) -> dict[str, torch.Tensor]:
+        """Model inputs of some samples."""
+        views = [read_views(self.root / self.records[i]["views"]) for i in indices]
+        pvs = [panorama_pixel_values(v, self.tile, self.max_tiles) for v in views]
+        return collate([self.rows[i] for i in indices], pad_id, pvs)
+
+
+def _tile(model: Any) -> int:
+    size = model.config.vision_config.image_size
+    return int(size[0] if isinstance(size, (list, tuple)) else size)
+
+
+def build(cfg: TrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, Any]:
+    """(model, tokenizer): from `out` when resuming, else a new tiny model or the base checkpoint."""
+    if resume and cfg.lora:
+        from peft import PeftModel
+
+        model, tokenizer = load_base(cfg.base)
+        return PeftModel.from_pretrained(model, out / "adapter", is_trainable=True), tokenizer
+    if resume:
+        return load_base(str(out))
+    if cfg.base == "tiny":
+        manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
+        tokenizer = train_tokenizer(
+            corpus(read_records(root, ("train",)), manifest["system"]), cfg.vocab_size
+        )
+        return build_tiny(tokenizer, cfg.tiny, cfg.seed), tokenizer
+    model, tokenizer = load_base(cfg.base)
+    set_generation_tokens(model, tokenizer)
+    return (add_lora(model, cfg.lora_rank, 2 * cfg.lora_rank) if cfg.lora else model), tokenizer
+
+
+def _logger(out: Path) -> Any:
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+
+        return SummaryWriter(str(out / "tb"))
+    except ImportError:  # TensorBoard not installed: metrics.csv only
+        return None
+
+
+def evaluate_loss(model: Any, data: Encoded, pad_id: int, batch_size: int) -> float:
+    """Mean token loss over a split (no gradients)."""
+    model.eval()
+    total, count = 0.0, 0
+    with torch.inference_mode():
+        for start in range(0, len(data.rows), batch_size):
+            idx = list(range(start, min(start + batch_size, len(data.rows))))
+            batch = data.batch(idx, pad_id)
+            n = int((batch["labels"][:, 1:] != -100).sum())
+            total += float(model(**batch).loss) * n
+            count += n
+    model.train()
+    return total / max(count, 1)
+
+
+def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = False,
+          progress: bool = True) -> dict[str, Any]:  # fmt: skip
+    """Train on `data`'s train split into `out`; returns the final losses and where things are."""
+    from tqdm import tqdm
+
+    root, out = Path(data), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    resume = resume and (out / STATE_FILE).is_file()
+    random.seed(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
+    records = read_records(root, ("train",))
+    if cfg.max_samples:
+        records = random.Random(cfg.seed).sample(records, min(cfg.max_samples, len(records)))
+    if not records:
+        raise ValueError(f"{root}: no training samples (split 'train')")
+    model, tokenizer = build(cfg, root, out, resume)
+    model.train()
+    pad = tokenizer.pad_token_id
+    tile = _tile(model)
+    train_set = Encoded(root, records, tokenizer, manifest["system"], model, tile, cfg.max_tiles)
+    val_records = read_records(root, ("val",))[: cfg.val_samples]
+    val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, tile, cfg.max_tiles) \
+        if val_records else None  # fmt: skip
+    params = [p for p in model.parameters() if p.requires_grad]
+    optimizer = torch.optim.AdamW(params, lr=cfg.learning_rate(), weight_decay=cfg.weight_decay)
+    steps_per_epoch = math.ceil(len(records) / cfg.batch_size)
+    total = max(1, round(cfg.epochs * steps_per_epoch))
+
+    def factor(s: int) -> float:  # linear warm-up, then cosine decay to zero
+        return min(1.0, (s + 1) / cfg.warmup_steps) * 0.5 * (1 + math.cos(math.pi * min(s / total, 1.0)))
+
+    schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
+    step, history = 0, []
+    if resume:
+        state = torch.load(out / STATE_FILE, weights_only=False)
+        optimizer.load_state_dict(state["optimizer"])
+        schedule.load_state_dict(state["scheduler"])
+        step, history = state["step"], state["history"]
+    (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": str(root)}, indent=1))
+    writer = _logger(out)
+    started = time.monotonic()
+    rng = np.random.default_rng(cfg.seed + step)
+    order: list[int] = []
+    bar = tqdm(total=total, initial=step, desc="train", disable=not progress, unit="step")
+    val_loss = None
+
+    def checkpoint() -> None:
+        state = {"optimizer": optimizer.state_dict(), "scheduler": schedule.state_dict(), "step": step,
+                 "history": history}  # fmt: skip
+        save_checkpoint(out, model, tokenizer, state, cfg.lora)
+
+    while step < total:
+        if not order:
+            order = rng.permutation(len(records)).tolist()
+        idx, order = order[: cfg.batch_size], order[cfg.batch_size :]
+        loss = model(**train_set.batch(idx, pad)).loss
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, 1.0)
+        optimizer.step()
+        schedule.step()
+        step += 1
+        row: dict[str, Any] = {"step": step, "loss": loss.item(), "lr": schedule.get_last_lr()[0],
+               "seconds": round(time.monotonic() - started, 2), "val_loss": None}  # fmt: skip
+        end_of_epoch = step % steps_per_epoch == 0 or step == total
+        if end_of_epoch and val_set is not None:
+            val_loss = row["val_loss"] = evaluate_loss(model, val_set, pad, cfg.batch_size)
+        history.append(row)
+        if writer is not None:
+            writer.add_scalar("train/loss", row["loss"], step)
+            if row["val_loss"] is not None:
+                writer.add_scalar("val/loss", row["val_loss"], step)
+        bar.update(1)
+        bar.set_postfix(loss=f"{row['loss']:.3f}")
+        timed_out = cfg.max_minutes is not None and time.monotonic() - started > 60 * cfg.max_minutes
+        if step % cfg.checkpoint_every == 0 or timed_out:
+            checkpoint()
+        if timed_out:
+            break
+    bar.close()
+    checkpoint()
+    if writer is not None:
+        writer.close()
+    write_metrics(out, history)
+    return {"steps": step, "total_steps": total, "first_loss": history[0]["loss"] if history else None,
+            "last_loss": float(np.mean([h["loss"] for h in history[-10:]])) if history else None,
+            "val_loss": val_loss, "samples": len(records), "out": str(out),
+            "parameters": sum(p.numel() for p in model.parameters())}  # fmt: skip
+
+
+def write_metrics(out: Path, history: list[dict[str, Any]]) -> None:
+    """metrics.csv and loss.png (training loss, its running mean, validation loss) of a run."""
+
+    def write_csv(tmp: str) -> None:
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, ["step", "loss", "lr", "seconds", "val_loss"])
+            w.writeheader()
+            w.writerows(history)
+
+    atomic_write(out / "metrics.csv", write_csv)
+    if not history:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = np.array([h["step"] for h in history])
+    loss = np.array([h["loss"] for h in history])
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(steps, loss, alpha=0.35, label="train (batch)")
+    k = max(1, len(loss) // 20)
+    ax.plot(steps, np.convolve(loss, np.ones(k) / k, mode="same"), label=f"train (mean of {k})")
+    val = [(h["step"], h["val_loss"]) for h in history if h["val_loss"] is not None]
+    if val:
+        ax.plot(*zip(*val, strict=True), "o-", label="val")
+    ax.set(xlabel="step", ylabel="token loss", yscale="log", title="CO-CoT VLM training")
+    ax.legend()
+    fig.tight_layout()
+    atomic_write(out / "loss.png", lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    plt.close(fig)

@@ -1,0 +1,167 @@
+"""The learned CO-CoT VLM: dataset round trip, tokenizer, encoding, evaluation counts, training, choice."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("transformers")
+pytest.importorskip("tokenizers")
+
+from covlm_mj.vlm.learned import dataset as ds  # noqa: E402
+from covlm_mj.vlm.learned.evaluate import episode_bootstrap, per_sample, read_identification  # noqa: E402
+from covlm_mj.vlm.learned.model import TinyConfig  # noqa: E402
+
+#: A model small enough to train in seconds: 32 px tiles of 16 px patches (1 visual token per tile).
+MICRO = TinyConfig(tile=32, patch=16, vision_hidden=16, vision_layers=1, vision_heads=1,
+                   vision_intermediate=32, hidden=48, layers=2, heads=2, kv_heads=1,
+                   intermediate=96)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    """Two short seen-town episodes (seeds 0, 1: train), cut_in, 64 x 32 views, a moment every 10 steps."""
+    root = tmp_path_factory.mktemp("vlm-data")
+    cfg = ds.DatasetConfig(episodes=2, unseen_town=None, scenario="cut_in", every=10, max_steps=40,
+                           view_width=64, view_height=32, command="covlm vlm dataset --test")  # fmt: skip
+    summary = ds.record_dataset(cfg, root, progress=False)
+    assert summary["recorded"] == 2 and summary["moments"] > 4
+    return root
+
+
+def test_dataset_round_trip_replays_bit_for_bit(data):
+    from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
+    from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+    from covlm_mj.vlm.prompts import Prompts
+
+    samples = ds.load_samples(data, "train")
+    first = [s for s in samples if s.episode == samples[0].episode]
+    env = DrivingEnv(EnvConfig(), town="seen", scenario="cut_in")
+    obs, _ = env.reset(seed=0)
+    agent = PurePursuitAgent()
+    for k, sample in enumerate(first):  # same seed, same town -> the same moments
+        x = env.vlm_inputs(64, 32, privileged=True)
+        messages, label = ds.oracle_moment(x, Prompts())
+        assert sample.views.dtype == np.uint8 and sample.views.shape == (6, 32, 64)
+        assert np.array_equal(sample.views, x["views"]), k
+        assert sample.messages == messages and sample.label == label
+        assert sample.context.speed_kmh == x["context"]["speed_kmh"]
+        for _ in range(10):
+            obs, _, terminated, truncated, _ = env.step(agent.act(obs))
+            if terminated or truncated:
+                break
+    env.close()
+
+
+def test_dataset_labels_splits_card_and_resume(data):
+    from covlm_mj.vlm.parser import parse_plan
+
+    records = ds.read_records(data)
+    assert {r["split"] for r in records} == {"train"}
+    for r in records:
+        answers = [m["content"] for m in r["messages"] if m["role"] == "assistant"]
+        assert parse_plan(answers[2]).meta_action.name == r["label"]["meta_action"]
+        cls, view, _ = read_identification(answers[0])
+        assert cls == (r["label"]["critical_class"] or "none") and view == r["label"]["critical_view"]
+    card = (data / "README.md").read_text()
+    assert "covlm vlm dataset --test" in card and "per meta-action" in card and "per scenario" in card
+    cfg = ds.DatasetConfig(**json.loads((data / "manifest.json").read_text())["config"])
+    assert ds.record_dataset(cfg, data, progress=False)["recorded"] == 0  # finished episodes are skipped
+    assert [ds.split_of(s) for s in (0, 7, 8, 9, 10)] == ["train", "train", "val", "test", "train"]
+    plan = ds.DatasetConfig(episodes=10, scenario="all").episode_plan()
+    assert [e["split"] for e in plan] == ["train"] * 8 + ["val", "test"] + ["unseen"] * 2
+    assert [e["scenario"] for e in plan[:7]] == [*ds.ALL_SCENARIOS, None]
+    assert (
+        ds.view_of(10, 0) == "front" and ds.view_of(-10, 0.5) == "rear" and ds.view_of(3, 5) == "front_left"
+    )
+
+
+def test_views_png_is_lossless():
+    views = np.random.default_rng(0).integers(0, 12, (6, 16, 32), dtype=np.uint8)
+    import cv2
+
+    image = cv2.imdecode(np.frombuffer(ds.encode_views(views), np.uint8), cv2.IMREAD_UNCHANGED)
+    assert np.array_equal(image.reshape(6, 16, 32), views)
+
+
+def test_policy_registry():
+    from covlm_mj.vlm.learned import policies
+
+    assert isinstance(policies.make_policy("pure_pursuit"), policies.ObservationDriver)
+    with pytest.raises(ValueError, match="unknown policy"):
+        policies.make_policy("nope")
+
+    class Stub:
+        def act(self, obs):
+            return np.zeros(2)
+
+    policies.register_policy("stub", Stub)
+    driver = policies.make_policy("stub")
+    driver.reset(None)
+    assert driver.act(None, {}).shape == (2,)
+
+
+def test_tokenizer_and_encoding_label_exactly_the_answers(data):
+    from covlm_mj.vlm.learned.model import encode_dialogue
+    from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+
+    manifest = json.loads((data / "manifest.json").read_text())
+    records = ds.read_records(data)
+    tok = train_tokenizer(corpus(records, manifest["system"]), vocab_size=1024)
+    r = records[1]
+    for m in r["messages"]:
+        ids = tok(m["content"], add_special_tokens=False)["input_ids"]
+        assert tok.decode(ids) == m["content"]  # byte-level: exact round trip
+    assert len(tok(manifest["system"], add_special_tokens=False)["input_ids"]) < 10  # phrases merge
+    ids, labels = encode_dialogue(tok, manifest["system"], r["messages"], n_image_tokens=13)
+    assert ids.count(tok.convert_tokens_to_ids("<IMG_CONTEXT>")) == 13
+    learned = tok.decode([i for i, lab in zip(ids, labels, strict=True) if lab != -100])
+    answers = [m["content"] for m in r["messages"] if m["role"] == "assistant"]
+    assert learned == "".join(a + "<|im_end|>" for a in answers)
+
+
+def test_evaluation_matches_hand_counts():
+    from covlm_mj.vlm.dialogue import Dialogue, Message
+    from covlm_mj.vlm.meta_actions import MetaAction
+    from covlm_mj.vlm.prompts import DrivingContext
+
+    ctx = DrivingContext(20.0)
+
+    def sample(episode, action, cls, view, dist):
+        label = {"meta_action": action, "critical_class": cls, "critical_view": view,
+                 "critical_distance_m": dist}  # fmt: skip
+        return ds.Sample("x", episode, "test", None, 0.0, np.zeros((6, 2, 4), np.uint8), ctx, [], label)
+
+    def dialogue(ident, action, parsed=True, choice=None):
+        msgs = [Message("user", "q"), Message("assistant", ident)] * 3
+        return Dialogue("hf", ctx, msgs, [0, 0, 0], MetaAction[action], parsed, "", choice=choice)
+
+    samples = [
+        sample("a", "SLOW", "vehicle", "front", 10.0),
+        sample("a", "IDLE", None, None, None),
+        sample("b", "LEFT", "pedestrian", "front_left", 5.0),
+        sample("b", "FAST", "vehicle", "rear", 30.0),
+    ]
+    dialogues = [
+        dialogue("The most critical object is a vehicle in the front view, about 12 m ahead.", "SLOW"),
+        dialogue("The road is clear: nothing.", "FAST", choice={"free": "IDLE", "constrained": "FAST"}),
+        dialogue("The most critical object is a pedestrian in the front view, about 5 m ahead.", "LEFT"),
+        dialogue("gibberish", "IDLE", parsed=False),
+    ]  # fmt: skip
+    out = per_sample(samples, dialogues)
+    assert out["meta_action"].tolist() == [1, 0, 1, 0]
+    assert out["critical_class"].tolist() == [1, 1, 1, 0]
+    assert np.nanmean(out["view"]) == 0.5 and np.nanmean(out["distance_error_m"]) == 1.0  # (2 + 0) / 2
+    assert out["parsed"].tolist() == [1, 1, 1, 0] and np.nansum(out["disagree"]) == 1
+    mean, lo, hi = episode_bootstrap(out["meta_action"], [s.episode for s in samples])
+    assert mean == 0.5 and lo <= mean <= hi
+
+
+def test_seg_reasoner_report(data):
+    from covlm_mj.vlm.learned.evaluate import EvalConfig, evaluate
+
+    report = evaluate("seg", data, EvalConfig(split="train", n_resamples=100))
+    assert report["moments"] > 0 and report["metrics"]["parsed"][0] == 1.0
+    assert 0.0 <= report["metrics"]["meta_action"][0] <= 1.0 and report["dialogues_per_s"] > 0
