@@ -1,5 +1,5 @@
 # carla_town03: imported from Town03.xodr by `covlm towns import`.
-# 557 lane sections: 166 routed road lanes, 309 junction connectors; scenery: 315 buildings, 171 trees, 322 poles
+# 557 lane sections: 166 routed road lanes, 309 junction connectors; scenery: 315 buildings, 171 trees, 167 poles
 # elevation dropped: the simulator is planar (x, y kept, slopes ignored)
 # 310 lanes shorter than 1 m bypassed in the lane graph
 name: carla_town03
@@ -20971,1577 +20971,1577 @@ lane_roads:
 buildings:
 - center: [244.83, 280.39]
   size: [16.16, 14.54]
-  height: 21.8
+  height: 13.9
   yaw: 175.1
   kind: office
 - center: [223.33, 278.46]
   size: [22.92, 21.74]
-  height: 20.6
+  height: 13.3
   yaw: 176.2
   kind: shop
 - center: [197.72, 276.15]
   size: [20.55, 14.9]
-  height: 13.1
+  height: 25.1
   yaw: -148.0
-  kind: office
+  kind: tower
 - center: [308.93, 227.04]
   size: [14.99, 16.85]
-  height: 16.2
+  height: 11.1
   yaw: -60.9
   kind: office
 - center: [319.07, 203.78]
   size: [19.29, 19.12]
-  height: 57.0
+  height: 14.4
   yaw: -75.6
-  kind: tower
+  kind: shop
 - center: [319.63, 180.08]
   size: [15.16, 13.06]
-  height: 39.1
+  height: 10.8
   yaw: -88.4
-  kind: tower
+  kind: shop
 - center: [321.1, 156.96]
   size: [24.25, 15.87]
-  height: 23.7
+  height: 14.9
   yaw: -90.5
   kind: shop
 - center: [322.51, 134.58]
   size: [16.78, 19.08]
-  height: 41.4
+  height: 11.3
   yaw: -90.5
-  kind: tower
+  kind: shop
 - center: [319.28, 115.87]
   size: [17.55, 12.97]
-  height: 19.6
+  height: 12.8
   yaw: -90.5
   kind: office
 - center: [318.83, 93.44]
   size: [22.0, 12.47]
-  height: 39.5
+  height: 10.9
   yaw: -90.5
-  kind: tower
+  kind: shop
 - center: [320.26, 66.55]
   size: [25.35, 15.83]
-  height: 18.1
+  height: 12.0
   yaw: -90.5
   kind: shop
 - center: [320.36, 37.18]
   size: [25.71, 16.55]
-  height: 21.9
+  height: 13.9
   yaw: -90.5
   kind: office
 - center: [321.11, 10.75]
   size: [23.29, 18.53]
-  height: 12.4
+  height: 9.2
   yaw: -90.5
   kind: shop
 - center: [322.09, -12.92]
   size: [18.82, 20.93]
-  height: 44.3
+  height: 11.9
   yaw: -90.5
-  kind: tower
+  kind: shop
 - center: [318.3, -32.89]
   size: [17.74, 13.72]
-  height: 19.0
+  height: 12.5
   yaw: -90.5
   kind: shop
 - center: [322.08, -55.23]
   size: [19.85, 21.68]
-  height: 16.2
+  height: 11.1
   yaw: -90.5
   kind: office
 - center: [320.25, -78.82]
   size: [22.48, 18.43]
-  height: 26.2
+  height: 8.2
   yaw: -90.5
-  kind: tower
+  kind: shop
 - center: [319.78, -105.13]
   size: [22.45, 17.99]
-  height: 12.3
+  height: 24.3
   yaw: -90.5
-  kind: office
+  kind: tower
 - center: [317.9, -131.36]
   size: [22.07, 14.7]
-  height: 12.7
+  height: 9.3
   yaw: -90.5
   kind: shop
 - center: [318.4, -152.47]
   size: [16.53, 16.21]
-  height: 51.6
+  height: 13.3
   yaw: -91.0
-  kind: tower
+  kind: shop
 - center: [316.08, -172.39]
   size: [15.11, 15.08]
-  height: 12.8
+  height: 9.4
   yaw: -99.8
   kind: office
 - center: [310.91, -192.78]
   size: [18.31, 15.86]
-  height: 15.7
+  height: 10.9
   yaw: -110.6
   kind: office
 - center: [300.47, -215.46]
   size: [16.7, 17.95]
-  height: 21.8
+  height: 13.9
   yaw: -123.6
   kind: office
 - center: [281.19, -235.81]
   size: [16.41, 15.59]
-  height: 57.3
+  height: 14.5
   yaw: -138.3
-  kind: tower
+  kind: shop
 - center: [263.66, -247.34]
   size: [18.87, 13.92]
-  height: 23.8
+  height: 14.9
   yaw: -149.8
   kind: shop
 - center: [241.39, -258.92]
   size: [23.16, 15.71]
-  height: 17.5
+  height: 11.7
   yaw: -158.0
   kind: office
 - center: [216.62, -269.33]
   size: [23.94, 19.07]
-  height: 13.6
+  height: 9.8
   yaw: -163.7
   kind: office
 - center: [189.17, -273.47]
   size: [24.14, 14.22]
-  height: 14.3
+  height: 10.2
   yaw: -169.2
   kind: office
 - center: [161.83, -276.51]
   size: [22.12, 12.55]
-  height: 18.0
+  height: 12.0
   yaw: -174.6
   kind: office
 - center: [133.88, -280.48]
   size: [25.94, 17.91]
-  height: 39.7
+  height: 10.9
   yaw: -179.5
-  kind: tower
+  kind: shop
 - center: [107.28, -279.7]
   size: [22.64, 16.08]
-  height: 58.3
+  height: 14.7
   yaw: -179.9
-  kind: tower
+  kind: shop
 - center: [84.01, -282.61]
   size: [17.48, 21.84]
-  height: 33.5
+  height: 9.7
   yaw: -179.9
-  kind: tower
+  kind: shop
 - center: [62.71, -279.52]
   size: [19.64, 15.61]
-  height: 20.0
+  height: 32.0
   yaw: -179.9
-  kind: office
+  kind: tower
 - center: [42.11, -279.97]
   size: [14.49, 16.45]
-  height: 24.0
+  height: 15.0
   yaw: -179.9
   kind: office
 - center: [22.02, -281.76]
   size: [19.36, 19.97]
-  height: 27.3
+  height: 8.5
   yaw: -179.9
-  kind: tower
+  kind: shop
 - center: [0.11, -280.05]
   size: [18.36, 16.5]
-  height: 14.2
+  height: 10.1
   yaw: -179.9
   kind: shop
 - center: [-18.72, -278.03]
   size: [14.0, 12.42]
-  height: 43.3
+  height: 11.7
   yaw: -179.9
-  kind: tower
+  kind: shop
 - center: [-37.34, -280.62]
   size: [19.26, 17.54]
-  height: 20.4
+  height: 13.2
   yaw: -179.9
   kind: office
 - center: [-61.06, -280.77]
   size: [24.17, 17.79]
-  height: 11.8
+  height: 8.9
   yaw: -179.9
   kind: shop
 - center: [-88.54, -278.66]
   size: [25.6, 13.53]
-  height: 22.3
+  height: 14.1
   yaw: -180.0
   kind: office
 - center: [-111.7, -280.65]
   size: [14.96, 17.65]
-  height: 15.5
+  height: 10.8
   yaw: 179.6
   kind: office
 - center: [-131.21, -277.65]
   size: [19.64, 13.36]
-  height: 13.7
+  height: 9.9
   yaw: 175.9
   kind: office
 - center: [-181.72, -256.17]
   size: [14.92, 14.99]
-  height: 15.5
+  height: 27.5
   yaw: 134.6
-  kind: office
+  kind: tower
 - center: [-197.26, -238.96]
   size: [24.74, 16.21]
-  height: 12.3
+  height: 9.1
   yaw: 128.0
   kind: shop
 - center: [-213.19, -215.87]
   size: [21.3, 17.18]
-  height: 15.6
+  height: 10.8
   yaw: 119.2
   kind: office
 - center: [-225.08, -190.45]
   size: [22.53, 17.17]
-  height: 30.7
+  height: 24.3
   yaw: 110.6
   kind: tower
 - center: [-231.33, -170.18]
   size: [14.55, 16.48]
-  height: 14.9
+  height: 10.4
   yaw: 104.2
   kind: office
 - center: [-233.71, -148.89]
   size: [19.86, 13.35]
-  height: 20.1
+  height: 13.0
   yaw: 97.8
   kind: office
 - center: [-238.18, -125.07]
   size: [22.21, 18.43]
-  height: 10.2
+  height: 8.1
   yaw: 92.0
   kind: shop
 - center: [-259.81, -139.64]
   size: [16.85, 13.46]
-  height: 13.4
+  height: 9.7
   yaw: -117.7
   kind: office
 - center: [173.64, 234.03]
   size: [22.88, 13.11]
-  height: 29.1
+  height: 8.8
   yaw: -93.2
-  kind: tower
+  kind: shop
 - center: [194.84, 223.91]
   size: [23.5, 13.8]
-  height: 18.0
+  height: 12.0
   yaw: -1.3
   kind: office
 - center: [257.0, 189.59]
   size: [14.62, 20.61]
-  height: 15.0
+  height: 10.5
   yaw: -64.2
   kind: office
 - center: [264.25, 170.68]
   size: [14.72, 20.75]
-  height: 32.8
+  height: 25.1
   yaw: -74.4
   kind: tower
 - center: [265.15, 151.13]
   size: [14.27, 15.42]
-  height: 17.6
+  height: 11.8
   yaw: -84.3
   kind: office
 - center: [265.13, 132.24]
   size: [14.6, 13.92]
-  height: 18.4
+  height: 12.2
   yaw: -91.0
   kind: shop
 - center: [267.7, 109.82]
   size: [24.43, 20.02]
-  height: 16.3
+  height: 28.3
   yaw: -91.4
-  kind: office
+  kind: tower
 - center: [267.01, 86.48]
   size: [18.19, 19.78]
-  height: 11.1
+  height: 8.6
   yaw: -91.4
   kind: office
 - center: [263.13, 61.58]
   size: [24.85, 13.23]
-  height: 14.5
+  height: 10.3
   yaw: -91.4
   kind: office
 - center: [265.65, 37.63]
   size: [18.31, 19.44]
-  height: 14.8
+  height: 10.4
   yaw: -91.4
   kind: shop
 - center: [260.95, -25.51]
   size: [23.99, 13.6]
-  height: 17.2
+  height: 11.6
   yaw: -90.3
   kind: office
 - center: [260.67, -76.72]
   size: [18.63, 15.32]
-  height: 22.6
+  height: 14.3
   yaw: -90.6
   kind: office
 - center: [262.95, -100.73]
   size: [21.55, 20.8]
-  height: 48.1
+  height: 12.6
   yaw: -91.4
-  kind: tower
+  kind: shop
 - center: [262.19, -122.3]
   size: [17.88, 20.33]
-  height: 22.4
+  height: 14.2
   yaw: -91.4
   kind: office
 - center: [260.13, -142.63]
   size: [15.13, 18.1]
-  height: 18.3
+  height: 12.1
   yaw: -94.7
   kind: shop
 - center: [255.41, -160.76]
   size: [14.18, 15.32]
-  height: 20.9
+  height: 13.4
   yaw: -107.2
   kind: shop
 - center: [242.32, -183.52]
   size: [17.13, 12.8]
-  height: 22.7
+  height: 14.4
   yaw: -126.5
   kind: shop
 - center: [220.09, -204.99]
   size: [15.61, 14.53]
-  height: 50.6
+  height: 13.1
   yaw: -148.6
-  kind: tower
+  kind: shop
 - center: [203.65, -216.59]
   size: [16.79, 20.41]
-  height: 48.9
+  height: 12.8
   yaw: -157.9
-  kind: tower
+  kind: shop
 - center: [180.11, -220.66]
   size: [20.66, 14.58]
-  height: 16.5
+  height: 11.3
   yaw: -168.2
   kind: shop
 - center: [157.73, -222.41]
   size: [18.81, 12.48]
-  height: 11.4
+  height: 8.7
   yaw: -177.8
   kind: office
 - center: [135.64, -224.13]
   size: [18.69, 15.11]
-  height: 10.1
+  height: 8.1
   yaw: -179.9
   kind: office
 - center: [113.18, -223.97]
   size: [22.85, 14.67]
-  height: 20.0
+  height: 13.0
   yaw: -179.9
   kind: shop
 - center: [92.18, -225.65]
   size: [15.47, 17.93]
-  height: 59.9
+  height: 15.0
   yaw: -179.9
-  kind: tower
+  kind: shop
 - center: [70.03, -225.12]
   size: [21.13, 16.76]
-  height: 10.7
+  height: 8.4
   yaw: -179.9
   kind: office
 - center: [45.44, -223.48]
   size: [21.52, 13.36]
-  height: 31.8
+  height: 24.7
   yaw: -179.9
   kind: tower
 - center: [22.28, -227.78]
   size: [18.27, 21.84]
-  height: 13.1
+  height: 9.5
   yaw: -179.9
   kind: shop
 - center: [-2.95, -224.02]
   size: [22.58, 20.11]
-  height: 13.4
+  height: 9.7
   yaw: -164.3
   kind: office
 - center: [-30.08, -227.07]
   size: [18.81, 20.18]
-  height: 23.4
+  height: 14.7
   yaw: -179.9
   kind: office
 - center: [-106.56, -163.45]
   size: [15.07, 18.67]
-  height: 20.0
+  height: 13.0
   yaw: 95.0
   kind: office
 - center: [-171.59, -121.96]
   size: [24.21, 18.35]
-  height: 17.6
+  height: 11.8
   yaw: 179.8
   kind: shop
 - center: [-199.91, -122.2]
   size: [24.65, 19.0]
-  height: 25.5
+  height: 8.1
   yaw: 179.8
-  kind: tower
+  kind: shop
 - center: [-205.61, -142.31]
   size: [17.21, 15.56]
-  height: 21.2
+  height: 13.6
   yaw: -83.6
   kind: shop
 - center: [-201.85, -164.43]
   size: [18.46, 14.7]
-  height: 15.5
+  height: 10.7
   yaw: -75.2
   kind: shop
 - center: [-191.3, -184.96]
   size: [23.04, 20.96]
-  height: 14.6
+  height: 10.3
   yaw: -66.9
   kind: office
 - center: [-181.04, -207.71]
   size: [16.54, 18.23]
-  height: 18.4
+  height: 12.2
   yaw: -57.6
   kind: shop
 - center: [-169.15, -223.29]
   size: [14.86, 19.33]
-  height: 12.1
+  height: 9.0
   yaw: -50.3
   kind: shop
 - center: [-155.41, -239.39]
   size: [14.92, 16.53]
-  height: 46.4
+  height: 12.3
   yaw: -41.2
-  kind: tower
+  kind: shop
 - center: [-133.09, -249.02]
   size: [20.7, 14.46]
-  height: 13.5
+  height: 9.8
   yaw: -5.6
   kind: shop
 - center: [-109.14, -249.04]
   size: [20.71, 16.94]
-  height: 12.7
+  height: 9.4
   yaw: -0.7
   kind: shop
 - center: [-87.93, -249.88]
   size: [16.66, 15.49]
-  height: 36.8
+  height: 10.4
   yaw: 0.1
-  kind: tower
+  kind: shop
 - center: [-69.64, -247.06]
   size: [16.65, 21.07]
-  height: 59.6
+  height: 14.9
   yaw: 0.1
-  kind: tower
+  kind: shop
 - center: [-50.96, -249.01]
   size: [17.47, 17.13]
-  height: 20.0
+  height: 13.0
   yaw: 0.1
   kind: shop
 - center: [-30.53, -251.37]
   size: [16.91, 12.36]
-  height: 54.3
+  height: 13.9
   yaw: 0.1
-  kind: tower
+  kind: shop
 - center: [-8.47, -249.83]
   size: [22.3, 15.38]
-  height: 14.5
+  height: 10.2
   yaw: 0.1
   kind: shop
 - center: [16.88, -248.93]
   size: [17.29, 17.13]
-  height: 12.9
+  height: 9.5
   yaw: 0.1
   kind: office
 - center: [43.22, -249.12]
   size: [23.9, 16.69]
-  height: 15.1
+  height: 10.5
   yaw: 0.1
   kind: office
 - center: [68.06, -250.9]
   size: [19.98, 13.07]
-  height: 11.4
+  height: 8.7
   yaw: 0.1
   kind: office
 - center: [93.23, -250.66]
   size: [22.89, 13.49]
-  height: 27.0
+  height: 8.4
   yaw: 0.1
-  kind: tower
+  kind: shop
 - center: [114.83, -250.51]
   size: [15.01, 13.74]
-  height: 18.3
+  height: 12.1
   yaw: 0.1
   kind: office
 - center: [131.09, -249.52]
   size: [14.13, 15.67]
-  height: 15.7
+  height: 10.9
   yaw: 0.1
   kind: shop
 - center: [150.33, -246.59]
   size: [15.56, 20.48]
-  height: 14.0
+  height: 10.0
   yaw: 3.2
   kind: office
 - center: [167.76, -246.68]
   size: [14.45, 17.22]
-  height: 20.6
+  height: 13.3
   yaw: 6.9
   kind: office
 - center: [185.37, -245.23]
   size: [14.88, 14.63]
-  height: 16.8
+  height: 11.4
   yaw: 11.2
   kind: office
 - center: [203.14, -239.46]
   size: [16.2, 17.48]
-  height: 17.8
+  height: 11.9
   yaw: 15.5
   kind: shop
 - center: [225.06, -234.45]
   size: [25.18, 13.07]
-  height: 57.9
+  height: 14.6
   yaw: 20.6
-  kind: tower
+  kind: shop
 - center: [246.8, -225.27]
   size: [18.21, 12.49]
-  height: 32.1
+  height: 9.4
   yaw: 27.9
-  kind: tower
+  kind: shop
 - center: [268.26, -208.34]
   size: [25.91, 12.02]
-  height: 17.0
+  height: 11.5
   yaw: 47.8
   kind: shop
 - center: [278.54, -184.48]
   size: [16.02, 21.9]
-  height: 48.6
+  height: 31.5
   yaw: 66.6
   kind: tower
 - center: [287.52, -160.21]
   size: [24.02, 15.23]
-  height: 57.8
+  height: 14.6
   yaw: 85.1
-  kind: tower
+  kind: shop
 - center: [287.1, -131.46]
   size: [24.84, 18.36]
-  height: 11.0
+  height: 8.5
   yaw: 89.5
   kind: office
 - center: [288.55, -107.07]
   size: [16.24, 15.91]
-  height: 20.3
+  height: 13.2
   yaw: 89.5
   kind: office
 - center: [286.31, -85.54]
   size: [20.9, 20.77]
-  height: 13.3
+  height: 9.6
   yaw: 89.5
   kind: shop
 - center: [287.39, -64.83]
   size: [15.36, 18.99]
-  height: 48.4
+  height: 31.4
   yaw: 89.5
   kind: tower
 - center: [287.67, -42.11]
   size: [25.59, 18.85]
-  height: 18.8
+  height: 30.8
   yaw: 89.5
-  kind: office
+  kind: tower
 - center: [288.07, -14.26]
   size: [25.09, 18.56]
-  height: 53.3
+  height: 33.3
   yaw: 89.5
   kind: tower
 - center: [291.28, 9.42]
   size: [16.02, 12.56]
-  height: 13.0
+  height: 9.5
   yaw: 89.5
   kind: office
 - center: [290.62, 31.76]
   size: [25.37, 14.29]
-  height: 11.6
+  height: 8.8
   yaw: 89.5
   kind: shop
 - center: [290.01, 58.73]
   size: [23.42, 16.0]
-  height: 21.8
+  height: 33.8
   yaw: 89.5
-  kind: office
+  kind: tower
 - center: [290.26, 87.03]
   size: [25.39, 16.02]
-  height: 20.6
+  height: 13.3
   yaw: 89.5
   kind: office
 - center: [291.03, 110.22]
   size: [14.48, 14.9]
-  height: 11.6
+  height: 8.8
   yaw: 89.5
   kind: office
 - center: [289.86, 131.64]
   size: [22.4, 17.62]
-  height: 16.5
+  height: 11.2
   yaw: 89.5
   kind: office
 - center: [292.6, 153.81]
   size: [14.13, 12.53]
-  height: 18.7
+  height: 12.3
   yaw: 89.5
   kind: shop
 - center: [289.39, 171.92]
   size: [15.44, 19.23]
-  height: 54.1
+  height: 13.8
   yaw: 89.7
-  kind: tower
+  kind: shop
 - center: [287.49, 191.28]
   size: [15.51, 19.77]
-  height: 10.3
+  height: 8.1
   yaw: 100.9
   kind: office
 - center: [281.32, 211.05]
   size: [16.41, 18.14]
-  height: 21.5
+  height: 13.8
   yaw: 118.0
   kind: office
 - center: [265.94, 230.66]
   size: [20.62, 15.07]
-  height: 13.0
+  height: 9.5
   yaw: 145.1
   kind: office
 - center: [239.11, 238.56]
   size: [22.39, 16.24]
-  height: 23.3
+  height: 14.6
   yaw: 177.0
   kind: office
 - center: [211.18, 240.49]
   size: [21.77, 14.05]
-  height: 10.5
+  height: 8.3
   yaw: 179.1
   kind: shop
 - center: [147.17, 285.13]
   size: [16.49, 20.26]
-  height: 12.6
+  height: 9.3
   yaw: 57.3
   kind: shop
 - center: [189.2, 317.43]
   size: [14.58, 14.99]
-  height: 22.9
+  height: 34.9
   yaw: 21.2
-  kind: office
+  kind: tower
 - center: [227.01, 322.58]
   size: [17.77, 15.62]
-  height: 15.5
+  height: 10.7
   yaw: -5.2
   kind: shop
 - center: [245.44, 322.06]
   size: [15.4, 18.46]
-  height: 28.4
+  height: 23.4
   yaw: -6.8
   kind: tower
 - center: [105.77, 274.9]
   size: [23.3, 19.4]
-  height: 21.8
+  height: 13.9
   yaw: -0.3
   kind: office
 - center: [-50.48, 329.58]
   size: [16.45, 14.15]
-  height: 50.4
+  height: 13.1
   yaw: 0.3
-  kind: tower
+  kind: shop
 - center: [-28.48, 328.89]
   size: [23.94, 12.57]
-  height: 21.8
+  height: 13.9
   yaw: 0.3
   kind: office
 - center: [-5.55, 330.35]
   size: [15.79, 15.28]
-  height: 15.4
+  height: 10.7
   yaw: 0.3
   kind: office
 - center: [12.43, 333.33]
   size: [16.37, 21.07]
-  height: 12.3
+  height: 9.2
   yaw: 0.3
   kind: shop
 - center: [32.73, 329.4]
   size: [15.97, 14.08]
-  height: 18.8
+  height: 12.4
   yaw: -3.4
   kind: office
 - center: [87.21, 300.83]
   size: [14.31, 17.33]
-  height: 13.7
+  height: 25.7
   yaw: -54.9
-  kind: office
+  kind: tower
 - center: [-242.69, 30.67]
   size: [23.7, 13.92]
-  height: 21.0
+  height: 33.0
   yaw: 90.8
-  kind: office
+  kind: tower
 - center: [-243.63, 55.01]
   size: [20.34, 16.12]
-  height: 13.1
+  height: 9.5
   yaw: 88.1
   kind: office
 - center: [-240.26, 81.39]
   size: [24.27, 12.52]
-  height: 30.8
+  height: 9.2
   yaw: 85.4
-  kind: tower
+  kind: shop
 - center: [-239.0, 109.05]
   size: [25.91, 16.08]
-  height: 11.4
+  height: 8.7
   yaw: 82.0
   kind: office
 - center: [-237.53, 135.61]
   size: [21.1, 21.4]
-  height: 12.0
+  height: 9.0
   yaw: 80.0
   kind: shop
 - center: [-227.85, 159.47]
   size: [20.46, 14.47]
-  height: 39.8
+  height: 11.0
   yaw: 70.6
-  kind: tower
+  kind: shop
 - center: [-219.93, 183.22]
   size: [20.49, 20.11]
-  height: 14.5
+  height: 10.2
   yaw: 59.7
   kind: shop
 - center: [-200.69, 205.86]
   size: [18.12, 16.26]
-  height: 21.5
+  height: 13.8
   yaw: 46.6
   kind: office
 - center: [-185.25, 222.99]
   size: [18.4, 21.17]
-  height: 20.6
+  height: 13.3
   yaw: 37.2
   kind: office
 - center: [-162.01, 236.02]
   size: [25.45, 17.06]
-  height: 20.0
+  height: 13.0
   yaw: 31.2
   kind: shop
 - center: [-137.31, 247.05]
   size: [22.77, 13.21]
-  height: 18.3
+  height: 30.3
   yaw: 25.0
-  kind: office
+  kind: tower
 - center: [-115.55, 256.16]
   size: [16.46, 13.14]
-  height: 17.7
+  height: 11.9
   yaw: 19.6
   kind: office
 - center: [-93.01, 265.18]
   size: [25.52, 17.45]
-  height: 23.7
+  height: 35.7
   yaw: 14.9
-  kind: office
+  kind: tower
 - center: [-69.68, 268.29]
   size: [16.54, 13.08]
-  height: 23.5
+  height: 14.8
   yaw: 10.2
   kind: office
 - center: [-47.31, 271.42]
   size: [20.83, 12.98]
-  height: 56.0
+  height: 14.2
   yaw: 6.2
-  kind: tower
+  kind: shop
 - center: [-24.62, 275.21]
   size: [20.59, 17.31]
-  height: 23.8
+  height: 14.9
   yaw: 2.0
   kind: office
 - center: [-4.14, 273.03]
   size: [14.75, 12.35]
-  height: 23.0
+  height: 14.5
   yaw: -0.7
   kind: shop
 - center: [14.88, 274.71]
   size: [15.8, 16.22]
-  height: 19.1
+  height: 12.6
   yaw: -0.8
   kind: shop
 - center: [37.01, 272.99]
   size: [22.24, 13.41]
-  height: 16.3
+  height: 28.3
   yaw: -0.8
-  kind: office
+  kind: tower
 - center: [13.11, 290.93]
   size: [18.26, 13.25]
-  height: 16.2
+  height: 11.1
   yaw: -179.7
   kind: office
 - center: [-34.44, 291.21]
   size: [21.12, 12.22]
-  height: 16.3
+  height: 11.1
   yaw: -179.7
   kind: office
 - center: [-267.22, 76.77]
   size: [23.83, 14.35]
-  height: 15.0
+  height: 27.0
   yaw: -74.5
-  kind: office
+  kind: tower
 - center: [-261.84, 53.84]
   size: [20.12, 12.48]
-  height: 20.5
+  height: 32.5
   yaw: -74.5
-  kind: office
+  kind: tower
 - center: [-293.19, -138.73]
   size: [16.0, 17.97]
-  height: 58.1
+  height: 14.6
   yaw: 62.3
-  kind: tower
+  kind: shop
 - center: [-284.6, -121.76]
   size: [18.42, 18.55]
-  height: 15.8
+  height: 10.9
   yaw: 62.3
   kind: office
 - center: [-236.57, -87.3]
   size: [17.67, 12.58]
-  height: 21.5
+  height: 13.7
   yaw: 91.8
   kind: shop
 - center: [-238.26, -64.26]
   size: [21.9, 14.52]
-  height: 14.3
+  height: 10.2
   yaw: 91.8
   kind: office
 - center: [-239.1, -42.56]
   size: [15.33, 14.85]
-  height: 13.1
+  height: 9.6
   yaw: 91.8
   kind: office
 - center: [-241.82, -23.54]
   size: [18.55, 19.11]
-  height: 16.2
+  height: 11.1
   yaw: 91.8
   kind: office
 - center: [-288.44, 25.55]
   size: [14.89, 17.88]
-  height: 19.2
+  height: 12.6
   yaw: 107.4
   kind: office
 - center: [-292.81, 45.45]
   size: [19.44, 15.18]
-  height: 54.7
+  height: 33.9
   yaw: 105.5
   kind: tower
 - center: [-298.16, 68.09]
   size: [19.15, 13.4]
-  height: 15.3
+  height: 10.7
   yaw: 105.5
   kind: shop
 - center: [-168.82, -38.33]
   size: [22.09, 17.82]
-  height: 44.6
+  height: 29.8
   yaw: 90.0
   kind: tower
 - center: [-170.09, -16.12]
   size: [16.08, 17.45]
-  height: 14.4
+  height: 10.2
   yaw: 179.7
   kind: office
 - center: [-189.47, -15.6]
   size: [16.29, 16.6]
-  height: 17.4
+  height: 11.7
   yaw: 179.7
   kind: office
 - center: [-208.99, -13.59]
   size: [15.53, 12.79]
-  height: 13.3
+  height: 9.7
   yaw: 179.7
   kind: office
 - center: [-210.67, -32.81]
   size: [15.12, 14.05]
-  height: 14.3
+  height: 10.1
   yaw: -88.2
   kind: office
 - center: [-207.95, -53.16]
   size: [20.58, 18.21]
-  height: 16.8
+  height: 11.4
   yaw: -88.2
   kind: office
 - center: [-207.23, -77.1]
   size: [20.57, 18.18]
-  height: 17.9
+  height: 11.9
   yaw: -88.2
   kind: shop
 - center: [-185.48, -83.78]
   size: [21.01, 21.46]
-  height: 54.8
+  height: 14.0
   yaw: -0.1
-  kind: tower
+  kind: shop
 - center: [61.47, 237.38]
   size: [19.49, 20.59]
-  height: 34.5
+  height: 9.9
   yaw: 179.3
-  kind: tower
+  kind: shop
 - center: [42.79, 238.2]
   size: [14.28, 19.45]
-  height: 19.5
+  height: 12.7
   yaw: 179.2
   kind: shop
 - center: [21.89, 241.32]
   size: [22.57, 13.8]
-  height: 12.6
+  height: 9.3
   yaw: 179.2
   kind: shop
 - center: [-3.1, 239.3]
   size: [20.73, 18.49]
-  height: 35.4
+  height: 10.1
   yaw: 179.4
-  kind: tower
+  kind: shop
 - center: [-24.92, 240.27]
   size: [19.4, 15.99]
-  height: 16.8
+  height: 11.4
   yaw: -177.8
   kind: shop
 - center: [-49.77, 239.72]
   size: [24.02, 12.75]
-  height: 35.7
+  height: 26.3
   yaw: -172.6
   kind: tower
 - center: [-76.93, 232.0]
   size: [24.58, 18.14]
-  height: 20.0
+  height: 13.0
   yaw: -166.8
   kind: office
 - center: [-100.69, 223.94]
   size: [20.64, 20.71]
-  height: 22.8
+  height: 14.4
   yaw: -161.3
   kind: shop
 - center: [-120.44, 219.76]
   size: [15.74, 14.14]
-  height: 29.6
+  height: 8.9
   yaw: -155.9
-  kind: tower
+  kind: shop
 - center: [-138.29, 209.87]
   size: [21.01, 15.64]
-  height: 15.7
+  height: 27.7
   yaw: -150.9
-  kind: office
+  kind: tower
 - center: [-156.94, 200.36]
   size: [17.45, 12.15]
-  height: 13.0
+  height: 9.5
   yaw: -145.3
   kind: office
 - center: [-168.17, 186.03]
   size: [14.1, 21.2]
-  height: 30.9
+  height: 9.2
   yaw: -138.6
-  kind: tower
+  kind: shop
 - center: [-184.71, 174.07]
   size: [17.7, 12.63]
-  height: 52.8
+  height: 33.1
   yaw: -126.1
   kind: tower
 - center: [-192.3, 152.91]
   size: [18.23, 20.21]
-  height: 19.5
+  height: 12.8
   yaw: -112.6
   kind: office
 - center: [-202.63, 131.38]
   size: [17.52, 12.35]
-  height: 30.5
+  height: 24.2
   yaw: -100.1
   kind: tower
 - center: [-203.53, 109.21]
   size: [19.4, 17.65]
-  height: 43.8
+  height: 11.8
   yaw: -98.4
-  kind: tower
+  kind: shop
 - center: [-208.82, 88.71]
   size: [16.91, 12.32]
-  height: 35.6
+  height: 10.1
   yaw: -95.9
-  kind: tower
+  kind: shop
 - center: [-209.96, 68.78]
   size: [18.33, 13.38]
-  height: 23.0
+  height: 14.5
   yaw: -93.6
   kind: shop
 - center: [-209.41, 49.31]
   size: [17.52, 16.09]
-  height: 10.4
+  height: 8.2
   yaw: -91.2
   kind: shop
 - center: [-207.7, 26.26]
   size: [20.33, 19.42]
-  height: 59.2
+  height: 14.8
   yaw: -88.8
-  kind: tower
+  kind: shop
 - center: [-184.81, 20.23]
   size: [18.15, 18.56]
-  height: 20.6
+  height: 13.3
   yaw: -0.3
   kind: shop
 - center: [-166.85, 19.94]
   size: [18.47, 13.96]
-  height: 58.6
+  height: 35.4
   yaw: 89.9
   kind: tower
 - center: [-168.2, 39.32]
   size: [14.28, 16.69]
-  height: 12.0
+  height: 9.0
   yaw: 89.9
   kind: shop
 - center: [-170.54, 58.85]
   size: [19.52, 21.42]
-  height: 14.4
+  height: 10.2
   yaw: 89.9
   kind: office
 - center: [-169.7, 80.72]
   size: [19.64, 19.8]
-  height: 17.8
+  height: 11.9
   yaw: 89.9
   kind: office
 - center: [-166.78, 100.99]
   size: [14.12, 15.86]
-  height: 20.2
+  height: 13.1
   yaw: 82.9
   kind: office
 - center: [-104.77, 160.62]
   size: [18.99, 14.73]
-  height: 50.3
+  height: 13.1
   yaw: 87.0
-  kind: tower
+  kind: shop
 - center: [-41.23, 224.63]
   size: [22.26, 12.58]
-  height: 56.4
+  height: 14.3
   yaw: -1.3
-  kind: tower
+  kind: shop
 - center: [5.52, 219.9]
   size: [14.47, 15.56]
-  height: 16.3
+  height: 11.2
   yaw: -1.4
   kind: office
 - center: [-121.6, -112.66]
   size: [16.36, 15.31]
-  height: 11.8
+  height: 8.9
   yaw: -16.9
   kind: office
 - center: [-103.7, -107.73]
   size: [19.08, 12.48]
-  height: 11.6
+  height: 8.8
   yaw: 90.2
   kind: office
 - center: [-108.1, -83.44]
   size: [22.21, 21.15]
-  height: 18.4
+  height: 12.2
   yaw: 90.2
   kind: office
 - center: [-105.72, -58.03]
   size: [23.81, 16.25]
-  height: 17.4
+  height: 11.7
   yaw: 90.2
   kind: office
 - center: [-124.67, -21.46]
   size: [14.07, 12.35]
-  height: 16.3
+  height: 11.2
   yaw: 45.3
   kind: office
 - center: [-126.38, 84.06]
   size: [16.36, 16.37]
-  height: 22.3
+  height: 14.2
   yaw: -90.0
   kind: office
 - center: [-128.4, 63.1]
   size: [20.22, 12.37]
-  height: 18.3
+  height: 12.1
   yaw: -90.0
   kind: shop
 - center: [-124.15, 36.97]
   size: [24.66, 20.9]
-  height: 16.1
+  height: 11.0
   yaw: -90.0
   kind: shop
 - center: [-120.6, 16.96]
   size: [18.51, 12.68]
-  height: 19.9
+  height: 12.9
   yaw: -0.3
   kind: office
 - center: [-103.94, 39.16]
   size: [23.28, 12.17]
-  height: 38.0
+  height: 10.6
   yaw: 90.2
-  kind: tower
+  kind: shop
 - center: [-105.96, 64.23]
   size: [19.33, 16.07]
-  height: 15.2
+  height: 10.6
   yaw: 90.2
   kind: office
 - center: [-106.15, 87.85]
   size: [22.93, 16.33]
-  height: 23.0
+  height: 35.0
   yaw: 90.2
-  kind: office
+  kind: tower
 - center: [-106.53, 111.21]
   size: [16.89, 16.95]
-  height: 15.1
+  height: 10.6
   yaw: 90.2
   kind: shop
 - center: [-59.22, -30.35]
   size: [14.89, 16.63]
-  height: 22.5
+  height: 14.3
   yaw: -89.8
   kind: shop
 - center: [-58.34, -50.64]
   size: [21.66, 18.28]
-  height: 23.7
+  height: 14.9
   yaw: -89.8
   kind: office
 - center: [-59.65, -74.98]
   size: [21.79, 15.51]
-  height: 21.5
+  height: 13.7
   yaw: -89.8
   kind: office
 - center: [-61.04, -96.19]
   size: [17.07, 12.62]
-  height: 21.7
+  height: 13.8
   yaw: -89.8
   kind: shop
 - center: [-39.45, -112.92]
   size: [25.24, 15.1]
-  height: 21.5
+  height: 13.7
   yaw: 1.3
   kind: office
 - center: [-26.64, -96.42]
   size: [14.67, 15.03]
-  height: 22.6
+  height: 14.3
   yaw: 90.4
   kind: office
 - center: [-27.09, -73.28]
   size: [23.68, 15.64]
-  height: 30.7
+  height: 9.1
   yaw: 90.4
-  kind: tower
+  kind: shop
 - center: [-27.69, -49.0]
   size: [19.71, 16.68]
-  height: 11.5
+  height: 8.7
   yaw: 90.0
   kind: office
 - center: [-32.82, -154.19]
   size: [23.25, 17.18]
-  height: 21.9
+  height: 14.0
   yaw: -178.7
   kind: office
 - center: [-56.96, -157.16]
   size: [20.59, 14.54]
-  height: 17.9
+  height: 12.0
   yaw: -84.0
   kind: office
 - center: [-26.16, 118.14]
   size: [24.29, 12.6]
-  height: 59.3
+  height: 14.9
   yaw: 178.8
-  kind: tower
+  kind: shop
 - center: [-52.97, 118.18]
   size: [17.36, 13.67]
-  height: 28.0
+  height: 8.6
   yaw: 178.8
-  kind: tower
+  kind: shop
 - center: [-59.07, 99.01]
   size: [18.57, 12.35]
-  height: 17.3
+  height: 11.6
   yaw: -89.8
   kind: office
 - center: [-56.71, 76.91]
   size: [20.48, 16.95]
-  height: 37.7
+  height: 27.1
   yaw: -89.8
   kind: tower
 - center: [-55.71, 52.85]
   size: [20.44, 18.82]
-  height: 50.7
+  height: 13.1
   yaw: -89.8
-  kind: tower
+  kind: shop
 - center: [-56.98, 28.19]
   size: [22.83, 16.16]
-  height: 51.2
+  height: 13.2
   yaw: -89.8
-  kind: tower
+  kind: shop
 - center: [-30.28, 25.66]
   size: [21.12, 20.19]
-  height: 12.7
+  height: 24.7
   yaw: 30.0
-  kind: office
+  kind: tower
 - center: [-22.82, 55.18]
   size: [25.13, 14.62]
-  height: 49.5
+  height: 31.8
   yaw: 88.6
   kind: tower
 - center: [-23.07, 78.12]
   size: [16.33, 16.24]
-  height: 16.7
+  height: 11.3
   yaw: 88.6
   kind: shop
 - center: [-20.93, 98.24]
   size: [20.34, 12.96]
-  height: 10.8
+  height: 8.4
   yaw: 88.6
   kind: shop
 - center: [-52.41, 157.36]
   size: [19.09, 14.15]
-  height: 57.1
+  height: 14.4
   yaw: -1.2
-  kind: tower
+  kind: shop
 - center: [-28.84, 158.6]
   size: [21.06, 17.63]
-  height: 19.6
+  height: 12.8
   yaw: -1.2
   kind: office
 - center: [-23.61, 179.1]
   size: [16.67, 12.19]
-  height: 17.4
+  height: 11.7
   yaw: 178.6
   kind: office
 - center: [-44.12, 178.14]
   size: [21.45, 14.52]
-  height: 35.8
+  height: 26.3
   yaw: -179.8
   kind: tower
 - center: [26.9, -173.56]
   size: [14.69, 21.03]
-  height: 21.9
+  height: 13.9
   yaw: 0.2
   kind: office
 - center: [46.31, -176.0]
   size: [19.67, 16.04]
-  height: 15.9
+  height: 11.0
   yaw: 0.2
   kind: office
 - center: [69.11, -172.97]
   size: [20.4, 21.97]
-  height: 17.4
-  yaw: 0.2
-  kind: office
-- center: [90.39, -177.73]
-  size: [17.74, 12.34]
-  height: 27.9
+  height: 29.4
   yaw: 0.2
   kind: tower
+- center: [90.39, -177.73]
+  size: [17.74, 12.34]
+  height: 8.6
+  yaw: 0.2
+  kind: shop
 - center: [110.54, -174.47]
   size: [14.65, 18.75]
-  height: 13.3
+  height: 9.7
   yaw: 0.2
   kind: shop
 - center: [128.08, -173.88]
   size: [16.12, 19.83]
-  height: 13.6
+  height: 9.8
   yaw: 0.2
   kind: shop
 - center: [147.71, -173.13]
   size: [18.91, 21.21]
-  height: 18.6
+  height: 12.3
   yaw: 0.2
   kind: office
 - center: [167.32, -171.86]
   size: [14.3, 20.74]
-  height: 18.1
+  height: 12.0
   yaw: 9.5
   kind: shop
 - center: [188.25, -168.97]
   size: [14.51, 13.69]
-  height: 54.6
+  height: 13.9
   yaw: 24.9
-  kind: tower
+  kind: shop
 - center: [205.48, -153.79]
   size: [16.79, 15.45]
-  height: 10.3
+  height: 8.2
   yaw: 57.6
   kind: office
 - center: [208.3, -132.84]
   size: [14.11, 21.31]
-  height: 19.8
+  height: 12.9
   yaw: 88.3
   kind: office
 - center: [209.47, -113.89]
   size: [17.5, 19.96]
-  height: 21.5
+  height: 13.7
   yaw: 88.6
   kind: shop
 - center: [209.56, -91.25]
   size: [21.69, 20.9]
-  height: 18.7
+  height: 12.4
   yaw: 88.6
   kind: shop
 - center: [127.73, -154.77]
   size: [17.81, 15.56]
-  height: 16.9
+  height: 11.5
   yaw: -178.2
   kind: office
 - center: [98.08, -154.61]
   size: [19.32, 14.08]
-  height: 14.0
+  height: 10.0
   yaw: -179.2
   kind: shop
 - center: [22.65, -53.21]
   size: [19.75, 12.54]
-  height: 21.5
+  height: 13.7
   yaw: -89.6
   kind: office
 - center: [25.8, -75.1]
   size: [19.72, 18.56]
-  height: 23.8
+  height: 14.9
   yaw: -89.6
   kind: shop
 - center: [25.75, -99.13]
   size: [21.73, 18.17]
-  height: 18.1
+  height: 12.1
   yaw: -89.6
   kind: shop
 - center: [50.89, -108.15]
   size: [24.86, 15.6]
-  height: 49.7
+  height: 12.9
   yaw: 0.9
-  kind: tower
+  kind: shop
 - center: [74.6, -109.35]
   size: [15.07, 12.48]
-  height: 15.3
+  height: 10.6
   yaw: 0.9
   kind: office
 - center: [96.95, -104.73]
   size: [22.69, 21.05]
-  height: 17.3
+  height: 11.7
   yaw: 0.9
   kind: office
 - center: [122.34, -105.67]
   size: [20.84, 18.31]
-  height: 11.3
+  height: 8.6
   yaw: 1.1
   kind: shop
 - center: [144.21, -90.64]
   size: [24.29, 14.13]
-  height: 11.5
+  height: 8.8
   yaw: 82.5
   kind: office
 - center: [123.57, -83.0]
   size: [18.1, 12.21]
-  height: 14.8
+  height: 10.4
   yaw: -179.9
   kind: office
 - center: [101.16, -33.27]
   size: [22.15, 15.49]
-  height: 26.7
+  height: 8.3
   yaw: -24.7
-  kind: tower
+  kind: shop
 - center: [126.62, -36.26]
   size: [18.63, 16.9]
-  height: 19.6
-  yaw: 0.2
-  kind: office
-- center: [147.26, -34.24]
-  size: [16.67, 20.77]
-  height: 28.7
+  height: 31.6
   yaw: 0.2
   kind: tower
+- center: [147.26, -34.24]
+  size: [16.67, 20.77]
+  height: 8.7
+  yaw: 0.2
+  kind: shop
 - center: [184.71, -35.92]
   size: [20.05, 17.47]
-  height: 21.1
+  height: 13.5
   yaw: 1.1
   kind: shop
 - center: [205.8, -34.5]
   size: [16.99, 19.85]
-  height: 19.4
+  height: 31.4
   yaw: 0.2
-  kind: office
+  kind: tower
 - center: [59.82, -24.0]
   size: [25.17, 14.89]
-  height: 17.6
+  height: 11.8
   yaw: -179.7
   kind: office
 - center: [35.42, 27.33]
   size: [16.41, 17.98]
-  height: 14.4
+  height: 10.2
   yaw: -1.8
   kind: office
 - center: [54.45, 27.33]
   size: [14.45, 18.55]
-  height: 23.7
+  height: 14.8
   yaw: -0.9
   kind: office
 - center: [58.56, 46.81]
   size: [18.08, 18.32]
-  height: 12.6
+  height: 9.3
   yaw: 88.0
   kind: office
 - center: [59.29, 87.25]
   size: [16.76, 20.14]
-  height: 16.4
+  height: 11.2
   yaw: 89.4
   kind: office
 - center: [59.1, 108.1]
   size: [19.27, 21.58]
-  height: 30.4
+  height: 9.1
   yaw: 88.0
-  kind: tower
+  kind: shop
 - center: [33.91, 113.23]
   size: [25.28, 19.85]
-  height: 10.1
+  height: 8.1
   yaw: 178.8
   kind: office
 - center: [24.34, 91.34]
   size: [17.12, 12.48]
-  height: 18.5
+  height: 12.2
   yaw: -91.5
   kind: shop
 - center: [27.53, 68.94]
   size: [21.28, 20.04]
-  height: 40.3
+  height: 11.1
   yaw: -91.5
-  kind: tower
+  kind: shop
 - center: [26.7, 48.11]
   size: [18.09, 19.47]
-  height: 18.2
+  height: 12.1
   yaw: -91.5
   kind: shop
 - center: [27.88, 171.33]
   size: [25.9, 15.47]
-  height: 21.2
+  height: 13.6
   yaw: -91.4
   kind: office
 - center: [49.59, 157.48]
   size: [24.14, 18.76]
-  height: 13.2
+  height: 9.6
   yaw: -1.2
   kind: shop
 - center: [54.08, 176.84]
   size: [25.99, 12.82]
-  height: 46.7
+  height: 12.3
   yaw: 178.6
-  kind: tower
+  kind: shop
 - center: [105.35, 23.32]
   size: [20.01, 12.05]
-  height: 44.6
+  height: 29.8
   yaw: -0.9
   kind: tower
 - center: [126.51, 26.24]
   size: [16.49, 18.53]
-  height: 15.1
+  height: 10.5
   yaw: -0.9
   kind: office
 - center: [127.47, 45.7]
   size: [17.71, 21.22]
-  height: 21.8
+  height: 13.9
   yaw: 89.0
   kind: office
 - center: [104.15, 56.12]
   size: [19.71, 19.28]
-  height: 26.4
+  height: 8.3
   yaw: 178.5
-  kind: tower
+  kind: shop
 - center: [125.39, 112.69]
   size: [23.23, 17.01]
-  height: 57.9
+  height: 14.6
   yaw: 178.8
-  kind: tower
+  kind: shop
 - center: [103.4, 108.72]
   size: [15.47, 16.39]
-  height: 13.0
+  height: 9.5
   yaw: -92.0
   kind: office
 - center: [105.95, 90.84]
   size: [21.84, 13.68]
-  height: 16.5
+  height: 11.3
   yaw: -1.5
   kind: office
 - center: [126.62, 89.51]
   size: [16.18, 12.11]
-  height: 16.8
+  height: 11.4
   yaw: -1.5
   kind: office
 - center: [129.01, 172.94]
   size: [15.74, 16.86]
-  height: 12.7
+  height: 9.3
   yaw: 178.6
   kind: office
 - center: [109.85, 175.0]
   size: [16.84, 13.71]
-  height: 51.0
+  height: 13.2
   yaw: 178.6
-  kind: tower
+  kind: shop
 - center: [104.77, 157.75]
   size: [18.96, 15.96]
-  height: 16.6
+  height: 11.3
   yaw: -91.2
   kind: shop
 - center: [131.54, 153.85]
   size: [14.41, 15.01]
-  height: 23.2
+  height: 14.6
   yaw: -1.2
   kind: shop
 - center: [110.03, 223.72]
   size: [19.79, 18.17]
-  height: 14.1
+  height: 10.1
   yaw: -1.4
   kind: office
 - center: [132.59, 228.5]
   size: [18.39, 17.5]
-  height: 11.3
+  height: 8.7
   yaw: 88.6
   kind: shop
 - center: [171.57, 58.19]
   size: [15.1, 15.98]
-  height: 13.8
-  yaw: -91.0
-  kind: office
-- center: [174.17, 36.58]
-  size: [24.58, 21.93]
-  height: 28.0
+  height: 25.8
   yaw: -91.0
   kind: tower
+- center: [174.17, 36.58]
+  size: [24.58, 21.93]
+  height: 8.6
+  yaw: -91.0
+  kind: shop
 - center: [197.59, 24.23]
   size: [20.77, 16.62]
-  height: 20.7
+  height: 13.4
   yaw: -0.9
   kind: office
 - center: [217.03, 45.11]
   size: [25.17, 12.6]
-  height: 23.4
+  height: 14.7
   yaw: 88.6
   kind: shop
 - center: [215.56, 70.31]
   size: [19.89, 16.76]
-  height: 23.8
+  height: 14.9
   yaw: 88.6
   kind: shop
 - center: [215.3, 95.09]
   size: [25.93, 18.48]
-  height: 19.9
+  height: 13.0
   yaw: 88.6
   kind: shop
 - center: [218.74, 118.35]
   size: [16.28, 12.74]
-  height: 13.5
+  height: 9.7
   yaw: 88.6
   kind: shop
 - center: [216.12, 138.25]
   size: [16.68, 18.43]
-  height: 13.5
+  height: 25.5
   yaw: 90.4
-  kind: office
+  kind: tower
 - center: [211.17, 161.12]
   size: [20.33, 19.66]
-  height: 23.3
+  height: 14.6
   yaw: 110.5
   kind: shop
 - center: [187.55, 177.51]
   size: [25.21, 13.92]
-  height: 51.3
+  height: 13.3
   yaw: 179.8
-  kind: tower
+  kind: shop
 - center: [173.41, 155.92]
   size: [22.33, 16.4]
-  height: 11.3
+  height: 8.6
   yaw: -90.8
   kind: shop
 - center: [173.18, 117.59]
   size: [15.32, 17.16]
-  height: 16.5
+  height: 28.5
   yaw: -91.0
-  kind: office
+  kind: tower
 - center: [172.88, 97.28]
   size: [18.31, 17.26]
-  height: 19.3
+  height: 12.7
   yaw: -91.0
   kind: office
 trees:
@@ -22718,968 +22718,503 @@ trees:
 - [55.61, 341.97]
 props:
 - type: pole
-  at: [128.36, 211.27]
+  at: [113.37, 211.65]
+  yaw: 268.56045265084447
+- type: pole
+  at: [124.63, 184.38]
+  yaw: 88.56045265084445
+- type: pole
+  at: [44.34, 213.38]
   yaw: 268.5604526508428
 - type: pole
-  at: [98.37, 212.02]
-  yaw: 268.56045265084447
-- type: pole
-  at: [109.63, 184.76]
+  at: [45.38, 186.38]
   yaw: 88.5604526508428
 - type: pole
-  at: [139.62, 184.01]
-  yaw: 88.56045265084441
-- type: pole
-  at: [59.34, 213.0]
+  at: [-36.42, 215.41]
   yaw: 268.56045265084447
 - type: pole
-  at: [29.35, 213.76]
-  yaw: 268.56045265084447
+  at: [-88.72, 193.4]
+  yaw: -28.077647998921762
 - type: pole
-  at: [30.39, 186.75]
-  yaw: 88.56045265084444
+  at: [-66.1, 177.96]
+  yaw: 160.03196501463836
 - type: pole
-  at: [60.38, 186.0]
-  yaw: 88.56045265084444
-- type: pole
-  at: [-21.43, 215.03]
-  yaw: 268.56045265084447
-- type: pole
-  at: [-51.44, 215.74]
-  yaw: -89.3573730813437
-- type: pole
-  at: [-79.3, 205.23]
-  yaw: -47.98135859806993
-- type: pole
-  at: [-93.41, 179.0]
-  yaw: -6.271871319499311
-- type: pole
-  at: [-95.02, 149.0]
-  yaw: -1.8791959077953209
-- type: pole
-  at: [-67.41, 163.22]
-  yaw: 176.78572787097372
-- type: pole
-  at: [-56.39, 187.94]
-  yaw: 107.21019017241859
-- type: pole
-  at: [-26.69, 188.18]
+  at: [-11.69, 187.81]
   yaw: 88.59117886956665
 - type: pole
-  at: [-95.16, 111.85]
+  at: [-95.11, 96.85]
   yaw: 0.15626059321985508
 - type: pole
-  at: [-95.07, 81.85]
+  at: [-94.95, 36.85]
+  yaw: 0.15626059321985508
+- type: pole
+  at: [-67.98, 38.17]
+  yaw: 180.15626059321986
+- type: pole
+  at: [-68.15, 98.17]
+  yaw: 180.15626059321986
+- type: pole
+  at: [-94.71, -51.55]
   yaw: 0.1562605932206651
 - type: pole
-  at: [-94.99, 51.85]
+  at: [-94.55, -111.55]
   yaw: 0.15626059321985508
 - type: pole
-  at: [-94.91, 21.85]
-  yaw: 0.1562605932206651
-- type: pole
-  at: [-67.94, 23.17]
+  at: [-67.62, -93.9]
   yaw: 180.15626059321986
 - type: pole
-  at: [-68.02, 53.17]
-  yaw: 180.15626059322068
-- type: pole
-  at: [-68.11, 83.17]
+  at: [-67.79, -33.9]
   yaw: 180.15626059321986
 - type: pole
-  at: [-68.19, 113.17]
-  yaw: 180.15626059322068
-- type: pole
-  at: [-94.75, -36.55]
-  yaw: 0.15626059321985508
-- type: pole
-  at: [-94.67, -66.55]
-  yaw: 0.15626059321985508
-- type: pole
-  at: [-94.59, -96.55]
-  yaw: 0.1562605932206651
-- type: pole
-  at: [-67.58, -108.9]
-  yaw: 180.15626059321986
-- type: pole
-  at: [-67.66, -78.9]
-  yaw: 180.15626059322068
-- type: pole
-  at: [-67.75, -48.9]
-  yaw: 180.15626059321986
-- type: pole
-  at: [205.43, 12.9]
+  at: [190.43, 13.12]
   yaw: 269.14420285926826
 - type: pole
-  at: [175.43, 13.35]
-  yaw: 269.14420285926826
-- type: pole
-  at: [172.23, -15.58]
+  at: [187.22, -15.8]
   yaw: 89.14420285926822
 - type: pole
-  at: [202.22, -16.03]
-  yaw: 89.14420285926825
-- type: pole
-  at: [127.64, 14.06]
+  at: [112.64, 14.28]
   yaw: 269.14420285926826
 - type: pole
-  at: [97.65, 14.51]
-  yaw: 269.1442028592683
-- type: pole
-  at: [101.11, -14.52]
+  at: [116.11, -14.74]
   yaw: 89.14420285926822
 - type: pole
-  at: [131.1, -14.96]
-  yaw: 89.14420285926833
-- type: pole
-  at: [56.48, 15.12]
-  yaw: 269.14420285926826
-- type: pole
-  at: [59.33, -13.89]
-  yaw: 89.14420285926823
-- type: pole
-  at: [129.93, 143.48]
-  yaw: 268.7727372907726
-- type: pole
-  at: [99.94, 144.12]
-  yaw: 268.7727372907727
-- type: pole
-  at: [108.58, 124.46]
-  yaw: 88.77273729077103
-- type: pole
-  at: [138.58, 123.82]
-  yaw: 88.77273729077186
-- type: pole
-  at: [58.37, 145.01]
-  yaw: 268.7727372907727
-- type: pole
-  at: [28.37, 145.65]
-  yaw: 268.7727372907727
-- type: pole
-  at: [31.7, 126.11]
-  yaw: 88.77273729077103
-- type: pole
-  at: [61.7, 125.46]
-  yaw: 88.77273729077184
-- type: pole
-  at: [-25.93, 146.81]
-  yaw: 268.7727372907727
-- type: pole
-  at: [-55.92, 147.46]
+  at: [114.93, 143.8]
   yaw: 268.77273729077103
 - type: pole
-  at: [-52.33, 127.91]
+  at: [123.58, 124.14]
+  yaw: 88.77273729077105
+- type: pole
+  at: [43.37, 145.33]
+  yaw: 268.77273729077103
+- type: pole
+  at: [46.7, 125.78]
   yaw: 88.77273729077103
 - type: pole
-  at: [-22.34, 127.26]
-  yaw: 88.77273729077184
+  at: [-40.92, 147.14]
+  yaw: 268.77273729077103
 - type: pole
-  at: [-111.42, 147.62]
-  yaw: -80.2603757003051
+  at: [-37.33, 127.58]
+  yaw: 88.77273729077265
 - type: pole
-  at: [-138.36, 134.54]
-  yaw: -46.90523137480858
+  at: [-125.81, 142.98]
+  yaw: -63.55673798440108
 - type: pole
-  at: [-154.44, 109.27]
-  yaw: -16.77173213977767
+  at: [-156.91, 94.36]
+  yaw: -1.4578848482104263
 - type: pole
-  at: [-156.95, 79.35]
+  at: [-156.98, 34.35]
   yaw: -0.030088374086417957
 - type: pole
-  at: [-156.97, 49.35]
-  yaw: -0.030088374086417957
-- type: pole
-  at: [-156.98, 19.35]
-  yaw: -0.03008837408479792
-- type: pole
-  at: [-137.51, 23.41]
+  at: [-137.5, 38.41]
   yaw: 179.96229700192728
 - type: pole
-  at: [-137.49, 53.41]
-  yaw: 179.96229700192728
+  at: [-137.02, 98.29]
+  yaw: 171.44635509948796
 - type: pole
-  at: [-137.47, 83.41]
-  yaw: 179.96229700192728
-- type: pole
-  at: [-131.98, 112.05]
-  yaw: 147.91442056865515
-- type: pole
-  at: [-108.46, 128.36]
-  yaw: 99.8670519430509
-- type: pole
-  at: [-157.0, -20.16]
+  at: [-157.01, -35.16]
   yaw: -0.02985070072936935
 - type: pole
-  at: [-157.02, -50.16]
-  yaw: -0.029850700727735102
-- type: pole
-  at: [-137.54, -37.83]
+  at: [-137.54, -22.83]
   yaw: 179.97014929927064
 - type: pole
-  at: [-137.53, -7.83]
-  yaw: 179.97014929927226
+  at: [-145.66, -135.21]
+  yaw: 45.99903973918895
 - type: pole
-  at: [-157.04, -91.14]
-  yaw: -0.02985070072936935
+  at: [-125.42, -124.93]
+  yaw: 255.86880494492559
 - type: pole
-  at: [-137.57, -84.71]
-  yaw: 179.97014929927064
-- type: pole
-  at: [-154.03, -122.6]
-  yaw: 23.294342923973275
-- type: pole
-  at: [-132.74, -143.1]
-  yaw: 72.83329944798356
-- type: pole
-  at: [-102.72, -144.28]
-  yaw: 91.2942758033692
-- type: pole
-  at: [-110.61, -124.98]
-  yaw: -88.716585208592
-- type: pole
-  at: [-135.82, -115.71]
-  yaw: 202.49672757276613
-- type: pole
-  at: [-50.98, -143.11]
+  at: [-35.99, -142.77]
   yaw: 91.29680227576065
 - type: pole
-  at: [-20.99, -142.43]
-  yaw: 91.29680227576065
-- type: pole
-  at: [-31.81, -123.2]
+  at: [-46.8, -123.54]
   yaw: -88.70319772423935
 - type: pole
-  at: [-61.8, -123.88]
-  yaw: -88.70319772423935
+  at: [-185.67, -98.57]
+  yaw: 89.82646605830294
 - type: pole
-  at: [-200.67, -98.52]
-  yaw: 89.82646605830377
+  at: [-185.71, -109.84]
+  yaw: 89.82646605830294
 - type: pole
-  at: [-170.67, -98.61]
-  yaw: 89.82646605830375
+  at: [14.83, 73.66]
+  yaw: 178.58646015810024
 - type: pole
-  at: [-200.71, -109.79]
-  yaw: 89.82646605830377
-- type: pole
-  at: [-170.71, -109.88]
-  yaw: 89.82646605830375
-- type: pole
-  at: [14.46, 58.67]
-  yaw: 178.58646015810027
-- type: pole
-  at: [15.2, 88.66]
-  yaw: 178.5864601581003
-- type: pole
-  at: [15.94, 118.65]
-  yaw: 178.5864601581003
-- type: pole
-  at: [-11.22, 111.5]
-  yaw: -1.413539841899734
-- type: pole
-  at: [-11.96, 81.51]
+  at: [-11.59, 96.51]
   yaw: -1.4135398418997625
 - type: pole
-  at: [-12.7, 51.52]
-  yaw: -1.413539841899734
-- type: pole
-  at: [16.99, 161.42]
+  at: [17.36, 176.41]
   yaw: 178.5864601581003
 - type: pole
-  at: [-9.65, 174.98]
-  yaw: -1.413539841899734
+  at: [-10.02, 159.98]
+  yaw: -1.4135398418996346
 - type: pole
-  at: [-16.46, -57.67]
+  at: [-16.37, -72.67]
   yaw: 0.36253488792478095
 - type: pole
-  at: [-16.27, -87.67]
-  yaw: 0.36253488792468147
-- type: pole
-  at: [-16.08, -117.67]
-  yaw: 0.36253488792478095
-- type: pole
-  at: [11.82, -107.24]
+  at: [11.73, -92.24]
   yaw: 180.3625348879248
 - type: pole
-  at: [11.63, -77.24]
-  yaw: 180.36253488792488
-- type: pole
-  at: [11.44, -47.24]
+  at: [13.73, -92.22]
   yaw: 180.3625348879248
 - type: pole
-  at: [13.82, -107.22]
-  yaw: 180.3625348879248
+  at: [58.17, 289.81]
+  yaw: 226.3584090798803
 - type: pole
-  at: [13.63, -77.22]
-  yaw: 180.3625348879248
-- type: pole
-  at: [13.44, -47.22]
-  yaw: 180.3625348879248
-- type: pole
-  at: [-15.83, -158.15]
-  yaw: 0.36253488792478095
-- type: pole
-  at: [12.07, -147.38]
-  yaw: 180.3625348879248
-- type: pole
-  at: [14.07, -147.37]
-  yaw: 180.3625348879248
-- type: pole
-  at: [27.78, 15.69]
-  yaw: 267.9553091194832
-- type: pole
-  at: [67.07, 277.59]
-  yaw: 209.8059408428752
-- type: pole
-  at: [45.63, 298.29]
-  yaw: 247.98799470526802
-- type: pole
-  at: [15.87, 301.67]
+  at: [0.87, 301.59]
   yaw: -89.71226040898728
 - type: pole
-  at: [-14.13, 301.51]
-  yaw: -89.71226040898728
+  at: [-59.13, 301.29]
+  yaw: -89.7122604089891
 - type: pole
-  at: [-44.13, 301.36]
-  yaw: -89.71226040899052
+  at: [77.01, 295.89]
+  yaw: 216.94578305003157
 - type: pole
-  at: [84.86, 283.0]
-  yaw: 206.9381829010818
-- type: pole
-  at: [66.54, 306.77]
-  yaw: 231.02974944916718
-- type: pole
-  at: [39.24, 319.14]
-  yaw: 260.6348216759232
-- type: pole
-  at: [9.18, 319.9]
+  at: [24.18, 319.98]
   yaw: -89.71005584128218
 - type: pole
-  at: [-20.82, 319.75]
+  at: [-35.82, 319.68]
   yaw: -89.71005584128218
 - type: pole
-  at: [-50.82, 319.6]
-  yaw: -89.71005584128218
+  at: [76.05, 243.94]
+  yaw: 181.1300697773089
 - type: pole
-  at: [76.03, 228.92]
-  yaw: 179.84747728575545
+  at: [94.33, 243.89]
+  yaw: 181.4840692272029
 - type: pole
-  at: [94.3, 228.87]
-  yaw: 179.85509962220564
+  at: [74.44, 154.82]
+  yaw: -1.9778400944593244
 - type: pole
-  at: [74.65, 169.8]
-  yaw: -0.24542469964825386
+  at: [94.15, 174.73]
+  yaw: 179.8426616940543
 - type: pole
-  at: [94.03, 159.71]
-  yaw: 178.7008224286738
+  at: [72.32, 94.78]
+  yaw: -2.0241262179373223
 - type: pole
-  at: [72.85, 109.77]
-  yaw: -2.0241262179381323
+  at: [92.32, 109.21]
+  yaw: 177.9758737820627
 - type: pole
-  at: [91.79, 94.22]
-  yaw: 177.97587378206185
+  at: [70.46, 41.92]
+  yaw: -2.0241262179373223
 - type: pole
-  at: [70.99, 56.91]
-  yaw: -2.0241262179381323
+  at: [89.91, 41.24]
+  yaw: 177.97587378206265
 - type: pole
-  at: [69.93, 26.92]
-  yaw: -2.0241262179381323
+  at: [-116.74, -42.37]
+  yaw: -44.6768508794631
 - type: pole
-  at: [89.38, 26.25]
-  yaw: 177.97587378206185
+  at: [-124.75, -34.45]
+  yaw: -44.67685087946339
 - type: pole
-  at: [90.44, 56.23]
-  yaw: 177.97587378206185
-- type: pole
-  at: [-106.19, -31.7]
-  yaw: -44.67685087946279
-- type: pole
-  at: [-127.28, -53.04]
-  yaw: -44.67685087946279
-- type: pole
-  at: [-114.2, -23.78]
-  yaw: -44.67685087946279
-- type: pole
-  at: [-135.3, -45.11]
-  yaw: -44.67685087946279
-- type: pole
-  at: [210.68, -51.3]
-  yaw: -89.85259888480002
-- type: pole
-  at: [180.68, -51.38]
+  at: [195.68, -51.34]
   yaw: -89.85259888480041
 - type: pole
-  at: [210.68, -49.3]
+  at: [195.68, -49.34]
   yaw: -89.85259888480041
 - type: pole
-  at: [180.68, -49.38]
+  at: [195.67, -47.34]
   yaw: -89.85259888480041
 - type: pole
-  at: [210.67, -47.3]
-  yaw: -89.85259888480002
+  at: [205.96, -69.78]
+  yaw: 90.1474011151996
 - type: pole
-  at: [180.67, -47.38]
+  at: [205.96, -71.78]
+  yaw: 90.1474011151996
+- type: pole
+  at: [205.97, -73.78]
+  yaw: 90.1474011151996
+- type: pole
+  at: [131.88, -51.5]
   yaw: -89.85259888480041
 - type: pole
-  at: [190.96, -69.82]
-  yaw: 90.1474011151996
-- type: pole
-  at: [220.96, -69.74]
-  yaw: 90.1474011151996
-- type: pole
-  at: [190.96, -71.82]
-  yaw: 90.1474011151996
-- type: pole
-  at: [220.96, -71.74]
-  yaw: 90.1474011151996
-- type: pole
-  at: [190.97, -73.82]
-  yaw: 90.1474011151996
-- type: pole
-  at: [220.97, -73.74]
-  yaw: 90.1474011151996
-- type: pole
-  at: [146.88, -51.46]
+  at: [131.88, -49.5]
   yaw: -89.85259888480041
 - type: pole
-  at: [116.88, -51.54]
+  at: [131.87, -47.5]
   yaw: -89.85259888480041
 - type: pole
-  at: [146.88, -49.46]
-  yaw: -89.85259888480041
-- type: pole
-  at: [116.88, -49.54]
-  yaw: -89.85259888480041
-- type: pole
-  at: [146.87, -47.46]
-  yaw: -89.85259888480041
-- type: pole
-  at: [116.87, -47.54]
-  yaw: -89.85259888480041
-- type: pole
-  at: [119.81, -70.0]
+  at: [134.81, -69.97]
   yaw: 90.1474011151996
 - type: pole
-  at: [149.81, -69.93]
+  at: [134.82, -71.97]
   yaw: 90.1474011151996
 - type: pole
-  at: [119.82, -72.0]
+  at: [134.82, -73.97]
   yaw: 90.1474011151996
 - type: pole
-  at: [149.82, -71.93]
-  yaw: 90.1474011151996
+  at: [124.53, 260.94]
+  yaw: 89.18580781546581
 - type: pole
-  at: [119.82, -74.0]
-  yaw: 90.1474011151996
+  at: [124.37, 249.67]
+  yaw: 89.18580781546581
 - type: pole
-  at: [149.82, -73.93]
-  yaw: 90.1474011151996
+  at: [-231.84, 39.8]
+  yaw: 179.72678267359217
 - type: pole
-  at: [109.54, 261.15]
-  yaw: 89.18580781546582
+  at: [-228.17, 99.58]
+  yaw: 173.22720475101164
 - type: pole
-  at: [139.53, 260.73]
-  yaw: 89.1858078154658
+  at: [-216.75, 158.21]
+  yaw: 159.45478174415112
 - type: pole
-  at: [109.38, 249.88]
-  yaw: 89.18580781546582
+  at: [-182.81, 206.54]
+  yaw: 130.83905110605465
 - type: pole
-  at: [139.37, 249.46]
-  yaw: 89.1858078154658
+  at: [-132.12, 238.01]
+  yaw: 114.1701519384334
 - type: pole
-  at: [-231.66, 24.82]
-  yaw: 181.330202777841
+  at: [-75.32, 256.49]
+  yaw: 101.538499984095
 - type: pole
-  at: [-231.59, 54.78]
-  yaw: 177.92293505631324
+  at: [-15.88, 262.85]
+  yaw: 90.15469475496852
 - type: pole
-  at: [-229.76, 84.69]
-  yaw: 175.1169498738777
-- type: pole
-  at: [-226.14, 114.42]
-  yaw: 171.36609213000958
-- type: pole
-  at: [-221.06, 143.94]
-  yaw: 166.890704903594
-- type: pole
-  at: [-210.67, 171.82]
-  yaw: 151.17242542236113
-- type: pole
-  at: [-193.54, 196.18]
-  yaw: 137.62659107268198
-- type: pole
-  at: [-170.94, 215.59]
-  yaw: 124.36652894774255
-- type: pole
-  at: [-145.51, 231.33]
-  yaw: 117.5491838543099
-- type: pole
-  at: [-118.36, 243.87]
-  yaw: 110.79112002255908
-- type: pole
-  at: [-89.89, 253.06]
-  yaw: 104.34811999809526
-- type: pole
-  at: [-60.59, 259.19]
-  yaw: 99.06797204075409
-- type: pole
-  at: [-30.84, 262.38]
-  yaw: 92.81898959582587
-- type: pole
-  at: [-0.89, 262.72]
+  at: [44.11, 262.08]
   yaw: 89.18850050412135
 - type: pole
-  at: [29.11, 262.29]
-  yaw: 89.18850050412136
+  at: [-220.57, 40.15]
+  yaw: 179.72678267359217
 - type: pole
-  at: [59.11, 261.87]
-  yaw: 89.1885005041246
+  at: [-216.79, 99.92]
+  yaw: 172.48275970260985
 - type: pole
-  at: [-220.39, 25.17]
-  yaw: 181.330202777841
+  at: [-204.6, 158.31]
+  yaw: 156.0284792458331
 - type: pole
-  at: [-220.3, 55.13]
-  yaw: 177.92293505631162
+  at: [-167.57, 204.13]
+  yaw: 126.30037262697513
 - type: pole
-  at: [-218.41, 85.02]
-  yaw: 174.28660731989055
+  at: [-115.31, 232.96]
+  yaw: 112.1545890412456
 - type: pole
-  at: [-214.69, 114.76]
-  yaw: 171.4806221374559
+  at: [-57.56, 248.25]
+  yaw: 98.82576341885697
 - type: pole
-  at: [-209.38, 144.2]
-  yaw: 165.22942333240644
-- type: pole
-  at: [-197.85, 171.61]
-  yaw: 149.12777118090105
-- type: pole
-  at: [-179.15, 194.72]
-  yaw: 133.0261190293948
-- type: pole
-  at: [-155.21, 212.55]
-  yaw: 122.41024731223672
-- type: pole
-  at: [-129.03, 227.0]
-  yaw: 115.59290221880316
-- type: pole
-  at: [-101.25, 238.03]
-  yaw: 107.2365028364592
-- type: pole
-  at: [-72.3, 245.61]
-  yaw: 101.29629136220143
-- type: pole
-  at: [-42.72, 250.15]
-  yaw: 95.14419236603264
-- type: pole
-  at: [-12.83, 251.58]
-  yaw: 90.05781130620687
-- type: pole
-  at: [17.16, 251.19]
-  yaw: 89.18696768913044
-- type: pole
-  at: [47.16, 250.77]
+  at: [2.16, 251.4]
   yaw: 89.18696768913208
 - type: pole
-  at: [-27.66, -176.69]
-  yaw: -64.04922065186236
+  at: [62.16, 250.55]
+  yaw: 89.18696768913208
 - type: pole
-  at: [128.55, 69.22]
-  yaw: 268.49091272852365
+  at: [-40.41, -184.74]
+  yaw: -52.6078594584464
 - type: pole
-  at: [98.56, 70.02]
+  at: [113.55, 69.62]
   yaw: 268.49091272852286
 - type: pole
-  at: [128.85, 80.49]
-  yaw: 268.49091272852365
-- type: pole
-  at: [98.86, 81.28]
+  at: [113.85, 80.89]
   yaw: 268.49091272852286
 - type: pole
-  at: [81.97, -41.02]
-  yaw: 256.98763879579326
+  at: [66.94, -42.6]
+  yaw: -62.73223612574327
 - type: pole
-  at: [57.3, -54.17]
-  yaw: -16.64609986291937
+  at: [85.47, -78.31]
+  yaw: 110.76032932655934
 - type: pole
-  at: [70.37, -78.84]
-  yaw: 74.39729751426947
+  at: [68.06, -39.96]
+  yaw: -68.3364146561454
 - type: pole
-  at: [83.15, -39.24]
-  yaw: 256.9876387957938
+  at: [77.99, -81.81]
+  yaw: 93.82228672553737
 - type: pole
-  at: [56.89, -50.06]
-  yaw: -25.2713212556299
+  at: [69.22, -37.46]
+  yaw: -72.71846650709551
 - type: pole
-  at: [63.48, -77.58]
-  yaw: 55.64224933171228
+  at: [70.4, -83.0]
+  yaw: 77.85668387025547
 - type: pole
-  at: [92.28, -76.89]
-  yaw: 126.77459485806907
-- type: pole
-  at: [84.35, -37.5]
-  yaw: 254.78625404179527
-- type: pole
-  at: [56.85, -46.14]
-  yaw: -33.003903834307195
-- type: pole
-  at: [57.72, -74.75]
-  yaw: 38.97109539166044
-- type: pole
-  at: [85.51, -82.52]
-  yaw: 107.44898278518252
-- type: pole
-  at: [-57.33, 7.4]
+  at: [-125.77, 7.75]
   yaw: 269.70539245255986
 - type: pole
-  at: [-52.35, -5.1]
+  at: [-107.0, -4.82]
   yaw: 89.70539245255986
 - type: pole
-  at: [-110.77, 7.67]
-  yaw: 269.7053924525599
-- type: pole
-  at: [-122.0, -4.74]
+  at: [-188.93, 6.87]
   yaw: 89.70539245255992
 - type: pole
-  at: [-203.93, 6.95]
-  yaw: 89.70539245255986
-- type: pole
-  at: [-173.93, 6.8]
-  yaw: 89.70539245255988
-- type: pole
-  at: [-203.98, -4.32]
+  at: [-188.98, -4.4]
   yaw: 89.70539245255989
 - type: pole
-  at: [-173.99, -4.47]
-  yaw: 89.70539245255988
-- type: pole
-  at: [-277.38, 71.23]
+  at: [-273.38, 56.78]
   yaw: 15.463212556771126
 - type: pole
-  at: [-269.38, 42.32]
-  yaw: 15.463212556771126
+  at: [-241.99, 10.08]
+  yaw: 74.82130423485253
 - type: pole
-  at: [-255.95, 15.89]
-  yaw: 54.63031478444959
-- type: pole
-  at: [-288.24, 68.23]
+  at: [-284.23, 53.78]
   yaw: 15.477295415727696
 - type: pole
-  at: [-280.23, 39.32]
-  yaw: 15.477295415727696
+  at: [-256.06, 2.97]
+  yaw: 67.0791952299896
 - type: pole
-  at: [-268.32, 11.89]
-  yaw: 42.29033449275628
+  at: [193.86, 187.4]
+  yaw: 89.97271240650628
 - type: pole
-  at: [-241.69, -1.63]
-  yaw: 77.59948256135797
+  at: [228.07, 147.79]
+  yaw: 6.108644323833161
 - type: pole
-  at: [178.86, 187.41]
-  yaw: 89.9727124065079
-- type: pole
-  at: [208.33, 185.43]
-  yaw: 65.39797191855311
-- type: pole
-  at: [225.04, 162.33]
-  yaw: 17.451701588017002
-- type: pole
-  at: [228.36, 132.88]
-  yaw: -1.3932085583338818
-- type: pole
-  at: [227.63, 102.89]
+  at: [227.27, 87.9]
   yaw: -1.3932085583339102
 - type: pole
-  at: [226.9, 72.9]
-  yaw: -1.3932085583339244
-- type: pole
-  at: [226.17, 42.91]
-  yaw: -1.3932085583355303
-- type: pole
-  at: [225.45, 12.92]
+  at: [225.81, 27.92]
   yaw: -1.3932085583339102
 - type: pole
-  at: [252.71, 24.83]
+  at: [253.08, 39.83]
   yaw: 178.60700473748517
 - type: pole
-  at: [253.44, 54.83]
+  at: [254.54, 99.81]
   yaw: 178.60700473748517
 - type: pole
-  at: [254.17, 84.82]
-  yaw: 178.60700473748517
+  at: [253.51, 159.81]
+  yaw: 191.8419610148629
 - type: pole
-  at: [254.9, 114.81]
-  yaw: 178.60700473748517
+  at: [221.8, 208.89]
+  yaw: 243.61208214409646
 - type: pole
-  at: [255.36, 144.85]
-  yaw: 183.4043964558106
-- type: pole
-  at: [249.45, 174.32]
-  yaw: 199.1678656756201
-- type: pole
-  at: [234.12, 200.11]
-  yaw: 226.18557700585822
-- type: pole
-  at: [207.45, 213.65]
-  yaw: 260.87342776237693
-- type: pole
-  at: [177.4, 214.38]
-  yaw: 270.0
-- type: pole
-  at: [224.42, -29.1]
+  at: [224.06, -44.1]
   yaw: -1.3932085583339102
 - type: pole
-  at: [251.16, -38.84]
+  at: [251.53, -23.84]
   yaw: 178.6067914416661
 - type: pole
-  at: [223.13, -82.44]
+  at: [222.76, -97.43]
   yaw: -1.3962369949664435
 - type: pole
-  at: [222.39, -112.43]
-  yaw: -1.3962369949664435
+  at: [217.25, -156.43]
+  yaw: -27.42739846948446
 - type: pole
-  at: [221.49, -142.35]
-  yaw: -6.799288161902751
+  at: [167.87, -185.61]
+  yaw: -81.59249805349228
 - type: pole
-  at: [208.37, -168.15]
-  yaw: -48.007825481311755
-- type: pole
-  at: [182.35, -182.15]
-  yaw: -72.65656149530056
-- type: pole
-  at: [153.01, -186.66]
+  at: [108.01, -186.78]
   yaw: -89.85690931656134
 - type: pole
-  at: [123.01, -186.74]
+  at: [48.01, -186.93]
   yaw: -89.85690931656134
 - type: pole
-  at: [93.01, -186.81]
-  yaw: -89.85690931656296
-- type: pole
-  at: [63.01, -186.89]
-  yaw: -89.85690931656296
-- type: pole
-  at: [33.01, -186.96]
-  yaw: -89.85690931656134
-- type: pole
-  at: [25.21, -213.95]
+  at: [40.21, -213.92]
   yaw: 90.14312641923743
 - type: pole
-  at: [55.21, -213.88]
-  yaw: 90.14312641923905
-- type: pole
-  at: [85.21, -213.8]
+  at: [100.21, -213.77]
   yaw: 90.14312641923743
 - type: pole
-  at: [115.21, -213.73]
-  yaw: 90.14312641923743
+  at: [160.24, -213.45]
+  yaw: 93.67733201970127
 - type: pole
-  at: [145.21, -213.65]
-  yaw: 90.14312641923743
+  at: [217.06, -195.35]
+  yaw: 122.26513606946638
 - type: pole
-  at: [175.2, -211.72]
-  yaw: 100.57803925469952
+  at: [248.23, -145.77]
+  yaw: 172.7841850493857
 - type: pole
-  at: [203.85, -202.59]
-  yaw: 115.19130163469855
-- type: pole
-  at: [228.82, -185.88]
-  yaw: 135.39275553947493
-- type: pole
-  at: [244.8, -160.47]
-  yaw: 160.40459014407753
-- type: pole
-  at: [248.91, -130.74]
-  yaw: 178.59356434450766
-- type: pole
-  at: [249.65, -100.74]
+  at: [250.02, -85.75]
   yaw: 178.59356434450763
 - type: pole
-  at: [250.39, -70.75]
-  yaw: 178.59356434450763
+  at: [-43.34, -187.1]
+  yaw: 264.9322802505851
 - type: pole
-  at: [-28.4, -187.12]
-  yaw: -89.86247579710286
-- type: pole
-  at: [-37.68, -214.09]
+  at: [-22.68, -214.07]
   yaw: 90.10609692495748
 - type: pole
-  at: [-64.92, -171.32]
-  yaw: 204.39923339446335
+  at: [-68.11, -157.05]
+  yaw: 180.2129209237746
 - type: pole
-  at: [-95.02, -159.6]
-  yaw: 2.750812685560419
+  at: [-92.51, -174.49]
+  yaw: 16.3755890122912
 - type: pole
-  at: [-86.38, -188.31]
-  yaw: 32.1096298113332
+  at: [172.01, 293.83]
+  yaw: 131.98639553565113
 - type: pole
-  at: [162.14, 282.7]
-  yaw: 142.64913845390456
-- type: pole
-  at: [183.97, 302.62]
-  yaw: 120.13520050667977
-- type: pole
-  at: [212.13, 311.33]
-  yaw: 94.03503757128132
-- type: pole
-  at: [241.87, 309.07]
+  at: [226.98, 310.85]
   yaw: 83.16298617473521
 - type: pole
-  at: [178.77, 274.36]
-  yaw: 139.87295583931387
+  at: [189.53, 284.52]
+  yaw: 125.37551382573042
 - type: pole
-  at: [202.76, 291.03]
-  yaw: 107.0119535203925
+  at: [247.09, 290.04]
+  yaw: 83.15098903955008
 - type: pole
-  at: [232.2, 291.83]
-  yaw: 83.15098903955331
+  at: [146.43, 244.82]
+  yaw: 171.59717588548642
 - type: pole
-  at: [145.39, 229.95]
-  yaw: 179.00351848833918
+  at: [164.9, 244.46]
+  yaw: 169.55876152816785
 - type: pole
-  at: [163.66, 229.63]
-  yaw: 179.00351848833918
+  at: [142.75, 147.36]
+  yaw: -0.9964815116607895
 - type: pole
-  at: [143.02, 162.36]
-  yaw: -0.9964815116608179
+  at: [162.63, 170.62]
+  yaw: 179.00351848833924
 - type: pole
-  at: [162.37, 155.62]
-  yaw: 179.00351848833918
-- type: pole
-  at: [142.12, 110.93]
+  at: [141.86, 95.93]
   yaw: -0.9964815116608037
 - type: pole
-  at: [141.6, 80.93]
+  at: [161.54, 107.56]
+  yaw: 179.00351848833918
+- type: pole
+  at: [140.89, 39.88]
   yaw: -0.9964815116608037
 - type: pole
-  at: [161.27, 92.56]
+  at: [160.44, 44.81]
   yaw: 179.00351848833918
 - type: pole
-  at: [161.8, 122.56]
-  yaw: 179.00351848833918
+  at: [44.1, -141.44]
+  yaw: 90.82552171135646
 - type: pole
-  at: [141.15, 54.88]
-  yaw: -0.9964815116624379
-- type: pole
-  at: [140.62, 24.89]
-  yaw: -0.9964815116608037
-- type: pole
-  at: [160.18, 29.82]
-  yaw: 179.00351848833918
-- type: pole
-  at: [160.71, 59.81]
-  yaw: 179.00351848833918
-- type: pole
-  at: [29.1, -141.66]
-  yaw: 90.82552171135482
-- type: pole
-  at: [59.1, -141.23]
+  at: [104.09, -140.58]
   yaw: 90.82552171135644
 - type: pole
-  at: [89.09, -140.8]
-  yaw: 90.82552171135643
+  at: [161.61, -128.33]
+  yaw: 132.21277754951237
 - type: pole
-  at: [119.09, -140.36]
-  yaw: 90.82552171135482
+  at: [178.16, -72.62]
+  yaw: 180.00358168813085
 - type: pole
-  at: [148.82, -136.39]
-  yaw: 114.44784441867213
-- type: pole
-  at: [171.27, -116.69]
-  yaw: 149.94636780798174
-- type: pole
-  at: [178.16, -87.62]
-  yaw: 180.0035816881325
-- type: pole
-  at: [29.13, -143.66]
+  at: [44.13, -143.44]
   yaw: 90.82587062561629
 - type: pole
-  at: [59.13, -143.23]
-  yaw: 90.8258706256163
-- type: pole
-  at: [89.12, -142.8]
+  at: [104.12, -142.58]
   yaw: 90.82587062561467
 - type: pole
-  at: [119.12, -142.36]
-  yaw: 90.82587062561629
+  at: [161.85, -130.76]
+  yaw: 130.95867254286904
 - type: pole
-  at: [148.87, -138.53]
-  yaw: 112.77350981305139
-- type: pole
-  at: [171.91, -119.46]
-  yaw: 148.24867481554696
-- type: pole
-  at: [180.16, -90.74]
+  at: [180.16, -75.74]
   yaw: 180.003288490964
 - type: pole
-  at: [29.16, -145.66]
+  at: [44.16, -145.44]
   yaw: 90.82621922129464
 - type: pole
-  at: [59.15, -145.23]
+  at: [104.15, -144.58]
   yaw: 90.82621922129464
 - type: pole
-  at: [89.15, -144.79]
-  yaw: 90.82621922129464
+  at: [162.05, -133.16]
+  yaw: 128.36079215289547
 - type: pole
-  at: [119.15, -144.36]
-  yaw: 90.82621922129464
+  at: [182.16, -78.85]
+  yaw: 180.00299587836145
 - type: pole
-  at: [148.93, -140.66]
-  yaw: 112.40238404305546
+  at: [158.28, -100.8]
+  yaw: -19.01153669183202
 - type: pole
-  at: [172.47, -122.2]
-  yaw: 145.75978583222602
-- type: pole
-  at: [182.1, -93.87]
-  yaw: 177.96672654548422
-- type: pole
-  at: [159.69, -86.14]
-  yaw: 0.010841405840054108
-- type: pole
-  at: [150.71, -113.25]
-  yaw: -46.28057688694557
-- type: pole
-  at: [123.42, -121.84]
+  at: [108.42, -122.06]
   yaw: -89.1813637561001
 - type: pole
-  at: [93.43, -122.27]
+  at: [48.43, -122.91]
   yaw: -89.1813637561001
 - type: pole
-  at: [63.43, -122.7]
-  yaw: -89.18136375610007
+  at: [156.18, -100.78]
+  yaw: -19.336756662336768
 - type: pole
-  at: [33.43, -123.13]
-  yaw: -89.1813637561001
+  at: [105.28, -120.1]
+  yaw: -89.18145932641536
 - type: pole
-  at: [157.69, -86.14]
-  yaw: 0.010841405840054108
-- type: pole
-  at: [148.18, -112.89]
-  yaw: -49.736214755776075
-- type: pole
-  at: [120.28, -119.89]
+  at: [45.29, -120.96]
   yaw: -89.18145932641539
 - type: pole
-  at: [90.28, -120.32]
-  yaw: -89.18145932641536
+  at: [154.07, -100.74]
+  yaw: -20.516575995994373
 - type: pole
-  at: [60.29, -120.74]
-  yaw: -89.18145932641536
-- type: pole
-  at: [30.29, -121.17]
-  yaw: -89.18145932641536
-- type: pole
-  at: [155.69, -86.15]
-  yaw: 0.010841405840054108
-- type: pole
-  at: [145.58, -112.44]
-  yaw: -53.47031514856829
-- type: pole
-  at: [117.14, -117.93]
-  yaw: -89.18155494245079
-- type: pole
-  at: [87.14, -118.36]
+  at: [102.14, -118.15]
   yaw: -89.18155494245076
 - type: pole
-  at: [57.15, -118.79]
+  at: [42.15, -119.0]
   yaw: -89.18155494245076
-- type: pole
-  at: [27.15, -119.22]
-  yaw: -89.18155494245079

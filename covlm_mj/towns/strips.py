@@ -16,6 +16,7 @@ from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.meshes import MeshAccumulator, convex_hull, polygon_prism, ribbon, vertex_normals
 from covlm_mj.towns.schema import StripSpec, TownSpec
 
+DRAW_TOLERANCE_M = 0.1
 #: lane kind -> (scene layer, map colour name, raised like a kerb)
 KIND_STYLE = {
     "driving": ("road", "road", False),
@@ -25,6 +26,33 @@ KIND_STYLE = {
     "sidewalk": ("sidewalk", "sidewalk", True),
     "median": ("island", "island", True),
 }
+
+
+def simplify_strip(center: np.ndarray, widths: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of the points to keep: Douglas-Peucker on position and width together."""
+    n = len(center)
+    keep = np.zeros(n, bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, b = center[i], center[j]
+        ab = b - a
+        length = float(np.hypot(*ab))
+        rel = center[i + 1 : j] - a
+        if length > 1e-9:
+            t = np.clip(rel @ ab / length**2, 0.0, 1.0)
+            dist = np.abs(ab[0] * rel[:, 1] - ab[1] * rel[:, 0]) / length
+        else:
+            t, dist = np.zeros(len(rel)), np.linalg.norm(rel, axis=1)
+        dist = np.maximum(dist, np.abs(widths[i + 1 : j] - (widths[i] + t * (widths[j] - widths[i]))))
+        k = int(np.argmax(dist))
+        if dist[k] > tol:
+            keep[i + 1 + k] = True
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+    return np.flatnonzero(keep)
 
 
 @dataclass(frozen=True)
@@ -61,6 +89,8 @@ def _shape(lane: StripSpec, junction: bool) -> StripShape | None:
     pts, widths = pts[keep], widths[keep]
     if len(pts) < 2 or widths.max() < 0.05:
         return None
+    idx = simplify_strip(pts, widths, DRAW_TOLERANCE_M)  # drawn: 10 cm is invisible from the cameras
+    pts, widths = pts[idx], widths[idx]
     return StripShape(lane.kind, junction, pts, vertex_normals(pts), widths)
 
 
@@ -129,7 +159,9 @@ def add_strip_meshes(
         acc.add("road", polygon_prism(hull, 0.0, road_z * 0.8), split=True)
     for shape in strip_shapes(spec):
         layer, _, kerb = KIND_STYLE[shape.kind]
-        acc.add(layer, ribbon(shape.left, shape.right, 0.0, kerb_z if kerb else road_z), split=True)
+        # kerbed strips keep the wall on their inner (road) side only, as the scene's sidewalks do
+        piece = ribbon(shape.left, shape.right, 0.0, kerb_z, walls="left") if kerb else None
+        acc.add(layer, piece or ribbon(shape.left, shape.right, 0.0, road_z), split=True)
     half = marking_width / 2
     for layer, pts, dashed in marking_lines(spec):
         line = Polyline(pts)

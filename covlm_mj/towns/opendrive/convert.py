@@ -27,8 +27,9 @@ from covlm_mj.atomic import atomic_write
 from covlm_mj.towns.opendrive.lanes import LaneMap, Section, Strip, lane_map
 from covlm_mj.towns.opendrive.scenery_gen import generate_scenery
 from covlm_mj.towns.opendrive.xodr import read_xodr
+from covlm_mj.towns.strips import simplify_strip
 
-TOLERANCE_M = 0.03
+TOLERANCE_M = 0.03  # simplification of centre lines and widths (m)
 DEFAULT_SPEED_KMH = 30.0
 
 
@@ -62,33 +63,6 @@ class ImportReport:
         return out
 
 
-def simplify_strip(center: np.ndarray, widths: np.ndarray, tol: float = TOLERANCE_M) -> np.ndarray:
-    """Indices of the points to keep: Douglas-Peucker on position and width together."""
-    n = len(center)
-    keep = np.zeros(n, bool)
-    keep[[0, n - 1]] = True
-    stack = [(0, n - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        a, b = center[i], center[j]
-        ab = b - a
-        length = float(np.hypot(*ab))
-        rel = center[i + 1 : j] - a
-        if length > 1e-9:
-            t = np.clip(rel @ ab / length**2, 0.0, 1.0)
-            dist = np.abs(ab[0] * rel[:, 1] - ab[1] * rel[:, 0]) / length
-        else:
-            t, dist = np.zeros(len(rel)), np.linalg.norm(rel, axis=1)
-        dist = np.maximum(dist, np.abs(widths[i + 1 : j] - (widths[i] + t * (widths[j] - widths[i]))))
-        k = int(np.argmax(dist))
-        if dist[k] > tol:
-            keep[i + 1 + k] = True
-            stack += [(i, i + 1 + k), (i + 1 + k, j)]
-    return np.flatnonzero(keep)
-
-
 def _pts(a: np.ndarray) -> list[list[float]]:
     return [[round(float(x), 3), round(float(y), 3)] for x, y in a]
 
@@ -105,7 +79,7 @@ def _strip(st: Strip) -> dict:
 def _lane_road(sec: Section, max_speed_kmh: float) -> dict:
     speeds = [st.speed_kmh for st in sec.strips if st.kind == "driving" and st.speed_kmh]
     speed = min(min(speeds) if speeds else DEFAULT_SPEED_KMH, max_speed_kmh)
-    idx = simplify_strip(sec.line, np.zeros(len(sec.line)))
+    idx = simplify_strip(sec.line, np.zeros(len(sec.line)), TOLERANCE_M)
     out: dict = {"id": sec.id}
     if sec.junction is not None:
         out["junction"] = sec.junction
@@ -124,7 +98,7 @@ def convert_xodr(
     sections = [sec for sec in lm.sections if sec.strips]
     for sec in sections:
         for st in sec.strips:
-            idx = simplify_strip(st.center, st.widths)
+            idx = simplify_strip(st.center, st.widths, TOLERANCE_M)
             st.center, st.widths, st.z = st.center[idx], st.widths[idx], st.z[idx]
     scenery = generate_scenery(sections, seed)
     town = {

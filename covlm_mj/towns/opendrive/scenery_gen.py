@@ -28,7 +28,7 @@ from covlm_mj.towns.opendrive.lanes import Section, Strip
 
 SETBACK_M = 2.0
 TREE_REACH_M = 30.0
-POLE_SPACING_M = 30.0
+POLE_SPACING_M = 60.0
 MAX_TREES = 450
 
 
@@ -116,9 +116,10 @@ def _buildings(block: Polygon, rng: np.random.Generator, downtown: bool, taken: 
         t = float(rng.uniform(0.0, 4.0))
         while t < cum[-1] - 6.0:
             if downtown:
-                kind = str(rng.choice(["office", "tower", "shop"], p=[0.5, 0.25, 0.25]))
+                # window bands cost triangles per 3.5 m of height: towers stay few and moderate
+                kind = str(rng.choice(["office", "tower", "shop"], p=[0.45, 0.1, 0.45]))
                 w, d = rng.uniform(14.0, 26.0), rng.uniform(12.0, 22.0)
-                h = rng.uniform(25.0, 60.0) if kind == "tower" else rng.uniform(10.0, 24.0)
+                h = rng.uniform(22.0, 36.0) if kind == "tower" else rng.uniform(8.0, 15.0)
             else:
                 kind = str(rng.choice(["house", "shop"], p=[0.65, 0.35]))
                 w, d, h = rng.uniform(8.0, 15.0), rng.uniform(9.0, 13.0), rng.uniform(5.0, 11.0)
