@@ -341,8 +341,12 @@ class RoadNetwork:
         for jid, lanes in members.items():
             pts = np.vstack([self.lanes[i].centerline.points for i in lanes])
             center = pts.mean(axis=0)
-            entering = {self.lanes[p].road for i in lanes for p in self.lanes[i].predecessors}
-            kind = {2: "bend", 3: "T", 4: "4-way"}.get(len(entering), "multi")
+            ends = [
+                *(p for i in lanes for p in self.lanes[i].predecessors),
+                *(q for i in lanes for q in self.lanes[i].successors),
+            ]
+            roads = {str(self.lanes[k].road).split(".")[0] for k in ends if self.lanes[k].road is not None}
+            kind = {1: "dead_end", 2: "bend", 3: "T", 4: "4-way"}.get(len(roads), "multi")
             radius = float(np.linalg.norm(pts - center, axis=1).max())
             self.junctions[jid] = Junction(jid, center, kind, radius, [])
 
