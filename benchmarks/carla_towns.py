@@ -1,6 +1,6 @@
 """Imported CARLA towns against the hand-written ones: import and cached-load times, panorama and env cost.
 
-    MUJOCO_GL=egl LP_NUM_THREADS=0 python benchmarks/carla_towns.py [--xodr /work/shared/maps/carla/Town03.xodr]
+    MUJOCO_GL=egl LP_NUM_THREADS=0 python benchmarks/carla_towns.py [--xodr PATH/Town03.xodr]
 
 CPU ms per panorama / per env step (process time, all llvmpipe work on the calling thread with
 LP_NUM_THREADS=0) is the one-core cost and holds on a busy machine, where wall-clock rates do not; the
@@ -32,13 +32,17 @@ TOWNS = ("town03", "carla_town03", "town02", "carla_town02")
 
 
 def import_times(xodr: Path) -> dict[str, float]:
-    """Seconds to convert `xodr` (first use) and to load it again from the cache, in fresh processes."""
+    """Seconds to convert `xodr` (first use) and to load it again from the cache, in fresh processes
+    (package imports not counted)."""
     import subprocess
     import sys
 
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "COVLM_CACHE_DIR": cache}
-        code = f"import time; t=time.perf_counter(); from covlm_mj.towns.registry import load_town; load_town({str(xodr)!r}); print(time.perf_counter()-t)"
+        code = (
+            "import time; from covlm_mj.towns.registry import load_town; t = time.perf_counter(); "
+            f"load_town({str(xodr)!r}); print(time.perf_counter() - t)"
+        )
         first = float(
             subprocess.run(
                 [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
