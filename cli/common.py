@@ -45,7 +45,7 @@ def at_least(low: float):
 def print_eval_tables(results: list, episodes: int) -> None:
     """The eval table (one row per run and town) and, when a method has several seeds, the by-method
     table; `eval` and `sweep` both print these, with the rows of metrics.md."""
-    from covlm_mj.evaluation.results import group_rows, method_groups, run_rows
+    from covlm_mj.evaluation.results import group_rows, method_groups, run_rows, stuck_rows
 
     out_console = console if console.is_terminal else Console(width=240)  # logs, pipes: the table unwrapped
 
@@ -58,6 +58,9 @@ def print_eval_tables(results: list, episodes: int) -> None:
         out_console.print(table)
 
     show(f"{episodes} episodes per row: mean [95% CI over episodes]", *run_rows(results))
+    header, rows = stuck_rows(results)
+    if rows:
+        show("why episodes ended stuck (what stood ahead, within 20 m)", header, rows)
     groups = method_groups(results)
     if any(g["seeds"] > 1 for g in groups):
         show("by method: mean [95% CI over training seeds, then episodes]", *group_rows(groups))

@@ -41,20 +41,22 @@ def drive(
     town: str = typer.Option("seen", help="Town name, alias (seen/unseen) or path to a town file."),
     episodes: int = typer.Option(5, callback=at_least(1), help="Number of episodes."),
     seed: int = typer.Option(0, help="Seed of the first episode (episode k uses seed + k)."),
-    density: str = typer.Option(
-        "empty", help="Traffic: empty, regular or dense (the driver ignores traffic)."
+    density: str = typer.Option("empty", help="Traffic: empty, regular or dense."),
+    policy: str = typer.Option(
+        "pure_pursuit",
+        help="expert (privileged: keeps gaps, yields at junctions) or pure_pursuit (blind to traffic).",
     ),
     out: Path | None = typer.Option(None, help="Write the per-episode summaries and the aggregate as JSON."),
 ) -> None:
-    """Drive random routes with the scripted pure-pursuit agent and print the paper's metrics."""
+    """Drive random routes with a scripted driver and print the paper's metrics."""
     from covlm_mj.env.drivers.rollout import run_episodes
     from covlm_mj.env.metrics import METRIC_COLUMNS
 
     try:
-        summaries, metrics = run_episodes(town, episodes, seed, progress=True, density=density)
+        summaries, metrics = run_episodes(town, episodes, seed, policy, progress=True, density=density)
     except ValueError as err:
         fail(err)
-    table = Table(*METRIC_COLUMNS, "collisions", title=f"pure pursuit on {town}, {episodes} episodes")
+    table = Table(*METRIC_COLUMNS, "collisions", title=f"{policy} on {town}, {episodes} episodes")
     table.add_row(*(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}")
     console.print(table)
     if out is not None:
@@ -176,7 +178,9 @@ def train(
 @app.command("eval")
 def eval_(
     model: list[Path] = typer.Option(
-        ..., help="A run directory (or a model zip inside one); repeat to compare."
+        ...,
+        help="A run directory (or a model zip inside one), or a scripted driver (expert, pure_pursuit); "
+        "repeat to compare.",
     ),
     town: list[str] = typer.Option(
         ["unseen"], help="Evaluation town: name, alias or path; repeat (seen, unseen)."
@@ -203,11 +207,14 @@ def eval_(
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
     from covlm_mj.evaluation.evaluate import evaluate_many
     from covlm_mj.evaluation.results import write_results
+    from covlm_mj.evaluation.runner import scripted_driver
     from covlm_mj.training.rundir import is_checkpoint, run_config
     from covlm_mj.vlm.guidance import GuidanceFailure
 
     try:
         for path in model:
+            if scripted_driver(path) is not None:
+                continue
             _, _, model_file = run_config(path)
             if is_checkpoint(model_file):
                 console.print(f"note: {path} has no model.zip (an interrupted run): evaluating {model_file}")

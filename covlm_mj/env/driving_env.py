@@ -16,12 +16,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 from covlm_mj.env.metrics import EpisodeRecorder
 from covlm_mj.env.observations import ManeuverPrior, ObservationTerm, SegCamera, VehicleMeasures, Waypoints
 from covlm_mj.env.render import FrameComposer
 from covlm_mj.env.reward import LaneReward, RewardConfig
+from covlm_mj.env.surroundings import stuck_cause
 from covlm_mj.env.tracking import RouteTracker
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
@@ -123,7 +125,14 @@ class DrivingEnv(gym.Env):
         model = self.world.model
         obstacle = model.geom_user[:, 0] == SemanticClass.STATIC_OBSTACLE
         collider = (model.geom_bodyid == 0) & (model.geom_group == 3)  # world-body geoms: pos is world
-        self._static_obstacles = model.geom_pos[obstacle & collider, :2].copy()
+        ids = np.flatnonzero(obstacle & collider)
+        self.static_obstacles = model.geom_pos[ids, :2].copy()
+        quat = model.geom_quat[ids]
+        self.static_obstacle_heading = 2.0 * np.arctan2(quat[:, 3], quat[:, 0])  # z rotations only
+        box = model.geom_type[ids] == mujoco.mjtGeom.mjGEOM_BOX
+        size = model.geom_size[ids, :2].copy()
+        size[~box, 1] = size[~box, 0]  # a cylinder (cone): its radius both ways
+        self.static_obstacle_half_size = size  # (N, 2) half length, half width (m)
         self.observation_space = gym.spaces.Dict({t.key: t.space() for t in self.terms})
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.reward_fn = LaneReward(cfg.reward)
@@ -195,6 +204,8 @@ class DrivingEnv(gym.Env):
         self.recorder.record(self.speed_kmh, abs(t.deviation), reward, step_distance)
         self.last_reason = reason
         info = self._info(reason)
+        if reason == "stuck":
+            info["stuck_cause"] = stuck_cause(self)
         if terminated or truncated:
             info["summary"] = self.recorder.summary(
                 t.route.length, t.completion, reason == "success", reason, reason == "collision"
@@ -268,8 +279,8 @@ class DrivingEnv(gym.Env):
         """Exact world state near the ego (for the oracle reasoner and tests; never in the observation)."""
         x, y, yaw = self.ego_pose
         state: dict[str, Any] = {"ego": [x, y, yaw, self.speed_kmh / 3.6]}
-        near = np.hypot(*(self._static_obstacles - (x, y)).T) < PRIVILEGED_RANGE_M
-        state["obstacles"] = self._static_obstacles[near]
+        near = np.hypot(*(self.static_obstacles - (x, y)).T) < PRIVILEGED_RANGE_M
+        state["obstacles"] = self.static_obstacles[near]
         if self.road_users is not None:
             v = self.road_users.vehicles.vehicle_states()
             state["vehicles"] = {

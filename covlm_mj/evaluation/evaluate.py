@@ -25,7 +25,15 @@ from covlm_mj.evaluation.routes import (
     EvalRouteSet,
     routes_town,
 )
-from covlm_mj.evaluation.runner import SUMMARY_FIELDS, RoutesArg, plan_tasks, run_tasks, town_routes
+from covlm_mj.evaluation.runner import (
+    SUMMARY_FIELDS,
+    RoutesArg,
+    model_config,
+    plan_tasks,
+    run_tasks,
+    scripted_driver,
+    town_routes,
+)
 from covlm_mj.evaluation.stats import episode_intervals
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.rundir import is_checkpoint
@@ -50,8 +58,13 @@ def evaluate(
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
-    run_dir, cfg, model_path = run_config(model)
-    load_model(model_path, cfg)  # a corrupt model fails here, not in every worker
+    driver = scripted_driver(model)
+    if driver is None:
+        run_dir, cfg, model_path = run_config(model)
+        load_model(model_path, cfg)  # a corrupt model fails here, not in every worker
+    else:
+        cfg = model_config(model)
+        run_dir, model_path = Path(driver), Path(driver)
     route_set = town_routes(town, routes)
     tasks = plan_tasks(route_set, episodes, seed, density)
     log_dir = Path(tempfile.mkdtemp(prefix="covlm-eval-")) if dialogue_log is not None else None
@@ -68,11 +81,11 @@ def evaluate(
         if log_dir is not None:
             shutil.rmtree(log_dir, ignore_errors=True)
     metrics: dict[str, Any] = {
-        "method": cfg.method,
+        "method": driver or cfg.method,
         "run": run_dir.name,
         "run_dir": str(run_dir),
         "model": str(model_path),
-        "model_is_checkpoint": is_checkpoint(model_path),  # an interrupted run: no final model.zip
+        "model_is_checkpoint": driver is None and is_checkpoint(model_path),  # interrupted: no model.zip
         "town": route_set.town,
         "routes": route_set.source,
         **aggregate([EpisodeSummary(**{k: r[k] for k in SUMMARY_FIELDS}) for r in rows]),
@@ -84,6 +97,11 @@ def evaluate(
         steps = sum(r["steps"] for r in rows)
         agreed = sum(r["meta_action_agreement"] * r["steps"] for r in rows)
         metrics["meta_action_agreement"] = agreed / steps if steps else 0.0
+    causes: dict[str, int] = {}
+    for r in rows:
+        if r.get("stuck_cause"):
+            causes[r["stuck_cause"]] = causes.get(r["stuck_cause"], 0) + 1
+    metrics["stuck_causes"] = causes
     metrics["ci"] = {c: [lo, hi] for c, (_, lo, hi) in episode_intervals(rows).items()}
     return rows, metrics
 
@@ -107,7 +125,9 @@ def evaluate_many(
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
-    checked = [run_config(m) for m in models]  # every run is readable before the first episode
+    checked = [  # every run is readable before the first episode
+        run_config(m) if scripted_driver(m) is None else (Path(str(m)), None, Path(str(m))) for m in models
+    ]
     if routes is not None and not isinstance(routes, (str, Path, EvalRouteSet)):
         evaluated = {load_town(t).name for t in towns}
         for path in routes:

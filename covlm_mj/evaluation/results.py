@@ -78,6 +78,25 @@ def run_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
+def stuck_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the stuck-cause table: per run and town, stuck episodes by cause (no rows when
+    no episode ended stuck)."""
+    labels = sorted({k for _, m in results for k in m.get("stuck_causes", {})})
+    header = ["method", "run", "town", "stuck", *labels]
+    rows = [
+        [
+            m["method"],
+            m["run"],
+            town_label(m["town"]),
+            str(sum(m["stuck_causes"].values())),
+            *(str(m["stuck_causes"].get(k, 0)) for k in labels),
+        ]
+        for _, m in results
+        if m.get("stuck_causes")
+    ]
+    return header, rows
+
+
 def group_rows(groups: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the by-method table (runs of one method pooled over their seeds)."""
     header = ["method", "seeds", "town", *METRIC_COLUMNS]
@@ -102,6 +121,10 @@ def _markdown(results: Sequence[Result], groups: Sequence[dict[str, Any]]) -> st
         lines += _markdown_table(*group_rows(groups))
     lines += ["", "Outcomes (fraction of episodes; agreement: fraction of steps):", ""]
     lines += _markdown_table(header[:3] + header[metrics_end:], [r[:3] + r[metrics_end:] for r in rows])
+    header, rows = stuck_rows(results)
+    if rows:
+        lines += ["", "Why episodes ended stuck (episodes; what stood ahead of the ego, within 20 m):", ""]
+        lines += _markdown_table(header, rows)
     note = "Cells: mean [95% percentile-bootstrap CI over episodes]."
     return "\n".join([*lines, "", note]) + "\n"
 

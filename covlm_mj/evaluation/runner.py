@@ -23,6 +23,8 @@ import numpy as np
 import torch as th
 from rich.progress import track
 
+from covlm_mj.env.drivers.registry import DRIVERS, bind, driver_name, make_driver
+from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.env.metrics import EpisodeSummary
 from covlm_mj.env.vec_env import base_env
 from covlm_mj.evaluation.routes import (
@@ -37,11 +39,41 @@ from covlm_mj.evaluation.routes import routes_path as shipped_routes
 from covlm_mj.rl.consistency import action_meta_action
 from covlm_mj.sim.traffic_config import DENSITIES
 from covlm_mj.towns.registry import load_town
+from covlm_mj.training.config import TrainConfig, resolve_config
 from covlm_mj.training.train import load_run, run_config
 from covlm_mj.vlm.guidance import META_ACTION_KEY, find_guidance
 
 EVAL_SEED_OFFSET = ROUTES_SEED  # evaluation episodes never reuse a training seed
 SUMMARY_FIELDS = tuple(f.name for f in dataclasses.fields(EpisodeSummary))
+STUCK_FIELDS = ("stuck_cause", "stuck_ahead", "stuck_gap_m", "stuck_ahead_still_s", "stuck_at_junction")
+
+
+def stuck_fields(info: dict[str, Any]) -> dict[str, Any]:
+    """An episode row's record of what was ahead when it ended stuck (all None for other endings)."""
+    cause = info.get("stuck_cause")
+    if cause is None:
+        return dict.fromkeys(STUCK_FIELDS)
+    values = (cause["label"], cause["ahead"], cause["gap_m"], cause["ahead_still_s"], cause["at_junction"])
+    return dict(zip(STUCK_FIELDS, values, strict=True))
+
+
+PROTOCOL_PRESET = "fast"  # scripted drivers are evaluated in the env of this preset (the CLI's default)
+
+
+def scripted_driver(model: Path | str) -> str | None:
+    """The driver's name when `model` names a scripted driver (expert, pure_pursuit) and no such file
+    or directory exists; else None (a trained run)."""
+    key = str(model).strip().lower().replace("-", "_")
+    return driver_name(key) if key in DRIVERS and not Path(model).exists() else None
+
+
+def model_config(model: Path | str) -> TrainConfig:
+    """A trained run's config, or for a scripted driver the protocol preset's env (no cameras)."""
+    if scripted_driver(model) is None:
+        return run_config(model)[1]
+    cfg = resolve_config("rl", PROTOCOL_PRESET)
+    env = dataclasses.replace(cfg.env, seg_camera=None, maneuver_prior=False)
+    return dataclasses.replace(cfg, env=env)
 
 
 @dataclass(frozen=True)
@@ -94,7 +126,8 @@ class EpisodeRunner:
     def __init__(self, model: Path | str, town: str, log_dir: Path | None = None):
         """Nothing is built until the first episode."""
         self.model, self.town, self.log_dir = model, town, log_dir
-        self.cfg = run_config(model)[1]
+        self.driver = scripted_driver(model)
+        self.cfg = model_config(model)
         self.envs: dict[tuple[str | None, str | None], tuple[Any, Any, Path | None]] = {}
 
     def _env(self, key: tuple[str | None, str | None]) -> tuple[Any, Any, Path | None]:
@@ -107,12 +140,18 @@ class EpisodeRunner:
             if self.log_dir is not None:
                 log = self.log_dir / f"{os.getpid()}-{len(self.envs)}.jsonl"
             overrides = {"traffic": traffic, "scenario": scenario}
+            if self.driver is not None:
+                env = DrivingEnv(self.cfg.env, town=self.town, **overrides)
+                self.envs[key] = (make_driver(self.driver), env, None)
+                return self.envs[key]
             _, policy, venv = load_run(self.model, town=self.town, env_overrides=overrides, dialogue_log=log)
             self.envs[key] = (policy, venv, log)
         return self.envs[key]
 
     def episode(self, task: Task) -> tuple[dict[str, Any], str]:
         """One deterministic episode: its row and the dialogue log lines it wrote."""
+        if self.driver is not None:
+            return self._scripted_episode(task), ""
         policy, venv, log = self._env((task.density, task.scenario))
         offset = log.stat().st_size if log is not None and log.exists() else 0
         guidance = find_guidance(venv)
@@ -138,6 +177,7 @@ class EpisodeRunner:
             "density": env.cfg.traffic.density,
             "scenario": env.cfg.scenario,
             **{k: infos[0]["summary"][k] for k in SUMMARY_FIELDS},
+            **stuck_fields(infos[0]),
         }
         if guidance is not None:
             after = guidance.stats()
@@ -150,6 +190,25 @@ class EpisodeRunner:
                 f.seek(offset)
                 text = f.read()
         return row, text
+
+    def _scripted_episode(self, task: Task) -> dict[str, Any]:
+        driver, env, _ = self._env((task.density, task.scenario))
+        obs, _ = env.reset(seed=task.seed, options={"route": task.entry.route})
+        bind(driver, env)
+        while True:
+            obs, _, terminated, truncated, info = env.step(driver.act(obs))
+            if terminated or truncated:
+                break
+        return {
+            "episode": task.episode,
+            "route": task.entry.index,
+            "seed": task.seed,
+            "town": env.town.name,
+            "density": env.cfg.traffic.density,
+            "scenario": env.cfg.scenario,
+            **{k: info["summary"][k] for k in SUMMARY_FIELDS},
+            **stuck_fields(info),
+        }
 
     def close(self) -> None:
         """Close every env."""

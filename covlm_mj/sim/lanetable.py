@@ -14,6 +14,7 @@ import numpy as np
 
 from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.network import RoadNetwork
+from covlm_mj.towns.routing import narrowed_lanes
 
 RESAMPLE_STEP = 1.0  # m between stored centreline points
 CONFLICT_DISTANCE = 3.0  # m: junction lanes whose centrelines come this close conflict
@@ -244,11 +245,7 @@ def _adjacent_and_avoided(network: RoadNetwork, t: LaneTable) -> None:
             for k, lane in enumerate(group):
                 t.adjacent[lane, 0] = group[k - 1] if k > 0 else -1  # lane 0 is innermost (leftmost)
                 t.adjacent[lane, 1] = group[k + 1] if k + 1 < len(group) else -1
-    for zone in network.spec.construction_zones:
-        road = network.roads[zone.road]
-        group = road.forward if zone.direction == "forward" else road.backward
-        if group:
-            t.avoid[group[-1]] = True
+    t.avoid[list(narrowed_lanes(network))] = True
     for _ in range(3):  # connectors that lead only to avoided lanes are avoided too
         for lane in network.lanes:
             succ = lane.successors

@@ -39,6 +39,7 @@ __all__ = ["DENSITIES", "IDMParams", "PedestrianParams", "TrafficConfig", "Traff
 __all__ += ["TrafficState", "add_traffic_bodies", "VEHICLE_PREFIX", "PEDESTRIAN_PREFIX", "PARK_Z", "PATH_LEN"]
 
 VEHICLE_PREFIX, PEDESTRIAN_PREFIX = "npc_vehicle_", "npc_pedestrian_"
+DEADLOCK_S = 30.0  # s: an NPC that stands still this long (no scenario holds it) counts as deadlocked
 PARK_Z = -500.0  # unused pool slots wait far below the ground (beyond every camera's far plane)
 TRAFFIC_GROUP = 2  # drawn by default; contype 0 / conaffinity 2: they touch the ego chassis only
 _COLORS = [(0.1, 0.2, 0.6), (0.7, 0.7, 0.72), (0.1, 0.1, 0.1), (0.5, 0.1, 0.1), (0.9, 0.9, 0.9)]
@@ -208,6 +209,7 @@ class TrafficManager:
         st.n_lane_changes -= int(st.lane_changing[i])
         st.desired_speed_override_mps[i], st.stopped[i], st.committed[i] = np.nan, False, False
         st.lane_changing[i], st.arrival_time_s[i] = False, np.inf
+        st.still_since_s[i] = st.time_s
         self.set_path(i, path)
         st.n_used, self._dirty = max(st.n_used, i + 1), True
         self._update_flags()
@@ -277,6 +279,16 @@ class TrafficManager:
         i = np.flatnonzero(st.active)
         xy, h, v, lane, s = st.xy[i], st.heading_rad[i], st.speed_mps[i], st.lane[i], st.s_m[i]
         return VehicleStates(i, xy, h, v, 2 * st.half_length_m[i], 2 * st.half_width_m[i], lane, s)
+
+    @property
+    def still_for_s(self) -> np.ndarray:
+        """(pool,) seconds each vehicle has stood still (0 while it moves; parked slots count too)."""
+        return self.state.time_s - self.state.still_since_s
+
+    def deadlocked(self, min_still_s: float = DEADLOCK_S) -> int:
+        """Active vehicles that stood still for `min_still_s` or more without a scenario holding them."""
+        st = self.state
+        return int(np.count_nonzero(st.active & ~st.stopped & (self.still_for_s >= min_still_s)))
 
     # --- per step --------------------------------------------------------------------------------
     def step(

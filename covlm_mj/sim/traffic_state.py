@@ -61,6 +61,7 @@ class TrafficState:
     speed_factor: np.ndarray  # (pool,) desired speed / lane speed limit, drawn at spawn
     desired_speed_override_mps: np.ndarray  # (pool,) scenario-set desired speed (m/s; NaN: none)
     arrival_time_s: np.ndarray  # (pool,) when the car reached its junction stop line (s; inf: not there)
+    still_since_s: np.ndarray  # (pool,) traffic time since which the car has stood still (s; its last move)
 
     # --- path: the lanes a vehicle will drive through, and their offsets along it ---------------------------
     path: np.ndarray  # (pool, PATH_LEN) int: lanes ahead, path[:, 0] = lane
@@ -134,6 +135,7 @@ class TrafficState:
             speed_factor=np.ones(n),
             desired_speed_override_mps=np.full(n, np.nan),
             arrival_time_s=np.full(n, np.inf),
+            still_since_s=np.zeros(n),
             path=np.full((n, PATH_LEN), dummy, np.intp),
             path_offset_m=np.zeros((n, PATH_LEN + 1)),
             lane_offset_table=np.full((n, n_lanes + 1), INVALID),

@@ -33,6 +33,7 @@ PED_REACH = 1.8  # m from a pedestrian: a car's half width + 0.3 m radius + 0.6 
 EGO_ENTRY_HL = -1.1  # a hit point lies ~reach - ego radius (1.1 m) before the ego's body
 PED_ENTRY_HL = -0.9  # ... and reach - radius - margin before a pedestrian (the margin is kept)
 STOP_LINE_OFFSET = 1.0  # m before a junction lane's start where a waiting car's front stops
+STILL_DS_M = 0.005  # m per control step (0.18 km/h at 10 Hz): below this a car stands still
 
 
 def step_vehicles(
@@ -73,6 +74,7 @@ def step_vehicles(
             refresh_vehicle(state, lanes, i)
     for i in (s >= state.lane_length_m[:m]).nonzero()[0].tolist():
         advance_lane(state, lanes, i)
+    state.still_since_s[:m][ds > STILL_DS_M] = state.time_s
     update_poses(state, table)
 
 

@@ -30,22 +30,23 @@ class PurePursuitAgent:
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """[throttle, steer] in [-1, 1] from `waypoints` (ego frame) and `vehicle_measures`."""
-        cfg = self.cfg
         wps = np.asarray(obs["waypoints"], dtype=float)
         speed_kmh = float(obs["vehicle_measures"][2])
-        v = max(speed_kmh / 3.6, 0.0)
-        lookahead = cfg.lookahead_min_m + cfg.lookahead_gain_s * v
+        target = min(self.cfg.target_speed_kmh, self.bend_speed_kmh(wps))
+        throttle = self.cfg.speed_gain * (target - speed_kmh)
+        return np.clip(np.array([throttle, self.steer(wps, speed_kmh)], np.float32), -1.0, 1.0)
+
+    def steer(self, wps: np.ndarray, speed_kmh: float) -> float:
+        """The steering command (+1 = full left) towards the waypoint one lookahead ahead (ego frame)."""
+        cfg = self.cfg
+        lookahead = cfg.lookahead_min_m + cfg.lookahead_gain_s * max(speed_kmh / 3.6, 0.0)
         dist = np.hypot(wps[:, 0], wps[:, 1])
         ahead = np.flatnonzero((dist >= lookahead) & (wps[:, 0] > 0))
         tx, ty = wps[ahead[0]] if len(ahead) else wps[-1]
-        ld2 = max(tx * tx + ty * ty, 1e-6)
-        curvature = 2.0 * ty / ld2
-        steer = math.atan(cfg.wheelbase_m * curvature) / math.radians(cfg.max_steer_deg)
-        target = min(cfg.target_speed_kmh, self._bend_speed_kmh(wps))
-        throttle = cfg.speed_gain * (target - speed_kmh)
-        return np.clip(np.array([throttle, steer], np.float32), -1.0, 1.0)
+        curvature = 2.0 * ty / max(tx * tx + ty * ty, 1e-6)
+        return math.atan(cfg.wheelbase_m * curvature) / math.radians(cfg.max_steer_deg)
 
-    def _bend_speed_kmh(self, wps: np.ndarray) -> float:
+    def bend_speed_kmh(self, wps: np.ndarray) -> float:
         """The highest speed (km/h) from which every bend ahead can be reached braking gently and taken
         within the lateral-acceleration limit."""
         seg = np.diff(np.vstack([np.zeros(2), wps]), axis=0)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from rich.progress import track
 
-from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
+from covlm_mj.env.drivers.registry import bind, make_driver
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
 from covlm_mj.sim.traffic_config import TrafficConfig
@@ -17,11 +17,14 @@ from covlm_mj.sim.traffic_config import TrafficConfig
 Policy = Callable[[dict[str, np.ndarray]], np.ndarray]
 
 
-def rollout(env: DrivingEnv, policy: Policy, seed: int) -> dict[str, Any]:
-    """One episode from `env.reset(seed=seed)` to its end; returns the episode summary as a dict."""
-    obs, _ = env.reset(seed=seed)
+def rollout(env: DrivingEnv, policy: Policy | Any, seed: int, options: dict | None = None) -> dict[str, Any]:
+    """One episode from `env.reset(seed=seed, options=options)` to its end with a policy function or a
+    driver (`act(obs)`, optional `reset(env)`); returns the episode summary as a dict."""
+    obs, _ = env.reset(seed=seed, options=options)
+    bind(policy, env)
+    act = getattr(policy, "act", policy)
     while True:
-        obs, _, terminated, truncated, info = env.step(policy(obs))
+        obs, _, terminated, truncated, info = env.step(act(obs))
         if terminated or truncated:
             return info["summary"]
 
@@ -30,19 +33,20 @@ def run_episodes(
     town: str,
     episodes: int,
     seed: int = 0,
-    policy: Policy | None = None,
+    policy: Policy | str = "pure_pursuit",
     config: EnvConfig | None = None,
     progress: bool = False,
     density: str | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, float]]:
-    """`episodes` seeded episodes (seeds seed, seed+1, ...) in `town`; the pure-pursuit agent by default."""
+    """`episodes` seeded episodes (seeds seed, seed+1, ...) in `town` with a policy function or a named
+    driver (`covlm_mj.env.drivers.registry`)."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     overrides: dict[str, Any] = {"town": town}
     if density is not None:
         overrides["traffic"] = TrafficConfig(density=density)
+    act = make_driver(policy) if isinstance(policy, str) else policy
     env = DrivingEnv(config or EnvConfig(), **overrides)
-    act = policy or PurePursuitAgent().act
     seeds = range(seed, seed + episodes)
     summaries = [rollout(env, act, s) for s in (track(seeds, description="episodes") if progress else seeds)]
     env.close()
