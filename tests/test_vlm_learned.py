@@ -115,7 +115,7 @@ def test_tokenizer_and_encoding_label_exactly_the_answers(data):
         ids = tok(m["content"], add_special_tokens=False)["input_ids"]
         assert tok.decode(ids) == m["content"]  # byte-level: exact round trip
     assert len(tok(manifest["system"], add_special_tokens=False)["input_ids"]) < 10  # phrases merge
-    ids, labels = encode_dialogue(tok, manifest["system"], r["messages"], n_image_tokens=13)
+    ids, labels, _ = encode_dialogue(tok, manifest["system"], r["messages"], n_image_tokens=13)
     assert ids.count(tok.convert_tokens_to_ids("<IMG_CONTEXT>")) == 13
     learned = tok.decode([i for i, lab in zip(ids, labels, strict=True) if lab != -100])
     answers = [m["content"] for m in r["messages"] if m["role"] == "assistant"]

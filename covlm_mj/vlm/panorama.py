@@ -9,6 +9,8 @@ PIL is needed: `to_pixel_values(dynamic_tiles(compose_panorama(views)))` is what
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
@@ -48,30 +50,45 @@ def compose_class_panorama(views: np.ndarray, H: int = 448) -> np.ndarray:
     return _layout(_check_views(views), H, np.empty((2 * H, 6 * H), np.uint8))
 
 
+@lru_cache(maxsize=64)
+def _label_masks(
+    text: str, x: int, y: int, H: int
+) -> tuple[tuple[int, int, int, int], np.ndarray, np.ndarray]:
+    """Where a camera name goes, its outline's darkening factor and the text's alpha (cached per size)."""
+    scale = max(0.3, H / 560.0)
+    pad = max(1, round(H / 224))
+    (tw, th), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    x0, y0 = max(x - 2 * pad, 0), max(y - th - 2 * pad, 0)
+    x1, y1 = x + tw + 2 * pad, y + base + 2 * pad
+    mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    cv2.putText(mask, text, (x - x0, y - y0), cv2.FONT_HERSHEY_SIMPLEX, scale, 255, pad, cv2.LINE_AA)
+    outline = cv2.dilate(mask, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8))
+    keep = (1.0 - outline[..., None] / 255.0).astype(np.float32)
+    alpha = (mask[..., None] / 255.0).astype(np.float32)
+    return (x0, y0, x1, y1), keep, alpha
+
+
 def _label(image: np.ndarray, text: str, x: int, y: int, H: int) -> None:
     """Write a small white camera name with a dark outline at (x, y) (its baseline-left corner).
 
     The outline is a dilated text mask: OpenCV 5's `putText` ignores `thickness`, so the classic
     "thick black text under thin white text" trick draws no outline there.
     """
-    scale = max(0.3, H / 560.0)
-    pad = max(1, round(H / 224))
-    (tw, th), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
-    x0, y0 = max(x - 2 * pad, 0), max(y - th - 2 * pad, 0)
-    x1, y1 = min(x + tw + 2 * pad, image.shape[1]), min(y + base + 2 * pad, image.shape[0])
-    mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-    cv2.putText(mask, text, (x - x0, y - y0), cv2.FONT_HERSHEY_SIMPLEX, scale, 255, pad, cv2.LINE_AA)
-    outline = cv2.dilate(mask, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8))
-    region = image[y0:y1, x0:x1].astype(np.float32)
-    region *= 1.0 - outline[..., None] / 255.0  # dark outline
-    alpha = mask[..., None] / 255.0
-    image[y0:y1, x0:x1] = (region * (1.0 - alpha) + 255.0 * alpha).round().astype(np.uint8)
+    (x0, y0, x1, y1), keep, alpha = _label_masks(text, x, y, H)
+    h, w = min(y1, image.shape[0]) - y0, min(x1, image.shape[1]) - x0
+    keep, alpha = keep[:h, :w], alpha[:h, :w]
+    region = image[y0 : y0 + h, x0 : x0 + w].astype(np.float32)
+    region *= keep  # dark outline
+    image[y0 : y0 + h, x0 : x0 + w] = (region * (1.0 - alpha) + 255.0 * alpha).round().astype(np.uint8)
 
 
 def compose_panorama(views: np.ndarray, H: int = 448, labels: bool = True) -> np.ndarray:
     """The (2H, 6H, 3) uint8 RGB panorama: views coloured with PALETTE, each labelled with its camera name."""
-    small = PALETTE[_check_views(views)]  # colour first (few pixels), then resize: same as nearest on ids
-    pano = _layout(small, H, np.empty((2 * H, 6 * H, 3), np.uint8))
+    views = _check_views(views)
+    if views[0].size <= 2 * H * H:  # colour the views (few pixels), then resize: same as nearest on ids
+        pano = _layout(PALETTE[views], H, np.empty((2 * H, 6 * H, 3), np.uint8))
+    else:  # shrinking: resize the ids, then colour the smaller panorama
+        pano = PALETTE[compose_class_panorama(views, H)]
     if labels:
         margin = max(2, H // 40)
         baseline = margin + round(22 * max(0.3, H / 560.0))

@@ -362,14 +362,19 @@ class HFBackend(VLMBackend):
 
         labels = [a.name for a in MetaAction]
         eos = self.tokenizer.eos_token or ""
+        prompts = [
+            self._prompt([Message("system", self.prompts.system), *d.messages[:-1]], len(img["pixel_values"]))
+            for d, img in zip(dialogues, images, strict=True)
+        ]  # the prompt ends with the assistant header; the answer tokenises on its own, as when generated
+        tails = [plan_prefix(d.plan) + " " + label + eos for d in dialogues for label in labels]
+        tok = self.tokenizer
+        prompt_ids = tok(prompts, add_special_tokens=False)["input_ids"]
+        tail_ids = tok(tails, add_special_tokens=False)["input_ids"]
         prefixes, continuations = [], []
-        for d, img in zip(dialogues, images, strict=True):
-            history = [Message("system", self.prompts.system), *d.messages[:-1]]
-            prompt = self._prompt(history, len(img["pixel_values"])) + plan_prefix(d.plan)
-            rows = [self.tokenizer(prompt + " " + label + eos, add_special_tokens=False)["input_ids"]
-                    for label in labels]  # fmt: skip
+        for b, ids in enumerate(prompt_ids):
+            rows = tail_ids[b * len(labels) : (b + 1) * len(labels)]
             n = min(common_prefix_length(rows), min(len(r) for r in rows) - 1)
-            prefixes.append(rows[0][:n])
+            prefixes.append(ids + rows[0][:n])
             continuations += [r[n:] for r in rows]
         pad = self.tokenizer.pad_token_id
         width = max(len(p) for p in prefixes)

@@ -102,9 +102,10 @@ def image_seq_length(model: Any) -> int:
 
 def encode_dialogue(
     tokenizer: Any, system: str, messages: list[dict[str, str]], n_image_tokens: int
-) -> tuple[list[int], list[int]]:
-    """(input ids, labels) of one whole dialogue as the hf backend's prompts render it: labels are the
-    ids of the three assistant answers and their end-of-turn token, -100 elsewhere."""
+) -> tuple[list[int], list[int], list[int]]:
+    """(input ids, labels, turns) of one whole dialogue as the hf backend's prompts render it: labels are
+    the ids of the three assistant answers and their end-of-turn token, -100 elsewhere; turns the answer
+    (0, 1, 2) each labelled token belongs to, -1 elsewhere."""
     history = [Message("system", system)] + [
         Message(m["role"], m["content"], image=k == 0) for k, m in enumerate(messages)
     ]
@@ -128,24 +129,54 @@ def encode_dialogue(
     shift = len(text) - len(full)
     spans = [(a + shift, b + shift) if a > where else (a, b) for a, b in spans]
     enc = tokenizer(text, add_special_tokens=False, return_offsets_mapping=True)
-    ids, labels = enc["input_ids"], []
+    ids, labels, turns = enc["input_ids"], [], []
     for i, (start, end) in zip(ids, enc["offset_mapping"], strict=True):
-        inside = any(a <= start and end <= b and end > start for a, b in spans)
-        labels.append(i if inside else -100)
-    return ids, labels
+        turn = next((k for k, (a, b) in enumerate(spans) if a <= start and end <= b and end > start), -1)
+        labels.append(i if turn >= 0 else -100)
+        turns.append(turn)
+    return ids, labels, turns
+
+
+def token_weights(tokenizer: Any, ids: list[int], turns: list[int], plan_weight: float,
+                  digit_weight: float) -> list[float]:  # fmt: skip
+    """Loss weight of each token: 0 outside the answers, `plan_weight` in the Planning answer (the
+    decision is a few tokens among many), `digit_weight` on digits (noisy measurements), else 1."""
+    out = []
+    for i, turn in zip(ids, turns, strict=True):
+        w = 0.0 if turn < 0 else plan_weight if turn == 2 else 1.0
+        if w and tokenizer.convert_ids_to_tokens(i).isdigit():
+            w *= digit_weight
+        out.append(w)
+    return out
 
 
 def collate(
-    batch: list[tuple[list[int], list[int]]], pad_id: int, pixel_values: list[np.ndarray]
+    batch: list[tuple[list[int], list[int], list[float]]], pad_id: int, pixel_values: list[np.ndarray]
 ) -> dict[str, torch.Tensor]:
-    """Right-padded input ids, attention mask and labels, and the batch's tiles concatenated."""
-    n = max(len(ids) for ids, _ in batch)
+    """Right-padded input ids, attention mask, labels and loss weights, and the batch's tiles."""
+    n = max(len(ids) for ids, _, _ in batch)
     input_ids = torch.full((len(batch), n), pad_id, dtype=torch.long)
     labels = torch.full((len(batch), n), -100, dtype=torch.long)
+    weights = torch.zeros((len(batch), n), dtype=torch.float32)
     mask = torch.zeros((len(batch), n), dtype=torch.long)
-    for row, (ids, lab) in enumerate(batch):
+    for row, (ids, lab, w) in enumerate(batch):
         input_ids[row, : len(ids)] = torch.tensor(ids)
         labels[row, : len(lab)] = torch.tensor(lab)
+        weights[row, : len(w)] = torch.tensor(w)
         mask[row, : len(ids)] = 1
     pv = torch.from_numpy(np.concatenate(pixel_values))
-    return {"input_ids": input_ids, "attention_mask": mask, "labels": labels, "pixel_values": pv}
+    return {"input_ids": input_ids, "attention_mask": mask, "labels": labels, "pixel_values": pv,
+            "weights": weights}  # fmt: skip
+
+
+def weighted_loss(model: Any, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """(weighted loss to optimise, plain mean token loss to report) of a collated batch."""
+    inputs = {k: v for k, v in batch.items() if k not in ("labels", "weights")}
+    logits = model(**inputs).logits[:, :-1].float()
+    labels, weights = batch["labels"][:, 1:], batch["weights"][:, 1:]
+    ce = torch.nn.functional.cross_entropy(
+        logits.reshape(-1, logits.shape[-1]), labels.reshape(-1), ignore_index=-100, reduction="none"
+    ).reshape(labels.shape)
+    known = (labels != -100).float()
+    plain = (ce * known).sum() / known.sum().clamp(min=1)
+    return (ce * weights).sum() / weights.sum().clamp(min=1e-6), plain

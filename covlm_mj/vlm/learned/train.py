@@ -38,9 +38,11 @@ from covlm_mj.vlm.learned.model import (
     image_seq_length,
     load_base,
     set_generation_tokens,
+    token_weights,
+    weighted_loss,
 )
 from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
-from covlm_mj.vlm.panorama import panorama_pixel_values
+from covlm_mj.vlm.panorama import compose_panorama, dynamic_tiles, to_pixel_values
 
 STATE_FILE = "trainer_state.pt"
 
@@ -57,6 +59,8 @@ class TrainConfig:
     warmup_steps: int = 20
     lora: bool = False
     lora_rank: int = 8
+    plan_weight: float = 3.0  # loss weight of the Planning answer's tokens
+    digit_weight: float = 0.25  # ... and of digits (distances, speeds, times)
     vocab_size: int = 1024
     max_tiles: int = 12
     max_samples: int | None = None
@@ -105,16 +109,27 @@ class Encoded:
     """A split's dialogues, tokenised once; the images are decoded and tiled per batch."""
 
     def __init__(self, root: Path, records: list[dict[str, Any]], tokenizer: Any, system: str, model: Any,
-                 tile: int, max_tiles: int):  # fmt: skip
-        self.root, self.records, self.tile, self.max_tiles = root, records, tile, max_tiles
-        probe = panorama_pixel_values(read_views(root / records[0]["views"]), tile, max_tiles)
-        n_image = image_seq_length(model) * len(probe)
-        self.rows = [encode_dialogue(tokenizer, system, r["messages"], n_image) for r in records]
+                 cfg: TrainConfig):  # fmt: skip
+        self.root, self.records, self.tile, self.max_tiles = root, records, _tile(model), cfg.max_tiles
+        self._tiles: dict[int, np.ndarray] = {}  # uint8 tiles, decoded once
+        n_image = image_seq_length(model) * len(self.tiles(0))
+        self.rows = []
+        for r in records:
+            ids, labels, turns = encode_dialogue(tokenizer, system, r["messages"], n_image)
+            self.rows.append((ids, labels, token_weights(tokenizer, ids, turns, cfg.plan_weight,
+                                                          cfg.digit_weight)))  # fmt: skip
+
+    def tiles(self, i: int) -> np.ndarray:
+        """The (n, tile, tile, 3) uint8 tiles of sample i (the hf backend's panorama and tiling)."""
+        if i not in self._tiles:
+            views = read_views(self.root / self.records[i]["views"])
+            pano = compose_panorama(views, self.tile)
+            self._tiles[i] = dynamic_tiles(pano, self.tile, self.max_tiles)
+        return self._tiles[i]
 
     def batch(self, indices: list[int], pad_id: int) -> dict[str, torch.Tensor]:
         """Model inputs of some samples."""
-        views = [read_views(self.root / self.records[i]["views"]) for i in indices]
-        pvs = [panorama_pixel_values(v, self.tile, self.max_tiles) for v in views]
+        pvs = [to_pixel_values(self.tiles(i)) for i in indices]
         return collate([self.rows[i] for i in indices], pad_id, pvs)
 
 
@@ -188,11 +203,9 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     model, tokenizer = build(cfg, root, out, resume)
     model.train()
     pad = tokenizer.pad_token_id
-    tile = _tile(model)
-    train_set = Encoded(root, records, tokenizer, manifest["system"], model, tile, cfg.max_tiles)
+    train_set = Encoded(root, records, tokenizer, manifest["system"], model, cfg)
     val_records = read_records(root, ("val",))[: cfg.val_samples]
-    val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, tile, cfg.max_tiles) \
-        if val_records else None  # fmt: skip
+    val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, cfg) if val_records else None
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(params, lr=cfg.learning_rate(), weight_decay=cfg.weight_decay)
     steps_per_epoch = math.ceil(len(records) / cfg.batch_size)
@@ -225,14 +238,14 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
         if not order:
             order = rng.permutation(len(records)).tolist()
         idx, order = order[: cfg.batch_size], order[cfg.batch_size :]
-        loss = model(**train_set.batch(idx, pad)).loss
+        loss, plain = weighted_loss(model, train_set.batch(idx, pad))
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)
         optimizer.step()
         schedule.step()
         step += 1
-        row: dict[str, Any] = {"step": step, "loss": loss.item(), "lr": schedule.get_last_lr()[0],
+        row: dict[str, Any] = {"step": step, "loss": plain.item(), "lr": schedule.get_last_lr()[0],
                "seconds": round(time.monotonic() - started, 2), "val_loss": None}  # fmt: skip
         end_of_epoch = step % steps_per_epoch == 0 or step == total
         if end_of_epoch and val_set is not None:
@@ -282,7 +295,7 @@ def write_metrics(out: Path, history: list[dict[str, Any]]) -> None:
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(steps, loss, alpha=0.35, label="train (batch)")
     k = max(1, len(loss) // 20)
-    ax.plot(steps, np.convolve(loss, np.ones(k) / k, mode="same"), label=f"train (mean of {k})")
+    ax.plot(steps[k - 1 :], np.convolve(loss, np.ones(k) / k, mode="valid"), label=f"train (mean of {k})")
     val = [(h["step"], h["val_loss"]) for h in history if h["val_loss"] is not None]
     if val:
         ax.plot(*zip(*val, strict=True), "o-", label="val")

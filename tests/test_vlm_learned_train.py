@@ -1,0 +1,191 @@
+"""Training the learned VLM on a synthetic dataset (no simulator): the loss falls, the folder loads through
+the hf backend, resume continues, LoRA fine-tunes a local base, constrained choice scores correctly."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("transformers")
+pytest.importorskip("tokenizers")
+
+from covlm_mj.semantics import SemanticClass  # noqa: E402
+from covlm_mj.vlm.learned import dataset as ds  # noqa: E402
+from covlm_mj.vlm.learned.model import TinyConfig  # noqa: E402
+from covlm_mj.vlm.learned.train import TrainConfig, train  # noqa: E402
+from covlm_mj.vlm.meta_actions import MetaAction  # noqa: E402
+from covlm_mj.vlm.prompts import DrivingContext, Prompts  # noqa: E402
+from covlm_mj.vlm.reasoning import Assessment, Detection, narrate  # noqa: E402
+
+MICRO = TinyConfig(tile=32, patch=16, vision_hidden=16, vision_layers=1, vision_heads=1,
+                   vision_intermediate=32, hidden=48, layers=2, heads=2, kv_heads=1,
+                   intermediate=96)  # fmt: skip
+
+
+def synthetic_moment(rng: np.random.Generator, k: int) -> tuple[np.ndarray, dict, list, dict]:
+    """Views with (SLOW) or without (FAST) a vehicle blob in the front view, and the oracle-style answers."""
+    views = np.full((6, 16, 32), int(SemanticClass.ROAD), np.uint8)
+    blocked = k % 2 == 0
+    context = DrivingContext(float(rng.integers(5, 15)), "LANEFOLLOW", 100.0)
+    if blocked:
+        views[1, 6:12, 12:20] = int(SemanticClass.VEHICLE)
+        a = Assessment(
+            Detection(SemanticClass.VEHICLE, 8.0, 0.0, -5.0, 0.0, "front", True), 1.0, MetaAction.SLOW
+        )
+    else:
+        a = Assessment(None, float("inf"), MetaAction.FAST)
+    messages = []
+    for q, ans in zip(Prompts().turns(context), narrate(a, context), strict=True):
+        messages += [{"role": "user", "content": q}, {"role": "assistant", "content": ans}]
+    label = {
+        "meta_action": a.meta_action.name,
+        "critical_class": "vehicle" if blocked else None,
+        "critical_view": "front" if blocked else None,
+        "critical_distance_m": 8.0 if blocked else None,
+    }
+    ctx = {
+        "speed_kmh": context.speed_kmh,
+        "next_option": context.next_option,
+        "distance_m": context.distance_m,
+    }
+    return views, ctx, messages, label
+
+
+def write_synthetic(root, n: int = 16, splits=("train",)) -> None:
+    """A dataset folder in the recorder's layout, one episode per split."""
+    rng = np.random.default_rng(0)
+    cfg = ds.DatasetConfig(episodes=1, view_width=32, view_height=16)
+    manifest = {"config": dataclasses.asdict(cfg), "system": Prompts().system, "splits": list(ds.SPLITS)}
+    ds.write_json(root / "manifest.json", manifest)
+    for split in splits:
+        folder = root / "episodes" / f"syn-{split}"
+        folder.mkdir(parents=True)
+        lines = []
+        for k in range(n):
+            views, ctx, messages, label = synthetic_moment(rng, k)
+            (folder / f"{k:04d}.png").write_bytes(ds.encode_views(views))
+            lines.append(json.dumps({"id": f"syn-{split}/{k:04d}", "episode": f"syn-{split}", "split": split,
+                                     "town": "syn", "scenario": None, "seed": 0, "step": 10 * k,
+                                     "time_s": float(k), "views": f"episodes/syn-{split}/{k:04d}.png",
+                                     "context": ctx, "messages": messages, "label": label}))  # fmt: skip
+        (folder / "moments.jsonl").write_text("\n".join(lines) + "\n")
+        (folder / "done.json").write_text("{}")
+
+
+def losses(folder) -> list[float]:
+    with (folder / "metrics.csv").open() as f:
+        return [float(r["loss"]) for r in csv.DictReader(f)]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    root = tmp_path_factory.mktemp("syn-data")
+    write_synthetic(root, splits=("train", "test"))
+    out = root.parent / (root.name + "-model")
+    cfg = TrainConfig(epochs=40, batch_size=8, lr=3e-3, warmup_steps=5, tiny=MICRO, vocab_size=1024,
+                      checkpoint_every=1000, threads=1)  # fmt: skip
+    summary = train(cfg, root, out, progress=False)
+    return root, out, summary
+
+
+@pytest.mark.slow
+def test_tiny_training_lowers_the_loss_and_writes_its_files(trained):
+    _, out, summary = trained
+    curve = losses(out)
+    assert summary["steps"] == len(curve) == 80
+    assert np.mean(curve[-5:]) < 0.3 * np.mean(curve[:3])
+    for name in ("config.json", "model.safetensors", "tokenizer.json", "trainer_state.pt", "loss.png", "tb"):
+        assert (out / name).exists(), name
+
+
+@pytest.mark.slow
+def test_trained_folder_loads_through_the_hf_backend_and_parses(trained):
+    from covlm_mj.vlm.learned.evaluate import EvalConfig, evaluate
+
+    root, out, _ = trained
+    report = evaluate(str(out), root, EvalConfig(split="test", batch_size=8, n_resamples=100))
+    assert report["metrics"]["fallback"][0] == 0.0
+    assert report["metrics"]["parsed"][0] == 1.0  # free text reads "Meta-action: X"
+    assert set(report["confusion"]) <= {f"{a}->{b}" for a in ("SLOW", "FAST") for b in MetaAction.__members__}
+    assert report["backend_stats"]["constrained"] == report["moments"]
+
+
+@pytest.mark.slow
+def test_resume_continues_the_step_count(tmp_path):
+    write_synthetic(tmp_path / "d", n=8)
+    cfg = TrainConfig(epochs=2, batch_size=4, tiny=MICRO, checkpoint_every=1000, threads=1)
+    assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 4
+    more = TrainConfig(epochs=3, batch_size=4, tiny=MICRO, checkpoint_every=1000, threads=1)
+    assert train(more, tmp_path / "d", tmp_path / "m", resume=True, progress=False)["steps"] == 6
+    assert len(losses(tmp_path / "m")) == 6
+
+
+@pytest.mark.slow
+def test_lora_fine_tunes_a_local_base(tmp_path):
+    pytest.importorskip("peft")
+    from covlm_mj.vlm.backends.hf import HFBackend
+    from covlm_mj.vlm.learned.model import build_tiny
+    from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+
+    write_synthetic(tmp_path / "d", n=8)
+    tok = train_tokenizer(corpus(ds.read_records(tmp_path / "d"), Prompts().system), 512)
+    build_tiny(tok, MICRO).save_pretrained(tmp_path / "base")
+    tok.save_pretrained(tmp_path / "base")
+    cfg = TrainConfig(base=str(tmp_path / "base"), lora=True, epochs=2, batch_size=4, threads=1)
+    summary = train(cfg, tmp_path / "d", tmp_path / "m", progress=False)
+    assert summary["steps"] == 4 and np.isfinite(summary["last_loss"])
+    assert (tmp_path / "m" / "adapter" / "adapter_config.json").is_file()
+    backend = HFBackend(str(tmp_path / "m"), max_new_tokens=4)  # merged: a plain InternVL folder
+    assert not any("lora" in n for n, _ in backend.model.named_parameters())
+    base = HFBackend(str(tmp_path / "base"), max_new_tokens=4)
+    changed = [n for n, p in backend.model.named_parameters()
+               if not torch.equal(p, dict(base.model.named_parameters())[n])]  # fmt: skip
+    assert changed and all("language_model" in n for n in changed)  # only the decoder's projections
+
+
+def test_constrained_choice_scores_match_a_plain_forward_and_pick_the_best(tmp_path):
+    from covlm_mj.vlm.backends.base import Query
+    from covlm_mj.vlm.backends.hf import HFBackend, common_prefix_length, plan_prefix
+    from covlm_mj.vlm.dialogue import Message
+    from covlm_mj.vlm.learned.model import build_tiny
+    from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+
+    write_synthetic(tmp_path / "d", n=4)
+    tok = train_tokenizer(corpus(ds.read_records(tmp_path / "d"), Prompts().system), 512)
+    build_tiny(tok, MICRO).save_pretrained(tmp_path / "m")
+    tok.save_pretrained(tmp_path / "m")
+    backend = HFBackend(str(tmp_path / "m"), max_new_tokens=6)
+    samples = ds.load_samples(tmp_path / "d", "train")[:3]
+    dialogues = backend.query([Query(s.views, s.context, k) for k, s in enumerate(samples)])
+    images = backend._images([Query(s.views, s.context) for s in samples])  # what _query gave the model
+    dialogues[1].messages[-1] = Message("assistant", "Slow down.\nMeta-action: FA")  # a cut-off tag
+    scores = backend.label_scores(dialogues, images)
+    for d, img, row in zip(dialogues, images, scores, strict=True):  # brute force: one full pass per label
+        prompt = backend._prompt([Message("system", backend.prompts.system), *d.messages[:-1]], 13)
+        ids = tok(prompt, add_special_tokens=False)["input_ids"]
+        texts = [plan_prefix(d.plan) + " " + a.name + tok.eos_token for a in MetaAction]
+        tails = tok(texts, add_special_tokens=False)["input_ids"]
+        n = min(common_prefix_length(tails), min(len(t) for t in tails) - 1)
+        for a, tail in zip(MetaAction, tails, strict=True):
+            seq = torch.tensor([ids + tail])
+            with torch.inference_mode():
+                logits = backend.model(
+                    input_ids=seq, pixel_values=torch.from_numpy(img["pixel_values"])
+                ).logits
+            logp = torch.log_softmax(logits[0, :-1].float(), -1)
+            start = len(ids) + n
+            expect = sum(float(logp[t - 1, seq[0, t]]) for t in range(start, seq.shape[1]))
+            assert row[int(a)] == pytest.approx(expect, abs=1e-3)
+    crafted = np.full((3, 5), -9.0)
+    crafted[0, MetaAction.RIGHT], crafted[1, MetaAction.SLOW], crafted[2, MetaAction.IDLE] = -1.0, -0.5, -2.0
+    backend.label_scores = lambda d, i: crafted  # the choice takes the best of whatever scores it gets
+    before = backend.stats.constrained
+    backend.choose(dialogues, images)
+    assert [d.meta_action.name for d in dialogues] == ["RIGHT", "SLOW", "IDLE"]
+    assert [d.choice["constrained"] for d in dialogues] == ["RIGHT", "SLOW", "IDLE"]
+    assert backend.stats.constrained == before + 3
