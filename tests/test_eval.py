@@ -17,6 +17,12 @@ from typer.testing import CliRunner
 from covlm_mj.cli.main import app
 from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
 from covlm_mj.evaluation.evaluate import evaluate
+from covlm_mj.evaluation.route_features import (
+    at_least_as_hard,
+    feature_summary,
+    route_features,
+    route_set_features,
+)
 from covlm_mj.evaluation.routes import (
     ROUTES_SEED,
     EvalRoutesError,
@@ -29,7 +35,9 @@ from covlm_mj.evaluation.routes import (
 )
 from covlm_mj.evaluation.runner import plan_tasks, town_routes
 from covlm_mj.evaluation.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
+from covlm_mj.towns.network import RoadOption
 from covlm_mj.towns.registry import load_town
+from covlm_mj.towns.routing import junctions_crossed
 from covlm_mj.training.train import train
 from covlm_mj.viz.eval_plots import plot_metrics
 
@@ -46,9 +54,9 @@ def run(tmp_path_factory) -> Path:
 def short_routes(tmp_path_factory) -> Path:
     """A town03 eval-routes file of three short routes in empty traffic."""
     town = load_town("town03")
-    entries = generate_entries(town, 3, route_length_m=(20.0, 40.0), density="empty")
+    entries = generate_entries(town, 3, route_length_m=(20.0, 40.0), density="empty", selection={})
     path = tmp_path_factory.mktemp("routes") / "short03.yaml"
-    return write_routes(path, route_file_data(town, entries, ROUTES_SEED))
+    return write_routes(path, route_file_data(town, entries, ROUTES_SEED, {}))
 
 
 def _edited(tmp_path: Path, source: Path, edit) -> Path:
@@ -63,10 +71,10 @@ def _edited(tmp_path: Path, source: Path, edit) -> Path:
 @pytest.mark.parametrize("town", ["town02", "town03"])
 def test_shipped_routes_load_and_equal_the_generator(town):
     shipped = load_eval_routes(town)
-    assert shipped.version == 1 and len(shipped) == 50 and shipped.path == routes_path(town)
-    again = generate_eval_routes(town, n=50)
+    assert shipped.version == 2 and len(shipped) == 50 and shipped.path == routes_path(town)
+    again = generate_eval_routes(town, n=50, selection=shipped.selection)
     seeds = [e.seed for e in shipped.routes]
-    assert seeds == [ROUTES_SEED + k for k in range(50)]  # disjoint from training seeds (small integers)
+    assert seeds == sorted(seeds) and seeds[0] >= ROUTES_SEED  # disjoint from training seeds
     for a, b in zip(shipped.routes, again.routes, strict=True):
         assert a.route.lane_path == b.route.lane_path and (a.start, a.goal, a.seed) == (
             b.start,
@@ -75,7 +83,46 @@ def test_shipped_routes_load_and_equal_the_generator(town):
         )
         np.testing.assert_array_equal(a.route.waypoints, b.route.waypoints)
         assert 150.0 <= a.length_m <= 400.0 and a.density == "regular" and a.scenario is None
+        crossed = junctions_crossed(load_town(town).network, a.route)
+        assert len(crossed) >= shipped.selection["min_junctions"]
     assert town_routes("seen" if town == "town02" else "unseen").path == routes_path(town)
+
+
+@pytest.mark.parametrize("town", ["town02", "town03"])
+def test_v1_routes_stay_readable(town):
+    v1 = load_eval_routes(town, routes_path(town, 1))
+    assert v1.version == 1 and len(v1) == 50 and v1.selection is None
+    assert [e.seed for e in v1.routes] == [ROUTES_SEED + k for k in range(50)]
+
+
+def test_v2_unseen_routes_are_at_least_as_hard_as_the_seen_ones():
+    seen, unseen = (load_town(t) for t in ("town02", "town03"))
+    easy = feature_summary(route_set_features(seen, load_eval_routes(seen)))
+    hard = feature_summary(route_set_features(unseen, load_eval_routes(unseen)))
+    assert at_least_as_hard(hard, easy) == []
+    v1 = [
+        feature_summary(route_set_features(t, load_eval_routes(t, routes_path(t.name, 1))))
+        for t in (seen, unseen)
+    ]
+    assert at_least_as_hard(v1[1], v1[0]) == ["junctions", "turns"]  # why v2 exists
+
+
+def test_route_features_count_junctions_turns_roundabouts_and_construction():
+    town = load_town("town03")
+    net = town.network
+    ring = next(j for j in net.junctions.values() if j.kind == "roundabout")
+    for entry in load_eval_routes(town).routes:
+        f = route_features(town, entry.route)
+        crossed = junctions_crossed(net, entry.route)
+        assert f.junctions == len(crossed)
+        assert f.turns == sum(o in (RoadOption.LEFT, RoadOption.RIGHT) for _, o in crossed)
+        assert f.roundabout_entries == sum(j == ring.node for j, _ in crossed)
+        assert f.length_m == pytest.approx(entry.route.length, abs=0.05)
+        assert 0.0 <= f.construction_m <= f.length_m and f.lane_changes == 0
+    works = [route_features(town, e.route).construction_m for e in load_eval_routes(town).routes]
+    assert max(works) > 10.0  # some routes drive past the cones
+    summary = feature_summary([route_features(town, e.route) for e in load_eval_routes(town).routes])
+    assert summary["with_construction"] == pytest.approx(np.mean([w > 0 for w in works]))
 
 
 def test_a_missing_lane_key_names_the_file_and_the_entry(tmp_path):

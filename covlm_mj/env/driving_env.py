@@ -48,7 +48,8 @@ class EnvConfig:
     max_episode_steps: int = 3000
     success_radius_m: float = 5.0
     stuck_speed_kmh: float = 1.0
-    stuck_time_s: float = 10.0
+    stuck_time_s: float = 45.0  # the evaluation protocol's (covlm_mj.evaluation.protocol)
+    action_smoothing: float = 0.0  # applied control = k * previous + (1 - k) * action (VLM-RL: 0.75)
     initial_speed_kmh: float = 0.0
     n_waypoints: int = 15
     maneuver_prior: bool = False
@@ -71,6 +72,8 @@ class EnvConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.success_radius_m <= 0 or self.stuck_time_s <= 0:
             raise ValueError("success_radius_m and stuck_time_s must be > 0")
+        if not 0.0 <= self.action_smoothing < 1.0:
+            raise ValueError(f"action_smoothing must be in [0, 1), got {self.action_smoothing}")
         if self.seg_camera not in (None, *SEG_CAMERA_MODES):
             raise ValueError(f"seg_camera must be None, 'front' or 'all', got {self.seg_camera!r}")
 
@@ -169,6 +172,7 @@ class DrivingEnv(gym.Env):
         self.steps = 0
         self.slow_steps = 0
         self.distance = 0.0
+        self.npc_deadlocks = 0  # the most NPCs standing still >= 30 s (no scenario holding them) at once
         self._read_state()
         return self._observation(), self._info("running")
 
@@ -179,12 +183,17 @@ class DrivingEnv(gym.Env):
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         throttle, steer = min(max(a[0], -1.0), 1.0), min(max(a[1], -1.0), 1.0)
+        if self.cfg.action_smoothing:
+            k = self.cfg.action_smoothing
+            throttle = k * self.last_action[0] + (1.0 - k) * throttle
+            steer = k * self.last_action[1] + (1.0 - k) * steer
         self.last_action = np.array([throttle, steer])
         x0, y0, _ = self.ego_pose
         if self.scenario is not None:
             self.scenario.step(self.tracker.s, float(self.world.data.time))
         if self.road_users is not None:
             self.road_users.step()
+            self.npc_deadlocks = max(self.npc_deadlocks, self.road_users.vehicles.deadlocked())
         self.world.step(throttle, steer)
         self._read_state()
         x, y, _ = self.ego_pose
@@ -207,6 +216,7 @@ class DrivingEnv(gym.Env):
         if reason == "stuck":
             info["stuck_cause"] = stuck_cause(self)
         if terminated or truncated:
+            info["npc_deadlocks"] = self.npc_deadlocks
             info["summary"] = self.recorder.summary(
                 t.route.length, t.completion, reason == "success", reason, reason == "collision"
             ).to_dict()

@@ -23,11 +23,18 @@ import yaml
 from covlm_mj.env.driving_env import EnvConfig
 from covlm_mj.resources import assets_dir
 from covlm_mj.sim.traffic_config import DENSITIES
+from covlm_mj.towns.network import RoadOption
 from covlm_mj.towns.registry import Town, load_town
-from covlm_mj.towns.routing import Route
+from covlm_mj.towns.routing import Route, junctions_crossed
 
 ROUTES_DIR = assets_dir("eval_routes")
-ROUTES_VERSION = 1
+ROUTES_VERSION = 2  # the current format and selection; v1 files stay readable
+READABLE_VERSIONS = (1, 2)
+#: v2 keeps only candidate routes that cross at least this many junctions and turn at least this often
+#: (v1 took every random route, and the unseen town's came out easier than the seen town's). A town's
+#: file records the selection it was made with; town03's was raised to (4, 2), the first of (3, 3),
+#: (4, 2) whose route set is at least as hard as town02's on every feature (`route_features`).
+V2_SELECTION = {"min_junctions": 3, "min_turns": 2}
 ROUTES_SEED = 1_000_000  # evaluation seeds start here: training seeds are small integers
 LENGTH_TOLERANCE_M = 0.05  # a rebuilt route may differ from its stored length by this much (rounding)
 ENTRY_KEYS = {"start", "goal", "length_m", "density", "scenario", "seed"}
@@ -59,6 +66,7 @@ class EvalRouteSet:
     version: int
     path: Path | None
     routes: tuple[EvalRoute, ...]
+    selection: dict[str, int] | None = None  # v2: the junction and turn minimums the routes were drawn with
 
     def __len__(self) -> int:
         """Number of routes."""
@@ -67,12 +75,24 @@ class EvalRouteSet:
     @property
     def source(self) -> str:
         """Where the routes came from, for the results: file and version, or 'generated'."""
-        return f"{self.path} (v{self.version})" if self.path is not None else f"generated (v{self.version})"
+        where = str(self.path) if self.path is not None else "generated"
+        picked = "" if self.selection is None else f", selection {self.selection or 'none'}"
+        return f"{where} (v{self.version}{picked})"
 
 
-def routes_path(town: str) -> Path:
-    """The shipped eval-routes file of a town name (it may not exist)."""
-    return ROUTES_DIR / f"{town}.yaml"
+def routes_path(town: str, version: int = ROUTES_VERSION) -> Path:
+    """The shipped eval-routes file of a town name and version (it may not exist): v1 files are
+    `<town>.yaml`, later versions `v<N>/<town>.yaml`."""
+    return ROUTES_DIR / (f"{town}.yaml" if version == 1 else f"v{version}/{town}.yaml")
+
+
+def _selected(town: Town, route: Route, selection: dict[str, int]) -> bool:
+    """Whether a candidate route passes a version's selection (junctions crossed, turns)."""
+    if not selection:
+        return True
+    crossed = junctions_crossed(town.network, route)
+    turns = sum(option in (RoadOption.LEFT, RoadOption.RIGHT) for _, option in crossed)
+    return len(crossed) >= selection["min_junctions"] and turns >= selection["min_turns"]
 
 
 def generate_entries(
@@ -82,8 +102,10 @@ def generate_entries(
     route_length_m: tuple[float, float] | None = None,
     density: str | None = "regular",
     scenario: str | None = None,
+    selection: dict[str, int] | None = None,
 ) -> list[dict[str, Any]]:
-    """`n` file entries: entry k is the random route of `default_rng(seed + k)` and has seed seed + k."""
+    """`n` file entries from the random routes of `default_rng(seed + j)`, j = 0, 1, ..., each with seed
+    seed + j, that pass `selection` (default `V2_SELECTION`; {} takes every candidate, as v1 did)."""
     loaded = town if isinstance(town, Town) else load_town(town)
     lo, hi = route_length_m or EnvConfig().route_length_m
     maker = None
@@ -92,11 +114,16 @@ def generate_entries(
 
         maker = make_scenario(scenario, route_length_m=(lo, hi))
     lanes, entries = loaded.network.lanes, []
-    for k in range(n):
+    selection = V2_SELECTION if selection is None else selection
+    for k in range(100 * n):
+        if len(entries) == n:
+            break
         rng = np.random.default_rng(seed + k)
         route = maker.plan_route(loaded, rng) if maker is not None else None
         if route is None:
             route = loaded.planner.random_route(rng, lo, hi)
+        if not _selected(loaded, route, selection):
+            continue
         start = (lanes[route.lane_path[0]].key, round(float(_lane_s(loaded, route, 0)), 3))
         goal = (lanes[route.lane_path[-1]].key, round(float(_lane_s(loaded, route, -1)), 3))
         rebuilt = _plan(loaded, start, goal)
@@ -132,23 +159,41 @@ def generate_eval_routes(
     route_length_m: tuple[float, float] | None = None,
     density: str | None = "regular",
     scenario: str | None = None,
+    selection: dict[str, int] | None = None,
 ) -> EvalRouteSet:
-    """A route set built in memory exactly as the shipped files were generated (not written anywhere)."""
+    """A route set built in memory exactly as the shipped files were generated (not written anywhere).
+    Without an explicit `selection`, a town too small for `V2_SELECTION` gets every candidate route
+    (selection {}), which the set's `selection` and `source` then say."""
     loaded = town if isinstance(town, Town) else load_town(town)
-    data = route_file_data(loaded, generate_entries(loaded, n, seed, route_length_m, density, scenario), seed)
-    return parse_routes(data, loaded, source="generated routes", path=None)
+    tries = [selection] if selection is not None else [V2_SELECTION, {}]
+    for chosen in tries:
+        entries = generate_entries(loaded, n, seed, route_length_m, density, scenario, chosen)
+        if len(entries) == n:
+            data = route_file_data(loaded, entries, seed, chosen)
+            return parse_routes(data, loaded, "generated routes", None)
+    raise EvalRoutesError(f"{loaded.name}: only {len(entries)} of {n} candidate routes pass {tries[-1]}")
 
 
-def route_file_data(town: Town, entries: list[dict[str, Any]], seed: int) -> dict[str, Any]:
-    """The mapping written to an eval-routes file."""
-    return {"version": ROUTES_VERSION, "town": town.name, "generator_seed": seed, "routes": entries}
+def route_file_data(
+    town: Town, entries: list[dict[str, Any]], seed: int, selection: dict[str, int]
+) -> dict[str, Any]:
+    """The mapping written to an eval-routes file (current version)."""
+    return {
+        "version": ROUTES_VERSION,
+        "town": town.name,
+        "generator_seed": seed,
+        "selection": dict(selection),
+        "routes": entries,
+    }
 
 
 def write_routes(path: Path, data: dict[str, Any]) -> Path:
     """Write an eval-routes file (YAML, one flow-style line per entry)."""
+    sel = data.get("selection") or {}
+    flags = "".join(f" --{k.replace('_', '-')} {v}" for k, v in sel.items())
     header = (
         f"# Evaluation routes of {data['town']} (format v{data['version']}): generated once by\n"
-        f"# `python -m covlm_mj.evaluation.routes {data['town']}`; committed data, do not edit by hand.\n"
+        f"# `python -m covlm_mj.evaluation.routes {data['town']}{flags}`; committed data, do not edit.\n"
     )
     routes = "".join(
         "  - " + yaml.safe_dump(e, default_flow_style=True, sort_keys=False, width=1000).strip() + "\n"
@@ -194,15 +239,17 @@ def parse_routes(data: Any, town: Town, source: str, path: Path | None) -> EvalR
     """Validate an eval-routes mapping against `town` and rebuild its routes."""
     if not isinstance(data, dict) or not isinstance(data.get("routes"), list):
         raise EvalRoutesError(f"{source}: expected a mapping with version, town and a list of routes")
-    if data.get("version") != ROUTES_VERSION:
-        raise EvalRoutesError(f"{source}: version {data.get('version')!r}, this code reads v{ROUTES_VERSION}")
+    if data.get("version") not in READABLE_VERSIONS:
+        readable = ", ".join(f"v{v}" for v in READABLE_VERSIONS)
+        raise EvalRoutesError(f"{source}: version {data.get('version')!r}, this code reads {readable}")
     if data.get("town") != town.name:
         raise EvalRoutesError(f"{source}: routes of town {data.get('town')!r}, not of {town.name!r}")
     if not data["routes"]:
         raise EvalRoutesError(f"{source}: no routes")
     lanes = {lane.key: lane for lane in town.network.lanes}
     routes = [_parse_entry(e, k, lanes, town, source) for k, e in enumerate(data["routes"])]
-    return EvalRouteSet(town.name, ROUTES_VERSION, path, tuple(routes))
+    selection = data.get("selection")
+    return EvalRouteSet(town.name, int(data["version"]), path, tuple(routes), selection)
 
 
 def _parse_entry(entry: Any, k: int, lanes: dict, town: Town, source: str) -> EvalRoute:
@@ -265,15 +312,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--density", default="regular", help="traffic density of every entry")
     p.add_argument("--out", type=Path, default=None, help="file to write (default: the shipped one)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument("--min-junctions", type=int, default=V2_SELECTION["min_junctions"])
+    p.add_argument("--min-turns", type=int, default=V2_SELECTION["min_turns"])
     args = p.parse_args(argv)
     town = load_town(args.town)
     out = args.out or routes_path(town.name)
     if out.exists() and not args.force:
         print(f"{out} exists: the eval routes are versioned data; pass --force to replace them")
         return 1
-    write_routes(
-        out, route_file_data(town, generate_entries(town, args.n, args.seed, None, args.density), args.seed)
-    )
+    selection = {"min_junctions": args.min_junctions, "min_turns": args.min_turns}
+    entries = generate_entries(town, args.n, args.seed, None, args.density, None, selection)
+    write_routes(out, route_file_data(town, entries, args.seed, selection))
     print(f"wrote {out}: {len(load_eval_routes(town, out))} routes")
     return 0
 

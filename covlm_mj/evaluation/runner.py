@@ -27,6 +27,7 @@ from covlm_mj.env.drivers.registry import DRIVERS, bind, driver_name, make_drive
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.env.metrics import EpisodeSummary
 from covlm_mj.env.vec_env import base_env
+from covlm_mj.evaluation.protocol import PROTOCOL
 from covlm_mj.evaluation.routes import (
     ROUTES_SEED,
     EvalRoute,
@@ -120,6 +121,21 @@ def town_routes(town: str, routes: RoutesArg = None) -> EvalRouteSet:
     return generate_eval_routes(loaded)
 
 
+def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
+    """The row of a finished episode: task, traffic, the summary, the stuck cause and NPC deadlocks."""
+    return {
+        "episode": task.episode,
+        "route": task.entry.index,
+        "seed": task.seed,
+        "town": env.town.name,
+        "density": env.cfg.traffic.density,
+        "scenario": env.cfg.scenario,
+        **{k: info["summary"][k] for k in SUMMARY_FIELDS},
+        **stuck_fields(info),
+        "npc_deadlocks": info.get("npc_deadlocks", 0),
+    }
+
+
 class EpisodeRunner:
     """Runs evaluation episodes of one trained run; one env per (density, scenario), built on first use."""
 
@@ -139,7 +155,7 @@ class EpisodeRunner:
             log = None
             if self.log_dir is not None:
                 log = self.log_dir / f"{os.getpid()}-{len(self.envs)}.jsonl"
-            overrides = {"traffic": traffic, "scenario": scenario}
+            overrides = {"traffic": traffic, "scenario": scenario, **PROTOCOL.env_overrides()}
             if self.driver is not None:
                 env = DrivingEnv(self.cfg.env, town=self.town, **overrides)
                 self.envs[key] = (make_driver(self.driver), env, None)
@@ -161,24 +177,14 @@ class EpisodeRunner:
         obs = venv.reset()
         steps = agreed = 0
         while True:
-            action, _ = policy.predict(obs, deterministic=True)
+            action, _ = policy.predict(obs, deterministic=PROTOCOL.deterministic)
             if guidance is not None:  # does the action point to the meta-action the policy was shown?
                 agreed += action_meta_action(action[0]) == int(np.argmax(obs[META_ACTION_KEY][0]))
             steps += 1
             obs, _, dones, infos = venv.step(action)
             if dones[0]:
                 break
-        env = base_env(venv)
-        row: dict[str, Any] = {
-            "episode": task.episode,
-            "route": task.entry.index,
-            "seed": task.seed,
-            "town": env.town.name,
-            "density": env.cfg.traffic.density,
-            "scenario": env.cfg.scenario,
-            **{k: infos[0]["summary"][k] for k in SUMMARY_FIELDS},
-            **stuck_fields(infos[0]),
-        }
+        row = episode_row(task, base_env(venv), infos[0])
         if guidance is not None:
             after = guidance.stats()
             row["vlm_queries"] = after["queries"] - before["queries"]
@@ -199,16 +205,7 @@ class EpisodeRunner:
             obs, _, terminated, truncated, info = env.step(driver.act(obs))
             if terminated or truncated:
                 break
-        return {
-            "episode": task.episode,
-            "route": task.entry.index,
-            "seed": task.seed,
-            "town": env.town.name,
-            "density": env.cfg.traffic.density,
-            "scenario": env.cfg.scenario,
-            **{k: info["summary"][k] for k in SUMMARY_FIELDS},
-            **stuck_fields(info),
-        }
+        return episode_row(task, env, info)
 
     def close(self) -> None:
         """Close every env."""

@@ -54,6 +54,19 @@ def narrowed_lanes(network: RoadNetwork) -> frozenset[int]:
     return frozenset(out)
 
 
+def junctions_crossed(network: RoadNetwork, route: Route) -> list[tuple[str, RoadOption]]:
+    """The junctions a route drives through, in order, each with the maneuver taken there (bends and
+    dead ends are no junctions)."""
+    out: list[tuple[str, RoadOption]] = []
+    for k in route.lane_path:
+        lane = network.lanes[k]
+        if lane.junction is None or network.junctions[lane.junction].kind in ("bend", "dead_end"):
+            continue
+        if not out or out[-1][0] != lane.junction:
+            out.append((lane.junction, RoadOption(int(lane.option))))
+    return out
+
+
 class RoutePlanner:
     """Shortest routes between lane points on a network's lane-connectivity graph."""
 

@@ -208,8 +208,11 @@ def _read_yaml(path: Path, what: str) -> Any:
         raise ConfigError(f"{path}: not valid YAML ({problem}{where}; a {what} file)") from None
 
 
+DEFAULT_PRESET = "fast"  # the CLI's and the evaluation protocol's (covlm_mj.evaluation.protocol)
+
+
 def resolve_config(
-    method: str, preset: str = "paper", overrides: dict[str, Any] | None = None, sets: list[str] | None = None
+    method: str, preset: str = DEFAULT_PRESET, overrides: dict[str, Any] | None = None, sets: list[str] | None = None
 ) -> TrainConfig:
     """Defaults <- preset file <- method recipe <- overrides <- `--set` items."""
     if method not in METHODS:
