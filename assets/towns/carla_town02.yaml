@@ -1,5 +1,5 @@
 # carla_town02: imported from Town02.xodr by `covlm towns import`.
-# 84 lane sections: 40 routed road lanes, 48 junction connectors; scenery: 130 buildings, 101 trees, 38 poles
+# 84 lane sections: 40 routed road lanes, 48 junction connectors; scenery: 130 buildings, 101 trees, 20 poles
 # elevation dropped: the simulator is planar (x, y kept, slopes ignored)
 name: carla_town02
 description: 'Imported from OpenDRIVE Town02.xodr (flattened: elevation dropped).'
@@ -4160,41 +4160,20 @@ props:
   at: [2.45, -204.69]
   yaw: 180.0131483419529
 - type: pole
-  at: [-13.34, -229.24]
-  yaw: 0.013153702011521773
-- type: pole
-  at: [-13.28, -289.24]
-  yaw: 0.09090981484966676
-- type: pole
   at: [2.46, -151.24]
   yaw: 179.87140839715937
-- type: pole
-  at: [-13.33, -147.54]
-  yaw: -0.1285860127418914
 - type: pole
   at: [33.4, -197.47]
   yaw: 89.97373734239945
 - type: pole
-  at: [4.7, -181.65]
-  yaw: 269.97373734239943
-- type: pole
   at: [82.7, -197.49]
   yaw: 89.97373734240108
-- type: pole
-  at: [93.18, -181.69]
-  yaw: 269.9737373424011
 - type: pole
   at: [175.1, -197.53]
   yaw: 89.97373734240108
 - type: pole
-  at: [152.54, -181.72]
-  yaw: 269.9737373424011
-- type: pole
   at: [51.76, -265.96]
   yaw: 180.0049763821851
-- type: pole
-  at: [35.96, -277.9]
-  yaw: 0.0049763821851058765
 - type: pole
   at: [142.05, -200.19]
   yaw: 179.94192250677312
@@ -4202,17 +4181,11 @@ props:
   at: [126.22, -229.15]
   yaw: -0.058077493227699506
 - type: pole
-  at: [152.52, -231.04]
-  yaw: 269.96520875965973
-- type: pole
   at: [172.98, -246.85]
   yaw: 89.96520875965972
 - type: pole
   at: [94.98, -231.0]
   yaw: 269.96520875965973
-- type: pole
-  at: [84.72, -246.79]
-  yaw: 89.96520875965972
 - type: pole
   at: [151.49, -99.54]
   yaw: -89.96153676940813
@@ -4223,32 +4196,11 @@ props:
   at: [31.49, -99.56]
   yaw: -89.79678833668171
 - type: pole
-  at: [34.83, -115.34]
-  yaw: 90.2032985824438
-- type: pole
-  at: [94.82, -115.32]
-  yaw: 89.96117658944135
-- type: pole
-  at: [154.82, -115.34]
-  yaw: 90.03845189814253
-- type: pole
   at: [199.59, -264.59]
   yaw: 179.9634875907057
 - type: pole
-  at: [183.78, -278.35]
-  yaw: -0.03651821284518064
-- type: pole
-  at: [199.59, -200.35]
-  yaw: 180.0129538903969
-- type: pole
-  at: [183.8, -229.09]
-  yaw: 0.012953890396872225
-- type: pole
   at: [199.61, -151.09]
   yaw: 179.9493239094063
-- type: pole
-  at: [183.81, -148.06]
-  yaw: -0.050670313479557194
 - type: pole
   at: [34.63, -312.44]
   yaw: 90.03905483486749
@@ -4261,9 +4213,3 @@ props:
 - type: pole
   at: [142.66, -312.45]
   yaw: 90.07817337445677
-- type: pole
-  at: [150.81, -296.64]
-  yaw: -89.92181327322803
-- type: pole
-  at: [90.81, -296.64]
-  yaw: 269.98061380685994

@@ -29,7 +29,7 @@ from covlm_mj.towns.opendrive.lanes import Section, Strip
 SETBACK_M = 2.0
 TREE_REACH_M = 30.0
 POLE_SPACING_M = 60.0
-MAX_TREES = 450
+MAX_TREES = 120  # every tree is a hidden collider geom: physics pays per geom
 
 
 @dataclass
@@ -171,12 +171,13 @@ def _trees(free, paved, taken: _Taken, rng: np.random.Generator, spacing: float)
 
 
 def _poles(sections: list[Section]) -> list[dict]:
-    out = []
+    out: list[dict] = []
+    placed: list[np.ndarray] = []
     for sec in sections:
         if sec.junction is not None:
             continue
         for st in sec.strips:
-            if st.kind != "sidewalk" or st.length < POLE_SPACING_M / 2 or st.widths.mean() < 1.0:
+            if st.kind != "sidewalk" or st.length < POLE_SPACING_M / 2 or st.widths.mean() < 1.5:
                 continue
             line = LineString(st.center)
             for s in np.arange(POLE_SPACING_M / 2, line.length, POLE_SPACING_M):
@@ -186,6 +187,9 @@ def _poles(sections: list[Section]) -> list[dict]:
                 i = int(np.argmin(np.linalg.norm(st.center - a, axis=1)))
                 xy = a + np.array([u[1], -u[0]]) * (st.widths[i] / 2 - 0.4)  # outer edge: right of travel
                 yaw = float(np.degrees(np.arctan2(u[1], u[0]))) + 90.0
+                if any(np.hypot(*(xy - q)) < POLE_SPACING_M / 2 for q in placed):
+                    continue  # parallel sidewalk strips of one road: one row of poles
+                placed.append(xy)
                 out.append(
                     {"type": "pole", "at": [round(float(xy[0]), 2), round(float(xy[1]), 2)], "yaw": yaw}
                 )
