@@ -165,3 +165,28 @@ def test_seg_reasoner_report(data):
     report = evaluate("seg", data, EvalConfig(split="train", n_resamples=100))
     assert report["moments"] > 0 and report["metrics"]["parsed"][0] == 1.0
     assert 0.0 <= report["metrics"]["meta_action"][0] <= 1.0 and report["dialogues_per_s"] > 0
+
+
+def test_cli_evaluate_and_bad_input(data, tmp_path):
+    from typer.testing import CliRunner
+
+    from covlm_mj.cli.main import app
+
+    runner = CliRunner()
+    out = tmp_path / "report"
+    result = runner.invoke(app, ["vlm", "evaluate", "--model", "seg", "--data", str(data), "--split", "train",
+                                 "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "report.json").read_text())
+    assert report["model"] == "seg" and "meta_action" in (out / "report.md").read_text()
+    bad = runner.invoke(app, ["vlm", "evaluate", "--model", "seg", "--data", str(data), "--split", "nope"])
+    assert bad.exit_code == 2 and "unknown split" in bad.output
+    bad = runner.invoke(app, ["vlm", "dataset", "--out", str(tmp_path / "x"), "--policy", "nope"])
+    assert bad.exit_code == 2 and "unknown policy" in bad.output
+
+
+def test_dataset_bad_input_writes_nothing(tmp_path):
+    for bad in ({"town": "town99"}, {"scenario": "no_such_event"}, {"policy": "nope"}):
+        with pytest.raises(ValueError):
+            ds.record_dataset(ds.DatasetConfig(**bad), tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()

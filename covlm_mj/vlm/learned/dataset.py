@@ -178,14 +178,21 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
     """Record every planned episode not yet done into `out`; write the manifest and the data card."""
     from tqdm import tqdm
 
+    from covlm_mj.sim.scenarios.base import make_scenario
+    from covlm_mj.towns.registry import resolve_town
+
     out = Path(out)
     prompts = Prompts()
     plan = cfg.episode_plan()
+    driver = make_policy(cfg.policy)  # bad input fails here, before anything is written
+    for town in {e["town"] for e in plan}:
+        resolve_town(town)
+    for scenario in {e["scenario"] for e in plan} - {None}:
+        make_scenario(scenario)
     manifest = {"config": dataclasses.asdict(cfg), "system": prompts.system, "splits": list(SPLITS),
                 "view_size": [cfg.view_width, cfg.view_height], "episodes": plan}  # fmt: skip
     write_json(out / "manifest.json", manifest)
     envs: dict[tuple, DrivingEnv] = {}
-    driver = make_policy(cfg.policy)
     todo = [e for e in plan if not (out / "episodes" / e["id"] / "done.json").is_file()]
     bar = tqdm(todo, desc="episodes", disable=not progress, unit="ep")
     try:

@@ -172,7 +172,7 @@ def report_markdown(report: dict[str, Any]) -> str:
     lines = [f"# {report['model']} on {report['split']} ({report['moments']} moments, "
              f"{report['episodes']} episodes)", "", "| measure | mean [95% CI] |", "|---|---|"]  # fmt: skip
     for k, (m, lo, hi) in report["metrics"].items():
-        lines.append(f"| {k} | {m:.3f} [{lo:.3f}, {hi:.3f}] |")
+        lines.append(f"| {k} | {m:.3f} [{lo:.3f}, {hi:.3f}] |" if np.isfinite(m) else f"| {k} | n/a |")
     lines += [
         f"| majority-class meta-action rate | {report['chance_meta_action']:.3f} |",
         f"| dialogues/s (batch {report['batch_size']}, {report['threads']} thread) | "
