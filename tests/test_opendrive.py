@@ -163,7 +163,7 @@ def test_xodr_path_loads_through_the_cache(tmp_path, monkeypatch):
     registry._load.cache_clear()
     town = load_town(str(src))
     cached = list((tmp_path / "cache" / "towns").glob("*.json"))
-    assert len(cached) == 1 and town.name == "fixture" and len(town.network.lanes) == 6
+    assert len(cached) == 1 and town.name == "fixture_xodr" and len(town.network.lanes) == 6
     registry._load.cache_clear()
 
     def no_convert(*_a, **_k):

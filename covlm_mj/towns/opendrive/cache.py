@@ -2,7 +2,8 @@
 
 The converted town lives in ``$COVLM_CACHE_DIR/towns/<sha256>.json`` (default ``~/.cache/covlm_mj``):
 JSON, because it loads in milliseconds where a large YAML town takes seconds. The key covers the file's
-bytes and :data:`CONVERTER_VERSION`, so an edited map or a changed converter converts again.
+bytes and :data:`CONVERTER_VERSION`, so an edited map or a changed converter converts again. The town is
+named ``<file stem>_xodr``, so a converted ``Town03.xodr`` is never mistaken for the shipped ``town03``.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 from covlm_mj.atomic import atomic_write
 from covlm_mj.towns.opendrive.convert import convert_xodr
 
-CONVERTER_VERSION = "1"
+CONVERTER_VERSION = "2"
 
 
 def cache_dir() -> Path:
@@ -34,7 +35,8 @@ def cached_town_file(xodr: Path | str) -> Path:
     digest = hashlib.sha256(CONVERTER_VERSION.encode() + b"\0" + data).hexdigest()
     out = cache_dir() / f"{digest}.json"
     if not out.is_file():
-        town, _ = convert_xodr(xodr, name=xodr.stem.lower())
+        # "<stem>_xodr": never a shipped town's name (Town03.xodr must not pick up town03's eval routes)
+        town, _ = convert_xodr(xodr, name=f"{xodr.stem.lower()}_xodr")
         text = json.dumps(town, separators=(",", ":"))
         atomic_write(out, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"), suffix=".json")
     return out
