@@ -123,7 +123,7 @@ def test_prompt_expands_image_tokens_like_internvl_processor(hf, tiny_model):
     assert pv.shape == (13, 3, 28, 28)  # 12 tiles + thumbnail at the model's tile size
     history = [Message("system", "ka"), Message("user", "mu", image=True), Message("assistant", "bo"),
                Message("user", "zu")]  # fmt: skip
-    text = backend._prompt(history, len(pv))
+    text = backend.prompt(history, len(pv))
     assert text.count("<img>") == 1 and text.count("</img>") == 1
     assert "<img>" + "<IMG_CONTEXT>" * 13 + "</img>\nmu" in text
     assert text.index("<img>") > text.index("<|im_start|>user")  # in the first user message

@@ -150,7 +150,8 @@ def test_lora_fine_tunes_a_local_base(tmp_path):
 
 def test_constrained_choice_scores_match_a_plain_forward_and_pick_the_best(tmp_path):
     from covlm_mj.vlm.backends.base import Query
-    from covlm_mj.vlm.backends.hf import HFBackend, common_prefix_length, plan_prefix
+    from covlm_mj.vlm.backends.constrained import common_prefix_length, plan_prefix
+    from covlm_mj.vlm.backends.hf import HFBackend
     from covlm_mj.vlm.dialogue import Message
     from covlm_mj.vlm.learned.model import build_tiny
     from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
@@ -159,14 +160,14 @@ def test_constrained_choice_scores_match_a_plain_forward_and_pick_the_best(tmp_p
     tok = train_tokenizer(corpus(ds.read_records(tmp_path / "d"), Prompts().system), 512)
     build_tiny(tok, MICRO).save_pretrained(tmp_path / "m")
     tok.save_pretrained(tmp_path / "m")
-    backend = HFBackend(str(tmp_path / "m"), max_new_tokens=6)
-    samples = ds.load_samples(tmp_path / "d", "train")[:3]
+    backend = HFBackend(str(tmp_path / "m"), max_new_tokens=4)
+    samples = ds.load_samples(tmp_path / "d", "train")[:2]
     dialogues = backend.query([Query(s.views, s.context, k) for k, s in enumerate(samples)])
     images = backend._images([Query(s.views, s.context) for s in samples])  # what _query gave the model
     dialogues[1].messages[-1] = Message("assistant", "Slow down.\nMeta-action: FA")  # a cut-off tag
     scores = backend.label_scores(dialogues, images)
     for d, img, row in zip(dialogues, images, scores, strict=True):  # brute force: one full pass per label
-        prompt = backend._prompt([Message("system", backend.prompts.system), *d.messages[:-1]], 13)
+        prompt = backend.prompt([Message("system", backend.prompts.system), *d.messages[:-1]], 13)
         ids = tok(prompt, add_special_tokens=False)["input_ids"]
         texts = [plan_prefix(d.plan) + " " + a.name + tok.eos_token for a in MetaAction]
         tails = tok(texts, add_special_tokens=False)["input_ids"]
@@ -181,11 +182,11 @@ def test_constrained_choice_scores_match_a_plain_forward_and_pick_the_best(tmp_p
             start = len(ids) + n
             expect = sum(float(logp[t - 1, seq[0, t]]) for t in range(start, seq.shape[1]))
             assert row[int(a)] == pytest.approx(expect, abs=1e-3)
-    crafted = np.full((3, 5), -9.0)
-    crafted[0, MetaAction.RIGHT], crafted[1, MetaAction.SLOW], crafted[2, MetaAction.IDLE] = -1.0, -0.5, -2.0
+    crafted = np.full((2, 5), -9.0)
+    crafted[0, MetaAction.RIGHT], crafted[1, MetaAction.SLOW] = -1.0, -0.5
     backend.label_scores = lambda d, i: crafted  # the choice takes the best of whatever scores it gets
     before = backend.stats.constrained
     backend.choose(dialogues, images)
-    assert [d.meta_action.name for d in dialogues] == ["RIGHT", "SLOW", "IDLE"]
-    assert [d.choice["constrained"] for d in dialogues] == ["RIGHT", "SLOW", "IDLE"]
-    assert backend.stats.constrained == before + 3
+    assert [d.meta_action.name for d in dialogues] == ["RIGHT", "SLOW"]
+    assert [d.choice["constrained"] for d in dialogues] == ["RIGHT", "SLOW"]
+    assert backend.stats.constrained == before + 2

@@ -21,11 +21,9 @@ Which part is generic and which InternVL-specific:
   tower runs once per decision and its features are reused for all three turns; otherwise `pixel_values`
   go with every turn.
 
-Constrained choice (`constrained=True`, the default): after the model has written its plan, each of the
-five labels is scored as the continuation of the plan's `Meta-action:` (its log-probability with the
-end-of-turn token, from one shared prefix pass whose cache is reused for the five continuations) and
-the best one becomes the meta-action; `Dialogue.choice` keeps the free-text parse beside it and
-`stats.disagreements` counts where the two differ.
+Constrained choice (`constrained=True`, the default; `covlm_mj.vlm.backends.constrained`): the five labels
+scored as the continuation of the plan's `Meta-action:` decide the meta-action; `Dialogue.choice` keeps
+the free-text parse and `stats.disagreements` counts where the two differ.
 
 The paper's own checkpoint, `OpenGVLab/Mini-InternVL2-1B-DA-DriveLM` (InternViT-300M + Qwen2-0.5B,
 Hermes-2 template), is remote code: it needs `transformers<4.46`, `trust_remote_code=True` and a GPU
@@ -50,6 +48,7 @@ import numpy as np
 import torch
 
 from covlm_mj.vlm.backends.base import Query, VLMBackend
+from covlm_mj.vlm.backends.constrained import choose_labels, label_scores
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
 from covlm_mj.vlm.panorama import compose_panorama, panorama_pixel_values
 from covlm_mj.vlm.prompts import Prompts
@@ -100,27 +99,6 @@ def image_tokens_per_tile(config: Any) -> int:
     """Visual tokens per tile of an InternVL config: (image size / patch size)^2 * downsample_ratio^2."""
     tile, patch = _tile_size(config.vision_config)
     return round((tile // patch) ** 2 * config.downsample_ratio**2)
-
-
-#: The plan's tag that constrained choice continues.
-META_KEY = "Meta-action:"
-
-
-def plan_prefix(plan: str) -> str:
-    """The plan up to and including its last `Meta-action:`, or the plan with such a line added."""
-    at = plan.rfind(META_KEY)
-    if at >= 0:
-        return plan[: at + len(META_KEY)]
-    return (plan.rstrip() + "\n" if plan.strip() else "") + META_KEY
-
-
-def common_prefix_length(rows: Sequence[Sequence[int]]) -> int:
-    """Length of the longest common prefix of several token lists."""
-    n = min(len(r) for r in rows)
-    for i in range(n):
-        if any(r[i] != rows[0][i] for r in rows[1:]):
-            return i
-    return n
 
 
 def _tile_size(vision_config: Any) -> tuple[int, int]:
@@ -264,7 +242,7 @@ class HFBackend(VLMBackend):
         """One decision's (tiles, 3, tile, tile) float32 input: the panorama at the tile size, tiled."""
         return panorama_pixel_values(query.views, self.tile, self.max_tiles, self.labels)
 
-    def _prompt(self, history: Sequence[Message], tiles: int) -> str:
+    def prompt(self, history: Sequence[Message], tiles: int) -> str:
         text = self.tokenizer.apply_chat_template(
             chat_messages(history), tokenize=False, add_generation_prompt=True
         )
@@ -274,7 +252,7 @@ class HFBackend(VLMBackend):
     def _internvl_inputs(
         self, histories: Sequence[Sequence[Message]], pixel_values: Sequence[np.ndarray]
     ) -> dict:
-        texts = [self._prompt(h, len(pv)) for h, pv in zip(histories, pixel_values, strict=True)]
+        texts = [self.prompt(h, len(pv)) for h, pv in zip(histories, pixel_values, strict=True)]
         enc = self.tokenizer(texts, return_tensors="pt", padding=True, add_special_tokens=False)
         return dict(enc)
 
@@ -352,72 +330,14 @@ class HFBackend(VLMBackend):
                 self.choose(chunk, images[start : start + self.batch_size])
         return dialogues
 
-    # -- constrained choice -----------------------------------------------------------------------------
+    # -- constrained choice (covlm_mj.vlm.backends.constrained) -----------------------------------------
     def label_scores(self, dialogues: Sequence[Dialogue], images: Sequence[Any]) -> np.ndarray:
-        """(dialogues, 5) log-probabilities of each MetaAction label (and the end of the turn) as the
-        continuation of the plan's `Meta-action:`, given the whole conversation and the image."""
-        from transformers.modeling_outputs import BaseModelOutputWithPooling
-
-        from covlm_mj.vlm.meta_actions import MetaAction
-
-        labels = [a.name for a in MetaAction]
-        eos = self.tokenizer.eos_token or ""
-        prompts = [
-            self._prompt([Message("system", self.prompts.system), *d.messages[:-1]], len(img["pixel_values"]))
-            for d, img in zip(dialogues, images, strict=True)
-        ]  # the prompt ends with the assistant header; the answer tokenises on its own, as when generated
-        tails = [plan_prefix(d.plan) + " " + label + eos for d in dialogues for label in labels]
-        tok = self.tokenizer
-        prompt_ids = tok(prompts, add_special_tokens=False)["input_ids"]
-        tail_ids = tok(tails, add_special_tokens=False)["input_ids"]
-        prefixes, continuations = [], []
-        for b, ids in enumerate(prompt_ids):
-            rows = tail_ids[b * len(labels) : (b + 1) * len(labels)]
-            n = min(common_prefix_length(rows), min(len(r) for r in rows) - 1)
-            prefixes.append(ids + rows[0][:n])
-            continuations += [r[n:] for r in rows]
-        pad = self.tokenizer.pad_token_id
-        width = max(len(p) for p in prefixes)
-        ids = torch.tensor([[pad] * (width - len(p)) + p for p in prefixes], device=self.device)
-        mask = torch.tensor([[0] * (width - len(p)) + [1] * len(p) for p in prefixes], device=self.device)
-        extra: dict[str, Any] = {}
-        if self.reuse_features:
-            feats = torch.cat([img["features"] for img in images])
-            extra["mm_encoder_outputs"] = {"image": BaseModelOutputWithPooling(pooler_output=feats)}
-        else:
-            pv = np.concatenate([img["pixel_values"] for img in images])
-            extra["pixel_values"] = torch.from_numpy(pv).to(self.device, self.dtype)
-        k = len(labels)
-        span = max(len(c) for c in continuations)
-        cont = torch.tensor([c + [pad] * (span - len(c)) for c in continuations], device=self.device)
-        valid = torch.tensor(
-            [[1] * len(c) + [0] * (span - len(c)) for c in continuations], device=self.device
-        )
-        with torch.inference_mode():
-            out = self.model(input_ids=ids, attention_mask=mask, use_cache=True, logits_to_keep=1, **extra)
-            cache = out.cache
-            cache.batch_repeat_interleave(k)
-            first = torch.log_softmax(out.logits[:, -1].float(), -1).repeat_interleave(k, 0)
-            attention = torch.cat([mask.repeat_interleave(k, 0), valid], dim=1)
-            nxt = self.model(input_ids=cont, attention_mask=attention, cache=cache, use_cache=False).logits
-        logp = torch.cat([first[:, None], torch.log_softmax(nxt[:, :-1].float(), -1)], dim=1)
-        picked = logp.gather(-1, cont[..., None])[..., 0] * valid
-        return picked.sum(-1).reshape(len(dialogues), k).cpu().numpy()
+        """(dialogues, 5) log-probabilities of the MetaAction labels ending each plan (`label_scores`)."""
+        return label_scores(self, dialogues, images)
 
     def choose(self, dialogues: Sequence[Dialogue], images: Sequence[Any]) -> None:
-        """Replace each dialogue's meta-action by the best-scoring label; keep the free parse beside it."""
-        from covlm_mj.vlm.meta_actions import MetaAction
-
-        scores = self.label_scores(dialogues, images)
-        for d, row in zip(dialogues, scores, strict=True):
-            best = MetaAction(int(np.argmax(row)))
-            d.choice = {
-                "free": d.meta_action.name if d.parsed else None, "constrained": best.name,
-                "scores": {a.name: round(float(v), 4) for a, v in zip(MetaAction, row, strict=True)},
-            }  # fmt: skip
-            self.stats.constrained += 1
-            self.stats.disagreements += d.choice["free"] != best.name
-            d.meta_action = best
+        """Take each dialogue's meta-action by constrained choice (`choose_labels`)."""
+        choose_labels(self, dialogues, self.label_scores(dialogues, images))
 
     def close(self) -> None:
         """Drop the model (and the GPU memory it holds)."""

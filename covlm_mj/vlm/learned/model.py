@@ -79,6 +79,12 @@ def load_base(path: str, local_files_only: bool | None = None) -> tuple[Any, Any
     if getattr(model.config, "model_type", "") != "internvl":
         raise ValueError(f"{path}: model type {model.config.model_type!r}; training supports InternVL only")
     tokenizer = AutoTokenizer.from_pretrained(path, local_files_only=offline)
+    if not tokenizer.chat_template:  # InternVL-hf keeps it with the processor
+        from covlm_mj.vlm.backends.hf import processor_chat_template
+
+        tokenizer.chat_template = processor_chat_template(path, {"local_files_only": offline})
+        if not tokenizer.chat_template:
+            raise ValueError(f"{path}: no chat template in the tokenizer's or the processor's files")
     if tokenizer.pad_token_id is None:
         tokenizer.pad_token = tokenizer.eos_token
     return model, tokenizer
@@ -122,10 +128,12 @@ def encode_dialogue(
         if full[len(prefix) : len(prefix) + len(answer)] != answer:
             raise ValueError("the chat template changes assistant answers; cannot locate them")
         spans.append((len(prefix), len(prefix) + len(answer)))
-    image = IMAGE_TOKENS["context_image_token"]
+    image, start, end = (
+        getattr(tokenizer, k, None) or IMAGE_TOKENS[k]
+        for k in ("context_image_token", "start_image_token", "end_image_token")
+    )
     where = full.index(image)
-    text = expand_image_token(full, image, IMAGE_TOKENS["start_image_token"],
-                              IMAGE_TOKENS["end_image_token"], n_image_tokens)  # fmt: skip
+    text = expand_image_token(full, image, start, end, n_image_tokens)
     shift = len(text) - len(full)
     spans = [(a + shift, b + shift) if a > where else (a, b) for a, b in spans]
     enc = tokenizer(text, add_special_tokens=False, return_offsets_mapping=True)
