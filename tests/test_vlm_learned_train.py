@@ -148,7 +148,8 @@ def test_lora_fine_tunes_a_local_base(tmp_path):
     assert changed and all("language_model" in n for n in changed)  # only the decoder's projections
 
 
-def test_constrained_choice_scores_match_a_plain_forward_and_pick_the_best(tmp_path):
+@pytest.mark.slow
+def test_constrained_choice_scores_match_a_plain_forward(tmp_path):
     from covlm_mj.vlm.backends.base import Query
     from covlm_mj.vlm.backends.constrained import common_prefix_length, plan_prefix
     from covlm_mj.vlm.backends.hf import HFBackend
@@ -182,11 +183,26 @@ def test_constrained_choice_scores_match_a_plain_forward_and_pick_the_best(tmp_p
             start = len(ids) + n
             expect = sum(float(logp[t - 1, seq[0, t]]) for t in range(start, seq.shape[1]))
             assert row[int(a)] == pytest.approx(expect, abs=1e-3)
-    crafted = np.full((2, 5), -9.0)
-    crafted[0, MetaAction.RIGHT], crafted[1, MetaAction.SLOW] = -1.0, -0.5
-    backend.label_scores = lambda d, i: crafted  # the choice takes the best of whatever scores it gets
-    before = backend.stats.constrained
-    backend.choose(dialogues, images)
+
+
+def test_constrained_choice_takes_the_best_label_and_counts_disagreements():
+    from types import SimpleNamespace
+
+    from covlm_mj.vlm.backends.base import BackendStats
+    from covlm_mj.vlm.backends.constrained import choose_labels, common_prefix_length, plan_prefix
+    from covlm_mj.vlm.dialogue import Dialogue
+
+    assert plan_prefix("Slow down.\nMeta-action: SLOW") == "Slow down.\nMeta-action:"
+    assert plan_prefix("Slow down.") == "Slow down.\nMeta-action:" and plan_prefix("") == "Meta-action:"
+    assert common_prefix_length([[1, 2, 3], [1, 2, 4], [1, 2]]) == 2
+    ctx = DrivingContext(10.0)
+    dialogues = [Dialogue("hf", ctx, [], [0, 0, 0], MetaAction.RIGHT, True, ""),
+                 Dialogue("hf", ctx, [], [0, 0, 0], MetaAction.IDLE, False, "")]  # fmt: skip
+    scores = np.full((2, 5), -9.0)
+    scores[0, MetaAction.RIGHT], scores[1, MetaAction.SLOW] = -1.0, -0.5
+    backend = SimpleNamespace(stats=BackendStats())
+    choose_labels(backend, dialogues, scores)
     assert [d.meta_action.name for d in dialogues] == ["RIGHT", "SLOW"]
-    assert [d.choice["constrained"] for d in dialogues] == ["RIGHT", "SLOW"]
-    assert backend.stats.constrained == before + 2
+    assert [d.choice["free"] for d in dialogues] == ["RIGHT", None]  # unparsed free text: None
+    assert dialogues[1].choice["scores"]["SLOW"] == -0.5
+    assert backend.stats.constrained == 2 and backend.stats.disagreements == 1
