@@ -129,11 +129,12 @@ def vlm_train(
     max_samples: int | None = typer.Option(None, help="Use at most this many training moments."),
     threads: int | None = typer.Option(None, help="torch CPU threads."),
     resume: bool = typer.Option(False, "--resume", help="Continue from OUT's checkpoint."),
+    balance: float = typer.Option(0.0, help="Oversample rare meta-actions: weight ~ count ** -BALANCE."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
     from covlm_mj.vlm.learned.train import TrainConfig, train
 
-    cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora,
+    cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
                       max_minutes=max_minutes, max_samples=max_samples, threads=threads)  # fmt: skip
     try:
         summary = train(cfg, data, out, resume=resume)

@@ -20,6 +20,7 @@ import random
 import shutil
 import tempfile
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,6 +62,7 @@ class TrainConfig:
     lora_rank: int = 8
     plan_weight: float = 3.0  # loss weight of the Planning answer's tokens
     digit_weight: float = 0.25  # ... and of digits (distances, speeds, times)
+    balance: float = 0.0  # sample moments with probability ~ count(their meta-action) ** -balance
     vocab_size: int = 1024
     max_tiles: int = 12
     max_samples: int | None = None
@@ -234,9 +236,14 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
                  "history": history}  # fmt: skip
         save_checkpoint(out, model, tokenizer, state, cfg.lora)
 
+    counts = Counter(r["label"]["meta_action"] for r in records)
+    p = np.array([counts[r["label"]["meta_action"]] ** -cfg.balance for r in records])
+    p /= p.sum()
     while step < total:
-        if not order:
-            order = rng.permutation(len(records)).tolist()
+        if not order:  # an epoch: a permutation, or a draw favouring rare meta-actions when balancing
+            order = (
+                rng.choice(len(records), len(records), p=p) if cfg.balance else rng.permutation(len(records))
+            ).tolist()
         idx, order = order[: cfg.batch_size], order[cfg.batch_size :]
         loss, plain = weighted_loss(model, train_set.batch(idx, pad))
         optimizer.zero_grad(set_to_none=True)
