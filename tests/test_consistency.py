@@ -8,7 +8,7 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from covlm_mj.rl.consistency import ConsistencyHead
+from covlm_mj.rl.consistency import REFERENCE_KEY, ConsistencyHead, relative_agreement, relative_margins
 from covlm_mj.rl.extractors import DrivingExtractor
 from covlm_mj.rl.ppo import ConsistencyPolicy, ConsistencyPPO
 from covlm_mj.vlm.meta_actions import MetaAction, one_hot
@@ -22,6 +22,7 @@ class ToyGuidedEnv(gym.Env):
             {
                 "vehicle_measures": gym.spaces.Box(-1, 1, (3,), np.float32),
                 "meta_action": gym.spaces.Box(0, 1, (5,), np.float32),
+                REFERENCE_KEY: gym.spaces.Box(-np.inf, np.inf, (3,), np.float32),
             }
         )
         self.action_space = gym.spaces.Box(-1, 1, (2,), np.float32)
@@ -32,6 +33,7 @@ class ToyGuidedEnv(gym.Env):
         return {
             "vehicle_measures": self.np_random.uniform(-1, 1, 3).astype(np.float32),
             "meta_action": one_hot(self.advice),
+            REFERENCE_KEY: np.array([0.3, 0.2, 20.0], np.float32),  # route-following: some throttle, a bend
         }
 
     def reset(self, *, seed=None, options=None):
@@ -93,6 +95,44 @@ def test_text_prototypes_learn_to_agree():
     assert loss.item() < first.item() and agreement.item() == 1.0
 
 
+S, F, L, R, IDLE = (int(m) for m in MetaAction)
+# (reference [u_r, d_r, speed km/h], action [u, d], the meta-actions it agrees with)
+RELATIVE_CASES = [
+    ([0.5, 0.0, 10.0], [-0.5, 0.0], {S}),  # braking on a straight: SLOW only
+    ([0.5, 0.0, 10.0], [0.2, 0.0], set()),  # less throttle than cruising but still accelerating: nothing
+    ([0.5, 0.0, 10.0], [0.5, 0.0], {F, IDLE}),  # cruising on the reference: FAST (keep going) and IDLE
+    ([0.0, 0.0, 25.0], [0.0, 0.0], {IDLE}),  # at the target speed, holding: IDLE only (FAST needs u >= 0.1)
+    ([0.0, 0.0, 25.0], [0.3, 0.0], {F}),
+    ([-0.6, 0.0, 3.0], [-0.6, 0.0], {IDLE}),  # braking as the route needs is IDLE; SLOW brakes harder
+    ([-0.6, 0.0, 3.0], [-0.8, 0.0], {S}),
+    ([0.3, 0.6, 15.0], [0.3, 0.6], {F, L, IDLE}),  # a left turn followed: LEFT agrees, and IDLE
+    ([0.3, 0.6, 15.0], [0.3, 0.2], {F}),  # a left turn cut short: not LEFT, not IDLE
+    ([0.3, 0.0, 15.0], [0.3, -0.3], {F, R}),  # a swerve right on a straight
+    ([0.3, -0.5, 15.0], [0.3, -0.45], {F, R, IDLE}),
+]
+
+
+@pytest.mark.parametrize(("reference", "action", "agrees"), RELATIVE_CASES)
+def test_relative_prototypes_score_known_cases(reference, action, agrees):
+    got = {m for m in range(5) if relative_agreement(np.array(action), np.array(reference), m)}
+    assert got == agrees
+    margins = relative_margins(th.tensor([action]), th.tensor([reference]))[0]
+    assert {m for m in range(5) if (margins[m] >= 0).all()} == agrees
+
+
+def test_relative_loss_stops_pushing_once_consistent():
+    head = ConsistencyHead("relative")
+    reference = th.tensor([[0.5, 0.0, 10.0], [0.5, 0.0, 10.0]])
+    actions = th.tensor([[-0.5, 0.0], [0.4, 0.0]], requires_grad=True)
+    loss, agreement = head.loss(actions, th.tensor([S, S]), reference)
+    loss.backward()
+    assert agreement.item() == 0.5
+    assert loss.item() == pytest.approx((0.4 - (-0.0)) / 2)  # only the second action: 0.4 above min(0.4, 0)
+    np.testing.assert_allclose(actions.grad.numpy(), [[0.0, 0.0], [0.5, 0.0]])  # the first is left alone
+    with pytest.raises(ValueError, match="action_reference"):
+        head.loss(actions, th.tensor([S, S]))
+
+
 def test_bad_head_config():
     with pytest.raises(ValueError, match="prototype mode"):
         ConsistencyHead("words")
@@ -101,7 +141,7 @@ def test_bad_head_config():
 
 
 # --- PPO ----------------------------------------------------------------------------------------
-@pytest.mark.parametrize("mode", ["action", "text"])
+@pytest.mark.parametrize("mode", ["relative", "action", "text"])
 def test_lambda_zero_is_bit_identical_to_stock_ppo(mode):
     kw = {
         **PPO_KW,
@@ -131,7 +171,11 @@ def test_consistency_moves_the_mean_action_toward_the_advice():
         kw = {**PPO_KW, "learning_rate": 3e-3}
         model = ConsistencyPPO(ConsistencyPolicy, ToyGuidedEnv(MetaAction.SLOW), consistency_coef=coef, **kw)
         model.learn(640)
-        obs = {"vehicle_measures": np.zeros((1, 3), np.float32), "meta_action": one_hot(0)[None]}
+        obs = {
+            "vehicle_measures": np.zeros((1, 3), np.float32),
+            "meta_action": one_hot(0)[None],
+            REFERENCE_KEY: np.array([[0.3, 0.2, 20.0]], np.float32),
+        }
         action, _ = model.predict(obs, deterministic=True)
         return float(action[0, 0])
 

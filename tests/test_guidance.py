@@ -8,14 +8,16 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.vlm.backends.base import VLMBackend
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import converse
 from covlm_mj.vlm.embedding import PlanEmbedder
-from covlm_mj.vlm.guidance import Guidance, GuidanceFailure, GuidanceVecEnv
+from covlm_mj.vlm.guidance import REFERENCE_KEY, Guidance, GuidanceFailure, GuidanceVecEnv
 from covlm_mj.vlm.meta_actions import MetaAction
+from covlm_mj.vlm.prompts import NO_ROUTE_HINT
 
 
 class CountingBackend(VLMBackend):
@@ -37,11 +39,16 @@ class CountingBackend(VLMBackend):
         return converse(ask, self.prompts, [q.context for q in queries], [None] * len(queries), self.name)
 
 
-def make(n_envs: int = 2, every: int = 5):
+def make(n_envs: int = 2, every: int = 5, route_hint: bool = True):
     env_fn = lambda: DrivingEnv(town="town02", traffic=TrafficConfig(density="empty"))  # noqa: E731
     backend = CountingBackend()
     cfg = GuidanceConfig(
-        backend="seg", every_n_steps=every, view_width=128, view_height=64, embedding="hashing"
+        backend="seg",
+        every_n_steps=every,
+        view_width=128,
+        view_height=64,
+        embedding="hashing",
+        route_hint=route_hint,
     )
     venv = GuidanceVecEnv(DummyVecEnv([env_fn] * n_envs), Guidance(cfg, backend, PlanEmbedder(hashing=True)))
     return venv, backend
@@ -60,6 +67,23 @@ def test_batched_queries_every_n_steps_and_observation_keys():
     assert backend.batches == [[0, 1], [0, 1], [0, 1]]  # steps 5 and 10: one batched call each
     assert infos[0]["vlm"]["meta_action"] == "LEFT" and not infos[0]["vlm"]["fallback"]
     assert np.allclose(np.linalg.norm(obs["plan_embedding"], axis=1), 1.0, atol=1e-5)
+    venv.close()
+
+
+def test_reference_action_and_route_hint_ablation():
+    venv, backend = make(n_envs=1, every=1, route_hint=False)
+    seen = []
+    query = backend._query
+    backend._query = lambda qs: seen.extend(q.context for q in qs) or query(qs)
+    venv.seed(4)
+    obs = venv.reset()
+    raw = venv.venv.env_method("_observation")[0]
+    expected = PurePursuitAgent().act(raw)
+    np.testing.assert_allclose(obs[REFERENCE_KEY][0, :2], expected)
+    assert obs[REFERENCE_KEY][0, 2] == pytest.approx(raw["vehicle_measures"][2])
+    for _ in range(3):
+        venv.step(np.array([[0.5, 0.0]], np.float32))
+    assert seen and all(c.next_option == NO_ROUTE_HINT and c.distance_m == 0.0 for c in seen)
     venv.close()
 
 

@@ -12,7 +12,7 @@ from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.oracle import OracleBackend
 from covlm_mj.vlm.backends.seg import SegBackend, detect
 from covlm_mj.vlm.meta_actions import MetaAction
-from covlm_mj.vlm.prompts import DrivingContext
+from covlm_mj.vlm.prompts import NO_ROUTE_HINT, DrivingContext
 from covlm_mj.vlm.reasoning import Detection, assess
 
 W, H = 256, 128
@@ -94,10 +94,19 @@ def test_clear_road_means_fast_or_idle(env, backend_cls):
     assert "clear" in slow.answers()[0]
 
 
-def test_route_turn_ahead_means_left_or_right():
-    ctx = DrivingContext(20.0, "LEFT", 18.0)
-    assert assess([], ctx).meta_action == MetaAction.LEFT
+def test_route_turn_means_left_or_right_once_the_car_must_steer():
+    # 20 km/h = 5.6 m/s: LEFT within max(5 m, 1 s x 5.6 m/s) of the turn and inside it, not 18 m before
+    assert assess([], DrivingContext(20.0, "LEFT", 5.0)).meta_action == MetaAction.LEFT
+    assert assess([], DrivingContext(20.0, "LEFT", 0.0)).meta_action == MetaAction.LEFT
+    assert assess([], DrivingContext(20.0, "LEFT", 18.0)).meta_action == MetaAction.IDLE
+    assert assess([], DrivingContext(36.0, "RIGHT", 9.5)).meta_action == MetaAction.RIGHT  # 10 m/s: 10 m
     assert assess([], DrivingContext(20.0, "RIGHT", 60.0)).meta_action == MetaAction.IDLE
+
+
+def test_without_the_route_hint_the_reasoner_never_turns():
+    ctx = DrivingContext(20.0, NO_ROUTE_HINT, 0.0)
+    assert assess([], ctx).meta_action == MetaAction.IDLE
+    assert "Route: not given." in ctx.describe()
 
 
 def test_tracking_measures_relative_speed(env):

@@ -37,7 +37,7 @@ from covlm_mj.evaluation.routes import (
     routes_town,
 )
 from covlm_mj.evaluation.routes import routes_path as shipped_routes
-from covlm_mj.rl.consistency import action_meta_action
+from covlm_mj.rl.consistency import REFERENCE_KEY, action_meta_action, relative_agreement
 from covlm_mj.sim.traffic_config import DENSITIES
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.config import TrainConfig, resolve_config
@@ -179,7 +179,7 @@ class EpisodeRunner:
         while True:
             action, _ = policy.predict(obs, deterministic=PROTOCOL.deterministic)
             if guidance is not None:  # does the action point to the meta-action the policy was shown?
-                agreed += action_meta_action(action[0]) == int(np.argmax(obs[META_ACTION_KEY][0]))
+                agreed += self._agrees(action[0], obs)
             steps += 1
             obs, _, dones, infos = venv.step(action)
             if dones[0]:
@@ -196,6 +196,14 @@ class EpisodeRunner:
                 f.seek(offset)
                 text = f.read()
         return row, text
+
+    def _agrees(self, action: np.ndarray, obs: dict[str, np.ndarray]) -> bool:
+        """Whether the action agrees with the meta-action the policy was shown, by the run's own
+        prototypes' definition (the one its consistency loss trained)."""
+        meta = int(np.argmax(obs[META_ACTION_KEY][0]))
+        if self.cfg.consistency.prototypes == "relative":
+            return relative_agreement(action, obs[REFERENCE_KEY][0], meta)
+        return action_meta_action(action) == meta
 
     def _scripted_episode(self, task: Task) -> dict[str, Any]:
         driver, env, _ = self._env((task.density, task.scenario))

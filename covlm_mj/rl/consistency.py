@@ -1,9 +1,22 @@
-"""The paper's consistency loss: a softmax over meta-action prototypes of omega_i^T g(a_t), cross-entropy
-against the VLM's meta-action j (L_Cons = -log exp(omega_j^T g(a)) / sum_i exp(omega_i^T g(a))).
+"""The consistency loss between the policy's action and the VLM's meta-action, in three prototype modes.
 
-Two prototype modes: `action` (fixed directions in action space [throttle, steer]: SLOW = brake, FAST =
-throttle, LEFT / RIGHT = steer, IDLE = zero) and `text` (the Table I description embeddings, with `g` a
-learned projection of the action into the embedding space).
+`relative` (the default): each meta-action is a region of the action [throttle u, steer d] relative to
+the current state, as Table I words it, with the route-following reference action (u_r, d_r) of the
+pure-pursuit driver at this moment (`action_reference` in the observation; the policy does not see it):
+- SLOW (reduce speed or keep a lower velocity): u <= min(u_r - m_u, 0): never more throttle than holding;
+- FAST (accelerate or keep a higher speed): u >= max(u_r, m_u);
+- LEFT / RIGHT (steer / move left or right): d >= max(d_r - m_d, m_d) / d <= min(d_r + m_d, -m_d): at
+  least as far as the route needs now (a left turn), and at least m_d off straight;
+- IDLE (keep the current state): |u - u_r| <= m_u and |d - d_r| <= m_d: follow the route as it is.
+Each region is a set of signed margins c >= 0 (`relative_margins`); the loss is the hinge sum of
+relu(-c) over the target's margins, which stops pushing once the action is consistent, and agreement is
+"every margin of the target >= 0" (`relative_agreement`), the one definition that training and
+`covlm eval` share. Any meta-action, IDLE included, can agree.
+
+`action` (the first implementation, kept for ablations): the paper's softmax over fixed directions
+(SLOW = brake, FAST = throttle, LEFT / RIGHT = steer, IDLE = zero), cross-entropy L_Cons = -log
+exp(omega_j^T a) / sum_i exp(omega_i^T a). `text`: the same softmax over the Table I description
+embeddings, with a learned projection of the action into the embedding space.
 """
 
 from __future__ import annotations
@@ -14,10 +27,14 @@ import numpy as np
 import torch as th
 from torch import nn
 
+from covlm_mj.vlm.guidance import REFERENCE_KEY
 from covlm_mj.vlm.meta_actions import MetaAction
 
-PrototypeMode = Literal["action", "text"]
-PROTOTYPE_MODES = ("action", "text")
+__all__ = ["REFERENCE_KEY", "ConsistencyHead", "relative_agreement", "relative_margins", "action_meta_action"]
+
+PrototypeMode = Literal["relative", "action", "text"]
+PROTOTYPE_MODES = ("relative", "action", "text")
+MARGIN_THROTTLE, MARGIN_STEER = 0.1, 0.1
 
 #: Prototype directions in action space [throttle, steer] in MetaAction order.
 ACTION_PROTOTYPES = np.array(
@@ -39,6 +56,31 @@ def action_meta_action(action: np.ndarray) -> int:
     return int(np.argmax(ACTION_PROTOTYPES @ np.asarray(action, np.float32).reshape(2)))
 
 
+def relative_margins(
+    actions: th.Tensor, reference: th.Tensor, m_u: float = MARGIN_THROTTLE, m_d: float = MARGIN_STEER
+) -> th.Tensor:
+    """(B, 5, 2) signed margins (>= 0: satisfied) of each meta-action's region for actions (B, 2) given
+    references (B, >= 2) = [u_r, d_r, ...]; a meta-action with one condition gets a slack second one."""
+    u, d = actions[:, 0], actions[:, 1]
+    u_r, d_r = reference[:, 0], reference[:, 1]
+    zero = th.zeros_like(u)
+    slow = th.minimum(u_r - m_u, zero) - u
+    fast = u - th.maximum(u_r, zero + m_u)
+    left = d - th.maximum(d_r - m_d, zero + m_d)
+    right = th.minimum(d_r + m_d, zero - m_d) - d
+    idle_u, idle_d = m_u - (u - u_r).abs(), m_d - (d - d_r).abs()
+    free = zero + 1e3  # a meta-action with one condition: its second margin always holds
+    rows = [(slow, free), (fast, free), (left, free), (right, free), (idle_u, idle_d)]
+    return th.stack([th.stack(r, dim=1) for r in rows], dim=1)
+
+
+def relative_agreement(action: np.ndarray, reference: np.ndarray, meta_action: int) -> bool:
+    """Whether one action [u, d] lies in `meta_action`'s region given the reference [u_r, d_r, ...]."""
+    a = th.as_tensor(np.asarray(action, np.float32).reshape(1, 2))
+    r = th.as_tensor(np.asarray(reference, np.float32).reshape(1, -1))
+    return bool((relative_margins(a, r)[0, int(meta_action)] >= 0).all())
+
+
 class ConsistencyHead(nn.Module):
     """Scores an action against the five meta-action prototypes; the loss and agreement rate come from it."""
 
@@ -56,7 +98,7 @@ class ConsistencyHead(nn.Module):
         if temperature <= 0:
             raise ValueError(f"temperature must be > 0, got {temperature}")
         self.mode, self.temperature = mode, float(temperature)
-        if mode == "action":
+        if mode in ("action", "relative"):
             if action_dim != ACTION_PROTOTYPES.shape[1]:
                 raise ValueError(f"action prototypes need a 2-d action, got {action_dim}")
             self.register_buffer("prototypes", th.as_tensor(ACTION_PROTOTYPES))
@@ -79,8 +121,17 @@ class ConsistencyHead(nn.Module):
         g = actions if self.projection is None else nn.functional.normalize(self.projection(actions), dim=1)
         return g @ self.prototypes.T / self.temperature
 
-    def loss(self, actions: th.Tensor, targets: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """(mean cross-entropy L_Cons, agreement rate: how often the argmax prototype is the target)."""
+    def loss(
+        self, actions: th.Tensor, targets: th.Tensor, reference: th.Tensor | None = None
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """(mean L_Cons, agreement rate). `relative`: the hinge on the target region's margins and the
+        share of actions inside it (needs `reference`); else cross-entropy and argmax agreement."""
+        if self.mode == "relative":
+            if reference is None:
+                raise ValueError(f"relative prototypes need the {REFERENCE_KEY!r} observation")
+            margins = relative_margins(actions, reference)[th.arange(len(targets)), targets]  # (B, 2)
+            loss = th.relu(-margins).sum(dim=1).mean()
+            return loss, (margins >= 0).all(dim=1).float().mean()
         logits = self.logits(actions)
         loss = nn.functional.cross_entropy(logits, targets)
         agreement = (logits.argmax(dim=1) == targets).float().mean()

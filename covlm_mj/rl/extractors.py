@@ -8,9 +8,11 @@ import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
+from covlm_mj.rl.consistency import REFERENCE_KEY
 from covlm_mj.semantics import NUM_CLASSES
 
 IMAGE_KEY = "seg_camera"
+NOT_POLICY_INPUTS = (REFERENCE_KEY,)  # what the consistency loss reads; the policy never does
 
 
 class DrivingExtractor(BaseFeaturesExtractor):
@@ -24,7 +26,7 @@ class DrivingExtractor(BaseFeaturesExtractor):
         super().__init__(observation_space, features_dim)
         spaces_ = observation_space.spaces
         self.image_key = IMAGE_KEY if IMAGE_KEY in spaces_ else None
-        self.vector_keys = sorted(k for k in spaces_ if k != self.image_key)
+        self.vector_keys = sorted(k for k in spaces_ if k != self.image_key and k not in NOT_POLICY_INPUTS)
         vec_dim = int(sum(np.prod(spaces_[k].shape) for k in self.vector_keys))
         mlp_dim = features_dim
         if self.image_key is not None:

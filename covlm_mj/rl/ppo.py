@@ -28,7 +28,7 @@ class ConsistencyPolicy(MultiInputActorCriticPolicy):
     def __init__(
         self,
         *args: Any,
-        prototype_mode: PrototypeMode = "action",
+        prototype_mode: PrototypeMode = "relative",
         text_prototypes: np.ndarray | None = None,
         consistency_temperature: float = 0.5,
         **kwargs: Any,
@@ -127,12 +127,13 @@ class ConsistencyPPO(PPO):
                 loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
 
                 head = self.policy.consistency_head
+                targets = (rollout_data.meta_actions, rollout_data.references)
                 if self.consistency_coef > 0:
-                    cons_loss, agreement = head.loss(mean_actions, rollout_data.meta_actions)
+                    cons_loss, agreement = head.loss(mean_actions, *targets)
                     loss = loss + self.consistency_coef * cons_loss
                 else:  # lambda = 0: measure only, leave the update exactly as stock PPO's
                     with th.no_grad():
-                        cons_loss, agreement = head.loss(mean_actions, rollout_data.meta_actions)
+                        cons_loss, agreement = head.loss(mean_actions, *targets)
                 cons_losses.append(cons_loss.item())
                 agreements.append(agreement.item())
 

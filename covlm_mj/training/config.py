@@ -89,7 +89,7 @@ class ConsistencyConfig:
     """The consistency loss: lambda (0 = plain PPO), prototype mode and softmax temperature."""
 
     coef: float = 0.1
-    prototypes: str = "action"
+    prototypes: str = "relative"  # relative (state-relative regions), action or text (the paper's softmax)
     temperature: float = 0.5
 
 
@@ -212,7 +212,10 @@ DEFAULT_PRESET = "fast"  # the CLI's and the evaluation protocol's (covlm_mj.eva
 
 
 def resolve_config(
-    method: str, preset: str = DEFAULT_PRESET, overrides: dict[str, Any] | None = None, sets: list[str] | None = None
+    method: str,
+    preset: str = DEFAULT_PRESET,
+    overrides: dict[str, Any] | None = None,
+    sets: list[str] | None = None,
 ) -> TrainConfig:
     """Defaults <- preset file <- method recipe <- overrides <- `--set` items."""
     if method not in METHODS:

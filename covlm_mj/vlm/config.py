@@ -18,6 +18,7 @@ class GuidanceConfig:
     view_height: int = 128
     embedding: str = "minilm"
     plan_embedding: bool = True  # add omega_t to the observation
+    route_hint: bool = True  # tell the VLM the route's next maneuver (False: M-RL's prior withheld)
     model: str | None = None  # hf: hub id or local folder; openai: served model name
     device: str = "cpu"
     dtype: str = "float32"

@@ -20,16 +20,18 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import Dialogue, DialogueLog
 from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
 from covlm_mj.vlm.plan_semantics import SemanticFallback
-from covlm_mj.vlm.prompts import Prompts, load_prompts
+from covlm_mj.vlm.prompts import NO_ROUTE_HINT, Prompts, load_prompts
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
-GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding")
+REFERENCE_KEY = "action_reference"  # [u_r, d_r, speed km/h]: the route-following action, for the loss
+GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding", REFERENCE_KEY)
 FREE_TEXT_BACKENDS = ("hf", "openai")  # models that write their own plans (seg and oracle use templates)
 
 
@@ -103,7 +105,9 @@ class GuidanceVecEnv(VecEnvWrapper):
         dim = self.embedder.dim if self.embedder is not None else 0
         if self.embedder is not None:
             space["plan_embedding"] = spaces.Box(-1.0, 1.0, (dim,), np.float32)
+        space[REFERENCE_KEY] = spaces.Box(-np.inf, np.inf, (3,), np.float32)
         super().__init__(venv, observation_space=spaces.Dict(space))
+        self._pursuit = PurePursuitAgent()
         n = venv.num_envs
         self._meta = np.zeros((n, NUM_META_ACTIONS), np.float32)
         self._emb = np.zeros((n, dim), np.float32)
@@ -150,6 +154,9 @@ class GuidanceVecEnv(VecEnvWrapper):
             self._privileged,
             indices=indices.tolist(),
         )
+        if not self.cfg.route_hint:
+            for x in inputs:
+                x["context"] = {**x["context"], "next_option": NO_ROUTE_HINT, "distance_m": 0.0}
         queries = [Query.from_inputs(x, int(i)) for i, x in zip(indices, inputs, strict=True)]
         dialogues = self.backend.query(queries)
         if self.embedder is not None:
@@ -186,12 +193,27 @@ class GuidanceVecEnv(VecEnvWrapper):
             return
         terminal = dict(terminal)
         terminal["meta_action"] = self._meta[i].copy()
+        terminal[REFERENCE_KEY] = self._reference(terminal)
         if self.embedder is not None:
             terminal["plan_embedding"] = self._emb[i].copy()
         info["terminal_observation"] = terminal
 
+    def _reference(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """[u_r, d_r, speed km/h] per env (or of one observation): the pure-pursuit driver's action on
+        the route at the target speed, what `relative` consistency measures the policy's action against."""
+        wps, measures = np.asarray(obs["waypoints"]), np.asarray(obs["vehicle_measures"])
+        if wps.ndim == 2:
+            return self._reference({"waypoints": wps[None], "vehicle_measures": measures[None]})[0]
+        out = np.zeros((len(wps), 3), np.float32)
+        for i in range(len(wps)):
+            single = {"waypoints": wps[i], "vehicle_measures": measures[i]}
+            out[i, :2] = self._pursuit.act(single)
+            out[i, 2] = measures[i][2]
+        return out
+
     def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         obs = dict(obs)
+        obs[REFERENCE_KEY] = self._reference(obs)
         obs["meta_action"] = self._meta.copy()
         if self.embedder is not None:
             obs["plan_embedding"] = self._emb.copy()

@@ -20,6 +20,9 @@ ROUTE_PHRASES = {
 }
 
 
+NO_ROUTE_HINT = "NONE"  # next_option when the VLM is told nothing of the route (the route-hint ablation)
+
+
 @dataclass(frozen=True)
 class DrivingContext:
     """What a real car knows besides its cameras: its speed and the route's next maneuver."""
@@ -31,6 +34,8 @@ class DrivingContext:
     @property
     def route(self) -> str:
         """The route hint, e.g. 'turn left at the next junction in 20 m'."""
+        if self.next_option == NO_ROUTE_HINT:
+            return "not given"
         if self.next_option == "LANEFOLLOW":
             return f"follow the lane; the destination is {self.distance_m:.0f} m ahead"
         phrase = ROUTE_PHRASES.get(self.next_option, self.next_option.lower())

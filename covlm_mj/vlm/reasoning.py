@@ -52,7 +52,10 @@ class ReasonerConfig:
     step_s: float = 0.25
     slow_ttc_s: float = 3.5  # slow down when a conflict is this close in time
     comfort_decel: float = 3.0  # m/s^2, for the stopping distance check
-    turn_within_m: float = 30.0  # announce LEFT / RIGHT this far before the junction
+    # LEFT / RIGHT once the car must steer: within max(turn_within_m, turn_lead_s x speed) of the turn
+    # (the connector's start) and inside it. Announcing it 30 m early asked for steering on a straight.
+    turn_within_m: float = 5.0
+    turn_lead_s: float = 1.0
     fast_below_kmh: float = 20.0  # clear road below this speed -> FAST
 
 
@@ -99,7 +102,9 @@ def assess(
     )
     if blocked:
         action = MetaAction.SLOW
-    elif context.next_option in ("LEFT", "RIGHT") and context.distance_m <= cfg.turn_within_m:
+    elif context.next_option in ("LEFT", "RIGHT") and context.distance_m <= max(
+        cfg.turn_within_m, cfg.turn_lead_s * v_ego
+    ):
         action = MetaAction[context.next_option]
     elif context.speed_kmh < cfg.fast_below_kmh:
         action = MetaAction.FAST
