@@ -78,3 +78,30 @@ def towns_import(
     for line in report.lines():
         console.print(line)
     console.print(f"wrote {out}")
+
+
+@towns_app.command("generate")
+def towns_generate(
+    seed: int = typer.Option(..., "--seed", help="Town seed: one seed, style and size always give one town."),
+    out: Path = typer.Option(..., "--out", "-o", help="Town file to write (.yaml)."),
+    size: int | None = typer.Option(None, "--size", help="Blocks per side, 2-8 (default: the style's, 3)."),
+    style: str = typer.Option("grid", "--style", help="grid, suburb or downtown."),
+    png: Path | None = typer.Option(None, "--png", help="Also draw the town's map to this PNG."),
+) -> None:
+    """Compose a procedural town (straights, curves, T and 4-way junctions, roundabouts, 1-2 lanes each
+    way, construction zones, buildings, parks, trees, poles) and write it as a town file."""
+    from covlm_mj.towns.procedural_io import write_generated
+
+    if out.suffix not in (".yaml", ".yml"):
+        fail(f"--out {out}: the town file must end in .yaml or .yml")
+    try:
+        summary = write_generated(out, seed, size, style)
+        if png is not None:
+            from covlm_mj.towns.mapview import save_map
+            from covlm_mj.towns.registry import load_town
+
+            save_map(load_town(out), png)
+    except ValueError as err:
+        fail(err)
+    console.print(summary)
+    console.print(f"wrote {out}" + (f" and {png}" if png is not None else ""))

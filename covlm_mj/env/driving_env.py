@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 from covlm_mj.env.metrics import EpisodeRecorder
@@ -24,14 +23,14 @@ from covlm_mj.env.observations import ManeuverPrior, ObservationTerm, SegCamera,
 from covlm_mj.env.render import FrameComposer
 from covlm_mj.env.reward import LaneReward, RewardConfig
 from covlm_mj.env.surroundings import stuck_cause
+from covlm_mj.env.town_worlds import TownWorld, TownWorldCache, static_obstacles
 from covlm_mj.env.tracking import RouteTracker
-from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
 from covlm_mj.sim.scenarios import EXTRA_SLOTS, make_scenario, scenario_extension
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.sim.world import World, WorldConfig
-from covlm_mj.towns.registry import load_town
+from covlm_mj.towns.registry import Town, load_town, town_family
 from covlm_mj.towns.routing import Route
 
 TERMINATIONS = ("collision", "off_route", "heading", "stuck", "success")
@@ -106,36 +105,19 @@ class DrivingEnv(gym.Env):
         if render_width < 32:
             raise ValueError(f"render_width must be >= 32, got {render_width}")
         self.camera_config(render_width, render_width * cfg.camera.height // cfg.camera.width)  # aspect ok
-        self.town = load_town(cfg.town)
         self.scenario = (
             make_scenario(cfg.scenario, route_length_m=cfg.route_length_m) if cfg.scenario else None
         )
-        nv, npd = cfg.traffic.counts
-        pool = (nv + EXTRA_SLOTS[0], npd + EXTRA_SLOTS[1]) if self.scenario else None
-        extensions = [add_camera_rig(cfg.camera), road_users_extension(cfg.traffic, pool)]
-        if self.scenario is not None:
-            extensions.append(scenario_extension())
-        self.world = World(self.town, cfg.world, extensions)
-        has_users = nv + npd > 0 or self.scenario is not None
-        self.road_users = RoadUsers(self.world, cfg.traffic) if has_users else None
+        self.town_family = town_family(cfg.town)  # procedural:<style>[:<N>]: a town per episode
+        self._worlds = TownWorldCache(self._build_town_world)
+        self._home_town = load_town(cfg.town)
+        self._use_town(self._home_town)
         self.metadata = {**self.metadata, "render_fps": cfg.world.physics.control_hz}
         self.terms: list[ObservationTerm] = [Waypoints(cfg.n_waypoints), VehicleMeasures()]
         if cfg.maneuver_prior:
             self.terms.append(ManeuverPrior())
         if cfg.seg_camera is not None:
             self.terms.append(SegCamera(cfg.camera, cfg.seg_camera))
-        self._renderers: dict[tuple[int, int], Any] = {}
-        model = self.world.model
-        obstacle = model.geom_user[:, 0] == SemanticClass.STATIC_OBSTACLE
-        collider = (model.geom_bodyid == 0) & (model.geom_group == 3)  # world-body geoms: pos is world
-        ids = np.flatnonzero(obstacle & collider)
-        self.static_obstacles = model.geom_pos[ids, :2].copy()
-        quat = model.geom_quat[ids]
-        self.static_obstacle_heading = 2.0 * np.arctan2(quat[:, 3], quat[:, 0])  # z rotations only
-        box = model.geom_type[ids] == mujoco.mjtGeom.mjGEOM_BOX
-        size = model.geom_size[ids, :2].copy()
-        size[~box, 1] = size[~box, 0]  # a cylinder (cone): its radius both ways
-        self.static_obstacle_half_size = size  # (N, 2) half length, half width (m)
         self.observation_space = gym.spaces.Dict({t.key: t.space() for t in self.terms})
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.reward_fn = LaneReward(cfg.reward)
@@ -150,6 +132,7 @@ class DrivingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         route = (options or {}).get("route")
+        self._use_town(self._episode_town((options or {}).get("town"), route))
         if route is None and self.scenario is not None:
             route = self.scenario.plan_route(self.town, self.np_random)
         if route is None:
@@ -240,10 +223,47 @@ class DrivingEnv(gym.Env):
         return np.ascontiguousarray(frame[..., ::-1])  # BGR -> RGB
 
     def close(self) -> None:
-        """Frees the GL renderers (views and render()); a later call creates them again."""
-        for renderer in self._renderers.values():
-            renderer.close()
-        self._renderers.clear()
+        """Frees the GL renderers (views and render()) of every cached town; a later call creates them."""
+        self._worlds.close()
+
+    # --- the town of an episode ------------------------------------------------------------------
+    def _build_town_world(self, town: Town) -> TownWorld:
+        """A town's world (scene, ego, camera rig, road-user and scenario slots), users and obstacles."""
+        cfg = self.cfg
+        nv, npd = cfg.traffic.counts
+        pool = (nv + EXTRA_SLOTS[0], npd + EXTRA_SLOTS[1]) if self.scenario else None
+        extensions = [add_camera_rig(cfg.camera), road_users_extension(cfg.traffic, pool)]
+        if self.scenario is not None:
+            extensions.append(scenario_extension())
+        world = World(town, cfg.world, extensions)
+        has_users = nv + npd > 0 or self.scenario is not None
+        users = RoadUsers(world, cfg.traffic) if has_users else None
+        return TownWorld(town, world, users, *static_obstacles(world.model))
+
+    def _use_town(self, town: Town) -> None:
+        """Make `town` current: its world, road users, obstacle arrays and renderers (LRU-cached)."""
+        if getattr(self, "town", None) is town:
+            return
+        tw = self._worlds.get(town)
+        self.town, self.world, self.road_users, self._renderers = (
+            tw.town,
+            tw.world,
+            tw.road_users,
+            tw.renderers,
+        )
+        self.static_obstacles = tw.static_obstacles
+        self.static_obstacle_heading = tw.static_obstacle_heading
+        self.static_obstacle_half_size = tw.static_obstacle_half_size
+        self._composer = None  # its map picture is the old town's
+
+    def _episode_town(self, town: str | Town | None, route: Route | None) -> Town:
+        """options["town"] if given; else a procedural family's town drawn from the episode's generator
+        (its seed-0 town when a route is given: routes are planned on a town); else the env's town."""
+        if town is not None:
+            return town if isinstance(town, Town) else load_town(town)
+        if self.town_family is None or route is not None:
+            return self._home_town
+        return load_town(self.town_family.town_name(self.town_family.draw_seed(self.np_random)))
 
     # --- sensors and the VLM step ----------------------------------------------------------------
     def camera_config(self, width: int | None = None, height: int | None = None) -> CameraRigConfig:
