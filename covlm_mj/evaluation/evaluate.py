@@ -20,6 +20,7 @@ from typing import Any
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
+from covlm_mj.evaluation.heldout import expand_towns, with_pooled
 from covlm_mj.evaluation.results import Result
 from covlm_mj.evaluation.routes import (
     EvalRouteSet,
@@ -119,6 +120,7 @@ def evaluate_many(
 ) -> list[Result]:
     """Every model on every town; with `out`, VLM decisions go to out/dialogues.jsonl (one evaluation)
     or out/dialogues-<run>-<town>.jsonl. A run name given twice gets its model file's stem appended."""
+    asked, towns = towns, expand_towns(towns)  # `heldout`: its towns, then a pooled row (heldout.py)
     if not models or not towns:
         raise ValueError("give at least one --model and one --town")
     if episodes < 1:
@@ -148,4 +150,4 @@ def evaluate_many(
             rows, metrics = evaluate(model, town, episodes, seed, density, progress, log, routes, workers)
             metrics["run"] = name
             results.append((rows, metrics))
-    return results
+    return with_pooled(results, asked)

@@ -8,6 +8,7 @@ kept clear of all lanes (junction connectors and roundabout rings included) and 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,11 +44,11 @@ class SceneryStyle:
 
 STYLE_SCENERY: dict[str, SceneryStyle] = {
     "grid": SceneryStyle(
-        ("house", "house", "shop"), (8, 14), (10, 13), (5, 12), (1.5, 3), 0.25, 120, 0.0, 0.4, 0.3, 0.3
+        ("house", "house", "shop"), (8, 14), (10, 13), (5, 12), (1.5, 3), 0.25, 220, 0.0, 0.4, 0.3, 0.3
     ),
-    "suburb": SceneryStyle(("house",), (9, 14), (9, 12), (4, 8), (4, 8), 0.35, 90, 5.0, 0.25, 0.15, 0.2),
+    "suburb": SceneryStyle(("house",), (9, 14), (9, 12), (4, 8), (5, 9), 0.35, 200, 5.0, 0.25, 0.15, 0.2),
     "downtown": SceneryStyle(
-        ("office", "tower", "shop"), (14, 20), (14, 18), (18, 45), (2, 4), 0.1, 150, 0.0, 0.7, 0.5, 0.4
+        ("office", "tower", "shop"), (14, 20), (14, 18), (15, 35), (3, 5), 0.1, 250, 0.0, 0.7, 0.5, 0.4
     ),
 }
 
@@ -105,10 +106,12 @@ def _rect(center: np.ndarray, u: np.ndarray, length: float, depth: float) -> Pol
 class _Placer:
     """Buildings laid along rings, each clear of the roads and of the buildings before it."""
 
-    def __init__(self, style: SceneryStyle, clear: _Clear, rng: np.random.Generator):
+    def __init__(
+        self, style: SceneryStyle, clear: _Clear, rng: np.random.Generator, share: _Placer | None = None
+    ):
         self.style, self.clear, self.rng = style, clear, rng
-        self.buildings: list[dict[str, Any]] = []
-        self._shapes: list[Polygon] = []
+        self.buildings: list[dict[str, Any]] = share.buildings if share else []  # `share`: one town's list
+        self._shapes: list[Polygon] = share._shapes if share else []
 
     def frontage(self, ring: np.ndarray, inside: Polygon | None, kind: str) -> None:
         """Buildings right of each side of `ring` (closed, points in order), fronts on the side."""
@@ -189,7 +192,7 @@ def add_scenery(network: RoadNetwork, style: SceneryStyle, rng: np.random.Genera
         if block is None or block.area < 150.0:
             continue
         if rng.random() < style.park:
-            n = int(min(200, block.area / style.m2_per_tree))
+            n = int(min(60, block.area / style.m2_per_tree))
             parks.append({"polygon": [_xy(p) for p in _ring(block, False)[:-1]], "trees": n})
         else:
             front = _largest(block.buffer(-style.yard_m, join_style="mitre")) if style.yard_m else block
@@ -201,7 +204,7 @@ def add_scenery(network: RoadNetwork, style: SceneryStyle, rng: np.random.Genera
                 trees += _yard_trees(block, clear, rng)
             core = _largest(front.buffer(-(style.depth_m[1] + 4.0), join_style="mitre"))
             if core is not None and core.area > 300.0:
-                n = int(min(60, core.area / style.m2_per_tree))
+                n = int(min(20, core.area / style.m2_per_tree))
                 parks.append({"polygon": [_xy(p) for p in _ring(core, False)[:-1]], "trees": n})
         corners = _largest(face.buffer(-(half + spec.sidewalk_width * 0.5), join_style="mitre"))
         if corners is not None:
@@ -209,8 +212,11 @@ def add_scenery(network: RoadNetwork, style: SceneryStyle, rng: np.random.Genera
                 if rng.random() < style.pole and kerb.free(Point(p)):
                     props.append({"type": "pole", "at": _xy(p)})
     outer = _largest(town.buffer(setback + style.yard_m, join_style="mitre"))
-    if outer is not None:
-        placer.frontage(_ring(outer, False), None, str(rng.choice(style.kinds)))
+    if outer is not None:  # the outskirts: low buildings
+        low = dataclasses.replace(style, height_m=(min(style.height_m[0], 6.0), 12.0))
+        _Placer(low, clear, rng, placer).frontage(
+            _ring(outer, False), None, "shop" if style.kinds[0] != "house" else "house"
+        )
     lights = [
         {"road": r.id, "spacing": float(rng.choice([25.0, 30.0, 35.0]))}
         for r in spec.roads
