@@ -22,7 +22,7 @@ class ToyGuidedEnv(gym.Env):
             {
                 "vehicle_measures": gym.spaces.Box(-1, 1, (3,), np.float32),
                 "meta_action": gym.spaces.Box(0, 1, (5,), np.float32),
-                REFERENCE_KEY: gym.spaces.Box(-np.inf, np.inf, (3,), np.float32),
+                REFERENCE_KEY: gym.spaces.Box(-np.inf, np.inf, (2,), np.float32),
             }
         )
         self.action_space = gym.spaces.Box(-1, 1, (2,), np.float32)
@@ -33,7 +33,7 @@ class ToyGuidedEnv(gym.Env):
         return {
             "vehicle_measures": self.np_random.uniform(-1, 1, 3).astype(np.float32),
             "meta_action": one_hot(self.advice),
-            REFERENCE_KEY: np.array([0.3, 0.2, 20.0], np.float32),  # route-following: some throttle, a bend
+            REFERENCE_KEY: np.array([0.2, 20.0], np.float32),  # route-following: a gentle bend, 20 km/h
         }
 
     def reset(self, *, seed=None, options=None):
@@ -96,19 +96,20 @@ def test_text_prototypes_learn_to_agree():
 
 
 S, F, L, R, IDLE = (int(m) for m in MetaAction)
-# (reference [u_r, d_r, speed km/h], action [u, d], the meta-actions it agrees with)
+# (reference [d_r, speed km/h], action [u, d], the meta-actions it agrees with)
 RELATIVE_CASES = [
-    ([0.5, 0.0, 10.0], [-0.5, 0.0], {S}),  # braking on a straight: SLOW only
-    ([0.5, 0.0, 10.0], [0.2, 0.0], set()),  # less throttle than cruising but still accelerating: nothing
-    ([0.5, 0.0, 10.0], [0.5, 0.0], {F, IDLE}),  # cruising on the reference: FAST (keep going) and IDLE
-    ([0.0, 0.0, 25.0], [0.0, 0.0], {IDLE}),  # at the target speed, holding: IDLE only (FAST needs u >= 0.1)
-    ([0.0, 0.0, 25.0], [0.3, 0.0], {F}),
-    ([-0.6, 0.0, 3.0], [-0.6, 0.0], {IDLE}),  # braking as the route needs is IDLE; SLOW brakes harder
-    ([-0.6, 0.0, 3.0], [-0.8, 0.0], {S}),
-    ([0.3, 0.6, 15.0], [0.3, 0.6], {F, L, IDLE}),  # a left turn followed: LEFT agrees, and IDLE
-    ([0.3, 0.6, 15.0], [0.3, 0.2], {F}),  # a left turn cut short: not LEFT, not IDLE
-    ([0.3, 0.0, 15.0], [0.3, -0.3], {F, R}),  # a swerve right on a straight
-    ([0.3, -0.5, 15.0], [0.3, -0.45], {F, R, IDLE}),
+    ([0.0, 15.0], [-0.5, 0.0], {S}),  # braking on a straight: SLOW only
+    ([0.0, 15.0], [0.5, 0.0], {F}),  # accelerating: FAST
+    ([0.0, 15.0], [0.0, 0.0], {IDLE}),  # holding the speed on the route: IDLE only
+    ([0.0, 15.0], [0.15, 0.0], {F, IDLE}),  # a touch of throttle: accelerating gently is both
+    ([0.0, 5.0], [0.05, 0.0], {S, IDLE}),  # crawling and holding: "keep a lower velocity"
+    ([0.0, 24.0], [-0.05, 0.0], {F, IDLE}),  # near the target and holding: "keep a higher speed"
+    ([0.0, 24.0], [-0.3, 0.0], {S}),
+    ([0.6, 15.0], [0.0, 0.6], {L, IDLE}),  # a left turn followed: LEFT agrees, and IDLE
+    ([0.6, 15.0], [0.0, 0.2], set()),  # a left turn cut short: less than the route needs, not LEFT
+    ([0.6, 15.0], [0.0, 0.05], set()),  # no steering into a left turn: nothing
+    ([0.0, 15.0], [0.0, -0.3], {R}),  # a swerve right on a straight
+    ([-0.5, 15.0], [0.0, -0.45], {R, IDLE}),
 ]
 
 
@@ -122,12 +123,12 @@ def test_relative_prototypes_score_known_cases(reference, action, agrees):
 
 def test_relative_loss_stops_pushing_once_consistent():
     head = ConsistencyHead("relative")
-    reference = th.tensor([[0.5, 0.0, 10.0], [0.5, 0.0, 10.0]])
+    reference = th.tensor([[0.0, 15.0], [0.0, 15.0]])
     actions = th.tensor([[-0.5, 0.0], [0.4, 0.0]], requires_grad=True)
     loss, agreement = head.loss(actions, th.tensor([S, S]), reference)
     loss.backward()
     assert agreement.item() == 0.5
-    assert loss.item() == pytest.approx((0.4 - (-0.0)) / 2)  # only the second action: 0.4 above min(0.4, 0)
+    assert loss.item() == pytest.approx(0.5 / 2)  # only the second action: 0.5 above u = -0.1
     np.testing.assert_allclose(actions.grad.numpy(), [[0.0, 0.0], [0.5, 0.0]])  # the first is left alone
     with pytest.raises(ValueError, match="action_reference"):
         head.loss(actions, th.tensor([S, S]))
@@ -174,7 +175,7 @@ def test_consistency_moves_the_mean_action_toward_the_advice():
         obs = {
             "vehicle_measures": np.zeros((1, 3), np.float32),
             "meta_action": one_hot(0)[None],
-            REFERENCE_KEY: np.array([[0.3, 0.2, 20.0]], np.float32),
+            REFERENCE_KEY: np.array([[0.2, 20.0]], np.float32),
         }
         action, _ = model.predict(obs, deterministic=True)
         return float(action[0, 0])

@@ -78,9 +78,9 @@ def test_reference_action_and_route_hint_ablation():
     venv.seed(4)
     obs = venv.reset()
     raw = venv.venv.env_method("_observation")[0]
-    expected = PurePursuitAgent().act(raw)
-    np.testing.assert_allclose(obs[REFERENCE_KEY][0, :2], expected)
-    assert obs[REFERENCE_KEY][0, 2] == pytest.approx(raw["vehicle_measures"][2])
+    expected = PurePursuitAgent().act(raw)[1]  # the route-following steer
+    assert obs[REFERENCE_KEY][0, 0] == pytest.approx(expected, abs=1e-6)
+    assert obs[REFERENCE_KEY][0, 1] == pytest.approx(raw["vehicle_measures"][2])
     for _ in range(3):
         venv.step(np.array([[0.5, 0.0]], np.float32))
     assert seen and all(c.next_option == NO_ROUTE_HINT and c.distance_m == 0.0 for c in seen)

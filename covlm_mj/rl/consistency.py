@@ -1,17 +1,18 @@
 """The consistency loss between the policy's action and the VLM's meta-action, in three prototype modes.
 
 `relative` (the default): each meta-action is a region of the action [throttle u, steer d] relative to
-the current state, as Table I words it, with the route-following reference action (u_r, d_r) of the
-pure-pursuit driver at this moment (`action_reference` in the observation; the policy does not see it):
-- SLOW (reduce speed or keep a lower velocity): u <= min(u_r - m_u, 0): never more throttle than holding;
-- FAST (accelerate or keep a higher speed): u >= max(u_r, m_u);
+the current state, as Table I words it: the current speed v and the route-following steer d_r of the
+pure-pursuit driver at this moment (`action_reference` = [d_r, v km/h] in the observation; the policy
+does not see it). Throttle 0 holds the speed (it coasts gently); m_u, m_d are small margins:
+- SLOW (reduce speed or keep a lower velocity): u <= -m_u, or u <= m_u when v < 12 km/h;
+- FAST (accelerate or keep a higher speed): u >= m_u, or u >= -m_u when v >= 20 km/h;
 - LEFT / RIGHT (steer / move left or right): d >= max(d_r - m_d, m_d) / d <= min(d_r + m_d, -m_d): at
   least as far as the route needs now (a left turn), and at least m_d off straight;
-- IDLE (keep the current state): |u - u_r| <= m_u and |d - d_r| <= m_d: follow the route as it is.
-Each region is a set of signed margins c >= 0 (`relative_margins`); the loss is the hinge sum of
-relu(-c) over the target's margins, which stops pushing once the action is consistent, and agreement is
-"every margin of the target >= 0" (`relative_agreement`), the one definition that training and
-`covlm eval` share. Any meta-action, IDLE included, can agree.
+- IDLE (keep the current state): |u| <= 2 m_u and |d - d_r| <= m_d: hold the speed, follow the route.
+Each region is two signed margins c >= 0 (`relative_margins`); the loss is the hinge sum of relu(-c)
+over the target's margins, which stops pushing once the action is consistent, and agreement is "both
+margins of the target >= 0" (`relative_agreement`), the one definition that training and `covlm eval`
+share. Any meta-action, IDLE included, can agree, and one action may agree with several (FAST and LEFT).
 
 `action` (the first implementation, kept for ablations): the paper's softmax over fixed directions
 (SLOW = brake, FAST = throttle, LEFT / RIGHT = steer, IDLE = zero), cross-entropy L_Cons = -log
@@ -35,6 +36,7 @@ __all__ = ["REFERENCE_KEY", "ConsistencyHead", "relative_agreement", "relative_m
 PrototypeMode = Literal["relative", "action", "text"]
 PROTOTYPE_MODES = ("relative", "action", "text")
 MARGIN_THROTTLE, MARGIN_STEER = 0.1, 0.1
+SLOW_BELOW_KMH, FAST_ABOVE_KMH = 12.0, 20.0  # "a lower velocity" / "a higher speed" (target 25 km/h)
 
 #: Prototype directions in action space [throttle, steer] in MetaAction order.
 ACTION_PROTOTYPES = np.array(
@@ -60,22 +62,23 @@ def relative_margins(
     actions: th.Tensor, reference: th.Tensor, m_u: float = MARGIN_THROTTLE, m_d: float = MARGIN_STEER
 ) -> th.Tensor:
     """(B, 5, 2) signed margins (>= 0: satisfied) of each meta-action's region for actions (B, 2) given
-    references (B, >= 2) = [u_r, d_r, ...]; a meta-action with one condition gets a slack second one."""
+    references (B, 2) = [d_r, v km/h]; a meta-action with one condition gets a slack second one."""
     u, d = actions[:, 0], actions[:, 1]
-    u_r, d_r = reference[:, 0], reference[:, 1]
+    d_r, v = reference[:, 0], reference[:, 1]
     zero = th.zeros_like(u)
-    slow = th.minimum(u_r - m_u, zero) - u
-    fast = u - th.maximum(u_r, zero + m_u)
+    never = zero - 1e3
+    slow = th.maximum(-m_u - u, th.where(v < SLOW_BELOW_KMH, m_u - u, never))
+    fast = th.maximum(u - m_u, th.where(v >= FAST_ABOVE_KMH, u + m_u, never))
     left = d - th.maximum(d_r - m_d, zero + m_d)
     right = th.minimum(d_r + m_d, zero - m_d) - d
-    idle_u, idle_d = m_u - (u - u_r).abs(), m_d - (d - d_r).abs()
-    free = zero + 1e3  # a meta-action with one condition: its second margin always holds
+    idle_u, idle_d = 2 * m_u - u.abs(), m_d - (d - d_r).abs()
+    free = zero + 1e3  # the second margin of a one-condition meta-action: always satisfied
     rows = [(slow, free), (fast, free), (left, free), (right, free), (idle_u, idle_d)]
     return th.stack([th.stack(r, dim=1) for r in rows], dim=1)
 
 
 def relative_agreement(action: np.ndarray, reference: np.ndarray, meta_action: int) -> bool:
-    """Whether one action [u, d] lies in `meta_action`'s region given the reference [u_r, d_r, ...]."""
+    """Whether one action [u, d] lies in `meta_action`'s region given the reference [d_r, v km/h]."""
     a = th.as_tensor(np.asarray(action, np.float32).reshape(1, 2))
     r = th.as_tensor(np.asarray(reference, np.float32).reshape(1, -1))
     return bool((relative_margins(a, r)[0, int(meta_action)] >= 0).all())

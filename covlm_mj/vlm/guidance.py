@@ -30,7 +30,7 @@ from covlm_mj.vlm.plan_semantics import SemanticFallback
 from covlm_mj.vlm.prompts import NO_ROUTE_HINT, Prompts, load_prompts
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
-REFERENCE_KEY = "action_reference"  # [u_r, d_r, speed km/h]: the route-following action, for the loss
+REFERENCE_KEY = "action_reference"  # [d_r, speed km/h]: the route-following steer and the speed
 GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding", REFERENCE_KEY)
 FREE_TEXT_BACKENDS = ("hf", "openai")  # models that write their own plans (seg and oracle use templates)
 
@@ -105,7 +105,7 @@ class GuidanceVecEnv(VecEnvWrapper):
         dim = self.embedder.dim if self.embedder is not None else 0
         if self.embedder is not None:
             space["plan_embedding"] = spaces.Box(-1.0, 1.0, (dim,), np.float32)
-        space[REFERENCE_KEY] = spaces.Box(-np.inf, np.inf, (3,), np.float32)
+        space[REFERENCE_KEY] = spaces.Box(-np.inf, np.inf, (2,), np.float32)
         super().__init__(venv, observation_space=spaces.Dict(space))
         self._pursuit = PurePursuitAgent()
         n = venv.num_envs
@@ -199,16 +199,15 @@ class GuidanceVecEnv(VecEnvWrapper):
         info["terminal_observation"] = terminal
 
     def _reference(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """[u_r, d_r, speed km/h] per env (or of one observation): the pure-pursuit driver's action on
-        the route at the target speed, what `relative` consistency measures the policy's action against."""
+        """[d_r, speed km/h] per env (or of one observation): the pure-pursuit driver's steer on the route
+        and the current speed, what `relative` consistency measures the policy's action against."""
         wps, measures = np.asarray(obs["waypoints"]), np.asarray(obs["vehicle_measures"])
         if wps.ndim == 2:
             return self._reference({"waypoints": wps[None], "vehicle_measures": measures[None]})[0]
-        out = np.zeros((len(wps), 3), np.float32)
+        out = np.zeros((len(wps), 2), np.float32)
         for i in range(len(wps)):
-            single = {"waypoints": wps[i], "vehicle_measures": measures[i]}
-            out[i, :2] = self._pursuit.act(single)
-            out[i, 2] = measures[i][2]
+            steer = self._pursuit.steer(wps[i], float(measures[i][2]))
+            out[i] = min(max(steer, -1.0), 1.0), measures[i][2]
         return out
 
     def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
