@@ -92,7 +92,11 @@ def vlm_dataset(
     scenario: str | None = typer.Option("all", help="A scenario name, 'all' (cycle them) or 'none'."),
     every: int = typer.Option(10, callback=at_least(1), help="A moment every N control steps."),
     seed: int = typer.Option(0, help="First episode seed."),
-    policy: str = typer.Option("pure_pursuit", help="Driver: pure_pursuit, expert (when installed), ..."),
+    policy: str = typer.Option(
+        "expert",
+        help="Driver: expert (privileged, traffic-aware), pure_pursuit (blind to traffic) or mix "
+        "(every 4th episode pure pursuit, the rest expert).",
+    ),
     max_steps: int = typer.Option(1000, callback=at_least(1), help="Steps per episode at most."),
     view_width: int = typer.Option(256, help="Width of each recorded view (height: half of it)."),
 ) -> None:

@@ -32,7 +32,7 @@ def data(tmp_path_factory):
 
 
 def test_dataset_round_trip_replays_bit_for_bit(data):
-    from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
+    from covlm_mj.env.drivers.registry import bind, make_driver
     from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
     from covlm_mj.vlm.prompts import Prompts
 
@@ -40,7 +40,8 @@ def test_dataset_round_trip_replays_bit_for_bit(data):
     first = [s for s in samples if s.episode == samples[0].episode]
     env = DrivingEnv(EnvConfig(), town="seen", scenario="cut_in")
     obs, _ = env.reset(seed=0)
-    agent = PurePursuitAgent()
+    agent = make_driver("expert")  # the default driver
+    bind(agent, env)
     for k, sample in enumerate(first):  # same seed, same town -> the same moments
         x = env.vlm_inputs(64, 32, privileged=True)
         messages, label = ds.oracle_moment(x, Prompts())
@@ -67,6 +68,7 @@ def test_dataset_labels_splits_card_and_resume(data):
         assert cls == (r["label"]["critical_class"] or "none") and view == r["label"]["critical_view"]
     card = (data / "README.md").read_text()
     assert "covlm vlm dataset --test" in card and "per meta-action" in card and "per scenario" in card
+    assert "per driver" in card and {r["driver"] for r in records} == {"expert"}
     cfg = ds.DatasetConfig(**json.loads((data / "manifest.json").read_text())["config"])
     assert ds.record_dataset(cfg, data, progress=False)["recorded"] == 0  # finished episodes are skipped
     assert [ds.split_of(s) for s in (0, 7, 8, 9, 10)] == ["train", "train", "val", "test", "train"]
@@ -86,21 +88,18 @@ def test_views_png_is_lossless():
     assert np.array_equal(image.reshape(6, 16, 32), views)
 
 
-def test_policy_registry():
-    from covlm_mj.vlm.learned import policies
+def test_dataset_drivers_come_from_the_env_registry():
+    from covlm_mj.env.drivers.expert import ExpertDriver
+    from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
+    from covlm_mj.env.drivers.registry import make_driver
 
-    assert isinstance(policies.make_policy("pure_pursuit"), policies.ObservationDriver)
-    with pytest.raises(ValueError, match="unknown policy"):
-        policies.make_policy("nope")
-
-    class Stub:
-        def act(self, obs):
-            return np.zeros(2)
-
-    policies.register_policy("stub", Stub)
-    driver = policies.make_policy("stub")
-    driver.reset(None)
-    assert driver.act(None, {}).shape == (2,)
+    assert ds.DatasetConfig().policy == "expert"  # traffic-aware by default
+    assert isinstance(make_driver(ds.DatasetConfig().driver_of(0)), ExpertDriver)
+    assert isinstance(make_driver(ds.DatasetConfig(policy="pure-pursuit").driver_of(0)), PurePursuitAgent)
+    mix = ds.DatasetConfig(policy="mix", episodes=8, unseen_episodes=4, mix_every=4).episode_plan()
+    assert [e["driver"] for e in mix] == (["expert"] * 3 + ["pure_pursuit"]) * 3
+    with pytest.raises(ValueError, match="unknown driver"):
+        ds.DatasetConfig(policy="nope").episode_plan()
 
 
 def test_tokenizer_and_encoding_label_exactly_the_answers(data):
@@ -182,7 +181,7 @@ def test_cli_evaluate_and_bad_input(data, tmp_path):
     bad = runner.invoke(app, ["vlm", "evaluate", "--model", "seg", "--data", str(data), "--split", "nope"])
     assert bad.exit_code == 2 and "unknown split" in bad.output
     bad = runner.invoke(app, ["vlm", "dataset", "--out", str(tmp_path / "x"), "--policy", "nope"])
-    assert bad.exit_code == 2 and "unknown policy" in bad.output
+    assert bad.exit_code == 2 and "unknown driver" in bad.output
 
 
 def test_dataset_bad_input_writes_nothing(tmp_path):

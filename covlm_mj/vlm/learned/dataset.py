@@ -9,9 +9,11 @@ Layout of a dataset folder::
     episodes/<episode>/done.json  written last: the episode is complete (a rerun skips it)
 
 Splits are by seed: in the seen town seed % 10 < 8 is `train`, 8 is `val`, 9 is `test`; every episode of
-the unseen town is `unseen`. Labels come from privileged state through the oracle's rules
-(`privileged_detections` -> `assess` -> `narrate`), with the critical object's camera view (nearest view
-yaw to its bearing) added to the Identification answer.
+the unseen town is `unseen`. Drivers come from `covlm_mj.env.drivers.registry` (default `expert`, the
+privileged traffic-aware driver); `mix` drives every `mix_every`-th episode with pure pursuit (blind to
+traffic: closer calls, harder brakes) and the rest with the expert. Labels come from privileged state
+through the oracle's rules (`privileged_detections` -> `assess` -> `narrate`), with the critical object's
+camera view (nearest view yaw to its bearing) added to the Identification answer.
 """
 
 from __future__ import annotations
@@ -29,11 +31,11 @@ import cv2
 import numpy as np
 
 from covlm_mj.atomic import atomic_write
+from covlm_mj.env.drivers.registry import bind, driver_name, make_driver
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CAMERA_YAWS_DEG
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.vlm.backends.oracle import privileged_detections
-from covlm_mj.vlm.learned.policies import make_policy
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
 from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, narrate
 
@@ -56,14 +58,21 @@ class DatasetConfig:
     scenario: str | None = "all"  # a scenario name, "all" (cycle ALL_SCENARIOS) or None
     every: int = 10
     seed: int = 0
-    policy: str = "pure_pursuit"
+    policy: str = "expert"  # a driver of covlm_mj.env.drivers.registry, or "mix"
+    mix_every: int = 4  # "mix": episodes k % mix_every == mix_every - 1 are driven by pure pursuit
     view_width: int = 256
     view_height: int = 128
     max_steps: int = 1000
     command: str = ""
 
+    def driver_of(self, k: int) -> str:
+        """The registered driver of the k-th episode of a town (ValueError for an unknown policy)."""
+        if self.policy == "mix":
+            return "pure_pursuit" if k % self.mix_every == self.mix_every - 1 else "expert"
+        return driver_name(self.policy)
+
     def episode_plan(self) -> list[dict[str, Any]]:
-        """(id, town, seed, scenario, split) of every episode, in recording order."""
+        """(id, town, seed, scenario, split, driver) of every episode, in recording order."""
         n_unseen = self.unseen_episodes if self.unseen_episodes is not None else max(1, self.episodes // 5)
         towns = [(self.town, self.episodes)] + ([(self.unseen_town, n_unseen)] if self.unseen_town else [])
         plan = []
@@ -73,7 +82,8 @@ class DatasetConfig:
                 scenario = ALL_SCENARIOS[k % len(ALL_SCENARIOS)] if self.scenario == "all" else self.scenario
                 split = "unseen" if town_index == 1 else split_of(seed)
                 name = f"{Path(str(town)).stem}-{scenario or 'traffic'}-s{seed}"
-                plan.append({"id": name, "town": town, "seed": seed, "scenario": scenario, "split": split})
+                plan.append({"id": name, "town": town, "seed": seed, "scenario": scenario, "split": split,
+                             "driver": self.driver_of(k)})  # fmt: skip
         return plan
 
 
@@ -148,7 +158,7 @@ def record_episode(env: DrivingEnv, driver: Any, episode: dict[str, Any], cfg: D
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     obs, _ = env.reset(seed=episode["seed"])
-    driver.reset(env)
+    bind(driver, env)
     records, step, reason = [], 0, "running"
     while True:
         if step % cfg.every == 0:
@@ -159,11 +169,11 @@ def record_episode(env: DrivingEnv, driver: Any, episode: dict[str, Any], cfg: D
             records.append({
                 "id": f"{episode['id']}/{len(records):04d}", "episode": episode["id"],
                 "split": episode["split"], "town": str(episode["town"]), "scenario": episode["scenario"],
-                "seed": episode["seed"],
+                "seed": episode["seed"], "driver": episode["driver"],
                 "step": step, "time_s": round(x["time_s"], 4), "views": f"episodes/{episode['id']}/{name}",
                 "context": x["context"], "messages": messages, "label": label,
             })  # fmt: skip
-        obs, _, terminated, truncated, info = env.step(driver.act(env, obs))
+        obs, _, terminated, truncated, info = env.step(driver.act(obs))
         step += 1
         reason = info["termination_reason"]
         if terminated or truncated or step >= cfg.max_steps:
@@ -183,8 +193,8 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
 
     out = Path(out)
     prompts = Prompts()
-    plan = cfg.episode_plan()
-    driver = make_policy(cfg.policy)  # bad input fails here, before anything is written
+    plan = cfg.episode_plan()  # an unknown policy fails here, before anything is written
+    drivers = {name: make_driver(name) for name in {e["driver"] for e in plan}}
     for town in {e["town"] for e in plan}:
         resolve_town(town)
     for scenario in {e["scenario"] for e in plan} - {None}:
@@ -203,7 +213,8 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
                 if cfg.density is not None:
                     overrides["traffic"] = TrafficConfig(density=cfg.density)
                 envs[key] = DrivingEnv(EnvConfig(), **overrides)
-            n = record_episode(envs[key], driver, episode, cfg, out / "episodes" / episode["id"], prompts)
+            folder = out / "episodes" / episode["id"]
+            n = record_episode(envs[key], drivers[episode["driver"]], episode, cfg, folder, prompts)
             bar.set_postfix(moments=n)
     finally:
         for env in envs.values():
@@ -281,7 +292,10 @@ def write_card(root: Path | str) -> dict[str, Any]:
     root = Path(root)
     manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
     records = read_records(root)
-    by: dict[str, dict[str, Counter]] = {"meta-action": {}, "critical class": {}, "scenario": {}}
+    cfg = manifest["config"]
+    by: dict[str, dict[str, Counter]] = {
+        k: {} for k in ("meta-action", "critical class", "scenario", "driver")
+    }
     episodes: dict[str, set] = {}
     for r in records:
         s = r["split"]
@@ -289,7 +303,7 @@ def write_card(root: Path | str) -> dict[str, Any]:
         by["meta-action"].setdefault(s, Counter())[r["label"]["meta_action"]] += 1
         by["critical class"].setdefault(s, Counter())[r["label"]["critical_class"] or "none"] += 1
         by["scenario"].setdefault(s, Counter())[r["scenario"] or "traffic"] += 1
-    cfg = manifest["config"]
+        by["driver"].setdefault(s, Counter())[r.get("driver") or cfg["policy"]] += 1
     sizes = ", ".join(
         f"{s} {sum(by['meta-action'][s].values())} ({len(e)} episodes)" for s, e in episodes.items()
     )
@@ -299,7 +313,9 @@ def write_card(root: Path | str) -> dict[str, Any]:
         + sizes + ".", "",
         "Made by:", "", "```", cfg.get("command") or "(library call)", "```", "",
         f"Towns: seen `{cfg['town']}`, unseen `{cfg['unseen_town']}` (its own split `unseen`); driver "
-        f"`{cfg['policy']}`; traffic `{cfg['density'] or 'default'}`; scenarios `{cfg['scenario']}`; "
+        f"`{cfg.get('policy')}`" + (f" (pure pursuit every {cfg.get('mix_every')}th episode, else expert)"
+                                    if cfg.get("policy") == "mix" else "") + ";"
+        f" traffic `{cfg['density'] or 'default'}`; scenarios `{cfg['scenario']}`; "
         f"a moment every {cfg['every']} control steps; views {cfg['view_width']} x {cfg['view_height']}; "
         f"episodes capped at {cfg['max_steps']} steps; seeds from {cfg['seed']}. Seen-town splits by seed: "
         "seed % 10 < 8 train, 8 val, 9 test.", "",
