@@ -202,6 +202,9 @@ def eval_(
     out: Path | None = typer.Option(
         None, help="Folder for episodes.csv, metrics.json, metrics.md, metrics.png (and dialogues)."
     ),
+    stochastic: bool = typer.Option(
+        False, help="Sample the policy's actions (seeded per episode) instead of its mean: not the protocol."
+    ),
 ) -> None:
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
@@ -218,7 +221,9 @@ def eval_(
             _, _, model_file = run_config(path)
             if is_checkpoint(model_file):
                 console.print(f"note: {path} has no model.zip (an interrupted run): evaluating {model_file}")
-        results = evaluate_many(model, town, episodes, seed, density, routes, workers, out, progress=True)
+        results = evaluate_many(
+            model, town, episodes, seed, density, routes, workers, out, True, deterministic=not stochastic
+        )
     except KeyboardInterrupt:
         console.print("[yellow]interrupted; no results written[/yellow]")
         raise typer.Exit(130) from None

@@ -342,3 +342,24 @@ def test_covlm_eval_reports_fallbacks_and_agreement(tmp_path, short_routes):
     steps = [r["steps"] for r in rows]
     pooled = sum(a * n for a, n in zip(per_step, steps, strict=True)) / sum(steps)
     assert metrics["meta_action_agreement"] == pytest.approx(pooled)
+
+
+def test_expert_is_evaluated_like_a_run(short_routes, tmp_path):
+    rows, metrics = evaluate("expert", "town03", episodes=3, routes=short_routes)
+    assert metrics["method"] == "expert" and metrics["SR"] == 1.0 and metrics["stuck_causes"] == {}
+    assert all(r["termination_reason"] == "success" and r["stuck_cause"] is None for r in rows)
+    assert all(r["npc_deadlocks"] == 0 for r in rows)
+    result = CliRunner().invoke(
+        app,
+        ["eval", "--model", "expert", "--town", "unseen", "--routes", str(short_routes), "--episodes", "1"],
+    )
+    assert result.exit_code == 0, result.output
+    assert "expert" in result.output
+
+
+def test_sampled_evaluation_is_seeded_and_differs_from_the_mean(run, short_routes):
+    a, ma = evaluate(run, "town03", 2, routes=short_routes, deterministic=False)
+    b, _ = evaluate(run, "town03", 2, routes=short_routes, deterministic=False)
+    det, md = evaluate(run, "town03", 2, routes=short_routes)
+    assert a == b and not ma["deterministic"] and md["deterministic"]
+    assert [r["reward_total"] for r in a] != [r["reward_total"] for r in det]

@@ -51,6 +51,7 @@ def evaluate(
     dialogue_log: Path | None = None,
     routes: RoutesArg = None,
     workers: int = 1,
+    deterministic: bool = True,
 ) -> Result:
     """Per-episode rows and the metrics (with 95% bootstrap CIs) of `episodes` deterministic episodes on
     the town's eval routes (for covlm, every VLM decision is written to `dialogue_log` when given, in
@@ -73,7 +74,7 @@ def evaluate(
     rows = []
     try:
         texts = []
-        for row, text in run_tasks(model, town, tasks, workers, log_dir, label):
+        for row, text in run_tasks(model, town, tasks, workers, log_dir, label, deterministic):
             rows.append(row)
             texts.append(text)
         if dialogue_log is not None and any(texts):
@@ -87,6 +88,7 @@ def evaluate(
         "run_dir": str(run_dir),
         "model": str(model_path),
         "model_is_checkpoint": driver is None and is_checkpoint(model_path),  # interrupted: no model.zip
+        "deterministic": deterministic,
         "town": route_set.town,
         "routes": route_set.source,
         **aggregate([EpisodeSummary(**{k: r[k] for k in SUMMARY_FIELDS}) for r in rows]),
@@ -117,6 +119,7 @@ def evaluate_many(
     workers: int = 1,
     out: Path | None = None,
     progress: bool = False,
+    deterministic: bool = True,
 ) -> list[Result]:
     """Every model on every town; with `out`, VLM decisions go to out/dialogues.jsonl (one evaluation)
     or out/dialogues-<run>-<town>.jsonl. A run name given twice gets its model file's stem appended."""
@@ -147,7 +150,9 @@ def evaluate_many(
             log = None
             if out is not None:
                 log = out / ("dialogues.jsonl" if single else f"dialogues-{name}-{Path(town).stem}.jsonl")
-            rows, metrics = evaluate(model, town, episodes, seed, density, progress, log, routes, workers)
-            metrics["run"] = name
+            rows, metrics = evaluate(
+                model, town, episodes, seed, density, progress, log, routes, workers, deterministic
+            )
+            metrics["run"] = name if deterministic else f"{name} (sampled)"
             results.append((rows, metrics))
     return with_pooled(results, asked)

@@ -139,9 +139,11 @@ def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
 class EpisodeRunner:
     """Runs evaluation episodes of one trained run; one env per (density, scenario), built on first use."""
 
-    def __init__(self, model: Path | str, town: str, log_dir: Path | None = None):
-        """Nothing is built until the first episode."""
+    def __init__(self, model: Path | str, town: str, log_dir: Path | None = None, deterministic: bool = True):
+        """Nothing is built until the first episode. `deterministic=False` samples the policy's actions
+        (each episode's sampling seeded by its task seed): for comparisons, not the protocol."""
         self.model, self.town, self.log_dir = model, town, log_dir
+        self.deterministic = deterministic
         self.driver = scripted_driver(model)
         self.cfg = model_config(model)
         self.envs: dict[tuple[str | None, str | None], tuple[Any, Any, Path | None]] = {}
@@ -165,7 +167,7 @@ class EpisodeRunner:
         return self.envs[key]
 
     def episode(self, task: Task) -> tuple[dict[str, Any], str]:
-        """One deterministic episode: its row and the dialogue log lines it wrote."""
+        """One episode (deterministic unless the runner samples): its row and its dialogue log lines."""
         if self.driver is not None:
             return self._scripted_episode(task), ""
         policy, venv, log = self._env((task.density, task.scenario))
@@ -175,9 +177,11 @@ class EpisodeRunner:
         venv.set_options({"route": task.entry.route})
         venv.seed(task.seed)
         obs = venv.reset()
+        if not self.deterministic:
+            th.manual_seed(task.seed)  # sampled actions: the same episode whatever the worker
         steps = agreed = 0
         while True:
-            action, _ = policy.predict(obs, deterministic=PROTOCOL.deterministic)
+            action, _ = policy.predict(obs, deterministic=self.deterministic)
             if guidance is not None:  # does the action point to the meta-action the policy was shown?
                 agreed += self._agrees(action[0], obs)
             steps += 1
@@ -225,11 +229,11 @@ class EpisodeRunner:
 _RUNNER: EpisodeRunner | None = None
 
 
-def _init_worker(model: str, town: str, log_dir: str | None) -> None:
+def _init_worker(model: str, town: str, log_dir: str | None, deterministic: bool) -> None:
     """Worker process: Ctrl-C is the parent's to handle; the run's rollout torch threads; its own runner."""
     global _RUNNER
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _RUNNER = EpisodeRunner(model, town, Path(log_dir) if log_dir else None)
+    _RUNNER = EpisodeRunner(model, town, Path(log_dir) if log_dir else None, deterministic)
     th.set_num_threads(_RUNNER.cfg.run.rollout_threads)
 
 
@@ -239,12 +243,18 @@ def _run_task(task: Task) -> tuple[dict[str, Any], str]:
 
 
 def run_tasks(
-    model: Path | str, town: str, tasks: Sequence[Task], workers: int, log_dir: Path | None, label: str | None
+    model: Path | str,
+    town: str,
+    tasks: Sequence[Task],
+    workers: int,
+    log_dir: Path | None,
+    label: str | None,
+    deterministic: bool = PROTOCOL.deterministic,
 ) -> Iterable[tuple[dict[str, Any], str]]:
     """The tasks' results in task order, in this process (workers = 1) or in a forkserver pool."""
     show = (lambda it: track(it, total=len(tasks), description=label)) if label else (lambda it: it)
     if workers <= 1:
-        runner = EpisodeRunner(model, town, log_dir)
+        runner = EpisodeRunner(model, town, log_dir, deterministic)
         threads = th.get_num_threads()
         th.set_num_threads(runner.cfg.run.rollout_threads)  # more threads only contend with the simulator
         try:
@@ -254,6 +264,6 @@ def run_tasks(
             th.set_num_threads(threads)
         return
     ctx = multiprocessing.get_context("forkserver")
-    args = (str(model), town, str(log_dir) if log_dir else None)
+    args = (str(model), town, str(log_dir) if log_dir else None, deterministic)
     with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker, initargs=args) as pool:
         yield from show(pool.imap(_run_task, tasks))
