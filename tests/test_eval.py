@@ -264,6 +264,7 @@ def test_cli_two_models_give_two_rows_and_the_files_agree(run, short_routes, tmp
             assert lo <= evaluation[column] + 1e-9 and evaluation[column] <= hi + 1e-9
     table = (out / "metrics.md").read_text()
     paper, outcomes = table.split("Outcomes")
+    outcomes = outcomes.split("Why episodes ended stuck")[0]
     assert paper.count("| mrl |") == 3 and "By method" in paper  # two runs, one pooled row
     assert outcomes.count("| mrl |") == 2 and "| - | - |" in outcomes  # no VLM columns for mrl
     assert "agreement" in result.output and "off-route" in result.output

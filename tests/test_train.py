@@ -21,6 +21,7 @@ TINY = [
     "ppo.n_epochs=2",
     "ppo.net_arch=[32, 32]",
     "env.traffic.density=empty",
+    "env.max_episode_steps=200",  # untrained policies stand still: evaluated episodes end in 20 s, not 45
 ]
 
 

@@ -20,31 +20,40 @@ THIN_M = 0.05  # pieces thinner than this are drawn as their top face only
 
 
 # --- 2-D helpers ---------------------------------------------------------------------------------
+def simplify_strip(center: np.ndarray, widths: np.ndarray | None, tol: float) -> np.ndarray:
+    """Indices of the points to keep: Douglas-Peucker on position (and width, when given) together."""
+    n = len(center)
+    if n <= 2:
+        return np.arange(n)
+    keep = np.zeros(n, bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, b = center[i], center[j]
+        ab = b - a
+        length = float(np.hypot(*ab))
+        rel = center[i + 1 : j] - a
+        if length > 1e-9:
+            t = np.clip(rel @ ab / length**2, 0.0, 1.0)
+            dist = np.abs(ab[0] * rel[:, 1] - ab[1] * rel[:, 0]) / length
+        else:
+            t, dist = np.zeros(len(rel)), np.linalg.norm(rel, axis=1)
+        if widths is not None:
+            dist = np.maximum(dist, np.abs(widths[i + 1 : j] - (widths[i] + t * (widths[j] - widths[i]))))
+        k = int(np.argmax(dist))
+        if dist[k] > tol:
+            keep[i + 1 + k] = True
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+    return np.flatnonzero(keep)
+
+
 def simplify(points: np.ndarray, tol: float = 0.05, max_len: float = 25.0) -> np.ndarray:
     """Drop nearly collinear vertices (Douglas-Peucker, `tol` m); split segments longer than `max_len`."""
     pts = np.asarray(points, dtype=float)
-    if len(pts) <= 2:
-        keep = list(range(len(pts)))
-    else:
-        keep_mask = np.zeros(len(pts), bool)
-        keep_mask[[0, -1]] = True
-        stack = [(0, len(pts) - 1)]
-        while stack:
-            i, j = stack.pop()
-            if j - i < 2:
-                continue
-            a, b = pts[i], pts[j]
-            ab = b - a
-            n = np.linalg.norm(ab)
-            rel = pts[i + 1 : j] - a
-            dist = (
-                np.abs(ab[0] * rel[:, 1] - ab[1] * rel[:, 0]) / n if n > 1e-9 else np.linalg.norm(rel, axis=1)
-            )
-            k = int(np.argmax(dist))
-            if dist[k] > tol:
-                keep_mask[i + 1 + k] = True
-                stack += [(i, i + 1 + k), (i + 1 + k, j)]
-        keep = np.flatnonzero(keep_mask).tolist()
+    keep = simplify_strip(pts, None, tol).tolist()
     out = [pts[keep[0]]]
     for a, b in zip(keep[:-1], keep[1:], strict=True):
         seg = pts[b] - pts[a]

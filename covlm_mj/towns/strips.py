@@ -13,7 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from covlm_mj.towns.geometry import Polyline
-from covlm_mj.towns.meshes import MeshAccumulator, convex_hull, polygon_prism, ribbon, vertex_normals
+from covlm_mj.towns.meshes import (
+    MeshAccumulator,
+    convex_hull,
+    polygon_prism,
+    ribbon,
+    simplify_strip,
+    vertex_normals,
+)
 from covlm_mj.towns.schema import StripSpec, TownSpec
 
 DRAW_TOLERANCE_M = 0.1
@@ -26,33 +33,6 @@ KIND_STYLE = {
     "sidewalk": ("sidewalk", "sidewalk", True),
     "median": ("island", "island", True),
 }
-
-
-def simplify_strip(center: np.ndarray, widths: np.ndarray, tol: float) -> np.ndarray:
-    """Indices of the points to keep: Douglas-Peucker on position and width together."""
-    n = len(center)
-    keep = np.zeros(n, bool)
-    keep[[0, n - 1]] = True
-    stack = [(0, n - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        a, b = center[i], center[j]
-        ab = b - a
-        length = float(np.hypot(*ab))
-        rel = center[i + 1 : j] - a
-        if length > 1e-9:
-            t = np.clip(rel @ ab / length**2, 0.0, 1.0)
-            dist = np.abs(ab[0] * rel[:, 1] - ab[1] * rel[:, 0]) / length
-        else:
-            t, dist = np.zeros(len(rel)), np.linalg.norm(rel, axis=1)
-        dist = np.maximum(dist, np.abs(widths[i + 1 : j] - (widths[i] + t * (widths[j] - widths[i]))))
-        k = int(np.argmax(dist))
-        if dist[k] > tol:
-            keep[i + 1 + k] = True
-            stack += [(i, i + 1 + k), (i + 1 + k, j)]
-    return np.flatnonzero(keep)
 
 
 @dataclass(frozen=True)
