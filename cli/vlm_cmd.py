@@ -134,12 +134,22 @@ def vlm_train(
     threads: int | None = typer.Option(None, help="torch CPU threads."),
     resume: bool = typer.Option(False, "--resume", help="Continue from OUT's checkpoint."),
     balance: float = typer.Option(0.0, help="Oversample rare meta-actions: weight ~ count ** -BALANCE."),
+    image_input: str = typer.Option("rgb", help="tiny: rgb (palette panorama) or classes (class fractions)."),
+    patch: int = typer.Option(16, callback=at_least(1), help="tiny: vision patch size in px (tiles: 64 px)."),
+    vision_lr_scale: float = typer.Option(1.0, help="Vision tower + projector learning rate x this."),
+    ident_steps: int = typer.Option(0, callback=at_least(0), help="First N steps: Identification loss only."),
+    seed: int = typer.Option(0, help="Initialisation and sampling seed."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
+    from covlm_mj.vlm.learned.model import TinyConfig
     from covlm_mj.vlm.learned.train import TrainConfig, train
 
+    if image_input not in ("rgb", "classes"):
+        fail(ValueError(f"--image-input must be rgb or classes, not {image_input!r}"))
+    tiny = TinyConfig(patch=patch, channels=3 if image_input == "rgb" else 12)
     cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
-                      max_minutes=max_minutes, max_samples=max_samples, threads=threads)  # fmt: skip
+                      max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
+                      vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, seed=seed)  # fmt: skip
     try:
         summary = train(cfg, data, out, resume=resume)
     except (ValueError, FileNotFoundError, OSError) as err:

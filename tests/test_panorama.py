@@ -169,3 +169,22 @@ def test_colour_panorama_is_palette_of_class_panorama():
     views = rng.integers(0, 12, (6, 48, 80), dtype=np.uint8)
     for H in (32, 100):
         assert (compose_panorama(views, H, labels=False) == PALETTE[compose_class_panorama(views, H)]).all()
+
+
+def test_class_fraction_input_counts_the_share_of_each_class():
+    import cv2
+
+    from covlm_mj.vlm.panorama import N_CLASSES, class_fraction_panorama, class_pixel_values
+
+    views = np.random.default_rng(1).integers(0, N_CLASSES, (6, 64, 128), dtype=np.uint8)
+    fast = class_fraction_panorama(views, 32)  # whole 2 x 2 blocks: the bincount path
+    eye = np.eye(N_CLASSES, dtype=np.float32)
+    for k in range(6):
+        row, col = divmod(k, 3)
+        ref = cv2.resize(eye[views[k]], (64, 32), interpolation=cv2.INTER_AREA)
+        assert np.allclose(fast[row * 32 : (row + 1) * 32, col * 64 : (col + 1) * 64], ref)
+    assert np.allclose(fast.sum(-1), 1.0)
+    odd = class_fraction_panorama(views[:, :48, :96], 32)  # not whole blocks: the resize path
+    assert odd.shape == (64, 192, N_CLASSES) and np.allclose(odd.sum(-1), 1.0, atol=1e-5)
+    x = class_pixel_values(views, 32)
+    assert x.shape == (13, N_CLASSES, 32, 32) and x.dtype == np.float32

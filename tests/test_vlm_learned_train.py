@@ -206,3 +206,22 @@ def test_constrained_choice_takes_the_best_label_and_counts_disagreements():
     assert [d.choice["free"] for d in dialogues] == ["RIGHT", None]  # unparsed free text: None
     assert dialogues[1].choice["scores"]["SLOW"] == -0.5
     assert backend.stats.constrained == 2 and backend.stats.disagreements == 1
+
+
+@pytest.mark.slow
+def test_class_fraction_model_trains_with_its_own_vision_rate_and_loads(tmp_path):
+    from covlm_mj.vlm.backends.hf import HFBackend
+    from covlm_mj.vlm.learned.train import param_groups
+
+    write_synthetic(tmp_path / "d", n=8)
+    tiny = dataclasses.replace(MICRO, channels=12)
+    cfg = TrainConfig(epochs=2, batch_size=4, tiny=tiny, checkpoint_every=1000, threads=1, lr=1e-3,
+                      vision_lr_scale=5.0, ident_steps=1)  # fmt: skip
+    assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 4
+    backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
+    assert backend.class_input
+    assert backend.pixel_values(ds.load_samples(tmp_path / "d", "train")[0]).shape[1] == 12
+    from covlm_mj.vlm.learned.model import build_tiny
+
+    groups = param_groups(build_tiny(backend.tokenizer, tiny), cfg)
+    assert [g["lr"] for g in groups] == [1e-3, 5e-3]

@@ -133,20 +133,30 @@ def _resize(image: np.ndarray, width: int, height: int) -> np.ndarray:
     if (w, h) == (width, height):
         return image
     shrink = width * height < w * h
-    return cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_CUBIC)
+    return _cv_resize(image, width, height, cv2.INTER_AREA if shrink else cv2.INTER_CUBIC)
+
+
+def _cv_resize(image: np.ndarray, width: int, height: int, interpolation: int) -> np.ndarray:
+    """cv2.resize for any channel count (OpenCV's general resize takes at most 4: resize 4 at a time)."""
+    if image.ndim == 2 or image.shape[2] <= 4:
+        return cv2.resize(image, (width, height), interpolation=interpolation)
+    parts = [cv2.resize(image[..., c : c + 4], (width, height), interpolation=interpolation)
+             for c in range(0, image.shape[2], 4)]  # fmt: skip
+    return np.concatenate([p.reshape(height, width, -1) for p in parts], axis=2)
 
 
 def dynamic_tiles(
     image: np.ndarray, tile: int = 448, max_tiles: int = 12, min_tiles: int = 1, thumbnail: bool = True
 ) -> np.ndarray:
-    """InternVL's `dynamic_preprocess` on an (h, w, 3) image: (n, tile, tile, 3) tiles, thumbnail last."""
+    """InternVL's `dynamic_preprocess` on an (h, w, 3) image: (n, tile, tile, 3) tiles, thumbnail last
+    (any channel count works: (h, w, c) -> (n, tile, tile, c))."""
     image = np.asarray(image)
-    if image.ndim != 3 or image.shape[2] != 3:
+    if image.ndim != 3:
         raise ValueError(f"expected an (h, w, 3) image, got shape {image.shape}")
-    height, width = image.shape[:2]
+    height, width, c = image.shape
     cols, rows = closest_grid(width, height, tile, min_tiles, max_tiles)
     resized = _resize(image, cols * tile, rows * tile)
-    tiles = resized.reshape(rows, tile, cols, tile, 3).transpose(0, 2, 1, 3, 4).reshape(-1, tile, tile, 3)
+    tiles = resized.reshape(rows, tile, cols, tile, c).transpose(0, 2, 1, 3, 4).reshape(-1, tile, tile, c)
     if thumbnail and len(tiles) != 1:
         tiles = np.concatenate([tiles, _resize(image, tile, tile)[None]], axis=0)
     return np.ascontiguousarray(tiles)
@@ -165,3 +175,41 @@ def panorama_pixel_values(
 ) -> np.ndarray:
     """The model input for one decision: panorama at tile size H, tiled and normalised: (13, 3, H, H)."""
     return to_pixel_values(dynamic_tiles(compose_panorama(views, H, labels), tile=H, max_tiles=max_tiles))
+
+
+#: Channels of the class-fraction input (one per semantic class id).
+N_CLASSES = 12
+#: Class fractions are fed scaled by this (a patch of one class is 2 in its channel, 0 elsewhere).
+CLASS_SCALE = 2.0
+
+
+def class_fraction_panorama(views: np.ndarray, H: int = 448, n_classes: int = N_CLASSES) -> np.ndarray:
+    """The (2H, 6H, n_classes) float32 panorama of class fractions: each view one-hot encoded, area-resized
+    to 2H x H (so a pixel holds the share of each class it covers), laid out 3 x 2 like `compose_panorama`."""
+    views = np.minimum(_check_views(views), n_classes - 1)
+    _, h, w = views.shape
+    if h % H == 0 and w % (2 * H) == 0 and h // H == w // (2 * H):  # whole blocks: one bincount
+        f = h // H
+        rows = (np.arange(h) // f)[:, None] * (2 * H) + (np.arange(w) // f)[None, :]  # block index in a view
+        index = (np.arange(6)[:, None, None] * (2 * H * H) + rows[None]) * n_classes + views
+        counts = np.bincount(index.ravel(), minlength=6 * 2 * H * H * n_classes).astype(np.float32)
+        blocks = counts.reshape(2, 3, H, 2 * H, n_classes) * np.float32(1.0 / (f * f))
+        return np.ascontiguousarray(blocks.transpose(0, 2, 1, 3, 4).reshape(2 * H, 6 * H, n_classes))
+    out = np.empty((2 * H, 6 * H, n_classes), np.float32)
+    eye = np.eye(n_classes, dtype=np.float32)
+    for k, view in enumerate(views):
+        row, col = divmod(k, 3)
+        onehot = eye[view]
+        if view.shape[:2] != (H, 2 * H):
+            shrink = view.size > 2 * H * H
+            onehot = _cv_resize(onehot, 2 * H, H, cv2.INTER_AREA if shrink else cv2.INTER_NEAREST)
+        out[row * H : (row + 1) * H, col * 2 * H : (col + 1) * 2 * H] = onehot
+    return out
+
+
+def class_pixel_values(views: np.ndarray, H: int = 448, max_tiles: int = 12, n_classes: int = N_CLASSES
+                       ) -> np.ndarray:  # fmt: skip
+    """The class-fraction model input (for vision towers with `num_channels == n_classes`): the panorama of
+    class fractions at tile size H, tiled like the RGB one: (13, n_classes, H, H) float32."""
+    tiles = dynamic_tiles(class_fraction_panorama(views, H, n_classes), tile=H, max_tiles=max_tiles)
+    return np.ascontiguousarray(tiles.transpose(0, 3, 1, 2)) * np.float32(CLASS_SCALE)

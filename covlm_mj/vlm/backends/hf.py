@@ -50,7 +50,7 @@ import torch
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.backends.constrained import choose_labels, label_scores
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
-from covlm_mj.vlm.panorama import compose_panorama, panorama_pixel_values
+from covlm_mj.vlm.panorama import N_CLASSES, class_pixel_values, compose_panorama, panorama_pixel_values
 from covlm_mj.vlm.prompts import Prompts
 
 log = logging.getLogger(__name__)
@@ -225,6 +225,8 @@ class HFBackend(VLMBackend):
         """Image-token convention of transformers' InternVL (as InternVLProcessor expands it)."""
         tok = self.tokenizer
         self.tile, _ = _tile_size(config.vision_config)
+        # a vision tower with one input channel per semantic class reads class fractions, not palette RGB
+        self.class_input = int(getattr(config.vision_config, "num_channels", 3)) == N_CLASSES
         self.image_seq_length = image_tokens_per_tile(config)
         if getattr(config, "image_seq_length", self.image_seq_length) != self.image_seq_length:
             log.warning("config.image_seq_length %s != %s from the vision config; using the latter",
@@ -239,7 +241,10 @@ class HFBackend(VLMBackend):
 
     # -- inputs -----------------------------------------------------------------------------------------
     def pixel_values(self, query: Query) -> np.ndarray:
-        """One decision's (tiles, 3, tile, tile) float32 input: the panorama at the tile size, tiled."""
+        """One decision's (tiles, 3, tile, tile) float32 input: the panorama at the tile size, tiled (or
+        (tiles, 12, tile, tile) class fractions for a vision tower with one channel per class)."""
+        if self.class_input:
+            return class_pixel_values(query.views, self.tile, self.max_tiles)
         return panorama_pixel_values(query.views, self.tile, self.max_tiles, self.labels)
 
     def prompt(self, history: Sequence[Message], tiles: int) -> str:

@@ -25,6 +25,7 @@ class TinyConfig:
 
     tile: int = 64
     patch: int = 16
+    channels: int = 3  # 3: palette RGB (ImageNet-normalised); 12: one class-fraction channel per class id
     vision_hidden: int = 64
     vision_layers: int = 2
     vision_heads: int = 2
@@ -45,7 +46,7 @@ def build_tiny(tokenizer: Any, cfg: TinyConfig = TinyConfig(), seed: int = 0) ->
     config = InternVLConfig(
         vision_config=dict(hidden_size=cfg.vision_hidden, num_hidden_layers=cfg.vision_layers,
                            num_attention_heads=cfg.vision_heads, intermediate_size=cfg.vision_intermediate,
-                           image_size=cfg.tile, patch_size=cfg.patch),
+                           image_size=cfg.tile, patch_size=cfg.patch, num_channels=cfg.channels),
         text_config=dict(model_type="qwen2", vocab_size=len(tokenizer), hidden_size=cfg.hidden,
                          intermediate_size=cfg.intermediate, num_hidden_layers=cfg.layers,
                          num_attention_heads=cfg.heads, num_key_value_heads=cfg.kv_heads,

@@ -43,7 +43,13 @@ from covlm_mj.vlm.learned.model import (
     weighted_loss,
 )
 from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
-from covlm_mj.vlm.panorama import compose_panorama, dynamic_tiles, to_pixel_values
+from covlm_mj.vlm.panorama import (
+    N_CLASSES,
+    class_pixel_values,
+    compose_panorama,
+    dynamic_tiles,
+    to_pixel_values,
+)
 
 STATE_FILE = "trainer_state.pt"
 
@@ -58,6 +64,8 @@ class TrainConfig:
     lr: float | None = None  # None: 2e-3 (tiny), 2e-4 (LoRA), 5e-5 (full fine-tuning)
     weight_decay: float = 0.01
     warmup_steps: int = 20
+    vision_lr_scale: float = 1.0  # the vision tower's and projector's learning rate, x the peak rate
+    ident_steps: int = 0  # the first steps learn the Identification answer only (the image's own turn)
     lora: bool = False
     lora_rank: int = 8
     plan_weight: float = 3.0  # loss weight of the Planning answer's tokens
@@ -113,13 +121,15 @@ class Encoded:
     def __init__(self, root: Path, records: list[dict[str, Any]], tokenizer: Any, system: str, model: Any,
                  cfg: TrainConfig):  # fmt: skip
         self.root, self.records, self.tile, self.max_tiles = root, records, _tile(model), cfg.max_tiles
-        self._tiles: dict[int, np.ndarray] = {}  # uint8 tiles, decoded once
-        n_image = image_seq_length(model) * len(self.tiles(0))
-        self.rows = []
+        self._tiles: dict[int, np.ndarray] = {}  # uint8 tiles (RGB) or class views, decoded once
+        self.class_input = int(getattr(model.config.vision_config, "num_channels", 3)) == N_CLASSES
+        n_image = image_seq_length(model) * len(self.pixel_values(0))
+        self.rows, self.turns = [], []
         for r in records:
             ids, labels, turns = encode_dialogue(tokenizer, system, r["messages"], n_image)
             self.rows.append((ids, labels, token_weights(tokenizer, ids, turns, cfg.plan_weight,
                                                           cfg.digit_weight)))  # fmt: skip
+            self.turns.append(turns)
 
     def tiles(self, i: int) -> np.ndarray:
         """The (n, tile, tile, 3) uint8 tiles of sample i (the hf backend's panorama and tiling)."""
@@ -129,10 +139,24 @@ class Encoded:
             self._tiles[i] = dynamic_tiles(pano, self.tile, self.max_tiles)
         return self._tiles[i]
 
-    def batch(self, indices: list[int], pad_id: int) -> dict[str, torch.Tensor]:
-        """Model inputs of some samples."""
-        pvs = [to_pixel_values(self.tiles(i)) for i in indices]
-        return collate([self.rows[i] for i in indices], pad_id, pvs)
+    def pixel_values(self, i: int) -> np.ndarray:
+        """Sample i's model input, as the hf backend makes it: RGB tiles, or class fractions."""
+        if self.class_input:
+            if i not in self._tiles:
+                self._tiles[i] = read_views(self.root / self.records[i]["views"])
+            return class_pixel_values(self._tiles[i], self.tile, self.max_tiles)
+        return to_pixel_values(self.tiles(i))
+
+    def batch(
+        self, indices: list[int], pad_id: int, first_turn_only: bool = False
+    ) -> dict[str, torch.Tensor]:
+        """Model inputs of some samples (with loss weights on the Identification answer only, if asked)."""
+        pvs = [self.pixel_values(i) for i in indices]
+        rows = [self.rows[i] for i in indices]
+        if first_turn_only:
+            rows = [(ids, lab, [w * (t == 0) for w, t in zip(ws, self.turns[i], strict=True)])
+                    for i, (ids, lab, ws) in zip(indices, rows, strict=True)]  # fmt: skip
+        return collate(rows, pad_id, pvs)
 
 
 def _tile(model: Any) -> int:
@@ -158,6 +182,19 @@ def build(cfg: TrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, A
     model, tokenizer = load_base(cfg.base)
     set_generation_tokens(model, tokenizer)
     return (add_lora(model, cfg.lora_rank, 2 * cfg.lora_rank) if cfg.lora else model), tokenizer
+
+
+def param_groups(model: Any, cfg: TrainConfig) -> list[dict[str, Any]]:
+    """Trainable parameters in two groups: the vision tower and projector (learning rate x
+    `vision_lr_scale`: a from-scratch decoder learns the text prior fast, the image path needs a push)
+    and the rest."""
+    vision, rest = [], []
+    for name, p in model.named_parameters():
+        if p.requires_grad:
+            (vision if "vision_tower" in name or "multi_modal_projector" in name else rest).append(p)
+    lr = cfg.learning_rate()
+    groups = [{"params": rest, "lr": lr}, {"params": vision, "lr": lr * cfg.vision_lr_scale}]
+    return [g for g in groups if g["params"]]
 
 
 def _logger(out: Path) -> Any:
@@ -209,7 +246,9 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     val_records = read_records(root, ("val",))[: cfg.val_samples]
     val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, cfg) if val_records else None
     params = [p for p in model.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(params, lr=cfg.learning_rate(), weight_decay=cfg.weight_decay)
+    optimizer = torch.optim.AdamW(
+        param_groups(model, cfg), lr=cfg.learning_rate(), weight_decay=cfg.weight_decay
+    )
     steps_per_epoch = math.ceil(len(records) / cfg.batch_size)
     total = max(1, round(cfg.epochs * steps_per_epoch))
 
@@ -245,7 +284,7 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
                 rng.choice(len(records), len(records), p=p) if cfg.balance else rng.permutation(len(records))
             ).tolist()
         idx, order = order[: cfg.batch_size], order[cfg.batch_size :]
-        loss, plain = weighted_loss(model, train_set.batch(idx, pad))
+        loss, plain = weighted_loss(model, train_set.batch(idx, pad, step < cfg.ident_steps))
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)
