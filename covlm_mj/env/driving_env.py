@@ -36,6 +36,7 @@ from covlm_mj.towns.routing import Route
 TERMINATIONS = ("collision", "off_route", "heading", "stuck", "success")
 SEG_CAMERA_MODES = ("front", "all")
 PRIVILEGED_RANGE_M = 80.0
+DEADLOCK_CHECK_STEPS = 10  # NPC deadlocks are sampled this often (s at 10 Hz: 1)
 
 
 @dataclass(frozen=True)
@@ -176,7 +177,8 @@ class DrivingEnv(gym.Env):
             self.scenario.step(self.tracker.s, float(self.world.data.time))
         if self.road_users is not None:
             self.road_users.step()
-            self.npc_deadlocks = max(self.npc_deadlocks, self.road_users.vehicles.deadlocked())
+            if self.steps % DEADLOCK_CHECK_STEPS == 0:  # a 30 s standstill needs no per-step check
+                self.npc_deadlocks = max(self.npc_deadlocks, self.road_users.vehicles.deadlocked())
         self.world.step(throttle, steer)
         self._read_state()
         x, y, _ = self.ego_pose
