@@ -215,7 +215,12 @@ def test_installed_wheel_runs_the_readme_job_outside_the_checkout(wheel, tmp_pat
     assert "town02" in towns.stdout and "town03" in towns.stdout, towns.stdout
 
     train = [covlm, "train", "--method", "covlm", "--town", "seen", "--timesteps", "256", "--run-dir", "run"]
-    _run([*train, "--set", "ppo.n_steps=128", "--set", "ppo.batch_size=64"], work, env, 1200)
+    _run(
+        [*train, "--set", "ppo.n_steps=128", "--set", "ppo.batch_size=64", "--set", "run.n_envs=1"],
+        work,
+        env,
+        1200,
+    )
     run = work / "run"
     for name in ("model.zip", "config.yaml", "episodes.csv", "guidance.json"):
         assert (run / name).is_file(), name

@@ -11,11 +11,13 @@ import torch as th
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
+from covlm_mj.semantics import NUM_CLASSES
 from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
 from covlm_mj.training.config import ConfigError, resolve_config
 from covlm_mj.training.train import GUIDANCE_RECORD, load_model, load_run, resume, train
 
 TINY = [
+    "run.n_envs=1",  # the fast preset's 4 subprocess envs are for throughput, not for tests
     "ppo.n_steps=128",
     "ppo.batch_size=64",
     "ppo.n_epochs=2",
@@ -86,8 +88,14 @@ def test_cli_says_when_timesteps_round_up_to_whole_rollouts(tmp_path):
 
 
 def test_rl_sees_the_segmentation_camera(tmp_path):
+    """The fast preset's RL sees class counts per 4 x 4 cell; `env.seg_cell=1` gives the per-pixel ids."""
     run = train(tiny_config("rl", tmp_path, timesteps=128), progress=False)
     _, model, venv = load_run(run)
+    assert model.observation_space["seg_grid"].shape == (NUM_CLASSES, 16, 32)
+    assert model.policy.features_extractor.image_key == "seg_grid"
+    venv.close()
+    cfg = tiny_config("rl", tmp_path / "ids", timesteps=128, extra=["env.seg_cell=1"])
+    _, model, venv = load_run(train(cfg, progress=False))
     assert model.observation_space["seg_camera"].shape == (1, 64, 128)
     venv.close()
 

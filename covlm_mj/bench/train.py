@@ -21,14 +21,20 @@ class _Noop(BaseCallback):
 
 
 def training_rate(
-    method: str, n_envs: int = 1, n_steps: int = 1024, preset: str = "fast", repeats: int = 1
+    method: str,
+    n_envs: int = 1,
+    n_steps: int = 1024,
+    preset: str = "fast",
+    repeats: int = 1,
+    sets: tuple[str, ...] = (),
 ) -> dict:
     """Rollouts of n_steps per env (one torch thread) and PPO updates (all cores) of `method`, after a
     warm-up rollout; medians over `repeats` rollout + update pairs on the same model.
 
-    `train_steps_per_s` = env steps of a rollout / (collect + update): what `covlm train` sees.
+    `train_steps_per_s` = env steps of a rollout / (collect + update): what `covlm train` sees. `sets`
+    are extra `key.path=value` overrides (e.g. `env.seg_cell=1` for the one-hot encoder).
     """
-    cfg = resolve_config(method, preset, sets=[f"ppo.n_steps={n_steps}", f"run.n_envs={n_envs}"])
+    cfg = resolve_config(method, preset, sets=[f"ppo.n_steps={n_steps}", f"run.n_envs={n_envs}", *sets])
     batch = min(cfg.ppo.batch_size, n_steps * n_envs)  # tiny budgets: one full minibatch, no warning
     cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, batch_size=batch))
     threads = torch.get_num_threads()

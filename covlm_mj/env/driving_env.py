@@ -19,7 +19,14 @@ import gymnasium as gym
 import numpy as np
 
 from covlm_mj.env.metrics import EpisodeRecorder
-from covlm_mj.env.observations import ManeuverPrior, ObservationTerm, SegCamera, VehicleMeasures, Waypoints
+from covlm_mj.env.observations import (
+    ManeuverPrior,
+    ObservationTerm,
+    SegCamera,
+    SegGrid,
+    VehicleMeasures,
+    Waypoints,
+)
 from covlm_mj.env.render import FrameComposer
 from covlm_mj.env.reward import LaneReward, RewardConfig
 from covlm_mj.env.surroundings import stuck_cause
@@ -54,6 +61,7 @@ class EnvConfig:
     n_waypoints: int = 15
     maneuver_prior: bool = False
     seg_camera: str | None = None  # "front": (1, H, W) class ids of the front view; "all": (6, H, W)
+    seg_cell: int = 1  # > 1: class counts per seg_cell x seg_cell pixels ("seg_grid") instead of ids
     camera: CameraRigConfig = field(default_factory=CameraRigConfig)
     render_backend: str | None = None  # "egl" / "osmesa"; None: $MUJOCO_GL, else egl
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
@@ -76,6 +84,8 @@ class EnvConfig:
             raise ValueError(f"action_smoothing must be in [0, 1), got {self.action_smoothing}")
         if self.seg_camera not in (None, *SEG_CAMERA_MODES):
             raise ValueError(f"seg_camera must be None, 'front' or 'all', got {self.seg_camera!r}")
+        if not 1 <= self.seg_cell <= 16:
+            raise ValueError(f"seg_cell must be in 1..16 (1 = per-pixel class ids), got {self.seg_cell}")
 
 
 class DrivingEnv(gym.Env):
@@ -117,7 +127,9 @@ class DrivingEnv(gym.Env):
         self.terms: list[ObservationTerm] = [Waypoints(cfg.n_waypoints), VehicleMeasures()]
         if cfg.maneuver_prior:
             self.terms.append(ManeuverPrior())
-        if cfg.seg_camera is not None:
+        if cfg.seg_camera is not None and cfg.seg_cell > 1:
+            self.terms.append(SegGrid(cfg.camera, cfg.seg_camera, cfg.seg_cell))
+        elif cfg.seg_camera is not None:
             self.terms.append(SegCamera(cfg.camera, cfg.seg_camera))
         self.observation_space = gym.spaces.Dict({t.key: t.space() for t in self.terms})
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)

@@ -99,3 +99,40 @@ class SegCamera:
 
     def __call__(self, env: DrivingEnv) -> np.ndarray:
         return env.views(which=(1,)) if self.mode == "front" else env.views()
+
+
+class SegGrid:
+    """The RL baseline's image, coarse: per view and class, how many pixels of each `cell` x `cell` block
+    show that class (uint8, (K * NUM_CLASSES, H / cell, W / cell)). Counts, not a subsampled image, so a
+    pedestrian a few pixels wide still shows; about 20 % smaller than the ids, and no one-hot to build."""
+
+    key = "seg_grid"
+
+    def __init__(self, camera: CameraRigConfig, mode: str = "front", cell: int = 4):
+        if camera.height % cell or camera.width % cell:
+            raise ValueError(
+                f"seg_cell {cell} must divide the camera's {camera.width} x {camera.height} pixels"
+            )
+        self.ids = SegCamera(camera, mode)
+        self.cell = cell
+        self.rows, self.cols = camera.height // cell, camera.width // cell
+        rows = np.arange(camera.height) // cell
+        cols = np.arange(camera.width) // cell
+        self._cell_index = (rows[:, None] * self.cols + cols[None, :]).astype(np.int64)
+        self.shape = (self.ids.n * NUM_CLASSES, self.rows, self.cols)
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(0, self.cell * self.cell, self.shape, np.uint8)
+
+    def __call__(self, env: DrivingEnv) -> np.ndarray:
+        counts = class_counts(self.ids(env), self._cell_index, self.rows * self.cols)
+        return counts.reshape(self.shape)
+
+
+def class_counts(ids: np.ndarray, cell_index: np.ndarray, n_cells: int) -> np.ndarray:
+    """(K, H, W) class ids -> (K, NUM_CLASSES, n_cells) pixel counts per class and cell, uint8."""
+    views = ids.shape[0]
+    plane = NUM_CLASSES * n_cells
+    index = ids.astype(np.int64) * n_cells + cell_index + (np.arange(views) * plane)[:, None, None]
+    counts = np.bincount(index.ravel(), minlength=views * plane)
+    return counts.astype(np.uint8).reshape(views, NUM_CLASSES, n_cells)

@@ -1,4 +1,10 @@
-"""The 256-dim features extractor: a small CNN over one-hot segmentation classes plus an MLP over vectors."""
+"""The 256-dim features extractor: a small CNN over the segmentation view plus an MLP over vectors.
+
+The view comes in one of two forms (the paper gives no encoder): `seg_camera`, per-pixel class ids, enters
+a NatureCNN-like net as one-hot channels (~22 M multiply-adds for a 64 x 128 view, plus building the
+one-hot); `seg_grid`, class counts per 4 x 4 cell, enters a lean CNN directly (~2.5 M, nothing to build).
+The CNN was ~75 % of RL's training time on a CPU (py-spy, results/README.md §4.7).
+"""
 
 from __future__ import annotations
 
@@ -12,38 +18,32 @@ from covlm_mj.rl.consistency import REFERENCE_KEY
 from covlm_mj.semantics import NUM_CLASSES
 
 IMAGE_KEY = "seg_camera"
+GRID_KEY = "seg_grid"
+IMAGE_KEYS = (IMAGE_KEY, GRID_KEY)  # never normalised by VecNormalize
 NOT_POLICY_INPUTS = (REFERENCE_KEY,)  # what the consistency loss reads; the policy never does
 
 
 class DrivingExtractor(BaseFeaturesExtractor):
     """Concatenates CNN features of the class image (if any) with MLP features of every vector key.
 
-    The image is (K, H, W) uint8 class ids; it enters the CNN as K x NUM_CLASSES one-hot channels, so
-    the network never treats class ids as intensities. Vector keys are flattened in sorted key order.
+    `seg_camera` is (K, H, W) uint8 class ids; it enters the CNN as K x NUM_CLASSES one-hot channels, so
+    the network never treats class ids as intensities. `seg_grid` is (K x NUM_CLASSES, h, w) pixel counts,
+    scaled to fractions. Vector keys are flattened in sorted key order.
     """
 
     def __init__(self, observation_space: gym.spaces.Dict, features_dim: int = 256, cnn_dim: int = 128):
         super().__init__(observation_space, features_dim)
         spaces_ = observation_space.spaces
-        self.image_key = IMAGE_KEY if IMAGE_KEY in spaces_ else None
-        self.vector_keys = sorted(k for k in spaces_ if k != self.image_key and k not in NOT_POLICY_INPUTS)
+        self.image_key = next((k for k in IMAGE_KEYS if k in spaces_), None)
+        self.vector_keys = sorted(k for k in spaces_ if k not in IMAGE_KEYS and k not in NOT_POLICY_INPUTS)
         vec_dim = int(sum(np.prod(spaces_[k].shape) for k in self.vector_keys))
         mlp_dim = features_dim
         if self.image_key is not None:
-            views, height, width = spaces_[self.image_key].shape
-            # NatureCNN-like strides: a 64 x 128 view costs ~16 M multiply-adds, cheap enough for CPU PPO
-            self.cnn = nn.Sequential(
-                nn.Conv2d(views * NUM_CLASSES, 32, 8, stride=4, padding=2),
-                nn.ReLU(),
-                nn.Conv2d(32, 64, 4, stride=2, padding=1),
-                nn.ReLU(),
-                nn.Conv2d(64, 64, 3, stride=1, padding=1),
-                nn.ReLU(),
-                nn.AdaptiveAvgPool2d((4, 8)),
-                nn.Flatten(),
-                nn.Linear(64 * 4 * 8, cnn_dim),
-                nn.ReLU(),
-            )
+            shape = spaces_[self.image_key].shape
+            if self.image_key == GRID_KEY:
+                self.cnn, self.cell_pixels = grid_cnn(shape[0], cnn_dim), float(spaces_[GRID_KEY].high.max())
+            else:
+                self.cnn = nature_cnn(shape[0] * NUM_CLASSES, cnn_dim)
             mlp_dim = features_dim - cnn_dim
         self.mlp = nn.Sequential(nn.Linear(vec_dim, 256), nn.ReLU(), nn.Linear(256, mlp_dim), nn.ReLU())
 
@@ -52,7 +52,44 @@ class DrivingExtractor(BaseFeaturesExtractor):
         out = self.mlp(vec)
         if self.image_key is None:
             return out
-        return th.cat([self.cnn(class_onehot(observations[self.image_key])), out], dim=1)
+        image = observations[self.image_key]
+        if self.image_key == GRID_KEY:
+            return th.cat([self.cnn(image.float() / self.cell_pixels), out], dim=1)
+        return th.cat([self.cnn(class_onehot(image)), out], dim=1)
+
+
+def nature_cnn(in_channels: int, out_dim: int) -> nn.Sequential:
+    """NatureCNN-like strides over one-hot classes at full resolution."""
+    return nn.Sequential(
+        nn.Conv2d(in_channels, 32, 8, stride=4, padding=2),
+        nn.ReLU(),
+        nn.Conv2d(32, 64, 4, stride=2, padding=1),
+        nn.ReLU(),
+        nn.Conv2d(64, 64, 3, stride=1, padding=1),
+        nn.ReLU(),
+        nn.AdaptiveAvgPool2d((4, 8)),
+        nn.Flatten(),
+        nn.Linear(64 * 4 * 8, out_dim),
+        nn.ReLU(),
+    )
+
+
+def grid_cnn(in_channels: int, out_dim: int) -> nn.Sequential:
+    """Over class fractions per cell (a 16 x 32 grid for a 64 x 128 view): one narrow 3 x 3 layer at the
+    grid's resolution, then two stride-2 ones to 4 x 8. Forward + backward of 256 grids: ~9x cheaper
+    than `nature_cnn` on 256 views (87 vs 750 ms on 2 cores)."""
+    return nn.Sequential(
+        nn.Conv2d(in_channels, 16, 3, stride=1, padding=1),
+        nn.ReLU(),
+        nn.Conv2d(16, 32, 3, stride=2, padding=1),
+        nn.ReLU(),
+        nn.Conv2d(32, 64, 3, stride=2, padding=1),
+        nn.ReLU(),
+        nn.AdaptiveAvgPool2d((4, 8)),
+        nn.Flatten(),
+        nn.Linear(64 * 4 * 8, out_dim),
+        nn.ReLU(),
+    )
 
 
 def class_onehot(ids: th.Tensor) -> th.Tensor:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import math
 import os
 import signal
 import threading
@@ -130,6 +131,39 @@ class TorchThreads(BaseCallback):
 
     def _on_rollout_end(self) -> None:
         th.set_num_threads(self.update_threads)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class ActionNoiseSchedule(BaseCallback):
+    """Caps the Gaussian policy's action std on a log-linear schedule, from `std_start` at the first
+    rollout to `std_end` at the last, so the final policy is trained at low noise and its mean (the
+    deterministic action) drives as the sampled policy did. PPO may still lower the std below the cap.
+
+    Why: with a fixed std the mean can rely on the noise. Here braking is stronger than throttle, so
+    noise around a small throttle brakes on average and the mean alone drives too fast (results §4.5).
+    """
+
+    def __init__(self, std_start: float, std_end: float):
+        super().__init__()
+        if std_start <= 0 or std_end <= 0:
+            raise ValueError(f"action std schedule must be > 0, got {std_start} -> {std_end}")
+        self.log_start, self.log_end = math.log(std_start), math.log(std_end)
+
+    def cap(self, progress_remaining: float) -> float:
+        """The log-std cap when `progress_remaining` (SB3's 1 -> 0) of training is left."""
+        done = min(max(1.0 - progress_remaining, 0.0), 1.0)
+        return self.log_start + done * (self.log_end - self.log_start)
+
+    def _on_rollout_start(self) -> None:
+        log_std = getattr(self.model.policy, "log_std", None)
+        if log_std is None:
+            return
+        cap = self.cap(self.model._current_progress_remaining)
+        with th.no_grad():
+            log_std.clamp_(max=cap)
+        self.logger.record("train/std_cap", math.exp(cap))
 
     def _on_step(self) -> bool:
         return True

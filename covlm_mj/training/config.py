@@ -61,6 +61,7 @@ class PPOConfig:
     net_arch: tuple[int, ...] = (500, 300)
     features_dim: int = 256
     log_std_init: float = 0.0
+    log_std_end: float | None = None  # cap the action std down to exp(this) by the end (None = free)
     normalize_observations: bool = True  # VecNormalize on the vector keys (not on images)
 
     def __post_init__(self) -> None:

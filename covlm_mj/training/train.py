@@ -27,11 +27,12 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.rl.extractors import IMAGE_KEY, DrivingExtractor
+from covlm_mj.rl.extractors import IMAGE_KEYS, DrivingExtractor
 from covlm_mj.rl.ppo import ConsistencyPolicy, ConsistencyPPO
 from covlm_mj.towns.registry import resolve_town
 from covlm_mj.training.callbacks import (
     CHECKPOINT,
+    ActionNoiseSchedule,
     CheckpointEvery,
     EpisodeLogger,
     StopOnSignal,
@@ -109,7 +110,7 @@ def make_vec_env(
     n, every = n_envs or cfg.run.n_envs, cfg.run.dialogue_sample_every
     venv = guided_vec_env(env_cfg, cfg.guidance, n, dialogue_log, every)
     if cfg.ppo.normalize_observations:
-        keys = [k for k in venv.observation_space.spaces if k != IMAGE_KEY and k not in GUIDANCE_KEYS]
+        keys = [k for k in venv.observation_space.spaces if k not in IMAGE_KEYS and k not in GUIDANCE_KEYS]
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, norm_obs_keys=keys)
     return venv
 
@@ -280,6 +281,14 @@ def load_run(
     return cfg, model, venv
 
 
+def noise_schedule(cfg: TrainConfig) -> list[ActionNoiseSchedule]:
+    """The action-std cap of `ppo.log_std_end`, if set (none otherwise: the std is learned freely)."""
+    p = cfg.ppo
+    if p.log_std_end is None:
+        return []
+    return [ActionNoiseSchedule(math.exp(p.log_std_init), math.exp(p.log_std_end))]
+
+
 def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bool, reset: bool) -> Path:
     stop = StopOnSignal()
     callbacks = CallbackList(
@@ -287,6 +296,7 @@ def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bo
             EpisodeLogger(run_dir / "episodes.csv"),
             CheckpointEvery(run_dir, cfg.run.checkpoint_every, cfg.run.checkpoint_minutes),
             TorchThreads(cfg.run.rollout_threads, cfg.run.update_threads),
+            *noise_schedule(cfg),
             stop,
         ]
     )
