@@ -42,7 +42,7 @@ class BenchConfig:
     render_poses: int = 8
     vlm_queries: int = 200
     train_n_steps: int = 1024
-    train_n_envs: tuple[int, ...] = (1, 2)
+    train_n_envs: tuple[int, ...] = (1, 4)  # the fast preset's 4, and 1
     resets: int = 1000
     peer_steps: int = 300
 
@@ -113,14 +113,26 @@ def bench_vlm(cfg: BenchConfig) -> dict:
     return dialogue_rates(cfg.towns[-1], cfg.vlm_queries, cfg.repeats)
 
 
+#: The image methods also run with the per-pixel one-hot encoder the fast preset used before `seg_grid`.
+ONE_HOT = ("env.seg_cell=1",)
+
+
 def bench_train(cfg: BenchConfig) -> dict:
-    """Training steps/s per method and env count (medians of `repeats` rollout + update pairs)."""
-    return {
-        method: {
-            str(n): training_rate(method, n, cfg.train_n_steps, repeats=cfg.repeats) for n in cfg.train_n_envs
-        }
-        for method in METHODS
-    }
+    """Training steps/s per method and env count, each a rollout of `train_n_steps` steps in all (split
+    over the envs, as the fast preset does) and its update; medians of `repeats` pairs. RL and M-RL are
+    also measured with one env and the one-hot encoder (the figures before issue #14)."""
+    out: dict = {}
+    for method in METHODS:
+        by_n = {str(n): _rate(cfg, method, n) for n in cfg.train_n_envs}
+        if method != "covlm":
+            by_n["1, one-hot encoder"] = _rate(cfg, method, 1, ONE_HOT)
+        out[method] = by_n
+    return out
+
+
+def _rate(cfg: BenchConfig, method: str, n_envs: int, sets: tuple[str, ...] = ()) -> dict:
+    n_steps = max(cfg.train_n_steps // n_envs, 1)
+    return training_rate(method, n_envs, n_steps, repeats=cfg.repeats, sets=sets)
 
 
 def bench_memory(cfg: BenchConfig) -> dict:

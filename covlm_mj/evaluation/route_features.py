@@ -83,16 +83,18 @@ def at_least_as_hard(hard: dict[str, float], easy: dict[str, float]) -> list[str
 
 
 def features_markdown(towns: list[str], versions: tuple[int, ...] = READABLE_VERSIONS) -> str:
-    """A markdown table of each town's shipped eval routes per version: feature means over the routes."""
+    """A markdown table of each town's shipped eval routes per version: feature means over the routes
+    (a version a town has no file for is left out: the imported towns have v2 routes only)."""
     header = ["town", "version", "routes", *FEATURES, "with_roundabout", "with_construction"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for version in versions:
         for name in towns:
             town = load_town(name)
-            summary = feature_summary(
-                route_set_features(town, load_eval_routes(town, routes_path(name, version)))
-            )
-            cells = [name, f"v{version}", str(summary["routes"])]
+            path = routes_path(town.name, version)
+            if not path.is_file():
+                continue
+            summary = feature_summary(route_set_features(town, load_eval_routes(town, path)))
+            cells = [town.name, f"v{version}", str(summary["routes"])]
             cells += [f"{summary[k]:.2f}" for k in (*FEATURES, "with_roundabout", "with_construction")]
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
