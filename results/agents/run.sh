@@ -19,23 +19,25 @@ echo "$COMMIT" > "$OUT/COMMIT"
 WT=$OUT/code
 [ -d "$WT" ] || git worktree add -q --detach "$WT" "$COMMIT"
 covlm() { (cd "$WT" && PYTHONPATH=$WT /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" -m cli.main "$@"); }
-SWEEP=(--timesteps 50000 --episodes 20 --towns seen,unseen --cpus-per-job 1 --parallel 2)
+# One job at a time: each trains with the fast preset's 4 subprocess envs, which fill both cores (two jobs
+# at once ran 120 steps/s in all against 164 for one alone).
+SWEEP=(--timesteps 50000 --episodes 20 --towns seen,unseen --cpus-per-job 2 --parallel 1)
 for stage in ${STAGES:-main sampled encoder lambda}; do
   case $stage in
-    main) covlm sweep --methods covlm,rl --seeds 0-2 "${SWEEP[@]}" --out "$OUT/main" ;;
+    main) covlm sweep --methods covlm,rl --seeds 0-2 "${SWEEP[@]}" --out "$OUT/main" || exit $? ;;
     sampled)
       for k in 0 1 2; do
         d=$OUT/main/runs/covlm-seed$k
         [ -f "$d/eval-sampled/metrics.json" ] || covlm eval --model "$d" --town seen --town unseen \
-          --episodes 20 --stochastic --workers 2 --out "$d/eval-sampled"
+          --episodes 20 --stochastic --workers 2 --out "$d/eval-sampled" || exit $?
       done ;;
     encoder)
       d=$OUT/rl-onehot-seed0
       [ -f "$d/model.zip" ] || covlm train --method rl --seed 0 --timesteps 50000 --run-dir "$d" \
-        --set env.seg_cell=1 --set run.n_envs=1 --set ppo.n_steps=1024 ;;
+        --set env.seg_cell=1 --set run.n_envs=1 --set ppo.n_steps=1024 || exit $? ;;
     lambda)
       for lam in 0 0.5 1.0; do
-        covlm sweep --methods covlm --seeds 0-2 "${SWEEP[@]}" --set consistency.coef=$lam --out "$OUT/lambda-$lam"
+        covlm sweep --methods covlm --seeds 0-2 "${SWEEP[@]}" --set consistency.coef=$lam --out "$OUT/lambda-$lam" || exit $?
       done
       covlm sweep --methods covlm --seeds 0-2 "${SWEEP[@]}" --set guidance.route_hint=false --out "$OUT/no-route-hint" ;;
   esac
