@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import signal
 from functools import partial
 from pathlib import Path
@@ -83,6 +84,9 @@ def _make_env(env_cfg: EnvConfig, in_subprocess: bool) -> Monitor:
     if in_subprocess:  # stop signals go to the main process, which saves a checkpoint and closes workers
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
+        # K processes already fill the cores: llvmpipe render threads per process only contend (+8-10 %
+        # rollout steps/s with 4 RL envs on 2 cores). Set before the first GL context of this process.
+        os.environ.setdefault("LP_NUM_THREADS", "0")
     return Monitor(DrivingEnv(env_cfg))
 
 
