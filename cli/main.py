@@ -113,7 +113,11 @@ def train(
         help="Environment steps (default: the preset's); with --resume, the run's new total.",
     ),
     seed: int = typer.Option(0, help="Seed of everything in the run."),
-    n_envs: int = typer.Option(1, callback=at_least(1), help="Parallel envs (subprocesses when > 1)."),
+    n_envs: int | None = typer.Option(
+        None,
+        callback=at_least(1),
+        help="Parallel envs, subprocesses when > 1 (default: the preset's; fast: 4).",
+    ),
     preset: str = typer.Option("fast", help="paper, fast, or a YAML file."),
     backend: str | None = typer.Option(None, help="VLM backend for covlm: seg, oracle, hf, openai."),
     lam: float | None = typer.Option(None, "--lambda", help="Consistency loss weight (0 = plain PPO)."),
@@ -156,7 +160,7 @@ def train(
         else:
             if override:
                 raise ValueError("--override applies with --resume only")
-            all_options = given | {"town", "seed", "n_envs"}  # a new run: the CLI's defaults count
+            all_options = given | {"town", "seed"}  # a new run: these CLI defaults count; n_envs: preset's
             cfg = resolve_config(method, preset, _train_overrides(options, all_options), set_)
             planned = training.planned_timesteps(cfg, cfg.run.timesteps)
             console.print(f"training {cfg.method} on {cfg.env.town} for {planned:,} steps (seed {seed})")

@@ -8,6 +8,7 @@ import cv2
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
+from covlm_mj.training.config import resolve_config
 
 runner = CliRunner()
 
@@ -44,3 +45,16 @@ def test_drive_prints_the_paper_metrics_and_writes_json(tmp_path):
     data = json.loads(out.read_text())
     assert len(data["episodes"]) == 2
     assert data["metrics"]["TD"] == sum(e["distance_m"] for e in data["episodes"])
+
+
+def test_train_leaves_the_env_count_to_the_preset_unless_given():
+    """`covlm train` without --n-envs trains with the preset's envs (fast: 4), not a CLI default of 1."""
+    from covlm_mj.cli.main import _train_overrides
+
+    options = {"town": "seen", "seed": 0, "n_envs": None, "method": "rl"}
+    overrides = _train_overrides(options, {"town", "seed", "method"})
+    assert "n_envs" not in overrides.get("run", {})
+    assert resolve_config("rl", "fast", overrides).run.n_envs == 4
+    assert resolve_config("rl", "paper", overrides).run.n_envs == 1
+    given = _train_overrides({**options, "n_envs": 2}, {"town", "seed", "n_envs"})
+    assert resolve_config("rl", "fast", given).run.n_envs == 2
