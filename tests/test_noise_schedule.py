@@ -20,9 +20,19 @@ def test_cap_is_log_linear_from_start_to_end():
     assert sched.cap(-0.1) == sched.cap(0.0)  # SB3's progress can undershoot 0 on the last rollout
 
 
+def test_decay_can_start_late():
+    sched = ActionNoiseSchedule(0.3, 0.05, decay_from=0.6)
+    assert math.exp(sched.cap(1.0)) == pytest.approx(0.3)
+    assert math.exp(sched.cap(0.4)) == pytest.approx(0.3)  # 60 % done: not decayed yet
+    assert math.exp(sched.cap(0.2)) == pytest.approx(math.sqrt(0.3 * 0.05))  # halfway through the decay
+    assert math.exp(sched.cap(0.0)) == pytest.approx(0.05)
+
+
 def test_bad_std_is_refused():
     with pytest.raises(ValueError, match="0.0"):
         ActionNoiseSchedule(0.3, 0.0)
+    with pytest.raises(ValueError, match="decay_from must be in"):
+        ActionNoiseSchedule(0.3, 0.05, decay_from=1.0)
 
 
 class _Policy:

@@ -137,24 +137,28 @@ class TorchThreads(BaseCallback):
 
 
 class ActionNoiseSchedule(BaseCallback):
-    """Caps the Gaussian policy's action std on a log-linear schedule, from `std_start` at the first
-    rollout to `std_end` at the last, so the final policy is trained at low noise and its mean (the
-    deterministic action) drives as the sampled policy did. PPO may still lower the std below the cap.
+    """Caps the Gaussian policy's action std: `std_start` until `decay_from` of training is done, then
+    log-linearly down to `std_end` at the end, so the final policy is trained at low noise and its mean
+    (the deterministic action) drives as the sampled policy did. PPO may still lower the std below the cap.
 
-    Why: with a fixed std the mean can rely on the noise. Here braking is stronger than throttle, so
-    noise around a small throttle brakes on average and the mean alone drives too fast (results §4.5).
+    Why: with a fixed std the mean can rely on the noise. Here braking is stronger than throttle, so noise
+    around a small throttle brakes on average and the mean alone drives too fast (results §4.6). Why late:
+    PPO's clipped step moves the mean in proportion to the std, so shrinking it early slows learning.
     """
 
-    def __init__(self, std_start: float, std_end: float):
+    def __init__(self, std_start: float, std_end: float, decay_from: float = 0.0):
         super().__init__()
         if std_start <= 0 or std_end <= 0:
             raise ValueError(f"action std schedule must be > 0, got {std_start} -> {std_end}")
-        self.log_start, self.log_end = math.log(std_start), math.log(std_end)
+        if not 0.0 <= decay_from < 1.0:
+            raise ValueError(f"ppo.log_std_decay_from must be in [0, 1), got {decay_from}")
+        self.log_start, self.log_end, self.decay_from = math.log(std_start), math.log(std_end), decay_from
 
     def cap(self, progress_remaining: float) -> float:
         """The log-std cap when `progress_remaining` (SB3's 1 -> 0) of training is left."""
         done = min(max(1.0 - progress_remaining, 0.0), 1.0)
-        return self.log_start + done * (self.log_end - self.log_start)
+        decayed = max(done - self.decay_from, 0.0) / (1.0 - self.decay_from)
+        return self.log_start + decayed * (self.log_end - self.log_start)
 
     def _on_rollout_start(self) -> None:
         log_std = getattr(self.model.policy, "log_std", None)

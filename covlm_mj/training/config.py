@@ -62,6 +62,7 @@ class PPOConfig:
     features_dim: int = 256
     log_std_init: float = 0.0
     log_std_end: float | None = None  # cap the action std down to exp(this) by the end (None = free)
+    log_std_decay_from: float = 0.0  # ... starting when this fraction of the run is done
     normalize_observations: bool = True  # VecNormalize on the vector keys (not on images)
 
     def __post_init__(self) -> None:

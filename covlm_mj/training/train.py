@@ -290,7 +290,7 @@ def noise_schedule(cfg: TrainConfig) -> list[ActionNoiseSchedule]:
     p = cfg.ppo
     if p.log_std_end is None:
         return []
-    return [ActionNoiseSchedule(math.exp(p.log_std_init), math.exp(p.log_std_end))]
+    return [ActionNoiseSchedule(math.exp(p.log_std_init), math.exp(p.log_std_end), p.log_std_decay_from)]
 
 
 def _learn(model: PPO, cfg: TrainConfig, run_dir: Path, steps: int, progress: bool, reset: bool) -> Path:
