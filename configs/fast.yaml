@@ -19,11 +19,8 @@ ppo:
   net_arch: [500, 300]
   features_dim: 256
   log_std_init: -1.2
-  # In the last 40 % of the steps the std shrinks to 0.05 (a cap, log-linear): with a fixed 0.30 the mean
-  # learned to rely on the noise's braking and drove worse than the samples; shrinking it from the start
-  # slowed learning (PPO moves the mean in proportion to the std) (results §4.6).
-  log_std_end: -3.0
-  log_std_decay_from: 0.6
+  # No std schedule (ppo.log_std_end, log_std_decay_from): the deterministic-vs-sampled gap came from the
+  # brake, fixed in the car (results §4.6); shrinking the std late left the policy stuck at standstill.
 # The paper's min speed of 0 km/h makes the speed factor 1 at ANY speed below the target, so an agent
 # that crawls at 2 km/h, centred, earns the full reward per step: in short CPU budgets PPO settles there.
 # The fast preset uses the CARLA-SB3 reward_fn5 default of 15 km/h instead (speed factor v / 15 below it).

@@ -252,3 +252,26 @@ def test_control_helpers_run_in_a_stepping_loop():
     rate = n * NSTEP / (time.perf_counter() - t0)
     print(f"throughput: {rate:.0f} substeps/s ({1e6 * NSTEP / rate:.0f} us per 10-substep control step)")
     assert car.speed(data) > 0.0 and np.isfinite(data.qpos).all()
+
+
+def _acceleration(sim, speed_kmh: float, command: float, seconds: float = 0.5) -> float:
+    """Mean acceleration (m/s^2) over `seconds` of a constant throttle/brake command from `speed_kmh`."""
+    model, data, car = sim
+    reset(model, data, car, speed=speed_kmh * KMH)
+    drive(model, data, car, lambda t: (0.0, 0.0), 0.1)
+    v0 = car.speed(data)
+    drive(model, data, car, lambda t: (command, 0.0), seconds)
+    return (car.speed(data) - v0) / seconds
+
+
+def test_brake_is_proportional_to_the_pedal_and_matches_the_throttle_near_zero(sim):
+    """The brake's torque is the pedal's share whatever the speed, and a small brake slows the car about
+    as much as the same small throttle speeds it up: zero-mean action noise then brakes little on
+    average (a viscous brake reached full torque at 16 % pedal at 20 km/h: ~15x the throttle's slope)."""
+    coast = _acceleration(sim, 20, 0.0)
+    brake, throttle = _acceleration(sim, 20, -0.1) - coast, _acceleration(sim, 20, 0.1) - coast
+    assert brake < 0 < throttle
+    assert 0.5 < -brake / throttle < 2.0
+    at_20, at_40 = _acceleration(sim, 20, -0.3), _acceleration(sim, 40, -0.3)
+    assert at_20 == pytest.approx(at_40, rel=0.2)
+    assert _acceleration(sim, 40, -1.0) < -7.0  # the full pedal still brakes hard

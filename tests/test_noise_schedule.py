@@ -57,8 +57,11 @@ def test_rollout_start_caps_but_never_raises_the_std():
     assert std[1] == pytest.approx(0.01)  # already below the cap: PPO's own choice is kept
 
 
-def test_fast_preset_shrinks_the_std_and_the_paper_preset_does_not():
-    fast = resolve_config("covlm", "fast")
-    assert [math.exp(s.log_start) for s in noise_schedule(fast)] == [pytest.approx(math.exp(-1.2))]
-    assert math.exp(noise_schedule(fast)[0].log_end) == pytest.approx(0.05, rel=1e-2)
+def test_the_schedule_is_opt_in():
+    """Presets learn the std freely; `ppo.log_std_end` (and `ppo.log_std_decay_from`) switch the cap on."""
+    assert noise_schedule(resolve_config("covlm", "fast")) == []
     assert noise_schedule(resolve_config("covlm", "paper")) == []
+    sets = ["ppo.log_std_end=-3.0", "ppo.log_std_decay_from=0.6"]
+    (sched,) = noise_schedule(resolve_config("covlm", "fast", sets=sets))
+    assert math.exp(sched.log_start) == pytest.approx(math.exp(-1.2))
+    assert math.exp(sched.log_end) == pytest.approx(0.05, rel=1e-2) and sched.decay_from == 0.6

@@ -8,8 +8,15 @@ Body tree (``name`` = ``"ego"``; x forward, y left, z up; origin on the ground a
 
 Actuators, added contiguously in this order: ``ego_motor_rl/rr`` (rear-wheel drive; torque
 ``throttle * (2 T - 2 T w / w_max)`` clipped to ``+-T``: constant up to ``w_max / 2``, then fading to zero),
-``ego_brake_fl/fr/rl/rr`` (viscous brake, torque ``-brake * k * w`` clipped), ``ego_steer_fl/fr`` (position
-servos; Ackermann angles are computed in :meth:`Car.apply_control`).
+``ego_brake_fl/fr/rl/rr`` (viscous actuator, torque ``-ctrl * k * w`` clipped; :meth:`Car.apply_control`
+sets ``ctrl`` from the wheel speed so that the torque is the pedal's share of the maximum, whatever the
+speed), ``ego_steer_fl/fr`` (position servos; Ackermann angles are computed in :meth:`Car.apply_control`).
+
+The brake pedal is progressive: torque share ``k1 p + (1 - k1) p^3`` with ``k1`` = full throttle force /
+full brake force (0.32), so that near zero a unit of brake slows the car as much as a unit of throttle
+speeds it up (3 m/s^2 per unit) and the full pedal still brakes at ~9.5 m/s^2. A purely viscous brake
+(torque ``brake * k * w``) reached full torque at 16 % pedal at 20 km/h: 20x the throttle's slope, so
+zero-mean action noise braked on average (results/README.md §4.6).
 
 Collision bitmasks: wheel spheres contype=1 conaffinity=0 (touch the ground only; group 3; ``priority=1``
 so the tyre friction/solref of :class:`CarConfig` win over the ground's); chassis box contype=2
@@ -62,7 +69,9 @@ class CarConfig:
     max_motor_torque: float = 700.0  # per rear wheel
     max_wheel_speed: float = 60.0  # rad/s where the motor torque reaches zero (~71 km/h)
     max_brake_torque: float = 1100.0  # per wheel
-    brake_gain: float = 400.0  # N m s/rad at brake = 1
+    brake_gain: float = (
+        400.0  # N m s/rad: the brake's viscous slope near standstill (full torque above ~3 km/h)
+    )
     wheel_damping: float = 0.5  # rolling resistance, N m s/rad
     suspension_stiffness: float = 30000.0  # N/m per wheel (~1.5 Hz sprung-mass frequency)
     suspension_damping: float = 2500.0  # N s/m per wheel
@@ -276,6 +285,8 @@ class Car:
         self.chassis_geom_ids = self.geom_ids[on_chassis & colliding]
         self.wheel_geom_ids = self.geom_ids[~on_chassis & colliding]
 
+        self._brake_linear = min(2.0 * cfg.max_motor_torque / (4.0 * cfg.max_brake_torque), 1.0)
+        self._min_brake_w = cfg.max_brake_torque / cfg.brake_gain  # below it the brake is viscous
         self._max_steer = math.radians(cfg.max_steer_deg)
         self._half_track_over_l = 0.5 * cfg.track / cfg.wheelbase
         self._inv_r = 1.0 / cfg.wheel_radius
@@ -297,12 +308,21 @@ class Car:
         self._ctrl[:] = 0.0
         data.ctrl[self._act_idx] = self._ctrl
 
+    def brake_share(self, pedal: float) -> float:
+        """The share of the maximum brake torque at a brake pedal in [0, 1] (progressive, see the module)."""
+        k1 = self._brake_linear
+        return k1 * pedal + (1.0 - k1) * pedal**3
+
     def apply_control(self, data: mujoco.MjData, throttle: float, steer: float) -> None:
         """Writes data.ctrl: throttle > 0 drives, < 0 brakes; steer +1 = full left (inputs in [-1, 1])."""
         c = self._ctrl
-        drive, brake = (throttle, 0.0) if throttle >= 0.0 else (0.0, -throttle)
+        drive, pedal = (throttle, 0.0) if throttle >= 0.0 else (0.0, -throttle)
         c[0] = c[1] = drive
-        c[2] = c[3] = c[4] = c[5] = brake
+        if pedal > 0.0:  # viscous gain for the wanted torque at each wheel's current speed
+            w = np.maximum(np.abs(data.qvel[self.roll_dof]), self._min_brake_w)
+            c[2:6] = np.minimum(self.brake_share(pedal) * self._min_brake_w / w, 1.0)
+        else:
+            c[2:6] = 0.0
         # Ackermann: both wheels aim at the same turn centre on the rear axle line.
         t = math.tan(steer * self._max_steer)
         k = self._half_track_over_l * t
