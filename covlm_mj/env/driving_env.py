@@ -34,7 +34,7 @@ from covlm_mj.env.town_worlds import TownWorld, TownWorldCache, static_obstacles
 from covlm_mj.env.tracking import RouteTracker
 from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
-from covlm_mj.sim.scenarios import EXTRA_SLOTS, make_scenario, scenario_extension
+from covlm_mj.sim.scenarios import EXTRA_SLOTS, Scenario, make_scenario, scenario_extension
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.sim.world import World, WorldConfig
 from covlm_mj.towns.registry import Town, load_town, town_family
@@ -91,6 +91,13 @@ class EnvConfig:
 class DrivingEnv(gym.Env):
     """Route following in a MuJoCo town with a wheeled ego car (Gymnasium API)."""
 
+    @staticmethod
+    def check_config(cfg: EnvConfig) -> tuple[Scenario | None, Town]:
+        """The scenario and town of `cfg`, or the one-line error an unknown one gives, without building a
+        world: vector envs call it before starting subprocesses, where the error would be lost."""
+        scenario = make_scenario(cfg.scenario, route_length_m=cfg.route_length_m) if cfg.scenario else None
+        return scenario, load_town(cfg.town)
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
@@ -116,12 +123,9 @@ class DrivingEnv(gym.Env):
         if render_width < 32:
             raise ValueError(f"render_width must be >= 32, got {render_width}")
         self.camera_config(render_width, render_width * cfg.camera.height // cfg.camera.width)  # aspect ok
-        self.scenario = (
-            make_scenario(cfg.scenario, route_length_m=cfg.route_length_m) if cfg.scenario else None
-        )
+        self.scenario, self._home_town = self.check_config(cfg)
         self.town_family = town_family(cfg.town)  # procedural:<style>[:<N>]: a town per episode
         self._worlds = TownWorldCache(self._build_town_world)
-        self._home_town = load_town(cfg.town)
         self._use_town(self._home_town)
         self.metadata = {**self.metadata, "render_fps": cfg.world.physics.control_hz}
         self.terms: list[ObservationTerm] = [Waypoints(cfg.n_waypoints), VehicleMeasures()]

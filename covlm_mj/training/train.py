@@ -99,6 +99,8 @@ def guided_vec_env(
 ) -> VecEnv:
     """K DrivingEnvs (subprocesses when K > 1) with VLM guidance when a GuidanceConfig is given: the one
     builder of guided envs, for training, evaluation, videos and scripted episodes alike."""
+    if n_envs > 1:
+        DrivingEnv.check_config(env_cfg)  # a bad town or scenario fails here, not in a dead subprocess
     thunks = [partial(_make_env, env_cfg, n_envs > 1) for _ in range(n_envs)]
     venv: VecEnv = SubprocVecEnv(thunks, start_method="forkserver") if n_envs > 1 else DummyVecEnv(thunks)
     if guidance is not None:
