@@ -60,35 +60,25 @@ class DrivingExtractor(BaseFeaturesExtractor):
 
 def nature_cnn(in_channels: int, out_dim: int) -> nn.Sequential:
     """NatureCNN-like strides over one-hot classes at full resolution."""
-    return nn.Sequential(
-        nn.Conv2d(in_channels, 32, 8, stride=4, padding=2),
-        nn.ReLU(),
-        nn.Conv2d(32, 64, 4, stride=2, padding=1),
-        nn.ReLU(),
-        nn.Conv2d(64, 64, 3, stride=1, padding=1),
-        nn.ReLU(),
-        nn.AdaptiveAvgPool2d((4, 8)),
-        nn.Flatten(),
-        nn.Linear(64 * 4 * 8, out_dim),
-        nn.ReLU(),
-    )
+    return conv_encoder(in_channels, out_dim, [(32, 8, 4, 2), (64, 4, 2, 1), (64, 3, 1, 1)])
 
 
 def grid_cnn(in_channels: int, out_dim: int) -> nn.Sequential:
     """Over class fractions per cell (a 16 x 32 grid for a 64 x 128 view): one narrow 3 x 3 layer at the
     grid's resolution, then two stride-2 ones to 4 x 8. Forward + backward of 256 grids: ~9x cheaper
     than `nature_cnn` on 256 views (87 vs 750 ms on 2 cores)."""
+    return conv_encoder(in_channels, out_dim, [(16, 3, 1, 1), (32, 3, 2, 1), (64, 3, 2, 1)])
+
+
+def conv_encoder(in_channels: int, out_dim: int, layers: list[tuple[int, int, int, int]]) -> nn.Sequential:
+    """ReLU convolutions, `(channels, kernel, stride, padding)` each, pooled to 4 x 8, then a linear layer."""
+    modules: list[nn.Module] = []
+    for channels, kernel, stride, padding in layers:
+        modules += [nn.Conv2d(in_channels, channels, kernel, stride=stride, padding=padding), nn.ReLU()]
+        in_channels = channels
+    pooled = in_channels * 4 * 8
     return nn.Sequential(
-        nn.Conv2d(in_channels, 16, 3, stride=1, padding=1),
-        nn.ReLU(),
-        nn.Conv2d(16, 32, 3, stride=2, padding=1),
-        nn.ReLU(),
-        nn.Conv2d(32, 64, 3, stride=2, padding=1),
-        nn.ReLU(),
-        nn.AdaptiveAvgPool2d((4, 8)),
-        nn.Flatten(),
-        nn.Linear(64 * 4 * 8, out_dim),
-        nn.ReLU(),
+        *modules, nn.AdaptiveAvgPool2d((4, 8)), nn.Flatten(), nn.Linear(pooled, out_dim), nn.ReLU()
     )
 
 
