@@ -182,3 +182,23 @@ def test_bad_input_gives_one_clear_error_line(tmp_path, monkeypatch):
         assert lines[0].startswith("error:") and message in lines[0], (args, result.output)
     assert resolve_engine("auto")[0] == "local"
     assert not (tmp_path / "out").exists()
+
+
+def interrupted_job(job: Job) -> dict:
+    """Seed 0 finishes; seed 1 is stopped as if by Ctrl-C."""
+    if job.seed == 1:
+        raise KeyboardInterrupt
+    return run_job(job)
+
+
+def test_a_stopped_sweep_still_writes_the_tables_of_its_finished_jobs(tmp_path, short_routes, monkeypatch):  # noqa: F811
+    monkeypatch.setattr(sweep_module, "run_sweep", partial(sweep_module.run_sweep, job_fn=interrupted_job))
+    out = tmp_path / "out"
+    result = runner.invoke(
+        app, sweep_args(out, short_routes, "rl", "0-1", "--engine", "local", "--parallel", "1")
+    )
+    assert result.exit_code == 130, result.output
+    evaluations = json.loads((out / "metrics.json").read_text())["evaluations"]
+    assert [e["run"] for e in evaluations] == ["rl-seed0"]
+    record = json.loads((out / "sweep.json").read_text())
+    assert "stopped" in record and "finished" not in record

@@ -385,15 +385,19 @@ def run_sweep(
     log(f"engine: {engine_name} ({why}); {len(jobs)} jobs: {skipped} skipped (done), {len(todo)} to run")
     save = lambda: _write_sweep_json(cfg, engine_name, why, meta, list(records.values()))  # noqa: E731
     save()
-    if todo:
-        drive(_make_engine(engine_name, cfg, job_fn), todo, records, cfg.retries, log, save)
-    report = SweepReport(engine_name, list(records.values()))
-    for job in jobs:
-        if records[job.name].status in ("done", "skipped"):
-            report.results += load_results(job.eval_dir)
-    if report.results:
-        report.paths = write_results(cfg.out, report.results)
-    meta["finished"] = time.strftime("%Y-%m-%dT%H:%M:%S")
-    save()
+    stopped = True
+    try:
+        if todo:
+            drive(_make_engine(engine_name, cfg, job_fn), todo, records, cfg.retries, log, save)
+        stopped = False
+    finally:  # the finished jobs' tables are written even when Ctrl-C (or a crash) stops the sweep
+        report = SweepReport(engine_name, list(records.values()))
+        for job in jobs:
+            if records[job.name].status in ("done", "skipped"):
+                report.results += load_results(job.eval_dir)
+        if report.results:
+            report.paths = write_results(cfg.out, report.results)
+        meta["stopped" if stopped else "finished"] = time.strftime("%Y-%m-%dT%H:%M:%S")
+        save()
     report.paths.append(cfg.out / SWEEP)
     return report
