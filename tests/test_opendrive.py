@@ -202,6 +202,22 @@ def test_shipped_carla_towns_route(name):
             assert b in net.lanes[a].successors
 
 
+@pytest.mark.parametrize("name", ["carla_town02", "carla_town03"])
+def test_pedestrians_walk_on_the_imported_sidewalks(name):
+    """Walkers use the towns' own sidewalk strips: 30 % of carla_town03's walking points lay on a driving
+    lane when they were placed beside the road's reference line (pedestrians walked into stopped cars)."""
+    from covlm_mj.sim.pedestrians import sidewalks
+
+    net = load_town(name).network
+    walks = sidewalks(net)
+    assert len(walks.lines) >= 40
+    on_lane = 0
+    for p in walks.pts[::2]:
+        lp = net.project(p)
+        on_lane += abs(lp.d) < net.lanes[lp.lane].width / 2
+    assert on_lane <= 0.003 * len(walks.pts[::2])  # a few sidewalk ends touch the next road at corners
+
+
 def test_carla_town02_scene_has_a_town():
     from covlm_mj.semantics import SemanticClass as C
     from covlm_mj.towns.scene import build_scene

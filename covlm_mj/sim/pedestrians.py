@@ -48,19 +48,18 @@ class Sidewalks:
 
 @lru_cache(maxsize=8)
 def sidewalks(network: RoadNetwork) -> Sidewalks:
-    """The (cached) sidewalk table of a town's road network."""
+    """The (cached) sidewalk table of a town's road network: for towns given lane by lane (OpenDRIVE
+    imports) their own sidewalk strips, else one sidewalk beside each side of every road."""
     lines, roads, pair, cws = [], [], [], []
-    for rid, road in network.roads.items():
-        if road.sidewalk <= 0:
-            continue
-        cl = road.centerline
+    for rid, sides in _road_sidewalks(network):
+        cl = network.roads[rid].centerline
         marks = [cw.s if cw.s >= 0 else cl.length + cw.s for cw in network.spec.crosswalks if cw.road == rid]
-        for d in (-(road.right_width + road.sidewalk / 2), road.left_width + road.sidewalk / 2):
-            line = cl.offset(d).resample(1.0)
+        first = len(lines)
+        for line in sides:
             lines.append(line)
             roads.append(rid)
             cws.append(sorted(line.project(cl.point_at(s)).s for s in marks))
-        pair += [len(lines) - 1, len(lines) - 2]
+        pair += [first + len(sides) - 1 - k for k in range(len(sides))]  # the one across (or itself)
     pts = [ln.points for ln in lines] or [np.zeros((0, 2))]
     p = np.vstack(pts)
     dp = np.zeros_like(p)
@@ -72,6 +71,31 @@ def sidewalks(network: RoadNetwork) -> Sidewalks:
     return Sidewalks(
         lines, roads, pair, cws, p, dp, np.asarray(off, np.intp), nseg - 1, nseg / length, length
     )
+
+
+def _road_sidewalks(network: RoadNetwork) -> list[tuple[str, list[Polyline]]]:
+    """Per road, its right and left sidewalk centre lines (1 m resampled; one or none where a road has no
+    sidewalk on a side). Lane-given roads keep their outermost sidewalk strip on each side: their reference
+    line need not be the carriageway's centre (lane offsets, shoulders, parking lanes)."""
+    strips = {lr.id: lr.lanes for lr in network.spec.lane_roads if lr.junction is None}
+    out = []
+    for rid, road in network.roads.items():
+        if rid in strips:
+            walks = [st for st in strips[rid] if st.kind == "sidewalk"]
+            outer = [
+                max((st for st in walks if (st.id < 0) == right), key=lambda st: abs(st.id), default=None)
+                for right in (True, False)
+            ]
+            sides = [Polyline(np.array(st.center)).resample(1.0) for st in outer if st is not None]
+        elif road.sidewalk > 0:
+            cl = road.centerline
+            offsets = (-(road.right_width + road.sidewalk / 2), road.left_width + road.sidewalk / 2)
+            sides = [cl.offset(d).resample(1.0) for d in offsets]
+        else:
+            sides = []
+        if sides:
+            out.append((rid, sides))
+    return out
 
 
 class PedestrianManager:
