@@ -37,7 +37,7 @@ from covlm_mj.evaluation.runner import plan_tasks, town_routes
 from covlm_mj.evaluation.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
 from covlm_mj.towns.network import RoadOption
 from covlm_mj.towns.registry import load_town
-from covlm_mj.towns.routing import junctions_crossed
+from covlm_mj.towns.routing import junctions_crossed, roundabout_lanes
 from covlm_mj.training.train import train
 from covlm_mj.viz.eval_plots import plot_metrics
 
@@ -123,6 +123,27 @@ def test_route_features_count_junctions_turns_roundabouts_and_construction():
     assert max(works) > 10.0  # some routes drive past the cones
     summary = feature_summary([route_features(town, e.route) for e in load_eval_routes(town).routes])
     assert summary["with_construction"] == pytest.approx(np.mean([w > 0 for w in works]))
+
+
+def test_roundabouts_of_imported_towns_are_found_as_rings_of_roads():
+    """CARLA's Town03 roundabout is 24 roads and connectors per lane, split over six junctions: it is
+    found from the lanes' geometry (one ring per lane, round the same centre); grid towns have none."""
+    assert roundabout_lanes(load_town("carla_town02").network) == frozenset()
+    net = load_town("carla_town03").network
+    ring = roundabout_lanes(net)
+    assert len(ring) == 48
+    pts = np.vstack([net.lanes[k].centerline.points for k in ring])
+    assert np.linalg.norm(pts.mean(axis=0)) < 2.0  # the map's roundabout is round its origin
+    assert 18.0 < np.linalg.norm(pts, axis=1).min() and np.linalg.norm(pts, axis=1).max() < 26.0
+    hand_made = load_town("town03").network  # a roundabout junction: its lanes, as before
+    assert roundabout_lanes(hand_made) == {
+        ln.index
+        for ln in hand_made.lanes
+        if ln.junction and hand_made.junctions[ln.junction].kind == "roundabout"
+    }
+    town = load_town("carla_town03")
+    entries = [route_features(town, e.route).roundabout_entries for e in load_eval_routes(town).routes]
+    assert 0 < sum(entries) and max(entries) <= 2
 
 
 def test_a_missing_lane_key_names_the_file_and_the_entry(tmp_path):

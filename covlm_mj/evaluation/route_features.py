@@ -2,8 +2,9 @@
 roundabout entries, lane changes, and metres driven past a construction zone.
 
 A junction counts when the route drives one of its connector or ring lanes (bends and dead ends are no
-junctions); a turn is a LEFT or RIGHT maneuver at one; a roundabout entry is a roundabout junction
-entered. Lane changes: the lane graph has no lane-change edges (routes keep their lane between
+junctions); a turn is a LEFT or RIGHT maneuver at one; a roundabout entry is a drive onto a roundabout's
+lanes (`towns.routing.roundabout_lanes`: a roundabout junction's, or an imported town's ring of roads).
+Lane changes: the lane graph has no lane-change edges (routes keep their lane between
 junctions), so this is always 0 today; the column is kept so that towns with lane-change edges report it.
 Construction: route metres on a lane that a construction zone narrows or whose neighbour it narrows.
 """
@@ -18,7 +19,7 @@ import numpy as np
 from covlm_mj.evaluation.routes import READABLE_VERSIONS, EvalRouteSet, load_eval_routes, routes_path
 from covlm_mj.towns.network import RoadOption
 from covlm_mj.towns.registry import Town, load_town
-from covlm_mj.towns.routing import Route, junctions_crossed, narrowed_lanes
+from covlm_mj.towns.routing import Route, junctions_crossed, narrowed_lanes, roundabout_lanes
 
 FEATURES = ("length_m", "junctions", "turns", "roundabout_entries", "lane_changes", "construction_m")
 
@@ -43,7 +44,9 @@ def route_features(town: Town, route: Route) -> RouteFeatures:
     net = town.network
     crossed = junctions_crossed(net, route)
     turns = sum(option in (RoadOption.LEFT, RoadOption.RIGHT) for _, option in crossed)
-    roundabouts = sum(net.junctions[j].kind == "roundabout" for j, _ in crossed)
+    ring = roundabout_lanes(net)
+    inside = [k in ring for k in route.lane_path]
+    roundabouts = sum(now and not before for before, now in zip([False, *inside], inside, strict=False))
     works = _construction_lanes(town)
     step = np.diff(route.s, prepend=route.s[0])
     construction = float(step[np.isin(route.lanes, list(works))].sum()) if works else 0.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import networkx as nx
 import numpy as np
@@ -11,6 +12,7 @@ from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.network import RoadNetwork, RoadOption
 
 WAYPOINT_SPACING = 2.0
+SHORT_LANE_M = 3.0  # a lane this short may be one straight segment even on a bend
 
 
 class NoRouteError(ValueError):
@@ -51,6 +53,32 @@ def narrowed_lanes(network: RoadNetwork) -> frozenset[int]:
         group = road.forward if zone.direction == "forward" else road.backward
         if group:
             out.add(group[-1])
+    return frozenset(out)
+
+
+@lru_cache(maxsize=16)
+def roundabout_lanes(network: RoadNetwork, max_radius: float = 60.0) -> frozenset[int]:
+    """The lanes of roundabouts: the lanes of `roundabout` junctions, and in towns given lane by lane
+    (OpenDRIVE imports, where a roundabout is a ring of roads and junctions) every ring of lanes that
+    curve one way at a radius under `max_radius` (or are too short to tell) and close on themselves around
+    one centre."""
+    out = {
+        ln.index
+        for ln in network.lanes
+        if ln.junction and network.junctions[ln.junction].kind == "roundabout"
+    }
+    for sign in (1.0, -1.0):
+        graph = nx.DiGraph()
+        for lane in network.lanes:
+            line = lane.centerline
+            turn = sign * float(np.sum(np.angle(np.exp(1j * np.diff(line.seg_heading)))))
+            if turn >= 0 and (turn / line.length > 1.0 / max_radius or line.length < SHORT_LANE_M):
+                graph.add_edges_from((lane.index, k) for k in lane.successors)
+        for ring in nx.strongly_connected_components(graph):
+            pts = np.vstack([network.lanes[k].centerline.points for k in ring])
+            radius = np.linalg.norm(pts - pts.mean(axis=0), axis=1)
+            if len(ring) >= 3 and radius.mean() < max_radius and radius.std() < 0.15 * radius.mean():
+                out |= ring
     return frozenset(out)
 
 
