@@ -242,3 +242,18 @@ def test_thin_pieces_have_no_walls_and_kerbs_keep_the_road_side() -> None:
         assert len(along) == 4 and np.allclose(along[:, :, 1], side)
     with pytest.raises(ValueError, match="walls must be"):
         offset_ribbon(pts, -1.0, 1.0, 0.0, 0.15, walls="top")
+
+
+def test_scenes_are_built_once_and_handed_out_as_copies():
+    """A second build of a town is a copy of the first (milliseconds, not seconds), and what one caller
+    adds to its copy (a car, traffic) is not in the next one's."""
+
+    town = load_town("town02")
+    first = build_scene(town)
+    start = time.perf_counter()
+    second = build_scene(town)
+    assert time.perf_counter() - start < 0.5
+    first.worldbody.add_body(name="extra")
+    a, b, c = first.compile(), second.compile(), build_scene(town).compile()
+    assert a.nbody == b.nbody + 1 and b.nbody == c.nbody
+    assert np.array_equal(b.mesh_vert, c.mesh_vert) and np.array_equal(b.geom_user, c.geom_user)

@@ -107,7 +107,22 @@ class SceneConfig:
 
 
 def build_scene(town: Town, cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
-    """The static world of `town` (see the module docstring); the sim layer adds cars and physics options."""
+    """The static world of `town` (see the module docstring); the sim layer adds cars and physics options.
+    Each call returns a fresh copy of a scene built once per (town, config) in this process: building an
+    imported town's meshes takes seconds, copying the spec milliseconds."""
+    key = (id(town), cfg)
+    if key not in _SCENES:
+        while len(_SCENES) >= _MAX_SCENES:
+            _SCENES.pop(next(iter(_SCENES)))
+        _SCENES[key] = (town, _build_scene(town, cfg))  # the town is kept: its id stays its own
+    return _SCENES[key][1].copy()
+
+
+_MAX_SCENES = 8
+_SCENES: dict[tuple[int, SceneConfig], tuple[Town, mujoco.MjSpec]] = {}
+
+
+def _build_scene(town: Town, cfg: SceneConfig) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
     spec.modelname = f"town_{town.name}"
     spec.nuser_geom = 1
