@@ -32,7 +32,10 @@ def test_gymnasium_and_sb3_env_checkers(env):
 
 
 def test_registered_ids_make_the_right_town():
-    for env_id, town in (("covlm/town02-v0", "town02"), ("covlm/town03-v0", "town03")):
+    from covlm_mj.env.registration import ENV_IDS
+
+    assert {"covlm/carla_town02-v0", "covlm/carla_town03-v0", "covlm/town02-v0"} <= set(ENV_IDS)
+    for env_id, town in ENV_IDS.items():
         made = gym.make(env_id)
         assert made.unwrapped.town.name == town
         made.close()

@@ -36,7 +36,7 @@ from covlm_mj.evaluation.routes import (
 from covlm_mj.evaluation.runner import plan_tasks, town_routes
 from covlm_mj.evaluation.stats import bootstrap_ci, bootstrap_metrics, episode_intervals, seed_intervals
 from covlm_mj.towns.network import RoadOption
-from covlm_mj.towns.registry import load_town
+from covlm_mj.towns.registry import ALIASES, load_town
 from covlm_mj.towns.routing import junctions_crossed, roundabout_lanes
 from covlm_mj.training.train import train
 from covlm_mj.viz.eval_plots import plot_metrics
@@ -68,7 +68,7 @@ def _edited(tmp_path: Path, source: Path, edit) -> Path:
 
 
 # --- eval routes ----------------------------------------------------------------------------------
-@pytest.mark.parametrize("town", ["town02", "town03"])
+@pytest.mark.parametrize("town", ["town02", "town03", "carla_town02", "carla_town03"])
 def test_shipped_routes_load_and_equal_the_generator(town):
     shipped = load_eval_routes(town)
     assert shipped.version == 2 and len(shipped) == 50 and shipped.path == routes_path(town)
@@ -85,7 +85,8 @@ def test_shipped_routes_load_and_equal_the_generator(town):
         assert 150.0 <= a.length_m <= 400.0 and a.density == "regular" and a.scenario is None
         crossed = junctions_crossed(load_town(town).network, a.route)
         assert len(crossed) >= shipped.selection["min_junctions"]
-    assert town_routes("seen" if town == "town02" else "unseen").path == routes_path(town)
+    alias = {name: alias for alias, name in ALIASES.items()}.get(town, town)
+    assert town_routes(alias).path == routes_path(town)
 
 
 @pytest.mark.parametrize("town", ["town02", "town03"])
@@ -96,10 +97,11 @@ def test_v1_routes_stay_readable(town):
 
 
 def test_v2_unseen_routes_are_at_least_as_hard_as_the_seen_ones():
-    seen, unseen = (load_town(t) for t in ("town02", "town03"))
-    easy = feature_summary(route_set_features(seen, load_eval_routes(seen)))
-    hard = feature_summary(route_set_features(unseen, load_eval_routes(unseen)))
-    assert at_least_as_hard(hard, easy) == []
+    for pair in (("seen", "unseen"), ("town02", "town03")):
+        seen, unseen = (load_town(t) for t in pair)
+        easy = feature_summary(route_set_features(seen, load_eval_routes(seen)))
+        hard = feature_summary(route_set_features(unseen, load_eval_routes(unseen)))
+        assert at_least_as_hard(hard, easy) == [], pair
     v1 = [
         feature_summary(route_set_features(t, load_eval_routes(t, routes_path(t.name, 1))))
         for t in (seen, unseen)
@@ -250,8 +252,8 @@ def test_metric_plot_with_two_towns(tmp_path):
 
 # --- evaluation runs ------------------------------------------------------------------------------
 def test_workers_give_the_same_episodes(run, short_routes):
-    one, m1 = evaluate(run, "unseen", 2, routes=short_routes, workers=1)
-    two, m2 = evaluate(run, "unseen", 2, routes=short_routes, workers=2)
+    one, m1 = evaluate(run, "town03", 2, routes=short_routes, workers=1)
+    two, m2 = evaluate(run, "town03", 2, routes=short_routes, workers=2)
     assert one == two and m1 == m2
     assert [r["seed"] for r in one] == [ROUTES_SEED, ROUTES_SEED + 1] and m1["town"] == "town03"
 
@@ -260,7 +262,17 @@ def test_cli_two_models_give_two_rows_and_the_files_agree(run, short_routes, tmp
     other = tmp_path / "mrl-seed1"
     shutil.copytree(run, other)
     out = tmp_path / "eval"
-    args = ["eval", "--model", str(run), "--model", str(other), "--routes", str(short_routes)]
+    args = [
+        "eval",
+        "--model",
+        str(run),
+        "--model",
+        str(other),
+        "--town",
+        "town03",
+        "--routes",
+        str(short_routes),
+    ]
     result = CliRunner().invoke(app, [*args, "--episodes", "2", "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert "mrl-seed1" in result.output and "by method" in result.output
@@ -298,7 +310,19 @@ def test_identical_episodes_give_point_intervals(run, short_routes, tmp_path):
     same = tmp_path / "same.yaml"
     same.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / "eval"
-    args = ["eval", "--model", str(run), "--routes", str(same), "--episodes", "2", "--out", str(out)]
+    args = [
+        "eval",
+        "--model",
+        str(run),
+        "--town",
+        "town03",
+        "--routes",
+        str(same),
+        "--episodes",
+        "2",
+        "--out",
+        str(out),
+    ]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     metrics = json.loads((out / "metrics.json").read_text())
@@ -373,7 +397,7 @@ def test_expert_is_evaluated_like_a_run(short_routes, tmp_path):
     assert all(r["npc_deadlocks"] == 0 for r in rows)
     result = CliRunner().invoke(
         app,
-        ["eval", "--model", "expert", "--town", "unseen", "--routes", str(short_routes), "--episodes", "1"],
+        ["eval", "--model", "expert", "--town", "town03", "--routes", str(short_routes), "--episodes", "1"],
     )
     assert result.exit_code == 0, result.output
     assert "expert" in result.output

@@ -110,7 +110,7 @@ def test_heldout_split_has_routes_and_pools():
 
     assert expand_towns(["seen", "heldout", "carla_town01"]) == ["seen", *HELDOUT_TOWNS]
     for town in HELDOUT_TOWNS:
-        assert len(load_eval_routes(town)) == 20, town
+        assert len(load_eval_routes(town)) >= 20, town  # carla_town03, the unseen town, has 50
     from covlm_mj.env.metrics import EpisodeSummary
 
     def fake(town: str, success: bool):

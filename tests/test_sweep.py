@@ -27,7 +27,7 @@ def sweep_args(out: Path, routes: Path, methods: str = "mrl", seeds: str = "0-1"
     """A tiny sweep: 128 steps per run, one short eval episode on town03."""
     sets = [a for s in [*TINY, "run.checkpoint_every=128"] for a in ("--set", s)]
     return [
-        "sweep", "--methods", methods, "--seeds", seeds, "--towns", "unseen", "--routes", str(routes),
+        "sweep", "--methods", methods, "--seeds", seeds, "--towns", "town03", "--routes", str(routes),
         "--episodes", "1", "--timesteps", "128", "--out", str(out), *sets, *extra,
     ]  # fmt: skip
 

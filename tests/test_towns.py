@@ -101,8 +101,8 @@ def test_unknown_town_lists_valid_names():
 
 
 def test_aliases_and_paths():
-    assert resolve_town("seen").stem == "town02"
-    assert resolve_town("unseen").stem == "town03"
+    assert resolve_town("seen").stem == "carla_town02"
+    assert resolve_town("unseen").stem == "carla_town03"
     assert resolve_town(str(GRID)) == GRID.resolve()
     with pytest.raises(UnknownTownError, match="not found"):
         resolve_town("/no/such/town.yaml")

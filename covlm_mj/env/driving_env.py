@@ -50,7 +50,7 @@ DEADLOCK_CHECK_STEPS = 10  # NPC deadlocks are sampled this often (s at 10 Hz: 1
 class EnvConfig:
     """Town, routes, episode limits, observation switches, reward and world settings."""
 
-    town: str = "town02"
+    town: str = "seen"
     route_length_m: tuple[float, float] = (150.0, 400.0)
     max_episode_steps: int = 3000
     success_radius_m: float = 5.0
@@ -227,7 +227,7 @@ class DrivingEnv(gym.Env):
         """The composite frame (H, W, 3) RGB uint8 of the current state (six segmentation views, bird's-eye
         map, bars); None, with a warning, when the env was made without a render_mode."""
         if self.render_mode is None:
-            env_id = self.spec.id if self.spec is not None else "covlm/town02-v0"
+            env_id = self.spec.id if self.spec is not None else "covlm/carla_town02-v0"
             gym.logger.warn(
                 "You are calling render method without specifying any render mode. You can specify the "
                 f'render_mode at initialization, e.g. gym.make("{env_id}", render_mode="rgb_array")'

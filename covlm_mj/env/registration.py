@@ -1,11 +1,17 @@
-"""Gymnasium ids: `covlm/town02-v0` (seen) and `covlm/town03-v0` (unseen), registered on import."""
+"""Gymnasium ids, registered on import: `covlm/carla_town02-v0` (seen), `covlm/carla_town03-v0` (unseen) and
+the hand-made `covlm/town02-v0` and `covlm/town03-v0`."""
 
 from __future__ import annotations
 
 import gymnasium as gym
 
 ENTRY_POINT = "covlm_mj.env.driving_env:DrivingEnv"
-ENV_IDS = {"covlm/town02-v0": "town02", "covlm/town03-v0": "town03"}
+ENV_IDS = {
+    "covlm/town02-v0": "town02",
+    "covlm/town03-v0": "town03",
+    "covlm/carla_town02-v0": "carla_town02",
+    "covlm/carla_town03-v0": "carla_town03",
+}
 
 
 def register_envs() -> None:

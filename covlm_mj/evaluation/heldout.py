@@ -1,8 +1,9 @@
 """The generalisation split: `--town heldout` = towns no policy here trains on, each with shipped v2 eval
-routes (20 per town), evaluated one by one and pooled.
+routes (20 per town; 50 for carla_town03, the unseen town: `--episodes 20` takes the first 20), evaluated
+one by one and pooled.
 
 - Imported CARLA towns (`covlm towns import`, CARLA's MIT licence in `assets/towns/LICENSE-CARLA.txt`):
-  Town01, Town03 and Town10HD. Town02 is left out (its layout is what the seen town02 copies); Town04 and
+  Town01, Town03 (also the `unseen` alias) and Town10HD. Town02 is the training (`seen`) town; Town04 and
   Town06 (highway maps of several km) are not shipped.
 - Generated towns (`covlm_mj.towns.procedural`), one per style, with seeds 10**6 + k: disjoint from the
   seeds `procedural:<style>` trains on (below 10**6). Their files are shipped, so a later change of the

@@ -1,4 +1,4 @@
-"""Town names, aliases and loading: a town is named (`town02`, alias `seen`) or given as a file path.
+"""Town names, aliases and loading: a town is named (`carla_town02`, alias `seen`) or given as a file path.
 
 Procedural towns need no file: `proc_<style>_<seed>[_m<size>]` is generated on first use (a file of that
 name in the town folders wins, which is how the held-out towns are frozen), and `procedural:<style>[:<N>]`
@@ -18,7 +18,9 @@ from covlm_mj.towns.routing import RoutePlanner
 from covlm_mj.towns.schema import TownFileError, TownSpec, load_town_spec
 
 TOWNS_DIR = assets_dir("towns")
-ALIASES = {"seen": "town02", "unseen": "town03"}
+#: The paper's towns: CARLA's Town02 (training) and Town03 (testing), imported from OpenDRIVE. The hand-made
+#: look-alikes town02 / town03 were the aliases until 2026-12-18 (results/README.md: which results used them).
+ALIASES = {"seen": "carla_town02", "unseen": "carla_town03"}
 TOWN_SUFFIXES = (".yaml", ".yml", ".json", ".xodr")  # .xodr: OpenDRIVE, converted on first use
 
 
