@@ -40,10 +40,12 @@ def towns_show(
     town: str = typer.Argument(..., help="Town name, alias (seen/unseen) or path to a town file."),
     out: Path = typer.Option(Path("map.png"), "--out", "-o", help="PNG file to write."),
     route_seed: int | None = typer.Option(None, help="Also draw a random route drawn with this seed."),
+    lanes: Path | None = typer.Option(None, help="Also draw the lane graph (lanes, connectors) to this PNG."),
 ) -> None:
     """Draw a top-down map of a town (lanes, junctions, buildings, parks) to a PNG."""
     import numpy as np
 
+    from covlm_mj.towns.lanegraph import save_lane_graph
     from covlm_mj.towns.mapview import save_map
     from covlm_mj.towns.registry import load_town
 
@@ -51,9 +53,11 @@ def towns_show(
         loaded = load_town(town)
         route = None if route_seed is None else loaded.planner.random_route(np.random.default_rng(route_seed))
         save_map(loaded, out, route=route)
+        if lanes is not None:
+            save_lane_graph(loaded, lanes)
     except ValueError as err:
         fail(err)
-    console.print(f"wrote {out}")
+    console.print(f"wrote {out}" + (f" and {lanes}" if lanes is not None else ""))
 
 
 @towns_app.command("import")

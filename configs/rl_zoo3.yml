@@ -24,3 +24,5 @@ covlm/town02-v0: &driving
   policy_kwargs: "dict(log_std_init=-1.2, net_arch=dict(pi=[500, 300], vf=[500, 300]))"
 
 covlm/town03-v0: *driving
+covlm/carla_town02-v0: *driving
+covlm/carla_town03-v0: *driving

@@ -21,10 +21,17 @@ def test_towns_list_names_both_towns_and_aliases():
 
 def test_towns_show_writes_a_map(tmp_path):
     out = tmp_path / "map.png"
-    result = runner.invoke(app, ["towns", "show", "seen", "--out", str(out), "--route-seed", "1"])
+    lanes = tmp_path / "lanes.png"
+    args = ["towns", "show", "seen", "--out", str(out), "--route-seed", "1", "--lanes", str(lanes)]
+    result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     image = cv2.imread(str(out))
     assert image is not None and image.shape[0] > 300 and image.shape[1] > 300
+    graph = cv2.imread(str(lanes))  # blue road lanes and orange connectors (BGR)
+    assert graph is not None and graph.shape[0] > 300
+    blue = (graph[..., 0] > 150) & (graph[..., 2] < 100)
+    orange = (graph[..., 2] > 200) & (graph[..., 1] > 100) & (graph[..., 1] < 180) & (graph[..., 0] < 80)
+    assert blue.sum() > 1000 and orange.sum() > 200
 
 
 def test_unknown_town_is_one_clear_error(tmp_path):
