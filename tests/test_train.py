@@ -36,7 +36,7 @@ def tiny_config(method: str, tmp_path, timesteps: int = 256, extra: list[str] | 
 
 def test_covlm_run_directory_has_everything(tmp_path):
     run = train(tiny_config("covlm", tmp_path), progress=False)
-    assert run.name.startswith("covlm-town02-0-")
+    assert run.name.startswith("covlm-carla_town02-0-")  # the alias seen, named
     for name in (
         "config.yaml",
         "model.zip",

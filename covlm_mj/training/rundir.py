@@ -13,6 +13,7 @@ from pathlib import Path
 
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from covlm_mj.towns.registry import ALIASES
 from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
 from covlm_mj.training.config import ConfigError, TrainConfig, load_run_config
 
@@ -22,10 +23,11 @@ GUIDANCE_RECORD = "guidance.json"  # the backend and embedder that actually ran 
 
 
 def new_run_dir(cfg: TrainConfig) -> Path:
-    """runs/<method>-<town>-<seed>-<time>/ (a suffix keeps two runs started in one second apart);
-    not created yet."""
+    """runs/<method>-<town>-<seed>-<time>/ with the town's name, not its alias (a suffix keeps two runs
+    started in one second apart); not created yet."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = Path(cfg.run.out_dir) / f"{cfg.method}-{Path(cfg.env.town).stem}-{cfg.run.seed}-{stamp}"
+    town = Path(ALIASES.get(cfg.env.town, cfg.env.town)).stem
+    base = Path(cfg.run.out_dir) / f"{cfg.method}-{town}-{cfg.run.seed}-{stamp}"
     path, k = base, 1
     while path.exists():
         path, k = base.with_name(f"{base.name}-{k}"), k + 1
