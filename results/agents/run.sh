@@ -7,7 +7,8 @@
 #   stage sampled: the same COVLM-RL runs evaluated with a sampled policy (--stochastic)
 #   stage encoder: RL with the old one-hot encoder and one env (env.seg_cell=1, run.n_envs=1,
 #                  ppo.n_steps=1024), seed 0, for the learning curves at equal steps
-#   stage lambda:  COVLM-RL lambda 0, 0.5, 1.0 and the no-route-hint ablation, seeds 0-2
+#   stage lambda:  COVLM-RL lambda 0, 0.5, 1.0 (0.1 is stage main), and the no-route-hint ablation at
+#                  lambda 1.0, seeds 0-2
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
@@ -39,6 +40,7 @@ for stage in ${STAGES:-main sampled encoder lambda}; do
       for lam in 0 0.5 1.0; do
         covlm sweep --methods covlm --seeds 0-2 "${SWEEP[@]}" --set consistency.coef=$lam --out "$OUT/lambda-$lam" || exit $?
       done
-      covlm sweep --methods covlm --seeds 0-2 "${SWEEP[@]}" --set guidance.route_hint=false --out "$OUT/no-route-hint" ;;
+      covlm sweep --methods covlm --seeds 0-2 "${SWEEP[@]}" --set consistency.coef=1.0 --set guidance.route_hint=false \
+        --out "$OUT/no-route-hint-1.0" ;;
   esac
 done
