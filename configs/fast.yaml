@@ -21,6 +21,12 @@ ppo:
   log_std_init: -1.2
   # No std schedule (ppo.log_std_end, log_std_decay_from): the deterministic-vs-sampled gap came from the
   # brake, fixed in the car (results §4.6); shrinking the std late left the policy stuck at standstill.
+# COVLM-RL's consistency weight lambda (the paper gives no value; the code default is 0.1): at 0.1 the
+# plans bound only one seed in three (agreement with the meta-action 0.20-0.78), at 1.0 all three
+# (0.81-0.90), and training episodes succeeded 0.83-0.89 of the time from 20k to 40k steps against 0.24
+# for seed 0 at 0.1 (results §4.9).
+consistency:
+  coef: 1.0
 # The paper's min speed of 0 km/h makes the speed factor 1 at ANY speed below the target, so an agent
 # that crawls at 2 km/h, centred, earns the full reward per step: in short CPU budgets PPO settles there.
 # The fast preset uses the CARLA-SB3 reward_fn5 default of 15 km/h instead (speed factor v / 15 below it).
