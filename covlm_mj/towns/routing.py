@@ -8,7 +8,7 @@ from functools import lru_cache
 import networkx as nx
 import numpy as np
 
-from covlm_mj.towns.geometry import Polyline
+from covlm_mj.towns.geometry import Polyline, wrap_angle
 from covlm_mj.towns.network import RoadNetwork, RoadOption
 
 WAYPOINT_SPACING = 2.0
@@ -58,10 +58,9 @@ def narrowed_lanes(network: RoadNetwork) -> frozenset[int]:
 
 @lru_cache(maxsize=16)
 def roundabout_lanes(network: RoadNetwork, max_radius: float = 60.0) -> frozenset[int]:
-    """The lanes of roundabouts: the lanes of `roundabout` junctions, and in towns given lane by lane
-    (OpenDRIVE imports, where a roundabout is a ring of roads and junctions) every ring of lanes that
-    curve one way at a radius under `max_radius` (or are too short to tell) and close on themselves around
-    one centre."""
+    """The lanes of roundabouts: the lanes of `roundabout` junctions, plus every ring of lanes that curve
+    one way at a radius under `max_radius` (or are too short to tell) and close on themselves around one
+    centre, which is how an imported town (OpenDRIVE) draws a roundabout: a ring of roads and junctions."""
     out = {
         ln.index
         for ln in network.lanes
@@ -71,7 +70,7 @@ def roundabout_lanes(network: RoadNetwork, max_radius: float = 60.0) -> frozense
         graph = nx.DiGraph()
         for lane in network.lanes:
             line = lane.centerline
-            turn = sign * float(np.sum(np.angle(np.exp(1j * np.diff(line.seg_heading)))))
+            turn = sign * float(np.sum(wrap_angle(np.diff(line.seg_heading))))
             if turn >= 0 and (turn / line.length > 1.0 / max_radius or line.length < SHORT_LANE_M):
                 graph.add_edges_from((lane.index, k) for k in lane.successors)
         for ring in nx.strongly_connected_components(graph):
