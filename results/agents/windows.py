@@ -1,7 +1,8 @@
 """Training episodes of a run, in windows of 5k steps: `python results/agents/windows.py RUN/episodes.csv`.
 
 Per window: episodes that ended in it, mean route completion, success rate, mean speed (km/h) and how they
-ended. The tables of results/README.md §4.6 are this script's output.
+ended. The tables of results/README.md §4.6 are this script's output. With `--span 20000 40000 CSV...` it
+prints instead, per file, the success rate of the episodes that ended in [20000, 40000) steps (§4.9).
 """
 
 import collections
@@ -29,5 +30,15 @@ def main(path: str) -> None:
         print(f"| {label} | {n} | {rc:.2f} | {success:.2f} | {speed:.1f} | {ends_s} |")
 
 
+def span(start: int, end: int, paths: list[str]) -> None:
+    for path in paths:
+        rows = [r for r in csv.DictReader(open(path)) if start <= int(r["timesteps"]) < end]
+        rate = sum(float(r["success"]) for r in rows) / len(rows) if rows else float("nan")
+        print(f"{path}: {len(rows)} episodes in {start}-{end} steps, success {rate:.2f}")
+
+
 if __name__ == "__main__":
-    main(sys.argv[1])
+    if sys.argv[1] == "--span":
+        span(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4:])
+    else:
+        main(sys.argv[1])
