@@ -202,6 +202,11 @@ def eval_(
         [],
         help="An eval-routes file used instead of its town's shipped one (assets/eval_routes/); repeatable.",
     ),
+    split: str = typer.Option(
+        "test",
+        help="Route set: test (the eval routes of every table) or validation (other seeds, for choosing "
+        "settings without touching the eval routes).",
+    ),
     workers: int = typer.Option(1, help="Processes running episodes (same results as one)."),
     out: Path | None = typer.Option(
         None, help="Folder for episodes.csv, metrics.json, metrics.md, metrics.png (and dialogues)."
@@ -226,7 +231,7 @@ def eval_(
             if is_checkpoint(model_file):
                 console.print(f"note: {path} has no model.zip (an interrupted run): evaluating {model_file}")
         results = evaluate_many(
-            model, town, episodes, seed, density, routes, workers, out, True, deterministic=not stochastic
+            model, town, episodes, seed, density, routes, workers, out, True, not stochastic, split
         )
     except KeyboardInterrupt:
         console.print("[yellow]interrupted; no results written[/yellow]")

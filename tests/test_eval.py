@@ -25,6 +25,7 @@ from covlm_mj.evaluation.route_features import (
 )
 from covlm_mj.evaluation.routes import (
     ROUTES_SEED,
+    VALIDATION_SEED,
     EvalRoutesError,
     generate_entries,
     generate_eval_routes,
@@ -87,6 +88,26 @@ def test_shipped_routes_load_and_equal_the_generator(town):
         assert len(crossed) >= shipped.selection["min_junctions"]
     alias = {name: alias for alias, name in ALIASES.items()}.get(town, town)
     assert town_routes(alias).path == routes_path(town)
+
+
+@pytest.mark.parametrize("town", ["town02", "carla_town02"])
+def test_validation_routes_of_the_training_towns_share_no_seed_or_route_with_the_eval_routes(town):
+    validation = town_routes(town, split="validation")
+    test = town_routes(town)
+    assert validation.path == routes_path(town, split="validation") and len(validation) == 50
+    seeds = [e.seed for e in validation.routes]
+    assert seeds[0] >= VALIDATION_SEED and not set(seeds) & {e.seed for e in test.routes}
+    assert not {(e.start, e.goal) for e in validation.routes} & {(e.start, e.goal) for e in test.routes}
+    assert validation.selection == test.selection  # drawn the same way, so equally hard
+    again = generate_eval_routes(town, n=50, seed=VALIDATION_SEED, selection=validation.selection)
+    assert [e.start for e in again.routes] == [e.start for e in validation.routes]
+
+
+def test_a_town_without_validation_routes_generates_them_from_the_validation_seeds():
+    routes = town_routes("town03", split="validation")
+    assert routes.path is None and routes.routes[0].seed >= VALIDATION_SEED
+    with pytest.raises(ValueError, match="unknown route split 'val'; valid splits: test, validation"):
+        town_routes("town03", split="val")
 
 
 @pytest.mark.parametrize("town", ["town02", "town03"])
@@ -351,6 +372,7 @@ def test_bad_runs_give_one_clear_error_line(run, short_routes, tmp_path):
         (["--model", str(tmp_path)], "not a run directory"),
         (["--model", str(run), "--town", "seen", "--routes", str(short_routes)], "which is not evaluated"),
         (["--model", str(run), "--density", "heavy"], "unknown traffic density 'heavy'"),
+        (["--model", str(run), "--split", "train"], "unknown route split 'train'"),
     ]
     for args, message in cases:
         result = CliRunner().invoke(app, ["eval", *args])

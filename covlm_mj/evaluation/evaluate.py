@@ -22,10 +22,7 @@ from covlm_mj.atomic import atomic_write
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
 from covlm_mj.evaluation.heldout import expand_towns, with_pooled
 from covlm_mj.evaluation.results import Result
-from covlm_mj.evaluation.routes import (
-    EvalRouteSet,
-    routes_town,
-)
+from covlm_mj.evaluation.routes import EvalRouteSet, check_split, routes_town
 from covlm_mj.evaluation.runner import (
     SUMMARY_FIELDS,
     RoutesArg,
@@ -52,6 +49,7 @@ def evaluate(
     routes: RoutesArg = None,
     workers: int = 1,
     deterministic: bool = True,
+    split: str = "test",
 ) -> Result:
     """Per-episode rows and the metrics (with 95% bootstrap CIs) of `episodes` deterministic episodes on
     the town's eval routes (for covlm, every VLM decision is written to `dialogue_log` when given, in
@@ -67,7 +65,7 @@ def evaluate(
     else:
         cfg = model_config(model)
         run_dir, model_path = Path(driver), Path(driver)
-    route_set = town_routes(town, routes)
+    route_set = town_routes(town, routes, split)
     tasks = plan_tasks(route_set, episodes, seed, density)
     log_dir = Path(tempfile.mkdtemp(prefix="covlm-eval-")) if dialogue_log is not None else None
     label = f"{run_dir.name} on {town}" if progress else None
@@ -91,6 +89,7 @@ def evaluate(
         "deterministic": deterministic,
         "town": route_set.town,
         "routes": route_set.source,
+        "split": split,
         **aggregate([EpisodeSummary(**{k: r[k] for k in SUMMARY_FIELDS}) for r in rows]),
     }
     if "vlm_queries" in rows[0]:
@@ -120,6 +119,7 @@ def evaluate_many(
     out: Path | None = None,
     progress: bool = False,
     deterministic: bool = True,
+    split: str = "test",
 ) -> list[Result]:
     """Every model on every town; with `out`, VLM decisions go to out/dialogues.jsonl (one evaluation)
     or out/dialogues-<run>-<town>.jsonl. A run name given twice gets its model file's stem appended."""
@@ -130,6 +130,7 @@ def evaluate_many(
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
+    check_split(split)
     checked = [  # every run is readable before the first episode
         run_config(m) if scripted_driver(m) is None else (Path(str(m)), None, Path(str(m))) for m in models
     ]
@@ -151,7 +152,7 @@ def evaluate_many(
             if out is not None:
                 log = out / ("dialogues.jsonl" if single else f"dialogues-{name}-{Path(town).stem}.jsonl")
             rows, metrics = evaluate(
-                model, town, episodes, seed, density, progress, log, routes, workers, deterministic
+                model, town, episodes, seed, density, progress, log, routes, workers, deterministic, split
             )
             metrics["run"] = name if deterministic else f"{name} (sampled)"
             results.append((rows, metrics))

@@ -6,7 +6,8 @@ critical-object scenario and the episode seed. Loading validates the file agains
 `Route` with the town's planner; a key that no longer exists, or a route whose length changed because the
 town was edited, is an error naming the file and the entry. The shipped files were generated once with
 `python -m covlm_mj.evaluation.routes town02` (and town03) from seeds 10**6 + k, disjoint from training
-seeds.
+seeds. The training towns also ship validation routes (`--split validation`, seeds 2 * 10**6 + k), the set
+on which settings are chosen so that the eval routes are never tuned on.
 """
 
 from __future__ import annotations
@@ -36,6 +37,10 @@ READABLE_VERSIONS = (1, 2)
 #: (4, 2) whose route set is at least as hard as town02's on every feature (`route_features`).
 V2_SELECTION = {"min_junctions": 3, "min_turns": 2}
 ROUTES_SEED = 1_000_000  # evaluation seeds start here: training seeds are small integers
+VALIDATION_SEED = 2_000_000  # validation routes: for choosing hyper-parameters, never the eval routes
+#: route splits and the seed of their route 0: `test` is the eval set of every table, `validation` the
+#: set to choose settings on (the training town's), disjoint from training seeds and from `test`
+SPLITS = {"test": ROUTES_SEED, "validation": VALIDATION_SEED}
 LENGTH_TOLERANCE_M = 0.05  # a rebuilt route may differ from its stored length by this much (rounding)
 ENTRY_KEYS = {"start", "goal", "length_m", "density", "scenario", "seed"}
 
@@ -80,9 +85,18 @@ class EvalRouteSet:
         return f"{where} (v{self.version}{picked})"
 
 
-def routes_path(town: str, version: int = ROUTES_VERSION) -> Path:
-    """The shipped eval-routes file of a town name and version (it may not exist): v1 files are
-    `<town>.yaml`, later versions `v<N>/<town>.yaml`."""
+def check_split(split: str) -> str:
+    """`split` if it names a route split; else a ValueError naming it and the splits."""
+    if split not in SPLITS:
+        raise ValueError(f"unknown route split {split!r}; valid splits: {', '.join(SPLITS)}")
+    return split
+
+
+def routes_path(town: str, version: int = ROUTES_VERSION, split: str = "test") -> Path:
+    """The shipped eval-routes file of a town name, version and split (it may not exist): v1 files are
+    `<town>.yaml`, later versions `v<N>/<town>.yaml`, validation routes `validation/<town>.yaml`."""
+    if check_split(split) == "validation":
+        return ROUTES_DIR / f"validation/{town}.yaml"
     return ROUTES_DIR / (f"{town}.yaml" if version == 1 else f"v{version}/{town}.yaml")
 
 
@@ -191,6 +205,7 @@ def write_routes(path: Path, data: dict[str, Any]) -> Path:
     """Write an eval-routes file (YAML, one flow-style line per entry)."""
     sel = data.get("selection") or {}
     flags = "".join(f" --{k.replace('_', '-')} {v}" for k, v in sel.items())
+    flags += " --split validation" if data.get("generator_seed") == VALIDATION_SEED else ""
     header = (
         f"# Evaluation routes of {data['town']} (format v{data['version']}): generated once by\n"
         f"# `python -m covlm_mj.evaluation.routes {data['town']}{flags}`; committed data, do not edit.\n"
@@ -308,7 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=main.__doc__)
     p.add_argument("town", help="town name or alias")
     p.add_argument("-n", type=int, default=50, help="number of routes (default 50)")
-    p.add_argument("--seed", type=int, default=ROUTES_SEED, help="seed of route 0 (route k: seed + k)")
+    p.add_argument("--split", default="test", choices=list(SPLITS), help="which set (seed and folder)")
+    p.add_argument("--seed", type=int, default=None, help="seed of route 0 (default: the split's)")
     p.add_argument("--density", default="regular", help="traffic density of every entry")
     p.add_argument("--out", type=Path, default=None, help="file to write (default: the shipped one)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
@@ -316,13 +332,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--min-turns", type=int, default=V2_SELECTION["min_turns"])
     args = p.parse_args(argv)
     town = load_town(args.town)
-    out = args.out or routes_path(town.name)
+    seed = SPLITS[args.split] if args.seed is None else args.seed
+    out = args.out or routes_path(town.name, split=args.split)
     if out.exists() and not args.force:
         print(f"{out} exists: the eval routes are versioned data; pass --force to replace them")
         return 1
     selection = {"min_junctions": args.min_junctions, "min_turns": args.min_turns}
-    entries = generate_entries(town, args.n, args.seed, None, args.density, None, selection)
-    write_routes(out, route_file_data(town, entries, args.seed, selection))
+    entries = generate_entries(town, args.n, seed, None, args.density, None, selection)
+    write_routes(out, route_file_data(town, entries, seed, selection))
     print(f"wrote {out}: {len(load_eval_routes(town, out))} routes")
     return 0
 

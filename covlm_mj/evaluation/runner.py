@@ -30,6 +30,7 @@ from covlm_mj.env.vec_env import base_env
 from covlm_mj.evaluation.protocol import PROTOCOL
 from covlm_mj.evaluation.routes import (
     ROUTES_SEED,
+    SPLITS,
     EvalRoute,
     EvalRouteSet,
     generate_eval_routes,
@@ -105,9 +106,10 @@ def plan_tasks(routes: EvalRouteSet, episodes: int, seed: int = 0, density: str 
 RoutesArg = Path | str | EvalRouteSet | Sequence[Path | str] | None
 
 
-def town_routes(town: str, routes: RoutesArg = None) -> EvalRouteSet:
+def town_routes(town: str, routes: RoutesArg = None, split: str = "test") -> EvalRouteSet:
     """The route set for `town`: a given set or file, the given file whose `town` is this town, its
-    shipped file, or (a town without one) routes generated the way the shipped ones were."""
+    shipped file of `split` (test: the eval routes; validation: for choosing settings), or (a town
+    without one) routes generated the way the shipped ones were, from the split's seeds."""
     if isinstance(routes, EvalRouteSet):
         return routes
     loaded = load_town(town)
@@ -116,9 +118,10 @@ def town_routes(town: str, routes: RoutesArg = None) -> EvalRouteSet:
     for path in routes or ():
         if routes_town(path) == loaded.name:
             return load_eval_routes(loaded, path)
-    if shipped_routes(loaded.name).is_file():
-        return load_eval_routes(loaded)
-    return generate_eval_routes(loaded)
+    shipped = shipped_routes(loaded.name, split=split)
+    if shipped.is_file():
+        return load_eval_routes(loaded, shipped)
+    return generate_eval_routes(loaded, seed=SPLITS[split])
 
 
 def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
