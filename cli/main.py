@@ -202,6 +202,9 @@ def eval_(
         [],
         help="An eval-routes file used instead of its town's shipped one (assets/eval_routes/); repeatable.",
     ),
+    scenario: str | None = typer.Option(
+        None, help="A critical-object scenario in every episode (name or YAML file; default: each route's)."
+    ),
     split: str = typer.Option(
         "test",
         help="Route set: test (the eval routes of every table) or validation (other seeds, for choosing "
@@ -231,7 +234,7 @@ def eval_(
             if is_checkpoint(model_file):
                 console.print(f"note: {path} has no model.zip (an interrupted run): evaluating {model_file}")
         results = evaluate_many(
-            model, town, episodes, seed, density, routes, workers, out, True, not stochastic, split
+            model, town, episodes, seed, density, routes, workers, out, True, not stochastic, split, scenario
         )
     except KeyboardInterrupt:
         console.print("[yellow]interrupted; no results written[/yellow]")

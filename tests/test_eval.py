@@ -425,6 +425,15 @@ def test_expert_is_evaluated_like_a_run(short_routes, tmp_path):
     assert "expert" in result.output
 
 
+def test_a_scenario_given_to_eval_puts_its_critical_object_in_every_episode():
+    plain, _ = evaluate("expert", "town03", episodes=1)
+    rows, metrics = evaluate("expert", "town03", episodes=1, scenario="stopped_vehicle")
+    assert metrics["scenario"] == "stopped_vehicle" and rows[0]["scenario"] == "stopped_vehicle"
+    assert rows[0]["seed"] == plain[0]["seed"] and rows[0]["steps"] > plain[0]["steps"]  # it waits or passes
+    result = CliRunner().invoke(app, ["eval", "--model", "expert", "--scenario", "jaywalk"])
+    assert result.exit_code == 2 and "unknown scenario 'jaywalk'; valid scenarios: cut_in" in result.output
+
+
 def test_sampled_evaluation_is_seeded_and_differs_from_the_mean(run, short_routes):
     a, ma = evaluate(run, "town03", 2, routes=short_routes, deterministic=False)
     b, _ = evaluate(run, "town03", 2, routes=short_routes, deterministic=False)

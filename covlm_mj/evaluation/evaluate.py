@@ -4,8 +4,8 @@ Episode k drives route k mod n of the town's eval-routes file (`covlm_mj.evaluat
 the shipped towns) with seed `entry.seed + seed + (k // n) * n`: the first n episodes are the file's routes
 with their own seeds, later ones cycle through the routes again with new seeds (for the shipped files,
 whose entry seeds are 10**6 + k, episode k always gets seed 10**6 + seed + k). Traffic is the entry's density
-(null: the run's own) unless `density` overrides it; an entry's scenario, if any, builds its own env: episodes
-are grouped by (density, scenario), one env per group. The shipped files keep every scenario null.
+(null: the run's own) unless `density` overrides it, and likewise `scenario`; episodes are grouped by
+(density, scenario), one env per group. The shipped files keep every scenario null.
 With `workers` > 1 the episodes run in that many processes (forkserver): see `eval_runner`; the result
 files and tables are `eval_results`.
 """
@@ -26,6 +26,7 @@ from covlm_mj.evaluation.routes import EvalRouteSet, check_split, routes_town
 from covlm_mj.evaluation.runner import (
     SUMMARY_FIELDS,
     RoutesArg,
+    check_overrides,
     model_config,
     plan_tasks,
     run_tasks,
@@ -50,6 +51,7 @@ def evaluate(
     workers: int = 1,
     deterministic: bool = True,
     split: str = "test",
+    scenario: str | None = None,
 ) -> Result:
     """Per-episode rows and the metrics (with 95% bootstrap CIs) of `episodes` deterministic episodes on
     the town's eval routes (for covlm, every VLM decision is written to `dialogue_log` when given, in
@@ -66,7 +68,7 @@ def evaluate(
         cfg = model_config(model)
         run_dir, model_path = Path(driver), Path(driver)
     route_set = town_routes(town, routes, split)
-    tasks = plan_tasks(route_set, episodes, seed, density)
+    tasks = plan_tasks(route_set, episodes, seed, density, scenario)
     log_dir = Path(tempfile.mkdtemp(prefix="covlm-eval-")) if dialogue_log is not None else None
     label = f"{run_dir.name} on {town}" if progress else None
     rows = []
@@ -90,6 +92,7 @@ def evaluate(
         "town": route_set.town,
         "routes": route_set.source,
         "split": split,
+        "scenario": scenario,  # None: each route's own (the shipped files have none)
         **aggregate([EpisodeSummary(**{k: r[k] for k in SUMMARY_FIELDS}) for r in rows]),
     }
     if "vlm_queries" in rows[0]:
@@ -120,6 +123,7 @@ def evaluate_many(
     progress: bool = False,
     deterministic: bool = True,
     split: str = "test",
+    scenario: str | None = None,
 ) -> list[Result]:
     """Every model on every town; with `out`, VLM decisions go to out/dialogues.jsonl (one evaluation)
     or out/dialogues-<run>-<town>.jsonl. A run name given twice gets its model file's stem appended."""
@@ -131,6 +135,7 @@ def evaluate_many(
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
     check_split(split)
+    check_overrides(density, scenario)
     checked = [  # every run is readable before the first episode
         run_config(m) if scripted_driver(m) is None else (Path(str(m)), None, Path(str(m))) for m in models
     ]
@@ -152,7 +157,18 @@ def evaluate_many(
             if out is not None:
                 log = out / ("dialogues.jsonl" if single else f"dialogues-{name}-{Path(town).stem}.jsonl")
             rows, metrics = evaluate(
-                model, town, episodes, seed, density, progress, log, routes, workers, deterministic, split
+                model,
+                town,
+                episodes,
+                seed,
+                density,
+                progress,
+                log,
+                routes,
+                workers,
+                deterministic,
+                split,
+                scenario,
             )
             metrics["run"] = name if deterministic else f"{name} (sampled)"
             results.append((rows, metrics))

@@ -288,7 +288,7 @@ def _parse_entry(entry: Any, k: int, lanes: dict, town: Town, source: str) -> Ev
     density, scenario, seed = entry["density"], entry["scenario"], entry["seed"]
     if density is not None and density not in DENSITIES:
         raise EvalRoutesError(f"{where}: density {density!r} is not one of {', '.join(DENSITIES)} or null")
-    if scenario is not None and not _known_scenario(scenario):
+    if scenario is not None and not known_scenario(scenario):
         raise EvalRoutesError(
             f"{where}: scenario {scenario!r} is neither a registered scenario, a preset nor a file"
         )
@@ -309,7 +309,8 @@ def _parse_entry(entry: Any, k: int, lanes: dict, town: Town, source: str) -> Ev
     return EvalRoute(k, route, ends[0], ends[1], float(stored), density, scenario, seed)
 
 
-def _known_scenario(spec: Any) -> bool:
+def known_scenario(spec: Any) -> bool:
+    """Whether `spec` names a registered scenario or preset, or a scenario file."""
     """Whether `make_scenario` can build this spec: a registered name, a preset or a YAML file[:preset]."""
     from covlm_mj.sim.scenarios import available_scenarios
 

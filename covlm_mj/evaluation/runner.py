@@ -34,11 +34,13 @@ from covlm_mj.evaluation.routes import (
     EvalRoute,
     EvalRouteSet,
     generate_eval_routes,
+    known_scenario,
     load_eval_routes,
     routes_town,
 )
 from covlm_mj.evaluation.routes import routes_path as shipped_routes
 from covlm_mj.rl.consistency import REFERENCE_KEY, action_meta_action, relative_agreement
+from covlm_mj.sim.scenarios import available_scenarios
 from covlm_mj.sim.traffic_config import DENSITIES
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.config import TrainConfig, resolve_config
@@ -89,18 +91,41 @@ class Task:
     scenario: str | None
 
 
-def plan_tasks(routes: EvalRouteSet, episodes: int, seed: int = 0, density: str | None = None) -> list[Task]:
-    """The episodes to run: route k mod n with seed entry.seed + seed + (k // n) * n."""
+def plan_tasks(
+    routes: EvalRouteSet,
+    episodes: int,
+    seed: int = 0,
+    density: str | None = None,
+    scenario: str | None = None,
+) -> list[Task]:
+    """The episodes to run: route k mod n with seed entry.seed + seed + (k // n) * n; `density` and
+    `scenario` replace every entry's own."""
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
-    if density is not None and density not in DENSITIES:
-        raise ValueError(f"unknown traffic density {density!r}; valid densities: {', '.join(DENSITIES)}")
+    check_overrides(density, scenario)
     n = len(routes)
     out = []
     for k in range(episodes):
         entry = routes.routes[k % n]
-        out.append(Task(k, entry, entry.seed + seed + (k // n) * n, density or entry.density, entry.scenario))
+        out.append(
+            Task(
+                k,
+                entry,
+                entry.seed + seed + (k // n) * n,
+                density or entry.density,
+                scenario or entry.scenario,
+            )
+        )
     return out
+
+
+def check_overrides(density: str | None, scenario: str | None) -> None:
+    """A ValueError naming a traffic density or scenario that does not exist, and what is allowed."""
+    if density is not None and density not in DENSITIES:
+        raise ValueError(f"unknown traffic density {density!r}; valid densities: {', '.join(DENSITIES)}")
+    if scenario is not None and not known_scenario(scenario):
+        names = ", ".join(available_scenarios())
+        raise ValueError(f"unknown scenario {scenario!r}; valid scenarios: {names}, or a scenario YAML file")
 
 
 RoutesArg = Path | str | EvalRouteSet | Sequence[Path | str] | None
