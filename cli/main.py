@@ -205,6 +205,11 @@ def eval_(
     scenario: str | None = typer.Option(
         None, help="A critical-object scenario in every episode (name or YAML file; default: each route's)."
     ),
+    video_episodes: str = typer.Option(
+        "",
+        help="Also record these episodes (0,3 or 0-2) as H.264 MP4s with a timeline of actions and VLM "
+        "dialogues, in OUT/videos/ (for `covlm report`).",
+    ),
     split: str = typer.Option(
         "test",
         help="Route set: test (the eval routes of every table) or validation (other seeds, for choosing "
@@ -223,6 +228,7 @@ def eval_(
     from covlm_mj.evaluation.evaluate import evaluate_many
     from covlm_mj.evaluation.results import write_results
     from covlm_mj.evaluation.runner import scripted_driver
+    from covlm_mj.experiments.sweep import parse_seeds
     from covlm_mj.training.rundir import is_checkpoint, run_config
     from covlm_mj.vlm.guidance import GuidanceFailure
 
@@ -234,7 +240,19 @@ def eval_(
             if is_checkpoint(model_file):
                 console.print(f"note: {path} has no model.zip (an interrupted run): evaluating {model_file}")
         results = evaluate_many(
-            model, town, episodes, seed, density, routes, workers, out, True, not stochastic, split, scenario
+            model,
+            town,
+            episodes,
+            seed,
+            density,
+            routes,
+            workers,
+            out,
+            True,
+            not stochastic,
+            split,
+            scenario,
+            parse_seeds(video_episodes, "--video-episodes") if video_episodes else (),
         )
     except KeyboardInterrupt:
         console.print("[yellow]interrupted; no results written[/yellow]")

@@ -8,6 +8,7 @@ import re
 import shutil
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import yaml
@@ -432,6 +433,25 @@ def test_a_scenario_given_to_eval_puts_its_critical_object_in_every_episode():
     assert rows[0]["seed"] == plain[0]["seed"] and rows[0]["steps"] > plain[0]["steps"]  # it waits or passes
     result = CliRunner().invoke(app, ["eval", "--model", "expert", "--scenario", "jaywalk"])
     assert result.exit_code == 2 and "unknown scenario 'jaywalk'; valid scenarios: cut_in" in result.output
+
+
+def test_eval_records_chosen_episodes_as_browser_videos_with_their_timeline(run, short_routes, tmp_path):
+    args = ["eval", "--model", str(run), "--town", "town03", "--routes", str(short_routes), "--episodes", "2"]
+    result = CliRunner().invoke(app, [*args, "--video-episodes", "1", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    (video,) = (tmp_path / "videos").glob("*.mp4")
+    timeline = json.loads(video.with_name(f"{video.stem}.timeline.json").read_text())
+    rows = list(csv.DictReader((tmp_path / "episodes.csv").open()))
+    assert [r["video"] for r in rows] == ["", f"videos/{video.name}"] and video.name.endswith("-ep001.mp4")
+    cap = cv2.VideoCapture(str(video))
+    assert int(cap.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little") in (b"h264", b"avc1")  # plays in browsers
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == timeline["frames"] == len(timeline["steps"])
+    assert timeline["frames"] == int(rows[1]["steps"])  # the reset frame, then every step but the last
+    assert timeline["summary"]["termination_reason"] == rows[1]["termination_reason"]
+    times = [s["t"] for s in timeline["steps"]]
+    assert times == sorted(times) and times[1] == pytest.approx(1 / timeline["fps"])
+    bad = CliRunner().invoke(app, [*args, "--video-episodes", "2", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "--video-episodes 2: episodes are numbered 0 to 1" in bad.output
 
 
 def test_sampled_evaluation_is_seeded_and_differs_from_the_mean(run, short_routes):

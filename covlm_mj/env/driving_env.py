@@ -366,6 +366,10 @@ class DrivingEnv(gym.Env):
     def _observation(self) -> dict[str, np.ndarray]:
         return {term.key: term(self) for term in self.terms}
 
+    def step_info(self) -> dict[str, Any]:
+        """The info dict of the current state, as `step` returns it mid-episode (e.g. after `reset`)."""
+        return self._info("running")
+
     def _info(self, reason: str) -> dict[str, Any]:
         t = self.tracker
         return {

@@ -12,9 +12,10 @@ files and tables are `eval_results`.
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,7 @@ def evaluate(
     deterministic: bool = True,
     split: str = "test",
     scenario: str | None = None,
+    videos: Mapping[int, Path] | None = None,
 ) -> Result:
     """Per-episode rows and the metrics (with 95% bootstrap CIs) of `episodes` deterministic episodes on
     the town's eval routes (for covlm, every VLM decision is written to `dialogue_log` when given, in
@@ -68,13 +70,19 @@ def evaluate(
         cfg = model_config(model)
         run_dir, model_path = Path(driver), Path(driver)
     route_set = town_routes(town, routes, split)
+    videos = videos or {}
     tasks = plan_tasks(route_set, episodes, seed, density, scenario)
+    tasks = [
+        dataclasses.replace(t, video=str(videos[t.episode])) if t.episode in videos else t for t in tasks
+    ]
     log_dir = Path(tempfile.mkdtemp(prefix="covlm-eval-")) if dialogue_log is not None else None
     label = f"{run_dir.name} on {town}" if progress else None
     rows = []
     try:
         texts = []
         for row, text in run_tasks(model, town, tasks, workers, log_dir, label, deterministic):
+            if row["episode"] in videos:
+                row["video"] = f"videos/{videos[row['episode']].name}"
             rows.append(row)
             texts.append(text)
         if dialogue_log is not None and any(texts):
@@ -124,6 +132,7 @@ def evaluate_many(
     deterministic: bool = True,
     split: str = "test",
     scenario: str | None = None,
+    videos: Sequence[int] = (),
 ) -> list[Result]:
     """Every model on every town; with `out`, VLM decisions go to out/dialogues.jsonl (one evaluation)
     or out/dialogues-<run>-<town>.jsonl. A run name given twice gets its model file's stem appended."""
@@ -136,6 +145,11 @@ def evaluate_many(
         raise ValueError(f"--workers must be >= 1, got {workers}")
     check_split(split)
     check_overrides(density, scenario)
+    late = [k for k in videos if not 0 <= k < episodes]
+    if late:
+        raise ValueError(f"--video-episodes {late[0]}: episodes are numbered 0 to {episodes - 1}")
+    if videos and out is None:
+        raise ValueError("--video-episodes needs --out (the videos go to OUT/videos/)")
     checked = [  # every run is readable before the first episode
         run_config(m) if scripted_driver(m) is None else (Path(str(m)), None, Path(str(m))) for m in models
     ]
@@ -153,9 +167,10 @@ def evaluate_many(
         name = name if name not in used else f"{name}-{k}"
         used.add(name)
         for town in towns:
-            log = None
+            log, clips = None, {}
             if out is not None:
                 log = out / ("dialogues.jsonl" if single else f"dialogues-{name}-{Path(town).stem}.jsonl")
+                clips = {e: out / "videos" / f"{name}-{Path(town).stem}-ep{e:03d}.mp4" for e in videos}
             rows, metrics = evaluate(
                 model,
                 town,
@@ -169,6 +184,7 @@ def evaluate_many(
                 deterministic,
                 split,
                 scenario,
+                clips,
             )
             metrics["run"] = name if deterministic else f"{name} (sampled)"
             results.append((rows, metrics))

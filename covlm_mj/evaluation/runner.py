@@ -45,8 +45,10 @@ from covlm_mj.sim.traffic_config import DENSITIES
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.config import TrainConfig, resolve_config
 from covlm_mj.training.train import load_run, run_config
+from covlm_mj.viz.video import EpisodeVideo
 from covlm_mj.vlm.guidance import META_ACTION_KEY, find_guidance
 
+VIDEO_VIEW_WIDTH = 128  # camera views in eval videos: small files for reports
 EVAL_SEED_OFFSET = ROUTES_SEED  # evaluation episodes never reuse a training seed
 SUMMARY_FIELDS = tuple(f.name for f in dataclasses.fields(EpisodeSummary))
 STUCK_FIELDS = ("stuck_cause", "stuck_ahead", "stuck_gap_m", "stuck_ahead_still_s", "stuck_at_junction")
@@ -89,6 +91,7 @@ class Task:
     seed: int
     density: str | None
     scenario: str | None
+    video: str | None = None  # an MP4 path: the episode is also recorded (with its timeline)
 
 
 def plan_tasks(
@@ -205,6 +208,7 @@ class EpisodeRunner:
         venv.set_options({"route": task.entry.route})
         venv.seed(task.seed)
         obs = venv.reset()
+        video = self._video(task, base_env(venv), guidance.dialogue(0) if guidance is not None else None)
         if not self.deterministic:
             th.manual_seed(task.seed)  # sampled actions: the same episode whatever the worker
         steps = agreed = 0
@@ -216,7 +220,11 @@ class EpisodeRunner:
             obs, _, dones, infos = venv.step(action)
             if dones[0]:
                 break
+            if video is not None:
+                video.add_frame(infos[0], guidance.dialogue(0) if guidance is not None else None)
         row = episode_row(task, base_env(venv), infos[0])
+        if video is not None:
+            video.close(infos[0]["summary"])
         if guidance is not None:
             after = guidance.stats()
             row["vlm_queries"] = after["queries"] - before["queries"]
@@ -228,6 +236,15 @@ class EpisodeRunner:
                 f.seek(offset)
                 text = f.read()
         return row, text
+
+    @staticmethod
+    def _video(task: Task, env: DrivingEnv, dialogue: Any) -> EpisodeVideo | None:
+        """The task's video with its first frame (the state after reset), or None when not recorded."""
+        if task.video is None:
+            return None
+        video = EpisodeVideo(env, Path(task.video), view_width=VIDEO_VIEW_WIDTH)
+        video.add_frame(env.step_info(), dialogue)
+        return video
 
     def _agrees(self, action: np.ndarray, obs: dict[str, np.ndarray]) -> bool:
         """Whether the action agrees with the meta-action the policy was shown, by the run's own
@@ -241,10 +258,15 @@ class EpisodeRunner:
         driver, env, _ = self._env((task.density, task.scenario))
         obs, _ = env.reset(seed=task.seed, options={"route": task.entry.route})
         bind(driver, env)
+        video = self._video(task, env, None)
         while True:
             obs, _, terminated, truncated, info = env.step(driver.act(obs))
             if terminated or truncated:
                 break
+            if video is not None:
+                video.add_frame(info)
+        if video is not None:
+            video.close(info["summary"])
         return episode_row(task, env, info)
 
     def close(self) -> None:

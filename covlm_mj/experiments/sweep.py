@@ -147,13 +147,13 @@ class SweepReport:
         return [r for r in self.records if r.status == "failed"]
 
 
-def parse_seeds(spec: str) -> tuple[int, ...]:
-    """`0,1,2`, `0-2` or a mix (`0-2,5`) -> seeds in order, duplicates dropped."""
+def parse_seeds(spec: str, option: str = "--seeds") -> tuple[int, ...]:
+    """`0,1,2`, `0-2` or a mix (`0-2,5`) -> numbers in order, duplicates dropped (seeds, episodes)."""
     seeds: list[int] = []
     for part in (p.strip() for p in spec.split(",")):
         lo, sep, hi = part.partition("-")
         if not (lo.isdigit() and (hi.isdigit() if sep else True)) or (sep and int(hi) < int(lo)):
-            raise ValueError(f"bad --seeds {spec!r} at {part!r}; use seeds >= 0 as 0,1,2 or a range 0-2")
+            raise ValueError(f"bad {option} {spec!r} at {part!r}; use numbers >= 0 as 0,1,2 or a range 0-2")
         seeds += range(int(lo), int(hi) + 1) if sep else [int(lo)]
     return tuple(dict.fromkeys(seeds))
 

@@ -145,6 +145,10 @@ class GuidanceVecEnv(VecEnvWrapper):
         self.backend.close()
         super().close()
 
+    def dialogue(self, i: int) -> Dialogue | None:
+        """The VLM decision in force for env `i` (None before the first query)."""
+        return self._dialogues[i]
+
     # --- internals -------------------------------------------------------------------------------
     def _query(self, indices: np.ndarray) -> None:
         inputs = self.venv.env_method(
