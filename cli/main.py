@@ -12,6 +12,7 @@ from rich.table import Table
 from covlm_mj.cli.bench_cmd import bench
 from covlm_mj.cli.common import DEBUG_ENV, at_least, console, debugging, error_line, fail, print_eval_tables
 from covlm_mj.cli.doctor_cmd import doctor
+from covlm_mj.cli.report_cmd import report
 from covlm_mj.cli.sweep_cmd import sweep
 from covlm_mj.cli.towns_cmd import towns_app
 from covlm_mj.cli.vlm_cmd import vlm_app
@@ -332,6 +333,7 @@ def render_episode(
 app.command("bench")(bench)
 app.command("doctor")(doctor)
 app.command("sweep")(sweep)
+app.command("report")(report)
 
 
 def main() -> None:

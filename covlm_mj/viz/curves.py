@@ -67,3 +67,49 @@ def plot_training_curves(runs: Sequence[tuple[str, Path]], out: Path, window: in
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
+
+
+def seed_band(paths: Sequence[Path], key: str, window: int, points: int = 100) -> tuple[np.ndarray, ...]:
+    """(steps, mean, low, high) of one column over several seeds' episode CSVs: each seed's smoothed
+    curve is resampled on a common step grid up to the shortest run, then mean and min-max across seeds."""
+    curves = []
+    for path in paths:
+        data = read_episodes(path)
+        if data and len(data["timesteps"]):
+            order = np.argsort(data["timesteps"], kind="stable")
+            curves.append((data["timesteps"][order], smooth(data[key][order], window)))
+    if not curves:
+        return (np.empty(0),) * 4
+    end = min(steps[-1] for steps, _ in curves)
+    start = max(steps[0] for steps, _ in curves)
+    grid = np.linspace(start, end, points) if end > start else np.array([end])
+    stack = np.array([np.interp(grid, steps, values) for steps, values in curves])
+    return grid, stack.mean(axis=0), stack.min(axis=0), stack.max(axis=0)
+
+
+def plot_seed_bands(groups: dict[str, Sequence[Path]], out: Path, window: int = 20) -> Path:
+    """The paper's Fig. 4 with seeds: one line per method (mean over its runs) and a min-max band, in
+    the three panels of `plot_training_curves`; the file type follows `out`'s suffix (PNG or SVG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    for label, paths in groups.items():
+        for ax, (key, _) in zip(axes, CURVES, strict=True):
+            steps, mean, lo, hi = seed_band(paths, key, window)
+            if len(steps):
+                (line,) = ax.plot(steps, mean, label=f"{label} ({len(paths)} seeds)")
+                ax.fill_between(steps, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
+    for ax, (_, title) in zip(axes, CURVES, strict=True):
+        ax.set_xlabel("environment steps")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

@@ -33,7 +33,7 @@ def town_label(town: str) -> str:
 
 
 def plot_metrics(groups: Sequence[dict[str, Any]], out: Path) -> Path:
-    """One PNG, a panel per metric: a bar per method in each evaluated town, error bars = the CIs.
+    """One figure (PNG or SVG by suffix), a panel per metric: a bar per method in each town, error bars = CIs.
 
     `groups` are `eval_results.method_groups` entries (method, town, metric means and `ci` [lo, hi])."""
     import matplotlib
@@ -70,6 +70,6 @@ def plot_metrics(groups: Sequence[dict[str, Any]], out: Path) -> Path:
         fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90, format="png")
+    fig.savefig(out, dpi=90, format=out.suffix.lstrip(".") or "png")
     plt.close(fig)
     return out

@@ -1,0 +1,1 @@
+"""Static HTML reports of result folders (`covlm report`): tables, figures, episodes and videos."""

@@ -1,0 +1,172 @@
+"""What a report is made of, read from result folders: evaluations (`metrics.json` + `episodes.csv` of
+`covlm eval --out` or `covlm sweep`), training runs (run directories: `config.yaml` + training
+`episodes.csv`), and recorded episodes (`videos/*.mp4` with their `.timeline.json`).
+
+A source is `DIR` or `LABEL=DIR`; a label names the variant (e.g. `lambda0=runs/sweep-lambda0`) and is put
+before the method in every table and figure, so that ablations of one method stay apart."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from covlm_mj.viz.eval_plots import METHOD_NAMES
+from covlm_mj.viz.video import timeline_path
+
+
+@dataclass
+class Evaluation:
+    """One (model, town) evaluation: its metrics, its episode rows, and the row label of its variant."""
+
+    metrics: dict[str, Any]
+    rows: list[dict[str, Any]]
+    label: str  # method name, prefixed by the source's label
+
+    @property
+    def key(self) -> tuple[Any, ...]:
+        """What makes two entries the same evaluation (a sweep's and its job's metrics.json repeat it)."""
+        m = self.metrics
+        return (self.label, m.get("run_dir"), m.get("model"), m["town"], m.get("routes"), m.get("run"))
+
+
+@dataclass
+class TrainingRun:
+    """A run directory with training episodes (for the training curves)."""
+
+    name: str
+    label: str
+    episodes_csv: Path
+
+
+@dataclass
+class Clip:
+    """A recorded evaluation episode: the MP4, its timeline and the episode's row."""
+
+    video: Path
+    timeline: dict[str, Any]
+    label: str
+    row: dict[str, Any]
+
+
+@dataclass
+class ReportInputs:
+    """Everything found in the sources, in source order."""
+
+    sources: list[tuple[str | None, Path]]
+    evaluations: list[Evaluation] = field(default_factory=list)
+    runs: list[TrainingRun] = field(default_factory=list)
+    clips: list[Clip] = field(default_factory=list)
+
+
+def parse_source(spec: str) -> tuple[str | None, Path]:
+    """`LABEL=DIR` or `DIR` -> (label or None, folder); a ValueError names a folder that does not exist."""
+    label, sep, folder = spec.partition("=")
+    label, path = (label.strip(), Path(folder)) if sep and label.strip() else (None, Path(spec))
+    if not path.is_dir():
+        raise ValueError(
+            f"{path}: no such result folder (give covlm eval --out or covlm sweep --out folders)"
+        )
+    return label, path
+
+
+def variant_label(label: str | None, method: str) -> str:
+    """`COVLM-RL`, or `lambda0 COVLM-RL` for a labelled source."""
+    name = METHOD_NAMES.get(method, method)
+    return f"{label} {name}" if label else name
+
+
+def read_csv(path: Path) -> list[dict[str, Any]]:
+    """The rows of a CSV file as dicts of strings."""
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _metrics_files(folder: Path) -> list[Path]:
+    """A folder's own metrics.json (a sweep's or an eval's covers its runs), else every one below it."""
+    top = folder / "metrics.json"
+    return [top] if top.is_file() else sorted(folder.rglob("metrics.json"))
+
+
+def _evaluations(path: Path, label: str | None) -> list[Evaluation]:
+    """The evaluations of one metrics.json, each with its rows of the episodes.csv beside it."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a readable metrics.json ({err})") from None
+    if not isinstance(data, dict) or "evaluations" not in data:
+        return []  # another tool's metrics.json
+    episodes = path.with_name("episodes.csv")
+    rows = read_csv(episodes) if episodes.is_file() else []
+    out = []
+    for m in data["evaluations"]:
+        mine = [r for r in rows if r.get("run") == m["run"] and r.get("town") == m["town"]]
+        out.append(Evaluation(m, mine, variant_label(label, m["method"])))
+    return out
+
+
+def _clips(folder: Path, evaluations: Sequence[Evaluation]) -> list[Clip]:
+    """Recorded episodes under `folder` that an episode row names (`video` column), in row order."""
+    clips = []
+    for ev in evaluations:
+        for row in ev.rows:
+            if not row.get("video"):
+                continue
+            hits = sorted(folder.rglob(Path(row["video"]).name))
+            if hits and timeline_path(hits[0]).is_file():
+                timeline = json.loads(timeline_path(hits[0]).read_text())
+                clips.append(Clip(hits[0], timeline, ev.label, row))
+    return clips
+
+
+TRAINING_FILES = ("train_episodes.csv", "episodes.csv")  # a run's own, or as results/ keeps it
+
+
+def _is_training(path: Path) -> bool:
+    """Whether `path` is a CSV of training episodes (it has a `timesteps` column)."""
+    if not path.is_file():
+        return False
+    with path.open(newline="") as f:
+        return "timesteps" in next(csv.reader(f), [])
+
+
+def _training_runs(folder: Path, label: str | None) -> list[TrainingRun]:
+    """Run directories at or below `folder`: a config.yaml with a method beside training episodes."""
+    runs = []
+    for config in sorted(folder.rglob("config.yaml")):
+        episodes = next((p for p in map(config.with_name, TRAINING_FILES) if _is_training(p)), None)
+        if episodes is None:
+            continue
+        try:
+            method = (yaml.safe_load(config.read_text()) or {}).get("method")
+        except yaml.YAMLError:
+            continue
+        if isinstance(method, str):
+            runs.append(TrainingRun(config.parent.name, variant_label(label, method), episodes))
+    return runs
+
+
+def collect(specs: Sequence[str]) -> ReportInputs:
+    """Read every source; a ValueError when a source holds no evaluation and no training run."""
+    if not specs:
+        raise ValueError("give at least one result folder (DIR or LABEL=DIR)")
+    inputs = ReportInputs([parse_source(s) for s in specs])
+    seen: set[tuple[Any, ...]] = set()
+    for label, folder in inputs.sources:
+        found = [e for path in _metrics_files(folder) for e in _evaluations(path, label)]
+        fresh = [e for e in found if e.key not in seen]
+        seen.update(e.key for e in fresh)
+        runs = _training_runs(folder, label)
+        if not found and not runs:
+            raise ValueError(
+                f"{folder}: no evaluation (metrics.json) and no training run (config.yaml) in it"
+            )
+        inputs.evaluations += fresh
+        inputs.runs += runs
+        inputs.clips += _clips(folder, fresh)
+    return inputs

@@ -1,0 +1,163 @@
+"""`covlm report`: a static HTML report (one folder, opens from disk, no server, no network) of result
+folders: the paper's tables with CIs (sortable), Fig. 4 training curves with seed bands, Fig. 5 eval bars,
+the stuck causes, a per-episode table, and recorded episodes whose VLM dialogues follow the video on a
+time scrubber. Rendered with Jinja2 from `templates/index.html.j2`; figures are SVG."""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import jinja2
+
+from covlm_mj.atomic import atomic_write
+from covlm_mj.evaluation.results import group_rows, method_groups, run_rows, stuck_rows
+from covlm_mj.report.collect import Evaluation, ReportInputs, collect
+from covlm_mj.viz.curves import plot_seed_bands
+from covlm_mj.viz.eval_plots import plot_metrics, town_label
+from covlm_mj.viz.video import timeline_path
+
+EPISODE_COLUMNS = (  # (header, episodes.csv column) of the per-episode table
+    ("episode", "episode"),
+    ("route", "route"),
+    ("seed", "seed"),
+    ("outcome", "termination_reason"),
+    ("route completion", "route_completion"),
+    ("distance (m)", "distance_m"),
+    ("speed mean (km/h)", "speed_mean"),
+    ("steps", "steps"),
+)
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table for the template: an id, a caption, the header and the rows (cells as text)."""
+
+    id: str
+    caption: str
+    header: list[str]
+    rows: list[list[str]]
+
+
+def _results(evaluations: Sequence[Evaluation]) -> list[tuple[list[dict[str, Any]], dict[str, Any]]]:
+    """(rows, metrics) pairs with each metrics' method replaced by its variant label, for the tables."""
+    return [(e.rows, {**e.metrics, "method": e.label}) for e in evaluations if e.rows]
+
+
+def _cell(value: Any) -> str:
+    """A per-episode value as table text (numbers to two decimals)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    return str(int(number)) if number.is_integer() else f"{number:.2f}"
+
+
+def tables(inputs: ReportInputs) -> list[Table]:
+    """The report's tables, in reading order; tables without rows are left out."""
+    results = _results(inputs.evaluations)
+    out = []
+    if results:
+        groups = method_groups(results)
+        out.append(
+            Table("methods", "By method: mean [95% CI over seeds, then episodes]", *group_rows(groups))
+        )
+        out.append(
+            Table("runs", "By run: mean [95% CI over episodes]; outcomes as fractions", *run_rows(results))
+        )
+        header, rows = stuck_rows(results)
+        if rows:
+            out.append(Table("stuck", "Why episodes ended stuck (what stood ahead)", header, rows))
+    return out
+
+
+def episode_table(inputs: ReportInputs, clip_ids: dict[str, str]) -> Table:
+    """Every evaluated episode with its outcome and route; `clip_ids` maps a video name to its anchor."""
+    header = ["variant", "run", "town", *(h for h, _ in EPISODE_COLUMNS), "video"]
+    rows = []
+    for ev in inputs.evaluations:
+        for r in ev.rows:
+            video = clip_ids.get(Path(r.get("video") or "").name, "")
+            cells = [ev.label, ev.metrics["run"], town_label(ev.metrics["town"])]
+            rows.append([*cells, *(_cell(r.get(c, "")) for _, c in EPISODE_COLUMNS), video])
+    return Table("episodes", "Every evaluated episode", header, rows)
+
+
+def figures(inputs: ReportInputs, out: Path) -> list[tuple[str, str]]:
+    """Write the SVG figures into out/figures; returns (caption, relative path) pairs."""
+    made = []
+    by_label: dict[str, list[Path]] = {}
+    for run in inputs.runs:
+        by_label.setdefault(run.label, []).append(run.episodes_csv)
+    if by_label:
+        path = out / "figures" / "training_curves.svg"
+        atomic_write(path, lambda p: plot_seed_bands(by_label, Path(p)), suffix=".svg")
+        made.append(
+            ("Fig. 4: training curves (mean over seeds, band = min to max)", "figures/training_curves.svg")
+        )
+    results = _results(inputs.evaluations)
+    if results:
+        path = out / "figures" / "eval_bars.svg"
+        atomic_write(path, lambda p: plot_metrics(method_groups(results), Path(p)), suffix=".svg")
+        made.append(("Fig. 5: evaluation metrics, error bars = 95% CIs", "figures/eval_bars.svg"))
+    return made
+
+
+def clips(inputs: ReportInputs, out: Path, limit: int) -> list[dict[str, Any]]:
+    """Copy up to `limit` recorded episodes into out/videos; their template entries."""
+    entries = []
+    for k, clip in enumerate(inputs.clips[:limit]):
+        target = out / "videos" / clip.video.name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(clip.video, target)
+        shutil.copyfile(timeline_path(clip.video), timeline_path(target))
+        row = clip.row
+        title = (
+            f"{clip.label}, {row.get('run')}, {town_label(row.get('town', ''))}, episode {row.get('episode')}"
+        )
+        entries.append(
+            {
+                "id": f"clip-{k}",
+                "title": title,
+                "outcome": row.get("termination_reason", ""),
+                "src": f"videos/{target.name}",
+                "timeline": clip.timeline,
+            }
+        )
+    return entries
+
+
+def render(context: dict[str, Any]) -> str:
+    """The page: the package's Jinja2 template filled with `context` (autoescaped)."""
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("covlm_mj.report", "templates"),
+        autoescape=jinja2.select_autoescape(["html", "j2"]),
+        undefined=jinja2.StrictUndefined,
+    )
+    return env.get_template("index.html.j2").render(**context)
+
+
+def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6) -> Path:
+    """Read the result folders `specs` (DIR or LABEL=DIR) and write `out/index.html` with its figures and
+    videos; returns the index path. Written file by file, the index last, so a stopped build leaves no
+    page that points at missing files."""
+    if videos < 0:
+        raise ValueError(f"--videos must be >= 0, got {videos}")
+    inputs = collect(specs)
+    out.mkdir(parents=True, exist_ok=True)
+    entries = clips(inputs, out, videos)
+    names = {Path(e["src"]).name: e["id"] for e in entries}
+    context = {
+        "title": title,
+        "sources": [(label or "", str(folder)) for label, folder in inputs.sources],
+        "tables": tables(inputs),
+        "figures": figures(inputs, out),
+        "episodes": episode_table(inputs, names),
+        "clips": entries,
+    }
+    index = out / "index.html"
+    atomic_write(index, lambda p: Path(p).write_text(render(context), encoding="utf-8"), suffix=".html")
+    return index

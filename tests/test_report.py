@@ -1,0 +1,127 @@
+"""`covlm report`: the HTML report of a tiny real run (trained, evaluated, one episode recorded), its files
+and links, its numbers against metrics.json, bad sources, and the page in headless Chromium."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+from test_eval import short_routes  # noqa: F401  (fixture)
+from test_train import tiny_config
+from typer.testing import CliRunner
+
+from covlm_mj.cli.main import app
+from covlm_mj.evaluation.stats import format_interval
+from covlm_mj.training.train import train
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+class Links(HTMLParser):
+    """Every local src/href of a page, and the rows of each table by id."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.links: list[str] = []
+        self.rows: dict[str, int] = {}
+        self._table: str | None = None
+        self._in_body = False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        for key in ("src", "href"):
+            if a.get(key) and not a[key].startswith(("#", "http")):
+                self.links.append(a[key])
+        if tag == "table":
+            self._table = a.get("id")
+            self.rows[self._table] = 0
+        elif tag == "tbody":
+            self._in_body = True
+        elif tag == "tr" and self._in_body:
+            self.rows[self._table] += 1
+
+    def handle_endtag(self, tag):
+        if tag == "tbody":
+            self._in_body = False
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory, short_routes) -> Path:  # noqa: F811
+    """A folder with a tiny covlm run and its evaluation of 2 episodes, the second recorded."""
+    root = tmp_path_factory.mktemp("results")
+    run = train(tiny_config("covlm", root / "runs", timesteps=256), progress=False)
+    args = ["eval", "--model", str(run), "--town", "town03", "--routes", str(short_routes), "--episodes", "2"]
+    result = CliRunner().invoke(app, [*args, "--video-episodes", "1", "--out", str(root / "eval")])
+    assert result.exit_code == 0, result.output
+    return root
+
+
+@pytest.fixture(scope="module")
+def report(results, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("report")
+    result = CliRunner().invoke(app, ["report", f"tiny={results}", "--out", str(out), "--title", "Tiny"])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_the_report_holds_tables_figures_episodes_and_a_video_and_every_link_resolves(report):
+    page = Links()
+    page.feed((report / "index.html").read_text())
+    assert page.links and all((report / link).is_file() for link in page.links), page.links
+    assert {"figures/training_curves.svg", "figures/eval_bars.svg"} <= set(page.links)
+    (video,) = [link for link in page.links if link.endswith(".mp4")]
+    assert (report / video).with_name(Path(video).stem + ".timeline.json").is_file()
+    assert (
+        page.rows["table-episodes"] == 2 and page.rows["table-methods"] == 1 and page.rows["table-runs"] == 1
+    )
+
+
+def test_the_reported_numbers_are_the_evaluations(results, report):
+    metrics = json.loads((results / "eval" / "metrics.json").read_text())
+    html = (report / "index.html").read_text()
+    assert "tiny COVLM-RL" in html and "<title>Tiny</title>" in html
+    for column in ("SR", "RC", "SM"):
+        assert format_interval((metrics[column], *metrics["ci"][column])) in html, column
+
+
+def test_bad_sources_give_one_error_line(tmp_path):
+    (tmp_path / "empty").mkdir()
+    for source, message in (
+        (str(tmp_path / "missing"), "no such result folder"),
+        (str(tmp_path / "empty"), "no evaluation (metrics.json) and no training run"),
+    ):
+        result = CliRunner().invoke(app, ["report", source, "--out", str(tmp_path / "r")])
+        lines = result.output.strip().splitlines()
+        assert result.exit_code == 2 and len(lines) == 1 and message in lines[0], result.output
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium (.ci/setup installs it with apt as root)")
+def test_the_report_loads_in_headless_chromium_without_errors(report, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    errors: list[str] = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto((report / "index.html").as_uri())
+        page.wait_for_function("document.querySelector('video').readyState >= 1", timeout=20000)
+        assert page.locator("#table-episodes tbody tr").count() == 2
+        assert page.evaluate("Array.from(document.images).every(i => i.complete && i.naturalWidth > 0)")
+        page.screenshot(path=str(tmp_path / "first-screen.png"))
+        decisions = page.locator(".dialogues li")
+        assert decisions.count() >= 1  # the recorded covlm episode's VLM decisions, on the scrubber
+        last = decisions.nth(decisions.count() - 1)
+        last.click()
+        t = float(last.inner_text().split(" s")[0])
+        assert page.evaluate("document.querySelector('video').currentTime") == pytest.approx(t, abs=0.05)
+        assert "current" in (last.get_attribute("class") or "")
+        page.locator("#table-episodes th", has_text="steps").click()  # sorting keeps every row
+        assert page.locator("#table-episodes tbody tr").count() == 2
+        browser.close()
+    assert (tmp_path / "first-screen.png").stat().st_size > 10_000
+    assert not errors, errors
