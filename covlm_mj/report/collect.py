@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from covlm_mj.experiments.sweep import load_results
 from covlm_mj.viz.eval_plots import METHOD_NAMES
 from covlm_mj.viz.video import timeline_path
 
@@ -81,12 +82,6 @@ def variant_label(label: str | None, method: str) -> str:
     return f"{label} {name}" if label else name
 
 
-def read_csv(path: Path) -> list[dict[str, Any]]:
-    """The rows of a CSV file as dicts of strings."""
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def _metrics_files(folder: Path) -> list[Path]:
     """A folder's own metrics.json (a sweep's or an eval's covers its runs), else every one below it."""
     top = folder / "metrics.json"
@@ -101,13 +96,9 @@ def _evaluations(path: Path, label: str | None) -> list[Evaluation]:
         raise ValueError(f"{path}: not a readable metrics.json ({err})") from None
     if not isinstance(data, dict) or "evaluations" not in data:
         return []  # another tool's metrics.json
-    episodes = path.with_name("episodes.csv")
-    rows = read_csv(episodes) if episodes.is_file() else []
-    out = []
-    for m in data["evaluations"]:
-        mine = [r for r in rows if r.get("run") == m["run"] and r.get("town") == m["town"]]
-        out.append(Evaluation(m, mine, variant_label(label, m["method"])))
-    return out
+    if not path.with_name("episodes.csv").is_file():
+        return [Evaluation(m, [], variant_label(label, m["method"])) for m in data["evaluations"]]
+    return [Evaluation(m, rows, variant_label(label, m["method"])) for rows, m in load_results(path.parent)]
 
 
 def _clips(folder: Path, evaluations: Sequence[Evaluation]) -> list[Clip]:
