@@ -1,7 +1,7 @@
 """The lambda sweep's table: `python results/agents/lambda_table.py LABEL=DIR ...`, each DIR a sweep (or
-write_results) folder of COVLM-RL runs; one row per label and town: SR and RC with their 95 % CIs over
-seeds then episodes, collisions, and the agreement with the meta-action per seed. results/README.md §4.9
-is its output.
+write_results) folder of COVLM-RL runs, or a folder of such folders (one `covlm eval --out` per seed, as
+`validation/`); one row per label and town: SR and RC with their 95 % CIs over seeds then episodes,
+collisions, and the agreement with the meta-action per seed. results/README.md §4.9 is its output.
 """
 
 import sys
@@ -18,7 +18,9 @@ def main(args: list[str]) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for arg in args:
         label, _, folder = arg.partition("=")
-        results = [r for r in load_results(Path(folder)) if r[1]["method"] == "covlm"]
+        top = Path(folder)
+        dirs = [top] if (top / "metrics.json").is_file() else sorted(p.parent for p in top.glob("*/metrics.json"))
+        results = [r for d in dirs for r in load_results(d) if r[1]["method"] == "covlm"]
         for group in method_groups(results):
             members = [m for _, m in results if m["town"] == group["town"]]
             agree = [m["meta_action_agreement"] for m in members]
