@@ -14,6 +14,7 @@ from test_train import tiny_config
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
+from covlm_mj.evaluation.paper import paper_row
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.training.train import train
 
@@ -85,6 +86,17 @@ def test_the_reported_numbers_are_the_evaluations(results, report):
     assert "tiny COVLM-RL" in html and "<title>Tiny</title>" in html
     for column in ("SR", "RC", "SM"):
         assert format_interval((metrics[column], *metrics["ci"][column])) in html, column
+
+
+def test_the_paper_table_puts_the_published_numbers_beside_ours(report):
+    page = Links()
+    page.feed((report / "index.html").read_text())
+    assert page.rows["table-paper"] == 1  # the tiny covlm run on town03, which stands for Town03
+    html = (report / "index.html").read_text()
+    row = html[html.index('id="table-paper"') :].split("<tbody>")[1].split("</tr>")[0]
+    cells = [c.split("</td>")[0] for c in row.split("<td>")[1:]]
+    assert cells[:3] == ["Town03", "town03", "tiny COVLM-RL"] and cells[4] == "0.70" and cells[6] == "0.88"
+    assert paper_row("carla_town02", "rl")["TD"] == 1447.04 and paper_row("town05", "rl") is None
 
 
 def test_bad_sources_give_one_error_line(tmp_path):

@@ -14,7 +14,9 @@ from typing import Any
 import jinja2
 
 from covlm_mj.atomic import atomic_write
+from covlm_mj.evaluation.paper import PAPER_EPISODES, PAPER_TOWN, paper_row
 from covlm_mj.evaluation.results import group_rows, method_groups, run_rows, stuck_rows
+from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Evaluation, ReportInputs, collect
 from covlm_mj.viz.curves import plot_seed_bands
 from covlm_mj.viz.eval_plots import plot_metrics, town_label
@@ -68,10 +70,35 @@ def tables(inputs: ReportInputs) -> list[Table]:
         out.append(
             Table("runs", "By run: mean [95% CI over episodes]; outcomes as fractions", *run_rows(results))
         )
+        paper = paper_table(inputs.evaluations, groups)
+        if paper.rows:
+            out.append(paper)
         header, rows = stuck_rows(results)
         if rows:
             out.append(Table("stuck", "Why episodes ended stuck (what stood ahead)", header, rows))
     return out
+
+
+PAPER_COLUMNS = ("SR", "RC", "AD", "SM", "CDM", "RM")  # the paper's per-episode comparable metrics
+
+
+def paper_table(evaluations: Sequence[Evaluation], groups: Sequence[dict[str, Any]]) -> Table:
+    """Tables II and III: our rows (every variant of a method the paper reports) on the towns that stand
+    for CARLA's Town02 / Town03, each metric beside the paper's (10 episodes, no interval)."""
+    methods = {e.label: e.metrics["method"] for e in evaluations}
+    header = ["paper town", "our town", "method"]
+    header += [f"{c} {who}" for c in PAPER_COLUMNS for who in ("ours", "paper")]
+    rows = []
+    for g in groups:
+        ref = paper_row(g["town"], methods.get(g["method"], ""))
+        if ref is None:
+            continue
+        cells = [PAPER_TOWN[g["town"]], town_label(g["town"]), g["method"]]
+        for c in PAPER_COLUMNS:
+            cells += [format_interval((g[c], *g["ci"][c])), f"{ref[c]:.2f}"]
+        rows.append(cells)
+    caption = f"Tables II and III: ours (95% CI) beside the paper's ({PAPER_EPISODES} episodes, no interval)"
+    return Table("paper", caption, header, rows)
 
 
 def episode_table(inputs: ReportInputs, clip_ids: dict[str, str]) -> Table:
