@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 from covlm_mj.cli.main import app
 from covlm_mj.env.metrics import METRIC_COLUMNS, EpisodeSummary, aggregate
 from covlm_mj.evaluation.evaluate import evaluate
+from covlm_mj.evaluation.results import collision_rows
 from covlm_mj.evaluation.route_features import (
     at_least_as_hard,
     feature_summary,
@@ -452,6 +453,18 @@ def test_eval_records_chosen_episodes_as_browser_videos_with_their_timeline(run,
     assert times == sorted(times) and times[1] == pytest.approx(1 / timeline["fps"])
     bad = CliRunner().invoke(app, [*args, "--video-episodes", "2", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "--video-episodes 2: episodes are numbered 0 to 1" in bad.output
+
+
+def test_collision_endings_name_the_class_hit_and_are_counted_per_class(run, short_routes):
+    rows, metrics = evaluate(run, "town03", 3, routes=short_routes, deterministic=False)
+    for r in rows:
+        assert (r["collision_with"] is not None) == (r["termination_reason"] == "collision"), r
+    hit = [r["collision_with"] for r in rows if r["collision_with"]]
+    assert metrics["collision_classes"] == {c: hit.count(c) for c in set(hit)}
+    fake = {"method": "rl", "run": "a", "town": "town03", "collision_classes": {"vehicle": 2, "pole": 1}}
+    header, table = collision_rows([([], fake), ([], {**fake, "run": "b", "collision_classes": {}})])
+    assert header == ["method", "run", "town", "collisions", "pole", "vehicle"]
+    assert table == [["rl", "a", "town03", "3", "1", "2"]]
 
 
 def test_sampled_evaluation_is_seeded_and_differs_from_the_mean(run, short_routes):

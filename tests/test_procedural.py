@@ -116,8 +116,10 @@ def test_heldout_split_has_routes_and_pools():
     def fake(town: str, success: bool):
         summary = EpisodeSummary(10, 50.0, 100.0, 0.5, success, "success", False, *([1.0] * 7))
         row = {**summary.to_dict(), "town": town}
-        return [row], {"method": "expert", "run": "expert", "town": town, "stuck_causes": {"x": 1}}
+        counts = {"stuck_causes": {"x": 1}, "collision_classes": {"vehicle": 1}}
+        return [row], {"method": "expert", "run": "expert", "town": town, **counts}
 
     rows, m = pooled([fake("carla_town01", True), fake("proc_grid_1000000", False)])
     assert m["town"] == POOLED_TOWN and len(rows) == 2 and m["stuck_causes"] == {"x": 2}
+    assert m["collision_classes"] == {"vehicle": 2}
     assert m["SR"] == pytest.approx(0.5)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import shutil
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -110,13 +110,19 @@ def evaluate(
         steps = sum(r["steps"] for r in rows)
         agreed = sum(r["meta_action_agreement"] * r["steps"] for r in rows)
         metrics["meta_action_agreement"] = agreed / steps if steps else 0.0
-    causes: dict[str, int] = {}
-    for r in rows:
-        if r.get("stuck_cause"):
-            causes[r["stuck_cause"]] = causes.get(r["stuck_cause"], 0) + 1
-    metrics["stuck_causes"] = causes
+    metrics["stuck_causes"] = _counts(r.get("stuck_cause") for r in rows)
+    metrics["collision_classes"] = _counts(r.get("collision_with") for r in rows)
     metrics["ci"] = {c: [lo, hi] for c, (_, lo, hi) in episode_intervals(rows).items()}
     return rows, metrics
+
+
+def _counts(labels: Iterable[str | None]) -> dict[str, int]:
+    """How often each label occurs, None left out (episodes that did not end that way)."""
+    out: dict[str, int] = {}
+    for label in labels:
+        if label:
+            out[label] = out.get(label, 0) + 1
+    return out
 
 
 def evaluate_many(

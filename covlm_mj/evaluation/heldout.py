@@ -62,10 +62,11 @@ def pooled(members: Sequence[Result]) -> Result:
     metrics["town"] = POOLED_TOWN
     metrics["routes"] = "pooled: " + ", ".join(f"{m['town']} ({len(r)})" for r, m in members)
     metrics.update(aggregate([EpisodeSummary(**{k: r[k] for k in SUMMARY_FIELDS}) for r in rows]))
-    causes: dict[str, int] = {}
-    for _, m in members:
-        for cause, n in m.get("stuck_causes", {}).items():
-            causes[cause] = causes.get(cause, 0) + n
-    metrics["stuck_causes"] = causes
+    for key in ("stuck_causes", "collision_classes"):  # the towns' counts, summed
+        counts: dict[str, int] = {}
+        for _, m in members:
+            for label, n in m.get(key, {}).items():
+                counts[label] = counts.get(label, 0) + n
+        metrics[key] = counts
     metrics["ci"] = {c: [lo, hi] for c, (_, lo, hi) in episode_intervals(rows).items()}
     return rows, metrics

@@ -78,23 +78,33 @@ def run_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def stuck_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the stuck-cause table: per run and town, stuck episodes by cause (no rows when
-    no episode ended stuck)."""
-    labels = sorted({k for _, m in results for k in m.get("stuck_causes", {})})
-    header = ["method", "run", "town", "stuck", *labels]
+def cause_rows(results: Sequence[Result], key: str, total: str) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a table of episode endings by cause: per run and town, the count under `total`
+    and per label of `metrics[key]` (`stuck_causes`, `collision_classes`); no rows when none ended so."""
+    labels = sorted({k for _, m in results for k in m.get(key, {})})
+    header = ["method", "run", "town", total, *labels]
     rows = [
         [
             m["method"],
             m["run"],
             town_label(m["town"]),
-            str(sum(m["stuck_causes"].values())),
-            *(str(m["stuck_causes"].get(k, 0)) for k in labels),
+            str(sum(m[key].values())),
+            *(str(m[key].get(k, 0)) for k in labels),
         ]
         for _, m in results
-        if m.get("stuck_causes")
+        if m.get(key)
     ]
     return header, rows
+
+
+def stuck_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
+    """The stuck-cause table: per run and town, stuck episodes by what stood ahead."""
+    return cause_rows(results, "stuck_causes", "stuck")
+
+
+def collision_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
+    """The collision table: per run and town, collision endings by the class the ego hit."""
+    return cause_rows(results, "collision_classes", "collisions")
 
 
 def group_rows(groups: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
@@ -124,6 +134,10 @@ def _markdown(results: Sequence[Result], groups: Sequence[dict[str, Any]]) -> st
     header, rows = stuck_rows(results)
     if rows:
         lines += ["", "Why episodes ended stuck (episodes; what stood ahead of the ego, within 20 m):", ""]
+        lines += _markdown_table(header, rows)
+    header, rows = collision_rows(results)
+    if rows:
+        lines += ["", "What the ego hit (collision endings, by the class of the object):", ""]
         lines += _markdown_table(header, rows)
     note = "Cells: mean [95% percentile-bootstrap CI over episodes]."
     return "\n".join([*lines, "", note]) + "\n"

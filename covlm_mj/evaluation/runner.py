@@ -163,6 +163,7 @@ def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
         "scenario": env.cfg.scenario,
         **{k: info["summary"][k] for k in SUMMARY_FIELDS},
         **stuck_fields(info),
+        "collision_with": info.get("collision_with"),  # the class the ego hit (collision endings)
         "npc_deadlocks": info.get("npc_deadlocks", 0),
     }
 

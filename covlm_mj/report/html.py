@@ -15,7 +15,7 @@ import jinja2
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.evaluation.paper import PAPER_EPISODES, PAPER_TOWN, paper_row
-from covlm_mj.evaluation.results import group_rows, method_groups, run_rows, stuck_rows
+from covlm_mj.evaluation.results import collision_rows, group_rows, method_groups, run_rows, stuck_rows
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Evaluation, ReportInputs, collect
 from covlm_mj.viz.curves import plot_seed_bands
@@ -76,6 +76,9 @@ def tables(inputs: ReportInputs) -> list[Table]:
         header, rows = stuck_rows(results)
         if rows:
             out.append(Table("stuck", "Why episodes ended stuck (what stood ahead)", header, rows))
+        header, rows = collision_rows(results)
+        if rows:
+            out.append(Table("collisions", "What the ego hit (collision endings by class)", header, rows))
     return out
 
 

@@ -19,7 +19,8 @@ def main(args: list[str]) -> None:
     for arg in args:
         label, _, folder = arg.partition("=")
         top = Path(folder)
-        dirs = [top] if (top / "metrics.json").is_file() else sorted(p.parent for p in top.glob("*/metrics.json"))
+        per_seed = sorted(p.parent for p in top.glob("*/metrics.json"))
+        dirs = [top] if (top / "metrics.json").is_file() else per_seed
         results = [r for d in dirs for r in load_results(d) if r[1]["method"] == "covlm"]
         for group in method_groups(results):
             members = [m for _, m in results if m["town"] == group["town"]]
