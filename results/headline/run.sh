@@ -8,8 +8,9 @@
 #              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town
 #   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
 #              embedding | N = 5 | N = 20 | text prototypes | action prototypes; 3 seeds each
-#   evals:     expert and the main rows on the held-out towns (20 per town), dense traffic (20 per town)
-#              and each critical-object scenario on the unseen town (20 each)
+#   evals:     expert and the main rows on seen and unseen again (collision classes, 2 videos each), the
+#              held-out towns (20 per town), dense traffic (20 per town) and each critical-object scenario
+#              on the unseen town (20 each)
 # STAGES picks and orders them (default: all, in the issue's priority order).
 set -u
 cd "$(dirname "$0")/../.."
@@ -50,7 +51,10 @@ for stage in ${STAGES:-main lambda-0 no-route-hint learned evals no-embedding n5
     evals)
       for m in $(MODELS); do
         name=$(basename "$m")
-        [ "$name" = expert ] && evaluate "$OUT/evals/expert/main" --model expert --town carla_town02 --town carla_town03 --episodes 50
+        # seen and unseen again with the eval code (the sweep's own eval predates collision classes and
+        # videos; deterministic, so the same episodes), two episodes recorded for the report
+        evaluate "$OUT/evals/$name/main" --model "$m" --town carla_town02 --town carla_town03 --episodes 50 \
+          --video-episodes 0,1 || exit $?
         evaluate "$OUT/evals/$name/heldout" --model "$m" --town heldout --episodes 20 || exit $?
         evaluate "$OUT/evals/$name/dense" --model "$m" --town carla_town02 --town carla_town03 --density dense --episodes 20 || exit $?
         for s in cut_in pedestrian_stepping_out stopped_vehicle oncoming_turn construction; do
