@@ -295,6 +295,23 @@ def plot_curves(
     console.print(f"wrote {out}")
 
 
+@app.command("export")
+def export(
+    run: Path = typer.Argument(..., help="A finished run directory (or its model.zip)."),
+    out: Path = typer.Option(..., "--out", "-o", help="New directory for the evaluation-only copy."),
+) -> None:
+    """Copy a run for shipping: the policy without the optimiser's state (about a third of the size), its
+    config and normalisation statistics; `covlm eval --model OUT` gives the same episodes."""
+    from covlm_mj.training.export import export_run
+
+    try:
+        record = export_run(run, out)
+    except ValueError as err:
+        fail(err)
+    mb = record["model_bytes"] / 1e6
+    console.print(f"wrote {out}: model.zip {mb:.1f} MB (was {record['source_model_bytes'] / 1e6:.1f} MB)")
+
+
 @app.command("render-episode")
 def render_episode(
     town: str = typer.Option("seen", help="Town name, alias or path."),
