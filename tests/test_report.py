@@ -9,13 +9,14 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-from test_eval import short_routes  # noqa: F401  (fixture)
 from test_train import tiny_config
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
 from covlm_mj.evaluation.paper import paper_row
+from covlm_mj.evaluation.routes import ROUTES_SEED, generate_entries, route_file_data, write_routes
 from covlm_mj.evaluation.stats import format_interval
+from covlm_mj.towns.registry import load_town
 from covlm_mj.training.train import train
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -50,12 +51,26 @@ class Links(HTMLParser):
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory, short_routes) -> Path:  # noqa: F811
-    """A folder with a tiny covlm run and its evaluation of 2 episodes, the second recorded."""
+def short_routes(tmp_path_factory) -> Path:
+    """Three short town03 routes in regular traffic (the paper's condition, so Table III has a row)."""
+    town = load_town("town03")
+    entries = generate_entries(town, 3, route_length_m=(20.0, 40.0), density="regular", selection={})
+    return write_routes(
+        tmp_path_factory.mktemp("routes") / "short03.yaml", route_file_data(town, entries, ROUTES_SEED, {})
+    )
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory, short_routes) -> Path:
+    """A folder with a tiny covlm run, its evaluation of 2 episodes (the second recorded) and of 1 episode
+    with a critical-object scenario."""
     root = tmp_path_factory.mktemp("results")
     run = train(tiny_config("covlm", root / "runs", timesteps=256), progress=False)
     args = ["eval", "--model", str(run), "--town", "town03", "--routes", str(short_routes), "--episodes", "2"]
     result = CliRunner().invoke(app, [*args, "--video-episodes", "1", "--out", str(root / "eval")])
+    assert result.exit_code == 0, result.output
+    scenario = [*args[:-1], "1", "--scenario", "stopped_vehicle", "--out", str(root / "eval-stopped")]
+    result = CliRunner().invoke(app, scenario)
     assert result.exit_code == 0, result.output
     return root
 
@@ -75,9 +90,9 @@ def test_the_report_holds_tables_figures_episodes_and_a_video_and_every_link_res
     assert {"figures/training_curves.svg", "figures/eval_bars.svg"} <= set(page.links)
     (video,) = [link for link in page.links if link.endswith(".mp4")]
     assert (report / video).with_name(Path(video).stem + ".timeline.json").is_file()
-    assert (
-        page.rows["table-episodes"] == 2 and page.rows["table-methods"] == 1 and page.rows["table-runs"] == 1
-    )
+    assert page.rows["table-episodes"] == 3  # two plain episodes and one with a stopped vehicle
+    assert page.rows["table-methods"] == 2 and page.rows["table-runs"] == 2  # a scenario is its own row
+    assert "town03 · stopped_vehicle" in (report / "index.html").read_text()
 
 
 def test_the_reported_numbers_are_the_evaluations(results, report):
@@ -122,7 +137,7 @@ def test_the_report_loads_in_headless_chromium_without_errors(report, tmp_path):
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto((report / "index.html").as_uri())
         page.wait_for_function("document.querySelector('video').readyState >= 1", timeout=20000)
-        assert page.locator("#table-episodes tbody tr").count() == 2
+        assert page.locator("#table-episodes tbody tr").count() == 3
         assert page.evaluate("Array.from(document.images).every(i => i.complete && i.naturalWidth > 0)")
         page.screenshot(path=str(tmp_path / "first-screen.png"))
         decisions = page.locator(".dialogues li")
@@ -133,7 +148,7 @@ def test_the_report_loads_in_headless_chromium_without_errors(report, tmp_path):
         assert page.evaluate("document.querySelector('video').currentTime") == pytest.approx(t, abs=0.05)
         assert "current" in (last.get_attribute("class") or "")
         page.locator("#table-episodes th", has_text="steps").click()  # sorting keeps every row
-        assert page.locator("#table-episodes tbody tr").count() == 2
+        assert page.locator("#table-episodes tbody tr").count() == 3
         browser.close()
     assert (tmp_path / "first-screen.png").stat().st_size > 10_000
     assert not errors, errors

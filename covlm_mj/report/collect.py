@@ -30,10 +30,22 @@ class Evaluation:
     label: str  # method name, prefixed by the source's label
 
     @property
+    def condition(self) -> str:
+        """The town as tables show it: with the scenario and any traffic but regular, when every episode
+        had them (`carla_town03 · cut_in`, `carla_town02 · dense`), so such evaluations never pool with
+        the plain ones."""
+        parts = [self.metrics["town"]]
+        for column, plain in (("scenario", ""), ("density", "regular")):
+            values = {str(r.get(column) or "") for r in self.rows}
+            if len(values) == 1 and (value := values.pop()) not in (plain, "None"):
+                parts.append(value)
+        return " · ".join(parts)
+
+    @property
     def key(self) -> tuple[Any, ...]:
         """What makes two entries the same evaluation (a sweep's and its job's metrics.json repeat it)."""
         m = self.metrics
-        return (self.label, m.get("run_dir"), m.get("model"), m["town"], m.get("routes"), m.get("run"))
+        return (self.label, m.get("run_dir"), m.get("model"), self.condition, m.get("routes"), m.get("run"))
 
 
 @dataclass

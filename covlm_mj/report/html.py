@@ -45,8 +45,9 @@ class Table:
 
 
 def _results(evaluations: Sequence[Evaluation]) -> list[tuple[list[dict[str, Any]], dict[str, Any]]]:
-    """(rows, metrics) pairs with each metrics' method replaced by its variant label, for the tables."""
-    return [(e.rows, {**e.metrics, "method": e.label}) for e in evaluations if e.rows]
+    """(rows, metrics) pairs for the tables: method = the variant label, town = the condition (town plus
+    scenario / traffic), so that each (variant, condition) is one row."""
+    return [(e.rows, {**e.metrics, "method": e.label, "town": e.condition}) for e in evaluations if e.rows]
 
 
 def _cell(value: Any) -> str:
@@ -111,7 +112,7 @@ def episode_table(inputs: ReportInputs, clip_ids: dict[str, str]) -> Table:
     for ev in inputs.evaluations:
         for r in ev.rows:
             video = clip_ids.get(Path(r.get("video") or "").name, "")
-            cells = [ev.label, ev.metrics["run"], town_label(ev.metrics["town"])]
+            cells = [ev.label, ev.metrics["run"], town_label(ev.condition)]
             rows.append([*cells, *(_cell(r.get(c, "")) for _, c in EPISODE_COLUMNS), video])
     return Table("episodes", "Every evaluated episode", header, rows)
 
