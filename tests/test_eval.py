@@ -459,7 +459,10 @@ def test_collision_endings_name_the_class_hit_and_are_counted_per_class(run, sho
     rows, metrics = evaluate(run, "town03", 3, routes=short_routes, deterministic=False)
     for r in rows:
         assert (r["collision_with"] is not None) == (r["termination_reason"] == "collision"), r
+        assert (r["collision_speed_kmh"] is not None) == (r["collision_with"] is not None), r
     hit = [r["collision_with"] for r in rows if r["collision_with"]]
+    (blind,), _ = evaluate("pure_pursuit", "town03", 1, scenario="stopped_vehicle")  # ignores traffic
+    assert blind["collision_with"] == "vehicle" and blind["collision_speed_kmh"] > 10.0  # drove into it
     assert metrics["collision_classes"] == {c: hit.count(c) for c in set(hit)}
     fake = {"method": "rl", "run": "a", "town": "town03", "collision_classes": {"vehicle": 2, "pole": 1}}
     header, table = collision_rows([([], fake), ([], {**fake, "run": "b", "collision_classes": {}})])

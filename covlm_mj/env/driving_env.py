@@ -144,6 +144,7 @@ class DrivingEnv(gym.Env):
         self.last_action = np.zeros(2)
         self.ego_pose = (0.0, 0.0, 0.0)
         self.speed_kmh = 0.0
+        self.impact_speed_kmh: float | None = None
 
     # --- Gymnasium API ---------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -168,6 +169,7 @@ class DrivingEnv(gym.Env):
         self.reward_fn.reset()
         self.recorder.reset()
         self.last_action = np.zeros(2)
+        self.impact_speed_kmh = None
         self.last_reason = "running"
         self.steps = 0
         self.slow_steps = 0
@@ -195,8 +197,11 @@ class DrivingEnv(gym.Env):
             self.road_users.step()
             if self.steps % DEADLOCK_CHECK_STEPS == 0:  # a 30 s standstill needs no per-step check
                 self.npc_deadlocks = max(self.npc_deadlocks, self.road_users.vehicles.deadlocked())
+        speed_before = self.speed_kmh
         self.world.step(throttle, steer)
         self._read_state()
+        if self.collision is not None:  # the contact itself changes the speed: keep the one before it
+            self.impact_speed_kmh = abs(speed_before)
         x, y, _ = self.ego_pose
         step_distance = math.hypot(x - x0, y - y0)
         self.distance += step_distance
@@ -381,6 +386,7 @@ class DrivingEnv(gym.Env):
             "route_length": t.route.length,
             "termination_reason": reason,
             "collision_with": None if self.collision is None else self.collision.name.lower(),
+            "impact_speed_kmh": self.impact_speed_kmh,  # the ego's speed just before its first contact
             "reward_terms": self.reward_fn.terms.to_dict() if self.steps else None,
             "critical_objects": self.scenario.critical_objects() if self.scenario is not None else [],
         }

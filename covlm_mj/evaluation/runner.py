@@ -164,6 +164,8 @@ def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
         **{k: info["summary"][k] for k in SUMMARY_FIELDS},
         **stuck_fields(info),
         "collision_with": info.get("collision_with"),  # the class the ego hit (collision endings)
+        # the ego's speed just before the contact: near 0 means it was struck standing, not driving into it
+        "collision_speed_kmh": info.get("impact_speed_kmh"),
         "npc_deadlocks": info.get("npc_deadlocks", 0),
     }
 
