@@ -93,6 +93,7 @@ def test_the_report_holds_tables_figures_episodes_and_a_video_and_every_link_res
     assert page.rows["table-episodes"] == 3  # two plain episodes and one with a stopped vehicle
     assert page.rows["table-methods"] == 2 and page.rows["table-runs"] == 2  # a scenario is its own row
     assert "town03 · stopped_vehicle" in (report / "index.html").read_text()
+    assert page.rows["table-success"] == 1  # one variant, its two conditions side by side
 
 
 def test_the_reported_numbers_are_the_evaluations(results, report):

@@ -65,6 +65,7 @@ def tables(inputs: ReportInputs) -> list[Table]:
     out = []
     if results:
         groups = method_groups(results)
+        out.append(success_table(groups))
         out.append(
             Table("methods", "By method: mean [95% CI over seeds, then episodes]", *group_rows(groups))
         )
@@ -81,6 +82,17 @@ def tables(inputs: ReportInputs) -> list[Table]:
         if rows:
             out.append(Table("collisions", "What the ego hit (collision endings by class)", header, rows))
     return out
+
+
+def success_table(groups: Sequence[dict[str, Any]]) -> Table:
+    """SR [95% CI] with one row per variant and one column per condition (town, scenario, traffic): the
+    comparison across towns at a glance."""
+    conditions = list(dict.fromkeys(g["town"] for g in groups))
+    variants = list(dict.fromkeys(g["method"] for g in groups))
+    cells = {(g["method"], g["town"]): format_interval((g["SR"], *g["ci"]["SR"])) for g in groups}
+    rows = [[v, *(cells.get((v, c), "") for c in conditions)] for v in variants]
+    header = ["variant", *(town_label(c) for c in conditions)]
+    return Table("success", "Success rate by condition: SR [95% CI over seeds, then episodes]", header, rows)
 
 
 PAPER_COLUMNS = ("SR", "RC", "AD", "SM", "CDM", "RM")  # the paper's per-episode comparable metrics
