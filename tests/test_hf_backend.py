@@ -142,6 +142,25 @@ def test_batched_answers_match_one_by_one_and_feature_reuse(hf, tiny_model):
     assert a == b  # left padding and cached vision features change nothing under greedy decoding
 
 
+def test_turns_continued_from_the_cache_answer_exactly_as_read_afresh(hf, tiny_model):
+    queries = make_queries(5)  # batch 3: a chunk of 3 and one of 2, rows of different lengths
+    cached = hf.HFBackend(str(tiny_model), max_new_tokens=7, batch_size=3)
+    fresh = hf.HFBackend(str(tiny_model), max_new_tokens=7, batch_size=3, reuse_cache=False)
+    a, b = cached.query(queries), fresh.query(queries)
+    assert [d.answers() for d in a] == [d.answers() for d in b]
+    assert [d.choice["scores"] for d in a] == [d.choice["scores"] for d in b]
+    assert cached.cache_turns == 4 and fresh.cache_turns == 0  # turns 2 and 3 of both chunks
+    assert cached._turns == {}  # nothing is kept between batches of queries
+
+
+def test_answer_mask_ends_after_the_first_end_token():
+    from covlm_mj.vlm.backends.turn_cache import answer_mask, end_token_ids
+
+    new = torch.tensor([[5, 9, 2, 2], [5, 6, 7, 8], [2, 2, 2, 2]])
+    assert answer_mask(new, [2]).tolist() == [[1, 1, 1, 0], [1, 1, 1, 1], [1, 0, 0, 0]]
+    assert end_token_ids([3, 2], 2) == [2, 3] and end_token_ids(None, None) == []
+
+
 def test_model_errors_become_fallbacks(hf, tiny_model):
     backend = hf.HFBackend(str(tiny_model), max_new_tokens=2)
     bad = make_queries(2)

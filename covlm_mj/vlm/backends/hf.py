@@ -21,14 +21,18 @@ Which part is generic and which InternVL-specific:
   tower runs once per decision and its features are reused for all three turns; otherwise `pixel_values`
   go with every turn.
 
+Turns 2 and 3 continue from the previous turn's key/value cache (`reuse_cache=True`, the default;
+`covlm_mj.vlm.backends.turn_cache`): only their new tokens are read, and the answers are the same.
+
 Constrained choice (`constrained=True`, the default; `covlm_mj.vlm.backends.constrained`): the five labels
 scored as the continuation of the plan's `Meta-action:` decide the meta-action; `Dialogue.choice` keeps
 the free-text parse and `stats.disagreements` counts where the two differ.
 
 The paper's own checkpoint, `OpenGVLab/Mini-InternVL2-1B-DA-DriveLM` (InternViT-300M + Qwen2-0.5B,
 Hermes-2 template), is remote code: it needs `transformers<4.46`, `trust_remote_code=True` and a GPU
-(it calls `.cuda()`); it is served by `InternVLChatBackend` below through its own `model.chat(...)` API,
-with `pixel_values` from our tiling (untested here: no GPU, no weights). In a separate venv::
+(it calls `.cuda()`); `covlm_mj.vlm.backends.internvl_chat.InternVLChatBackend` serves it through its own
+`model.chat(...)` API, with `pixel_values` from our tiling (untested here: no GPU, no weights). In a
+separate venv::
 
     pip install "transformers<4.46" sentencepiece einops timm
     backend = InternVLChatBackend("OpenGVLab/Mini-InternVL2-1B-DA-DriveLM")
@@ -49,6 +53,13 @@ import torch
 
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.backends.constrained import choose_labels, label_scores
+from covlm_mj.vlm.backends.turn_cache import (
+    TurnState,
+    continued_inputs,
+    end_token_ids,
+    next_state,
+    real_tokens,
+)
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
 from covlm_mj.vlm.panorama import N_CLASSES, class_pixel_values, compose_panorama, panorama_pixel_values
 from covlm_mj.vlm.prompts import Prompts
@@ -170,6 +181,7 @@ class HFBackend(VLMBackend):
         revision: str | None = None,
         reuse_image_features: bool = True,
         constrained: bool = True,
+        reuse_cache: bool = True,
     ):
         super().__init__(prompts)
         self.constrained = constrained
@@ -206,6 +218,10 @@ class HFBackend(VLMBackend):
             self.tile = 448
         forward = inspect.signature(self.model.forward).parameters
         self.reuse_features = reuse_image_features and self.internvl and "mm_encoder_outputs" in forward
+        self.reuse_cache = reuse_cache and self.internvl
+        self.cache_turns = 0  # turns continued from the previous turn's cache (a speed figure)
+        self._turns: dict[int, TurnState] = {}
+        self.eos_ids = end_token_ids(self.model.generation_config.eos_token_id, self.tokenizer.eos_token_id)
 
     def _ensure_chat_template(self, common: dict[str, Any]) -> None:
         """Take the processor's chat template when the tokenizer has none; no template at all is an error
@@ -279,36 +295,54 @@ class HFBackend(VLMBackend):
         return list(torch.split(feats, [len(p) for p in pixel_values]))
 
     # -- generation -------------------------------------------------------------------------------------
-    def _generate(self, inputs: dict, **extra: Any) -> list[str]:
+    def _generate(self, inputs: dict, **extra: Any) -> tuple[list[str], Any]:
+        """Greedy answers to left-padded prompts, and generate's output (sequences and cache)."""
         inputs = {k: v.to(self.device) if isinstance(v, torch.Tensor) else v for k, v in inputs.items()}
         if "pixel_values" in inputs:
             inputs["pixel_values"] = inputs["pixel_values"].to(self.dtype)
         with torch.inference_mode():
             out = self.model.generate(
                 **inputs, **extra, do_sample=False, max_new_tokens=self.max_new_tokens,
-                pad_token_id=self.tokenizer.pad_token_id,
+                pad_token_id=self.tokenizer.pad_token_id, return_dict_in_generate=True,
             )  # fmt: skip
-        new = out[:, inputs["input_ids"].shape[1] :]
-        return [t.strip() for t in self.tokenizer.batch_decode(new, skip_special_tokens=True)]
+        new = out.sequences[:, inputs["input_ids"].shape[1] :]
+        return [t.strip() for t in self.tokenizer.batch_decode(new, skip_special_tokens=True)], out
+
+    def _turn(self, start: int, chunk: Sequence[Sequence[Message]], imgs: Sequence[Any]) -> list[str]:
+        """One InternVL turn for a chunk: continued from the chunk's previous turn where its cache holds
+        the prompts' beginnings (`turn_cache`), else read afresh with the image features."""
+        from transformers.modeling_outputs import BaseModelOutputWithPooling
+
+        pixel_values = [img["pixel_values"] for img in imgs]
+        inputs = self._internvl_inputs(chunk, pixel_values)
+        state = self._turns.get(start)
+        if state is not None and state.images is imgs[0]:
+            prompts = real_tokens(inputs["input_ids"], inputs["attention_mask"])
+            continued = continued_inputs(state, prompts, self.tokenizer.pad_token_id)
+            if continued is not None:
+                replies, out = self._generate(continued, cache=state.cache)
+                self.cache_turns += 1
+                self._turns[start] = next_state(imgs[0], continued, out, self.eos_ids)
+                return replies
+        if self.reuse_features:
+            feats = BaseModelOutputWithPooling(pooler_output=torch.cat([img["features"] for img in imgs]))
+            replies, out = self._generate(inputs, mm_encoder_outputs={"image": feats})
+        else:
+            inputs["pixel_values"] = torch.from_numpy(np.concatenate(pixel_values))
+            replies, out = self._generate(inputs)
+        if self.reuse_cache:
+            self._turns[start] = next_state(imgs[0], inputs, out, self.eos_ids)
+        return replies
 
     def ask(self, histories: list[list[Message]], images: Sequence[Any]) -> list[str]:
         """One turn for a batch of conversations (the `converse` callback), in chunks of `batch_size`."""
-        from transformers.modeling_outputs import BaseModelOutputWithPooling
-
         replies: list[str] = []
         for start in range(0, len(histories), self.batch_size):
             chunk, imgs = histories[start : start + self.batch_size], images[start : start + self.batch_size]
-            if not self.internvl:
-                replies += self._generate(self._generic_inputs(chunk, imgs))
-                continue
-            pixel_values = [img["pixel_values"] for img in imgs]
-            inputs = self._internvl_inputs(chunk, pixel_values)
-            if self.reuse_features:
-                feats = BaseModelOutputWithPooling(pooler_output=torch.cat([img["features"] for img in imgs]))
-                replies += self._generate(inputs, mm_encoder_outputs={"image": feats})
+            if self.internvl:
+                replies += self._turn(start, chunk, imgs)
             else:
-                inputs["pixel_values"] = torch.from_numpy(np.concatenate(pixel_values))
-                replies += self._generate(inputs)
+                replies += self._generate(self._generic_inputs(chunk, imgs))[0]
         return replies
 
     def _images(self, queries: list[Query]) -> list[Any]:
@@ -328,7 +362,11 @@ class HFBackend(VLMBackend):
     def _query(self, queries: list[Query]) -> list[Dialogue]:
         images = self._images(queries)
         contexts = [q.context for q in queries]
-        dialogues = converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)
+        self._turns = {}  # chunk start -> the TurnState of its last turn, for this batch of queries only
+        try:
+            dialogues = converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)
+        finally:
+            self._turns = {}
         if self.constrained and self.internvl:
             for start in range(0, len(dialogues), self.batch_size):
                 chunk = dialogues[start : start + self.batch_size]
@@ -352,60 +390,3 @@ class HFBackend(VLMBackend):
 
 
 # ---- the paper's checkpoint: remote code, transformers < 4.46, GPU only (UNTESTED here) -------------------
-class InternVLChatBackend(VLMBackend):
-    """`OpenGVLab/Mini-InternVL2-1B-DA-DriveLM` (or any InternVL2 remote-code checkpoint) via `model.chat`.
-
-    UNTESTED in this repository (no GPU, no weights, needs transformers<4.46). Conversations run one by one:
-    the remote `chat` API keeps history as (question, answer) pairs and takes the tiles every turn.
-    """
-
-    name = "internvl-chat"
-
-    def __init__(
-        self,
-        model: str = "OpenGVLab/Mini-InternVL2-1B-DA-DriveLM",
-        prompts: Prompts | None = None,
-        *,
-        max_new_tokens: int = 128,
-        max_tiles: int = 12,
-        dtype: str | torch.dtype = "bfloat16",
-        local_files_only: bool | None = None,
-    ):
-        super().__init__(prompts)
-        from transformers import AutoModel, AutoTokenizer
-
-        offline = offline_default(model) if local_files_only is None else local_files_only
-        self.dtype = resolve_dtype(dtype, "cuda")
-        self.model = AutoModel.from_pretrained(
-            model, torch_dtype=self.dtype, low_cpu_mem_usage=True, trust_remote_code=True,
-            local_files_only=offline,
-        ).eval().cuda()  # fmt: skip
-        self.tokenizer = AutoTokenizer.from_pretrained(
-            model, trust_remote_code=True, use_fast=False, local_files_only=offline
-        )
-        self.model.system_message = self.prompts.system  # the remote template's system prompt
-        self.generation_config = {"max_new_tokens": max_new_tokens, "do_sample": False}
-        self.max_tiles = max_tiles
-        self.tile = int(self.model.config.vision_config.image_size)
-
-    def ask(self, histories: list[list[Message]], images: Sequence[Any]) -> list[str]:
-        """One turn per conversation through the remote `chat` (system prompt set on the model)."""
-        replies = []
-        for history, pv in zip(histories, images, strict=True):
-            turns = [m.content for m in history if m.role != "system"]
-            pairs = [("<image>\n" + turns[0] if k == 0 else turns[2 * k], turns[2 * k + 1])
-                     for k in range(len(turns) // 2)]  # fmt: skip
-            question = turns[-1] if pairs else "<image>\n" + turns[-1]
-            reply = self.model.chat(
-                self.tokenizer, pv, question, self.generation_config, history=pairs or None
-            )
-            replies.append(str(reply).strip())
-        return replies
-
-    def _query(self, queries: list[Query]) -> list[Dialogue]:
-        images = [
-            torch.from_numpy(panorama_pixel_values(q.views, self.tile, self.max_tiles)).to(self.dtype).cuda()
-            for q in queries
-        ]
-        contexts = [q.context for q in queries]
-        return converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)
