@@ -115,6 +115,25 @@ def test_the_paper_table_puts_the_published_numbers_beside_ours(report):
     assert paper_row("carla_town02", "rl")["TD"] == 1447.04 and paper_row("town05", "rl") is None
 
 
+def test_a_model_evaluated_twice_is_one_seed_with_its_larger_evaluation(
+    results, short_routes, tmp_path, monkeypatch
+):
+    (run,) = (results / "runs").iterdir()
+    monkeypatch.chdir(results)  # the model named by a relative path this time
+    again = ["eval", "--model", f"runs/{run.name}", "--town", "town03", "--routes", str(short_routes)]
+    assert CliRunner().invoke(app, [*again, "--episodes", "1", "--out", str(tmp_path / "one")]).exit_code == 0
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "twice"
+    args = ["report", f"tiny={tmp_path / 'one'}", f"tiny={results}", "--out", str(out)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    page = Links()
+    page.feed((out / "index.html").read_text())
+    assert page.rows["table-methods"] == 2 and page.rows["table-episodes"] == 3
+    row = (out / "index.html").read_text().split('id="table-methods"')[1].split("<tbody>")[1]
+    assert row.split("</tr>")[0].split("<td>")[2].startswith("1<")  # seeds
+
+
 def test_bad_sources_give_one_error_line(tmp_path):
     (tmp_path / "empty").mkdir()
     for source, message in (

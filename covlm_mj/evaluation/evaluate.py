@@ -93,7 +93,7 @@ def evaluate(
     metrics: dict[str, Any] = {
         "method": driver or cfg.method,
         "run": run_dir.name,
-        "run_dir": str(run_dir),
+        "run_dir": str(run_dir if driver else run_dir.resolve()),  # absolute: the same run from any cwd
         "model": str(model_path),
         "model_is_checkpoint": driver is None and is_checkpoint(model_path),  # interrupted: no model.zip
         "deterministic": deterministic,

@@ -43,9 +43,12 @@ class Evaluation:
 
     @property
     def key(self) -> tuple[Any, ...]:
-        """What makes two entries the same evaluation (a sweep's and its job's metrics.json repeat it)."""
+        """One model under one condition and variant: a sweep's and its job's metrics.json repeat an
+        evaluation, and a model evaluated twice is still one seed, not two."""
         m = self.metrics
-        return (self.label, m.get("run_dir"), m.get("model"), self.condition, m.get("routes"), m.get("run"))
+        where = str(Path(m["run_dir"]).resolve()) if m.get("run_dir") else m.get("run")
+        deterministic = m.get("deterministic", True)  # a sampled evaluation is a variant of its own
+        return (self.label, where, self.condition, deterministic)
 
 
 @dataclass
@@ -159,17 +162,18 @@ def collect(specs: Sequence[str]) -> ReportInputs:
     if not specs:
         raise ValueError("give at least one result folder (DIR or LABEL=DIR)")
     inputs = ReportInputs([parse_source(s) for s in specs])
-    seen: set[tuple[Any, ...]] = set()
+    kept: dict[tuple[Any, ...], Evaluation] = {}  # per key, the evaluation with the most episodes
     for label, folder in inputs.sources:
         found = [e for path in _metrics_files(folder) for e in _evaluations(path, label)]
-        fresh = [e for e in found if e.key not in seen]
-        seen.update(e.key for e in fresh)
         runs = _training_runs(folder, label)
         if not found and not runs:
             raise ValueError(
                 f"{folder}: no evaluation (metrics.json) and no training run (config.yaml) in it"
             )
-        inputs.evaluations += fresh
+        for e in found:
+            if e.key not in kept or len(e.rows) > len(kept[e.key].rows):
+                kept[e.key] = e
         inputs.runs += runs
-        inputs.clips += _clips(folder, fresh)
+        inputs.clips += _clips(folder, found)
+    inputs.evaluations = list(kept.values())
     return inputs
