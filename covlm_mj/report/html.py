@@ -59,12 +59,11 @@ def _cell(value: Any) -> str:
     return str(int(number)) if number.is_integer() else f"{number:.2f}"
 
 
-def tables(inputs: ReportInputs) -> list[Table]:
-    """The report's tables, in reading order; tables without rows are left out."""
-    results = _results(inputs.evaluations)
+def tables(inputs: ReportInputs, results: Sequence, groups: Sequence[dict[str, Any]]) -> list[Table]:
+    """The report's tables, in reading order (`results` from `_results`, `groups` their method_groups);
+    tables without rows are left out."""
     out = []
     if results:
-        groups = method_groups(results)
         out.append(success_table(groups))
         out.append(
             Table("methods", "By method: mean [95% CI over seeds, then episodes]", *group_rows(groups))
@@ -129,7 +128,7 @@ def episode_table(inputs: ReportInputs, clip_ids: dict[str, str]) -> Table:
     return Table("episodes", "Every evaluated episode", header, rows)
 
 
-def figures(inputs: ReportInputs, out: Path) -> list[tuple[str, str]]:
+def figures(inputs: ReportInputs, groups: Sequence[dict[str, Any]], out: Path) -> list[tuple[str, str]]:
     """Write the SVG figures into out/figures; returns (caption, relative path) pairs."""
     made = []
     by_label: dict[str, list[Path]] = {}
@@ -141,10 +140,9 @@ def figures(inputs: ReportInputs, out: Path) -> list[tuple[str, str]]:
         made.append(
             ("Fig. 4: training curves (mean over seeds, band = min to max)", "figures/training_curves.svg")
         )
-    results = _results(inputs.evaluations)
-    if results:
+    if groups:
         path = out / "figures" / "eval_bars.svg"
-        atomic_write(path, lambda p: plot_metrics(method_groups(results), Path(p)), suffix=".svg")
+        atomic_write(path, lambda p: plot_metrics(groups, Path(p)), suffix=".svg")
         made.append(("Fig. 5: evaluation metrics, error bars = 95% CIs", "figures/eval_bars.svg"))
     return made
 
@@ -193,11 +191,13 @@ def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results
     out.mkdir(parents=True, exist_ok=True)
     entries = clips(inputs, out, videos)
     names = {Path(e["src"]).name: e["id"] for e in entries}
+    results = _results(inputs.evaluations)
+    groups = method_groups(results) if results else []  # the bootstrap, once for tables and figures
     context = {
         "title": title,
         "sources": [(label or "", str(folder)) for label, folder in inputs.sources],
-        "tables": tables(inputs),
-        "figures": figures(inputs, out),
+        "tables": tables(inputs, results, groups),
+        "figures": figures(inputs, groups, out),
         "episodes": episode_table(inputs, names),
         "clips": entries,
     }

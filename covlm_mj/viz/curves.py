@@ -42,12 +42,7 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
 
 def plot_training_curves(runs: Sequence[tuple[str, Path]], out: Path, window: int = 20) -> Path:
     """One PNG with the three panels; `runs` = (label, episodes.csv) pairs, overlaid."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    fig, axes = _panels()
     for label, path in runs:
         data = read_episodes(path)
         if not data:
@@ -56,17 +51,7 @@ def plot_training_curves(runs: Sequence[tuple[str, Path]], out: Path, window: in
         steps = data["timesteps"][order]
         for ax, (key, _) in zip(axes, CURVES, strict=True):
             ax.plot(steps, smooth(data[key][order], window), label=label)
-    for ax, (_, title) in zip(axes, CURVES, strict=True):
-        ax.set_xlabel("environment steps")
-        ax.set_title(title)
-        ax.grid(alpha=0.3)
-    if axes[0].get_legend_handles_labels()[0]:
-        axes[0].legend()
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, axes, out)
 
 
 def seed_band(paths: Sequence[Path], key: str, window: int, points: int = 100) -> tuple[np.ndarray, ...]:
@@ -90,24 +75,36 @@ def seed_band(paths: Sequence[Path], key: str, window: int, points: int = 100) -
 def plot_seed_bands(groups: dict[str, Sequence[Path]], out: Path, window: int = 20) -> Path:
     """The paper's Fig. 4 with seeds: one line per method (mean over its runs) and a min-max band, in
     the three panels of `plot_training_curves`; the file type follows `out`'s suffix (PNG or SVG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    fig, axes = _panels()
     for label, paths in groups.items():
         for ax, (key, _) in zip(axes, CURVES, strict=True):
             steps, mean, lo, hi = seed_band(paths, key, window)
             if len(steps):
                 (line,) = ax.plot(steps, mean, label=f"{label} ({len(paths)} seeds)")
                 ax.fill_between(steps, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
+    return _save(fig, axes, out, legend_size=8)
+
+
+def _panels():
+    """A figure with the three panels of CURVES, side by side (headless backend)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(1, 3, figsize=(15, 4))
+
+
+def _save(fig, axes, out: Path, legend_size: float | None = None) -> Path:
+    """Title and grid the panels, add the legend, write `out` (type by suffix) and close the figure."""
+    import matplotlib.pyplot as plt
+
     for ax, (_, title) in zip(axes, CURVES, strict=True):
         ax.set_xlabel("environment steps")
         ax.set_title(title)
         ax.grid(alpha=0.3)
     if axes[0].get_legend_handles_labels()[0]:
-        axes[0].legend(fontsize=8)
+        axes[0].legend(fontsize=legend_size)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
