@@ -134,6 +134,20 @@ def test_a_model_evaluated_twice_is_one_seed_with_its_larger_evaluation(
     assert row.split("</tr>")[0].split("<td>")[2].startswith("1<")  # seeds
 
 
+def test_a_stopped_sweeps_own_metrics_do_not_hide_its_later_jobs(results, tmp_path):
+    """A sweep writes its own metrics.json as jobs finish; after a stop it lacks the jobs run since."""
+    sweep = tmp_path / "sweep"
+    shutil.copytree(results / "eval-stopped", sweep)  # the sweep's file: the one job that had finished
+    shutil.copytree(results / "eval", sweep / "runs" / "later" / "eval")
+    out = tmp_path / "report"
+    result = CliRunner().invoke(app, ["report", str(sweep), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    page = Links()
+    page.feed((out / "index.html").read_text())
+    assert page.rows["table-methods"] == 2 and page.rows["table-episodes"] == 3
+    assert len([link for link in page.links if link.endswith(".mp4")]) == 1
+
+
 def test_bad_sources_give_one_error_line(tmp_path):
     (tmp_path / "empty").mkdir()
     for source, message in (

@@ -98,9 +98,9 @@ def variant_label(label: str | None, method: str) -> str:
 
 
 def _metrics_files(folder: Path) -> list[Path]:
-    """A folder's own metrics.json (a sweep's or an eval's covers its runs), else every one below it."""
-    top = folder / "metrics.json"
-    return [top] if top.is_file() else sorted(folder.rglob("metrics.json"))
+    """Every metrics.json at or below `folder`: a stopped sweep's own file may predate its later jobs',
+    and the evaluations they repeat are told apart by `Evaluation.key`."""
+    return sorted(folder.rglob("metrics.json"))
 
 
 def _evaluations(path: Path, label: str | None) -> list[Evaluation]:
@@ -118,16 +118,16 @@ def _evaluations(path: Path, label: str | None) -> list[Evaluation]:
 
 def _clips(folder: Path, evaluations: Sequence[Evaluation]) -> list[Clip]:
     """Recorded episodes under `folder` that an episode row names (`video` column), in row order."""
-    clips = []
+    clips: dict[Path, Clip] = {}  # one per file: a sweep's and its job's rows name the same video
     for ev in evaluations:
         for row in ev.rows:
             if not row.get("video"):
                 continue
             hits = sorted(folder.rglob(Path(row["video"]).name))
-            if hits and timeline_path(hits[0]).is_file():
+            if hits and hits[0] not in clips and timeline_path(hits[0]).is_file():
                 timeline = json.loads(timeline_path(hits[0]).read_text())
-                clips.append(Clip(hits[0], timeline, ev.label, row))
-    return clips
+                clips[hits[0]] = Clip(hits[0], timeline, ev.label, row)
+    return list(clips.values())
 
 
 TRAINING_FILES = ("train_episodes.csv", "episodes.csv")  # a run's own, or as results/ keeps it
