@@ -8,10 +8,11 @@
 #              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town
 #   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
 #              embedding | N = 5 | N = 20 | text prototypes | action prototypes; 3 seeds each
-#   evals:     expert and the main rows on seen and unseen again (collision classes, 2 videos each), the
-#              held-out towns (20 per town), dense traffic (20 per town) and each critical-object scenario
-#              on the unseen town (20 each)
-# STAGES picks and orders them (default: all, in the issue's priority order).
+#   evals-*:   expert and the main rows on seen and unseen again (collision classes, 2 videos each), on
+#              the held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
+#              scenario on the unseen town (20 each)
+# STAGES picks and orders them (default ORDER: the issue's priority, with the main rows' seen/unseen
+# re-evaluation right after them: it gives the collision classes and the report's videos).
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
@@ -37,7 +38,8 @@ evaluate() {  # OUT_DIR ARGS...: one `covlm eval`, skipped when done
   [ -f "$dir/metrics.json" ] || run_in "$OUT/eval-code" eval "$@" --workers 2 --out "$dir"
 }
 MODELS() { echo expert "$OUT"/main/runs/{rl,mrl,covlm}-seed{0,1,2}; }
-for stage in ${STAGES:-main lambda-0 no-route-hint learned evals no-embedding n5 n20 text action}; do
+ORDER="main evals-main lambda-0 no-route-hint learned evals-heldout evals-conditions no-embedding n5 n20 text action"
+for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) run_in "$OUT/code" sweep --methods covlm,rl,mrl --seeds 0-2 "${SWEEP[@]}" --out "$OUT/main" || exit $? ;;
     lambda-0) ablation lambda-0 --set consistency.coef=0 || exit $? ;;
@@ -48,15 +50,19 @@ for stage in ${STAGES:-main lambda-0 no-route-hint learned evals no-embedding n5
     n20) ablation n20 --set guidance.every_n_steps=20 || exit $? ;;
     text) ablation text --set consistency.prototypes=text || exit $? ;;
     action) ablation action --set consistency.prototypes=action || exit $? ;;
-    evals)
-      for m in $(MODELS); do
+    # seen and unseen again with the eval code (the sweep's own eval predates collision classes and
+    # videos; deterministic, so the same episodes), two episodes recorded for the report
+    evals-main) for m in $(MODELS); do
+        evaluate "$OUT/evals/$(basename "$m")/main" --model "$m" --town carla_town02 --town carla_town03 \
+          --episodes 50 --video-episodes 0,1 || exit $?
+      done ;;
+    evals-heldout) for m in $(MODELS); do
+        evaluate "$OUT/evals/$(basename "$m")/heldout" --model "$m" --town heldout --episodes 20 || exit $?
+      done ;;
+    evals-conditions) for m in $(MODELS); do
         name=$(basename "$m")
-        # seen and unseen again with the eval code (the sweep's own eval predates collision classes and
-        # videos; deterministic, so the same episodes), two episodes recorded for the report
-        evaluate "$OUT/evals/$name/main" --model "$m" --town carla_town02 --town carla_town03 --episodes 50 \
-          --video-episodes 0,1 || exit $?
-        evaluate "$OUT/evals/$name/heldout" --model "$m" --town heldout --episodes 20 || exit $?
-        evaluate "$OUT/evals/$name/dense" --model "$m" --town carla_town02 --town carla_town03 --density dense --episodes 20 || exit $?
+        evaluate "$OUT/evals/$name/dense" --model "$m" --town carla_town02 --town carla_town03 --density dense \
+          --episodes 20 || exit $?
         for s in cut_in pedestrian_stepping_out stopped_vehicle oncoming_turn construction; do
           evaluate "$OUT/evals/$name/$s" --model "$m" --town carla_town03 --scenario $s --episodes 20 || exit $?
         done
