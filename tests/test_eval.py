@@ -303,6 +303,7 @@ def test_cli_two_models_give_two_rows_and_the_files_agree(run, short_routes, tmp
     assert [e["run"] for e in metrics["evaluations"]] == [run.name, "mrl-seed1"]
     (group,) = metrics["methods"]
     assert group["seeds"] == 2 and group["episodes"] == 4 and metrics["bootstrap"]["resamples"] == 2000
+    assert metrics["provenance"]["command"] and metrics["provenance"]["packages"]["mujoco"]  # who made it
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert len(rows) == 4
     for evaluation in metrics["evaluations"]:

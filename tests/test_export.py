@@ -8,7 +8,8 @@ from test_eval import run, short_routes  # noqa: F401  (fixtures)
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
-from covlm_mj.evaluation.evaluate import evaluate
+from covlm_mj.evaluation.evaluate import evaluate, evaluate_many
+from covlm_mj.provenance import git_commit
 
 
 def test_the_exported_run_is_smaller_and_drives_the_same_episodes(run, short_routes, tmp_path):  # noqa: F811
@@ -21,6 +22,11 @@ def test_the_exported_run_is_smaller_and_drives_the_same_episodes(run, short_rou
     original, _ = evaluate(run, "town03", 2, routes=short_routes)
     shipped, _ = evaluate(out, "town03", 2, routes=short_routes)
     assert shipped == original
+    # where the policy came from travels with it, and every evaluation of it names that commit
+    assert (out / "provenance.json").read_bytes() == (run / "provenance.json").read_bytes()
+    assert record["exported_by"]["packages"]["torch"]
+    metrics = evaluate_many([out], ["town03"], 1, routes=short_routes)[0][1]
+    assert metrics["trained_at_commits"] == [git_commit()["commit"]]
 
 
 def test_export_refuses_an_unfinished_run_and_a_used_directory(run, tmp_path):  # noqa: F811

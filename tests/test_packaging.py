@@ -195,7 +195,7 @@ def test_installed_wheel_runs_the_readme_job_outside_the_checkout(wheel, tmp_pat
         "import json, sysconfig, importlib.util\n"
         "import covlm_mj, covlm_mj.cli.main, covlm_mj.assets, covlm_mj.configs\n"
         "from covlm_mj.resources import assets_dir, configs_dir\n"
-        "from covlm_mj.experiments.sweep import git_commit\n"
+        "from covlm_mj.provenance import git_commit\n"
         "print(json.dumps({'purelib': sysconfig.get_paths()['purelib'],\n"
         "  'files': [covlm_mj.__file__, covlm_mj.cli.main.__file__, str(assets_dir('towns')),\n"
         "            str(configs_dir())],\n"

@@ -11,6 +11,7 @@ import torch as th
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
+from covlm_mj.provenance import git_commit
 from covlm_mj.semantics import NUM_CLASSES
 from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
 from covlm_mj.training.config import ConfigError, resolve_config
@@ -110,6 +111,9 @@ def test_resume_continues_the_step_counter_and_keeps_state(tmp_path):
     (run / "config.yaml").write_text(text)
     resume(run, progress=False)
     assert json.loads((run / STATE).read_text())["num_timesteps"] == 384
+    sessions = json.loads((run / "provenance.json").read_text())["sessions"]  # the start, then the resume
+    assert len(sessions) == 2 and all(s["packages"]["stable-baselines3"] for s in sessions)
+    assert sessions[0]["commit"] == git_commit()["commit"] and "python" in sessions[1]
     resumed = load_model(run / CHECKPOINT, cfg)
     assert resumed.num_timesteps == 384 and saved.num_timesteps == 256
     # the optimiser carried on from its saved moments (Adam's step count grew by one update's minibatches)

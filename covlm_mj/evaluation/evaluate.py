@@ -36,7 +36,7 @@ from covlm_mj.evaluation.runner import (
 )
 from covlm_mj.evaluation.stats import episode_intervals
 from covlm_mj.towns.registry import load_town
-from covlm_mj.training.rundir import is_checkpoint
+from covlm_mj.training.rundir import is_checkpoint, training_commits
 from covlm_mj.training.train import load_model, run_config
 
 
@@ -193,5 +193,6 @@ def evaluate_many(
                 clips,
             )
             metrics["run"] = name if deterministic else f"{name} (sampled)"
+            metrics["trained_at_commits"] = training_commits(checked[k][0])
             results.append((rows, metrics))
     return with_pooled(results, asked)

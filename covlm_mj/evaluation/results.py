@@ -12,6 +12,7 @@ from typing import Any
 from covlm_mj.atomic import atomic_write
 from covlm_mj.env.metrics import METRIC_COLUMNS
 from covlm_mj.evaluation.stats import bootstrap_settings, format_interval, seed_intervals
+from covlm_mj.provenance import provenance
 from covlm_mj.viz.eval_plots import plot_metrics, town_label
 
 Result = tuple[list[dict[str, Any]], dict[str, Any]]  # per-episode rows, metrics of one (model, town)
@@ -164,7 +165,12 @@ def write_results(out_dir: Path, results: Sequence[Result]) -> list[Path]:
     if len(results) == 1:
         data.update(results[0][1])
     data.update(
-        {"bootstrap": bootstrap_settings(), "evaluations": [m for _, m in results], "methods": groups}
+        {
+            "bootstrap": bootstrap_settings(),
+            "evaluations": [m for _, m in results],
+            "methods": groups,
+            "provenance": provenance(),
+        }
     )
     atomic_write(paths[0], write_csv)
     atomic_write(paths[1], lambda p: Path(p).write_text(json.dumps(data, indent=2)))

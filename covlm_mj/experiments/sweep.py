@@ -23,7 +23,6 @@ import dataclasses
 import json
 import os
 import shutil
-import subprocess
 import time
 import traceback
 from collections import deque
@@ -39,6 +38,7 @@ from covlm_mj.evaluation.evaluate import evaluate_many
 from covlm_mj.evaluation.results import Result, write_results
 from covlm_mj.evaluation.routes import routes_town
 from covlm_mj.experiments.engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
+from covlm_mj.provenance import provenance
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training import train as training
 from covlm_mj.training.callbacks import CHECKPOINT
@@ -325,26 +325,6 @@ def load_results(eval_dir: Path) -> list[Result]:
     return out
 
 
-def git_commit() -> dict[str, Any]:
-    """The code's commit (`git rev-parse HEAD`) and whether tracked files differ from it; None outside a
-    checkout of this repo (an installed wheel, even one in a venv inside some other git work tree)."""
-    root = Path(__file__).resolve().parents[2]
-
-    def git(*args: str) -> str | None:
-        try:
-            done = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return done.stdout.strip() if done.returncode == 0 else None
-
-    top = git("rev-parse", "--show-toplevel")
-    if top is None or Path(top).resolve() != root:
-        return {"commit": None, "dirty": None}
-    commit = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no") if commit else None
-    return {"commit": commit, "dirty": bool(status) if status is not None else None}
-
-
 def _write_sweep_json(cfg: SweepConfig, engine: str, why: str, meta: dict, records: list[JobRecord]) -> None:
     data = {
         **meta,
@@ -370,7 +350,7 @@ def run_sweep(
     engine_name, why = resolve_engine(cfg.engine, cfg.address)
     jobs = plan_jobs(cfg)
     cfg.out.mkdir(parents=True, exist_ok=True)
-    meta = {**git_commit(), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    meta = {**provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
     records = {j.name: JobRecord(j.name, j.method, j.seed, str(j.run_dir)) for j in jobs}
     todo: deque[Job] = deque()
     for job in jobs:

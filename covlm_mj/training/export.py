@@ -11,12 +11,27 @@ from pathlib import Path
 from typing import Any
 
 from covlm_mj.atomic import atomic_write
+from covlm_mj.provenance import provenance
 from covlm_mj.training.callbacks import NORMALIZE_STATS
 from covlm_mj.training.config import ConfigError
-from covlm_mj.training.rundir import CONFIG, GUIDANCE_RECORD, MODEL, fresh_run_dir, is_checkpoint, run_config
+from covlm_mj.training.rundir import (
+    CONFIG,
+    GUIDANCE_RECORD,
+    MODEL,
+    PROVENANCE,
+    fresh_run_dir,
+    is_checkpoint,
+    run_config,
+)
 from covlm_mj.training.train import load_model
 
-KEPT = (CONFIG, NORMALIZE_STATS, GUIDANCE_RECORD, "episodes.csv")  # evaluation, provenance, curves
+KEPT = (
+    CONFIG,
+    NORMALIZE_STATS,
+    GUIDANCE_RECORD,
+    PROVENANCE,
+    "episodes.csv",
+)  # evaluation, provenance, curves
 EXPORT_RECORD = "export.json"
 
 
@@ -40,6 +55,7 @@ def export_run(path: Path | str, out: Path) -> dict[str, Any]:
             "model_bytes": (out / MODEL).stat().st_size,
             "source_model_bytes": model_path.stat().st_size,
             "dropped": "optimizer state (evaluation only; not resumable)",
+            "exported_by": provenance(),
         }
         atomic_write(out / EXPORT_RECORD, lambda p: Path(p).write_text(json.dumps(record, indent=2)))
     return record

@@ -13,6 +13,8 @@ from pathlib import Path
 
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from covlm_mj.atomic import atomic_write
+from covlm_mj.provenance import provenance
 from covlm_mj.towns.registry import ALIASES
 from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
 from covlm_mj.training.config import ConfigError, TrainConfig, load_run_config
@@ -20,6 +22,28 @@ from covlm_mj.training.config import ConfigError, TrainConfig, load_run_config
 MODEL = "model.zip"
 CONFIG = "config.yaml"
 GUIDANCE_RECORD = "guidance.json"  # the backend and embedder that actually ran (not just the config)
+PROVENANCE = "provenance.json"  # commit, versions and command of each training session (start, resumes)
+
+
+def record_session(run_dir: Path) -> None:
+    """Append this process's provenance to the run's provenance.json: a resumed run may have been
+    continued by other code, and the file says which sessions trained it."""
+    path = run_dir / PROVENANCE
+    try:
+        sessions = json.loads(path.read_text())["sessions"] if path.is_file() else []
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise ConfigError(f"{path}: not a provenance record ({err})") from None
+    text = json.dumps({"sessions": [*sessions, provenance()]}, indent=2)
+    atomic_write(path, lambda p: Path(p).write_text(text))
+
+
+def training_commits(run_dir: Path) -> list[str | None]:
+    """The commit of each session that trained the run, oldest first ([] for a run older than the
+    record, or a scripted driver)."""
+    try:
+        return [s.get("commit") for s in json.loads((run_dir / PROVENANCE).read_text())["sessions"]]
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError):
+        return []
 
 
 def new_run_dir(cfg: TrainConfig) -> Path:

@@ -55,6 +55,7 @@ from covlm_mj.training.rundir import (
     fresh_run_dir,
     load_normalize_stats,
     new_run_dir,
+    record_session,
     run_config,
     steps_done,
 )
@@ -176,6 +177,7 @@ def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) 
     th.set_num_threads(cfg.run.rollout_threads)
     with fresh_run_dir(Path(run_dir) if run_dir is not None else new_run_dir(cfg)) as path:
         _write_config(cfg, path)
+        record_session(path)
         venv = make_vec_env(cfg, dialogue_log=path / "dialogues.jsonl")
         try:
             record_guidance(venv, path)
@@ -245,6 +247,7 @@ def resume(
         raise
     if changes:
         _write_config(cfg, run_dir)
+    record_session(run_dir)
     record_guidance(venv, run_dir)
     model.tensorboard_log = str(run_dir / "tb")
     return _learn(model, cfg, run_dir, max(cfg.run.timesteps - done, 0), progress, reset=False)
