@@ -5,7 +5,8 @@
 # again to continue after a stop. Training code is pinned in a git worktree (runs/exp17/code, the commit in
 # runs/exp17/COMMIT); the extra evaluations use a second one (runs/exp17/eval-code, EVAL_COMMIT).
 #   main:      rl, mrl, covlm (seg reasoner), seeds 0-2, 50k steps, fast preset (lambda 1.0, chosen on the
-#              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town
+#              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town;
+#              main-extra: seeds 3-4 of rl and covlm, whose intervals overlapped after three seeds
 #   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
 #              embedding | N = 5 | N = 20 | text prototypes | action prototypes; 3 seeds each
 #   evals-*:   expert and the main rows on seen and unseen again (collision classes, 2 videos each), on
@@ -37,11 +38,13 @@ evaluate() {  # OUT_DIR ARGS...: one `covlm eval`, skipped when done
   local dir=$1; shift
   [ -f "$dir/metrics.json" ] || run_in "$OUT/eval-code" eval "$@" --workers 2 --out "$dir"
 }
-MODELS() { echo expert "$OUT"/main/runs/{rl,mrl,covlm}-seed{0,1,2}; }
-ORDER="main evals-main lambda-0 no-route-hint learned evals-heldout evals-conditions no-embedding n5 n20 text action"
+MODELS() { echo expert "$OUT"/main/runs/{rl,mrl,covlm}-seed{0,1,2} "$OUT"/main-extra/runs/{rl,covlm}-seed{3,4}; }
+ORDER="main main-extra evals-main lambda-0 no-route-hint learned evals-heldout evals-conditions no-embedding n5 n20 text action"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) run_in "$OUT/code" sweep --methods covlm,rl,mrl --seeds 0-2 "${SWEEP[@]}" --out "$OUT/main" || exit $? ;;
+    # the "5 seeds where the intervals still overlap": RL's seeds 0.60 / 0.00 / 0.78 on the seen town
+    main-extra) run_in "$OUT/code" sweep --methods covlm,rl --seeds 3-4 "${SWEEP[@]}" --out "$OUT/main-extra" || exit $? ;;
     lambda-0) ablation lambda-0 --set consistency.coef=0 || exit $? ;;
     no-route-hint) ablation no-route-hint --set guidance.route_hint=false || exit $? ;;
     learned) ablation learned --set guidance.backend=hf --set "guidance.model=$OUT/code/results/vlm/model" || exit $? ;;
