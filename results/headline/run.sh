@@ -13,7 +13,8 @@
 #              the held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
 #              scenario on the unseen town (20 each)
 # STAGES picks and orders them (default ORDER: the issue's priority, with the main rows' seen/unseen
-# re-evaluation right after them: it gives the collision classes and the report's videos).
+# re-evaluation right after them: it gives the collision classes and the report's videos; evals-main runs
+# again after main-extra for its new models, the finished evaluations being skipped).
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
@@ -38,8 +39,13 @@ evaluate() {  # OUT_DIR ARGS...: one `covlm eval`, skipped when done
   local dir=$1; shift
   [ -f "$dir/metrics.json" ] || run_in "$OUT/eval-code" eval "$@" --workers 2 --out "$dir"
 }
-MODELS() { echo expert "$OUT"/main/runs/{rl,mrl,covlm}-seed{0,1,2} "$OUT"/main-extra/runs/{rl,covlm}-seed{3,4}; }
-ORDER="main main-extra evals-main lambda-0 no-route-hint learned evals-heldout evals-conditions no-embedding n5 n20 text action"
+MODELS() {  # the expert and every finished main-row model
+  echo expert
+  for d in "$OUT"/main/runs/{rl,mrl,covlm}-seed{0,1,2} "$OUT"/main-extra/runs/{rl,covlm}-seed{3,4}; do
+    if [ -f "$d/done.json" ]; then echo "$d"; fi
+  done
+}
+ORDER="main evals-main main-extra evals-main lambda-0 no-route-hint learned evals-heldout evals-conditions no-embedding n5 n20 text action"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) run_in "$OUT/code" sweep --methods covlm,rl,mrl --seeds 0-2 "${SWEEP[@]}" --out "$OUT/main" || exit $? ;;
