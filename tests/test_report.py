@@ -16,6 +16,7 @@ from covlm_mj.cli.main import app
 from covlm_mj.evaluation.paper import paper_row
 from covlm_mj.evaluation.routes import ROUTES_SEED, generate_entries, route_file_data, write_routes
 from covlm_mj.evaluation.stats import format_interval
+from covlm_mj.provenance import git_commit
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.train import train
 
@@ -102,6 +103,14 @@ def test_the_reported_numbers_are_the_evaluations(results, report):
     assert "tiny COVLM-RL" in html and "<title>Tiny</title>" in html
     for column in ("SR", "RC", "SM"):
         assert format_interval((metrics[column], *metrics["ci"][column])) in html, column
+
+
+def test_the_provenance_table_names_the_commits_that_trained_and_evaluated(report):
+    commit = (git_commit()["commit"] or "unknown")[:7]
+    html = (report / "index.html").read_text()
+    row = html[html.index('id="table-provenance"') :].split("<tbody>")[1].split("</tr>")[0]
+    cells = [c.split("</td>")[0] for c in row.split("<td>")[1:]]
+    assert cells[0] == "tiny COVLM-RL" and cells[2:] == [commit, commit]
 
 
 def test_the_paper_table_puts_the_published_numbers_beside_ours(report):

@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from covlm_mj.experiments.sweep import load_results
+from covlm_mj.experiments.sweep import SWEEP, load_results
 from covlm_mj.viz.eval_plots import METHOD_NAMES
 from covlm_mj.viz.video import timeline_path
 
@@ -28,6 +28,15 @@ class Evaluation:
     metrics: dict[str, Any]
     rows: list[dict[str, Any]]
     label: str  # method name, prefixed by the source's label
+    evaluated_at: str | None = None  # the commit of the code that evaluated it, where recorded
+
+    @property
+    def trained_at(self) -> list[str | None]:
+        """The commits that trained the model: the run's provenance, else its sweep's commit."""
+        if self.metrics.get("trained_at_commits"):
+            return list(self.metrics["trained_at_commits"])
+        run_dir = self.metrics.get("run_dir")
+        return [sweep_commit(Path(run_dir))] if run_dir else []
 
     @property
     def condition(self) -> str:
@@ -103,6 +112,17 @@ def _metrics_files(folder: Path) -> list[Path]:
     return sorted(folder.rglob("metrics.json"))
 
 
+def sweep_commit(path: Path) -> str | None:
+    """The commit in the sweep.json of the sweep `path` belongs to (its OUT, a job's run directory or a
+    job's eval/ folder), or None."""
+    for folder in (path, *path.parents[:3]):
+        try:
+            return json.loads((folder / SWEEP).read_text()).get("commit")
+        except (OSError, json.JSONDecodeError, AttributeError):
+            continue
+    return None
+
+
 def _evaluations(path: Path, label: str | None) -> list[Evaluation]:
     """The evaluations of one metrics.json, each with its rows of the episodes.csv beside it."""
     try:
@@ -111,9 +131,12 @@ def _evaluations(path: Path, label: str | None) -> list[Evaluation]:
         raise ValueError(f"{path}: not a readable metrics.json ({err})") from None
     if not isinstance(data, dict) or "evaluations" not in data:
         return []  # another tool's metrics.json
+    commit = (data.get("provenance") or {}).get("commit") or sweep_commit(path.parent)
     if not path.with_name("episodes.csv").is_file():
-        return [Evaluation(m, [], variant_label(label, m["method"])) for m in data["evaluations"]]
-    return [Evaluation(m, rows, variant_label(label, m["method"])) for rows, m in load_results(path.parent)]
+        pairs = [([], m) for m in data["evaluations"]]
+    else:
+        pairs = load_results(path.parent)
+    return [Evaluation(m, rows, variant_label(label, m["method"]), commit) for rows, m in pairs]
 
 
 def _clips(folder: Path, evaluations: Sequence[Evaluation]) -> list[Clip]:

@@ -16,6 +16,7 @@ import jinja2
 from covlm_mj.atomic import atomic_write
 from covlm_mj.evaluation.paper import PAPER_EPISODES, PAPER_TOWN, paper_row
 from covlm_mj.evaluation.results import collision_rows, group_rows, method_groups, run_rows, stuck_rows
+from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Evaluation, ReportInputs, collect
 from covlm_mj.viz.curves import plot_seed_bands
@@ -80,7 +81,32 @@ def tables(inputs: ReportInputs, results: Sequence, groups: Sequence[dict[str, A
         header, rows = collision_rows(results)
         if rows:
             out.append(Table("collisions", "What the ego hit (collision endings by class)", header, rows))
+    if inputs.evaluations:
+        out.append(provenance_table(inputs.evaluations))
     return out
+
+
+def _commits(commits: Sequence[str | None]) -> str:
+    """Short commit ids, oldest first, once each ('unknown' where none was recorded)."""
+    return ", ".join(dict.fromkeys(c[:7] if c else "unknown" for c in commits)) or "unknown"
+
+
+def provenance_table(evaluations: Sequence[Evaluation]) -> Table:
+    """Which code trained and which evaluated each run (from provenance.json, metrics.json, sweep.json)."""
+    seen: dict[tuple[str, str], list[list[str | None]]] = {}
+    for e in evaluations:
+        trained, evaluated = seen.setdefault((e.label, e.metrics["run"]), [[], []])
+        trained += e.trained_at
+        evaluated.append(e.evaluated_at)
+    scripted = {(e.label, e.metrics["run"]) for e in evaluations if scripted_driver(e.metrics["run"])}
+    rows = [
+        [v, r, "- (scripted driver)" if (v, r) in scripted else _commits(t), _commits(ev)]
+        for (v, r), (t, ev) in seen.items()
+    ]
+    header = ["variant", "run", "trained at commit", "evaluated at commit"]
+    return Table(
+        "provenance", "Where the numbers come from: the code that trained and evaluated", header, rows
+    )
 
 
 def success_table(groups: Sequence[dict[str, Any]]) -> Table:
