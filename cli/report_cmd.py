@@ -17,7 +17,11 @@ def report(
         Path("report"), "--out", "-o", help="Folder for index.html, figures and videos."
     ),
     title: str = typer.Option("covlm-mj results", help="The page title."),
-    videos: int = typer.Option(6, help="Recorded episodes to include at most (covlm eval --video-episodes)."),
+    videos: int = typer.Option(
+        6,
+        help="Recorded episodes to include at most (covlm eval --video-episodes), taken in turn from "
+        "each method and outcome.",
+    ),
 ) -> None:
     """Write OUT/index.html: tables with CIs (sortable), Fig. 4 and 5 as SVG, every episode, and videos
     whose VLM dialogues follow a time scrubber."""

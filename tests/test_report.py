@@ -17,6 +17,8 @@ from covlm_mj.evaluation.paper import paper_row
 from covlm_mj.evaluation.routes import ROUTES_SEED, generate_entries, route_file_data, write_routes
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.provenance import git_commit
+from covlm_mj.report.collect import Clip
+from covlm_mj.report.html import pick_clips
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.train import train
 
@@ -195,3 +197,14 @@ def test_the_report_loads_in_headless_chromium_without_errors(report, tmp_path):
         browser.close()
     assert (tmp_path / "first-screen.png").stat().st_size > 10_000
     assert not errors, errors
+
+
+def test_the_chosen_videos_show_each_method_and_outcome_before_any_repeats():
+    def clip(label, outcome, k):
+        return Clip(Path(f"{label}-{k}.mp4"), {}, label, {"termination_reason": outcome})
+
+    found = [clip("RL", "success", 0), clip("RL", "success", 1), clip("RL", "stuck", 2)]
+    found += [clip("COVLM-RL", "collision", 3), clip("COVLM-RL", "success", 4)]
+    names = [c.video.stem for c in pick_clips(found, 4)]
+    assert names == ["RL-0", "RL-2", "COVLM-RL-3", "COVLM-RL-4"]
+    assert [c.video.stem for c in pick_clips(found, 10)][-1] == "RL-1" and pick_clips(found, 0) == []

@@ -18,7 +18,7 @@ from covlm_mj.evaluation.paper import PAPER_EPISODES, PAPER_TOWN, paper_row
 from covlm_mj.evaluation.results import collision_rows, group_rows, method_groups, run_rows, stuck_rows
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
-from covlm_mj.report.collect import Evaluation, ReportInputs, collect
+from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect
 from covlm_mj.viz.curves import plot_seed_bands
 from covlm_mj.viz.eval_plots import plot_metrics, town_label
 from covlm_mj.viz.video import timeline_path
@@ -173,10 +173,22 @@ def figures(inputs: ReportInputs, groups: Sequence[dict[str, Any]], out: Path) -
     return made
 
 
+def pick_clips(found: Sequence[Clip], limit: int) -> list[Clip]:
+    """Up to `limit` recorded episodes, taken in turn from each (variant, outcome) in the order first
+    found, so that a few videos show every method and every way an episode ended before any repeats."""
+    groups: dict[tuple[str, str], list[Clip]] = {}
+    for clip in found:
+        groups.setdefault((clip.label, str(clip.row.get("termination_reason", ""))), []).append(clip)
+    picked: list[Clip] = []
+    for turn in range(max((len(g) for g in groups.values()), default=0)):
+        picked += [g[turn] for g in groups.values() if turn < len(g)]
+    return picked[:limit]
+
+
 def clips(inputs: ReportInputs, out: Path, limit: int) -> list[dict[str, Any]]:
-    """Copy up to `limit` recorded episodes into out/videos; their template entries."""
+    """Copy up to `limit` recorded episodes (`pick_clips`) into out/videos; their template entries."""
     entries = []
-    for k, clip in enumerate(inputs.clips[:limit]):
+    for k, clip in enumerate(pick_clips(inputs.clips, limit)):
         target = out / "videos" / clip.video.name
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(clip.video, target)
