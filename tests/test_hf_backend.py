@@ -148,8 +148,12 @@ def test_turns_continued_from_the_cache_answer_exactly_as_read_afresh(hf, tiny_m
     fresh = hf.HFBackend(str(tiny_model), max_new_tokens=7, batch_size=3, reuse_cache=False)
     a, b = cached.query(queries), fresh.query(queries)
     assert [d.answers() for d in a] == [d.answers() for d in b]
-    assert [d.choice["scores"] for d in a] == [d.choice["scores"] for d in b]
+    for x, y in zip(a, b, strict=True):  # the choice scored on the planning turn's cache: the same scores
+        assert x.choice["scores"] == pytest.approx(y.choice["scores"], abs=2e-4)  # (kept to 4 decimals)
+        best, second = sorted(y.choice["scores"].values())[::-1][:2]
+        assert best - second < 1e-3 or x.choice["constrained"] == y.choice["constrained"]
     assert cached.cache_turns == 4 and fresh.cache_turns == 0  # turns 2 and 3 of both chunks
+    assert cached.cache_choices == 2 and fresh.cache_choices == 0  # both chunks' choices
     assert cached._turns == {}  # nothing is kept between batches of queries
 
 

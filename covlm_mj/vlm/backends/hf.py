@@ -52,7 +52,7 @@ import numpy as np
 import torch
 
 from covlm_mj.vlm.backends.base import Query, VLMBackend
-from covlm_mj.vlm.backends.constrained import choose_labels, label_scores
+from covlm_mj.vlm.backends.constrained import choose_labels, label_scores, label_scores_continued
 from covlm_mj.vlm.backends.turn_cache import (
     TurnState,
     continued_inputs,
@@ -220,6 +220,7 @@ class HFBackend(VLMBackend):
         self.reuse_features = reuse_image_features and self.internvl and "mm_encoder_outputs" in forward
         self.reuse_cache = reuse_cache and self.internvl
         self.cache_turns = 0  # turns continued from the previous turn's cache (a speed figure)
+        self.cache_choices = 0  # constrained choices scored on top of the planning turn's cache
         self._turns: dict[int, TurnState] = {}
         self.eos_ids = end_token_ids(self.model.generation_config.eos_token_id, self.tokenizer.eos_token_id)
 
@@ -365,12 +366,15 @@ class HFBackend(VLMBackend):
         self._turns = {}  # chunk start -> the TurnState of its last turn, for this batch of queries only
         try:
             dialogues = converse(self.ask, self.prompts, contexts, images, self.name, self.plan_fallback)
+            if self.constrained and self.internvl:
+                for start in range(0, len(dialogues), self.batch_size):
+                    chunk, imgs = (
+                        dialogues[start : start + self.batch_size],
+                        images[start : start + self.batch_size],
+                    )
+                    self.choose(chunk, imgs, self._turns.get(start))
         finally:
             self._turns = {}
-        if self.constrained and self.internvl:
-            for start in range(0, len(dialogues), self.batch_size):
-                chunk = dialogues[start : start + self.batch_size]
-                self.choose(chunk, images[start : start + self.batch_size])
         return dialogues
 
     # -- constrained choice (covlm_mj.vlm.backends.constrained) -----------------------------------------
@@ -378,9 +382,16 @@ class HFBackend(VLMBackend):
         """(dialogues, 5) log-probabilities of the MetaAction labels ending each plan (`label_scores`)."""
         return label_scores(self, dialogues, images)
 
-    def choose(self, dialogues: Sequence[Dialogue], images: Sequence[Any]) -> None:
-        """Take each dialogue's meta-action by constrained choice (`choose_labels`)."""
-        choose_labels(self, dialogues, self.label_scores(dialogues, images))
+    def choose(
+        self, dialogues: Sequence[Dialogue], images: Sequence[Any], state: TurnState | None = None
+    ) -> None:
+        """Take each dialogue's meta-action by constrained choice (`choose_labels`), scored on top of the
+        planning turn's cache `state` where it holds these dialogues' prompts."""
+        scores = None
+        if state is not None and state.images is images[0]:
+            scores = label_scores_continued(self, dialogues, images, state)
+            self.cache_choices += scores is not None
+        choose_labels(self, dialogues, scores if scores is not None else self.label_scores(dialogues, images))
 
     def close(self) -> None:
         """Drop the model (and the GPU memory it holds)."""

@@ -22,13 +22,15 @@ import torch
 @dataclass
 class TurnState:
     """What one turn of a batch leaves for the next: its conversations' image entry (identity ties the
-    state to them), each row's real tokens so far, and the padded sequences, mask and cache."""
+    state to them), each row's real tokens so far, the padded sequences, mask and cache, and how many of
+    their columns the turn's prompt took (its answer follows)."""
 
     images: Any
     tokens: list[list[int]]
     sequences: torch.Tensor
     mask: torch.Tensor
     cache: Any
+    prompt_width: int
 
 
 def end_token_ids(generation_eos: int | Sequence[int] | None, tokenizer_eos: int | None) -> list[int]:
@@ -74,4 +76,5 @@ def next_state(images: Any, inputs: dict, output: Any, eos_ids: Sequence[int]) -
     width = inputs["input_ids"].shape[1]
     new = output.sequences[:, width:]
     mask = torch.cat([inputs["attention_mask"], answer_mask(new, eos_ids)], dim=1)
-    return TurnState(images, real_tokens(output.sequences, mask), output.sequences, mask, output.cache)
+    tokens = real_tokens(output.sequences, mask)
+    return TurnState(images, tokens, output.sequences, mask, output.cache, width)
