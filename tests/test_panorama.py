@@ -188,3 +188,16 @@ def test_class_fraction_input_counts_the_share_of_each_class():
     assert odd.shape == (64, 192, N_CLASSES) and np.allclose(odd.sum(-1), 1.0, atol=1e-5)
     x = class_pixel_values(views, 32)
     assert x.shape == (13, N_CLASSES, 32, 32) and x.dtype == np.float32
+
+
+def test_whole_block_shrinks_of_float_images_equal_opencvs_area_resize():
+    import cv2
+
+    from covlm_mj.vlm.panorama import _cv_resize, _resize
+
+    image = np.random.default_rng(2).random((128, 384, 12), dtype=np.float32)
+    for width, height in ((64, 64), (192, 32), (384, 64)):  # the class input's thumbnail and others
+        ref = _cv_resize(image, width, height, cv2.INTER_AREA)
+        assert np.allclose(_resize(image, width, height), ref, atol=1e-6)
+    odd = _resize(image, 100, 50)  # not whole blocks: OpenCV's own
+    assert np.array_equal(odd, _cv_resize(image, 100, 50, cv2.INTER_AREA))

@@ -133,6 +133,11 @@ def _resize(image: np.ndarray, width: int, height: int) -> np.ndarray:
     if (w, h) == (width, height):
         return image
     shrink = width * height < w * h
+    if shrink and image.dtype == np.float32 and h % height == 0 and w % width == 0:  # whole blocks
+        fy, fx = h // height, w // width  # the box average INTER_AREA computes, without its copies
+        rows = image.reshape(height, fy, -1).sum(axis=1)  # contiguous sums first: the fast order
+        blocks = rows.reshape(height, width, fx, -1).sum(axis=2) * np.float32(1.0 / (fy * fx))
+        return blocks.reshape(height, width, *image.shape[2:])
     return _cv_resize(image, width, height, cv2.INTER_AREA if shrink else cv2.INTER_CUBIC)
 
 
@@ -183,20 +188,36 @@ N_CLASSES = 12
 CLASS_SCALE = 2.0
 
 
-def class_fraction_panorama(views: np.ndarray, H: int = 448, n_classes: int = N_CLASSES) -> np.ndarray:
-    """The (2H, 6H, n_classes) float32 panorama of class fractions: each view one-hot encoded, area-resized
-    to 2H x H (so a pixel holds the share of each class it covers), laid out 3 x 2 like `compose_panorama`."""
+@lru_cache(maxsize=8)
+def _block_index(h: int, w: int, H: int, n_classes: int) -> np.ndarray:
+    """For six h x w views shrunk by whole blocks to H x 2H: each pixel's (view, block) bin times
+    n_classes, so that adding a class id gives its bincount bin (read-only, cached per shape)."""
+    f = h // H
+    rows = (np.arange(h) // f)[:, None] * (2 * H) + (np.arange(w) // f)[None, :]  # block index in a view
+    index = ((np.arange(6)[:, None, None] * (2 * H * H) + rows[None]) * n_classes).astype(np.intp)
+    index.flags.writeable = False
+    return index
+
+
+def class_fraction_panorama(
+    views: np.ndarray, H: int = 448, n_classes: int = N_CLASSES, scale: float = 1.0
+) -> np.ndarray:
+    """The (2H, 6H, n_classes) float32 panorama of class fractions (times `scale`): each view one-hot
+    encoded, area-resized to 2H x H (so a pixel holds the share of each class it covers), laid out 3 x 2
+    like `compose_panorama`."""
     views = np.minimum(_check_views(views), n_classes - 1)
     _, h, w = views.shape
     if h % H == 0 and w % (2 * H) == 0 and h // H == w // (2 * H):  # whole blocks: one bincount
         f = h // H
-        rows = (np.arange(h) // f)[:, None] * (2 * H) + (np.arange(w) // f)[None, :]  # block index in a view
-        index = (np.arange(6)[:, None, None] * (2 * H * H) + rows[None]) * n_classes + views
-        counts = np.bincount(index.ravel(), minlength=6 * 2 * H * H * n_classes).astype(np.float32)
-        blocks = counts.reshape(2, 3, H, 2 * H, n_classes) * np.float32(1.0 / (f * f))
-        return np.ascontiguousarray(blocks.transpose(0, 2, 1, 3, 4).reshape(2 * H, 6 * H, n_classes))
+        counts = np.bincount(
+            (_block_index(h, w, H, n_classes) + views).ravel(), minlength=12 * H * H * n_classes
+        )
+        out = np.empty((2, H, 3, 2 * H, n_classes), np.float32)
+        blocks = counts.reshape(2, 3, H, 2 * H, n_classes).transpose(0, 2, 1, 3, 4)
+        np.multiply(blocks, np.float32(scale / (f * f)), out=out, casting="unsafe")
+        return out.reshape(2 * H, 6 * H, n_classes)
     out = np.empty((2 * H, 6 * H, n_classes), np.float32)
-    eye = np.eye(n_classes, dtype=np.float32)
+    eye = np.eye(n_classes, dtype=np.float32) * np.float32(scale)
     for k, view in enumerate(views):
         row, col = divmod(k, 3)
         onehot = eye[view]
@@ -211,5 +232,5 @@ def class_pixel_values(views: np.ndarray, H: int = 448, max_tiles: int = 12, n_c
                        ) -> np.ndarray:  # fmt: skip
     """The class-fraction model input (for vision towers with `num_channels == n_classes`): the panorama of
     class fractions at tile size H, tiled like the RGB one: (13, n_classes, H, H) float32."""
-    tiles = dynamic_tiles(class_fraction_panorama(views, H, n_classes), tile=H, max_tiles=max_tiles)
-    return np.ascontiguousarray(tiles.transpose(0, 3, 1, 2)) * np.float32(CLASS_SCALE)
+    panorama = class_fraction_panorama(views, H, n_classes, CLASS_SCALE)
+    return np.ascontiguousarray(dynamic_tiles(panorama, tile=H, max_tiles=max_tiles).transpose(0, 3, 1, 2))
