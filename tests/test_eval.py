@@ -464,11 +464,28 @@ def test_collision_endings_name_the_class_hit_and_are_counted_per_class(run, sho
     hit = [r["collision_with"] for r in rows if r["collision_with"]]
     (blind,), _ = evaluate("pure_pursuit", "town03", 1, scenario="stopped_vehicle")  # ignores traffic
     assert blind["collision_with"] == "vehicle" and blind["collision_speed_kmh"] > 10.0  # drove into it
+    assert blind["collision_side"] == "front" and blind["collision_other_speed_kmh"] == 0.0  # a parked car
+    assert isinstance(blind["collision_at_junction"], bool)
+    assert all(r["collision_side"] is None for r in rows if not r["collision_with"])
     assert metrics["collision_classes"] == {c: hit.count(c) for c in set(hit)}
+    sides = [r["collision_side"] for r in rows if r["collision_side"]]
+    assert metrics["collision_sides"] == {c: sides.count(c) for c in set(sides)} and len(sides) == len(hit)
     fake = {"method": "rl", "run": "a", "town": "town03", "collision_classes": {"vehicle": 2, "pole": 1}}
     header, table = collision_rows([([], fake), ([], {**fake, "run": "b", "collision_classes": {}})])
     assert header == ["method", "run", "town", "collisions", "pole", "vehicle"]
     assert table == [["rl", "a", "town03", "3", "1", "2"]]
+
+
+def test_the_contact_side_is_taken_in_the_egos_frame():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from covlm_mj.env.surroundings import contact_side
+
+    env = SimpleNamespace(ego_pose=(10.0, 5.0, np.pi / 2))  # heading +y: its left is -x
+    sides = [contact_side(env, np.array(p)) for p in ((10, 7.2), (10, 2.8), (9.1, 5.3), (10.9, 4.6))]
+    assert sides == ["front", "rear", "left", "right"]
 
 
 def test_sampled_evaluation_is_seeded_and_differs_from_the_mean(run, short_routes):

@@ -29,7 +29,7 @@ from covlm_mj.env.observations import (
 )
 from covlm_mj.env.render import FrameComposer
 from covlm_mj.env.reward import LaneReward, RewardConfig
-from covlm_mj.env.surroundings import stuck_cause
+from covlm_mj.env.surroundings import collision_record, stuck_cause
 from covlm_mj.env.town_worlds import TownWorld, TownWorldCache, static_obstacles
 from covlm_mj.env.tracking import RouteTracker
 from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
@@ -221,6 +221,8 @@ class DrivingEnv(gym.Env):
         info = self._info(reason)
         if reason == "stuck":
             info["stuck_cause"] = stuck_cause(self)
+        elif reason == "collision":
+            info["collision"] = collision_record(self, self.contact_point)
         if terminated or truncated:
             info["npc_deadlocks"] = self.npc_deadlocks
             info["summary"] = self.recorder.summary(
@@ -351,7 +353,8 @@ class DrivingEnv(gym.Env):
         self.ego_pose = world.car.pose(world.data)
         self.speed_kmh = world.car.speed(world.data) * 3.6
         self.tracker.update(*self.ego_pose)
-        self.collision = world.ego_collision()
+        contact = world.ego_contact()
+        self.collision, self.contact_point = contact if contact is not None else (None, None)
 
     def _termination(self) -> str:
         t, cfg = self.tracker, self.cfg

@@ -1,6 +1,6 @@
 """What is around the ego, from privileged state: every road user and obstacle as one set of arrays, and
-their positions relative to the ego's route ahead. The expert driver and the stuck-cause records read it;
-the policy never does.
+their positions relative to the ego's route ahead. The expert driver and the stuck-cause and collision
+records read it; the policy never does.
 
 Objects: active NPC vehicles (oriented boxes, speed along their heading, how long they stood still),
 cars parked by a scenario, pedestrians (velocity vectors) and static obstacles (cones, barriers: discs).
@@ -8,6 +8,7 @@ cars parked by a scenario, pedestrians (velocity vectors) and static obstacles (
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -190,3 +191,31 @@ def _near_junction(env: DrivingEnv) -> bool:
         if junction is not None and net.junctions[junction].kind not in ("bend", "dead_end"):
             return True
     return False
+
+
+def contact_side(env: DrivingEnv, point: np.ndarray) -> str:
+    """Where on the ego a contact point lies: `front` or `rear` past the body's middle half lengthwise,
+    else `left` or `right`."""
+    x, y, yaw = env.ego_pose
+    dx, dy = float(point[0]) - x, float(point[1]) - y
+    along = math.cos(yaw) * dx + math.sin(yaw) * dy
+    across = -math.sin(yaw) * dx + math.cos(yaw) * dy
+    if abs(along) > EGO_HALF_LENGTH / 2:
+        return "front" if along > 0 else "rear"
+    return "left" if across > 0 else "right"
+
+
+def collision_record(env: DrivingEnv, point: np.ndarray | None) -> dict[str, Any]:
+    """How a collision ending happened: where on the ego the contact was, whether at a junction, and the
+    speed of the object of the hit class nearest the contact point (None for terrain or when unknown)."""
+    record: dict[str, Any] = {"side": None, "at_junction": _near_junction(env), "other_speed_kmh": None}
+    if point is None:
+        return record
+    record["side"] = contact_side(env, point)
+    objects = surroundings(env)
+    hit = env.collision
+    same = objects.kind == (int(hit) if hit is not None else -1)
+    if same.any():
+        i = np.flatnonzero(same)[np.argmin(np.hypot(*(objects.xy[same] - point[:2]).T))]
+        record["other_speed_kmh"] = round(float(np.hypot(*objects.velocity[i])) * 3.6, 1)
+    return record

@@ -112,6 +112,7 @@ def evaluate(
         metrics["meta_action_agreement"] = agreed / steps if steps else 0.0
     metrics["stuck_causes"] = _counts(r.get("stuck_cause") for r in rows)
     metrics["collision_classes"] = _counts(r.get("collision_with") for r in rows)
+    metrics["collision_sides"] = _counts(r.get("collision_side") for r in rows)
     metrics["ci"] = {c: [lo, hi] for c, (_, lo, hi) in episode_intervals(rows).items()}
     return rows, metrics
 

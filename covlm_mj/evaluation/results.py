@@ -108,6 +108,11 @@ def collision_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]
     return cause_rows(results, "collision_classes", "collisions")
 
 
+def collision_side_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
+    """Collision endings by where on the ego the contact was (front: it drove into the object)."""
+    return cause_rows(results, "collision_sides", "collisions")
+
+
 def group_rows(groups: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the by-method table (runs of one method pooled over their seeds)."""
     header = ["method", "seeds", "town", *METRIC_COLUMNS]
@@ -139,6 +144,10 @@ def _markdown(results: Sequence[Result], groups: Sequence[dict[str, Any]]) -> st
     header, rows = collision_rows(results)
     if rows:
         lines += ["", "What the ego hit (collision endings, by the class of the object):", ""]
+        lines += _markdown_table(header, rows)
+    header, rows = collision_side_rows(results)
+    if rows:
+        lines += ["", "Where the ego was hit (collision endings; front: it drove into the object):", ""]
         lines += _markdown_table(header, rows)
     note = "Cells: mean [95% percentile-bootstrap CI over episodes]."
     return "\n".join([*lines, "", note]) + "\n"

@@ -52,6 +52,7 @@ VIDEO_VIEW_WIDTH = 128  # camera views in eval videos: small files for reports
 EVAL_SEED_OFFSET = ROUTES_SEED  # evaluation episodes never reuse a training seed
 SUMMARY_FIELDS = tuple(f.name for f in dataclasses.fields(EpisodeSummary))
 STUCK_FIELDS = ("stuck_cause", "stuck_ahead", "stuck_gap_m", "stuck_ahead_still_s", "stuck_at_junction")
+COLLISION_FIELDS = ("collision_side", "collision_at_junction", "collision_other_speed_kmh")
 
 
 def stuck_fields(info: dict[str, Any]) -> dict[str, Any]:
@@ -61,6 +62,17 @@ def stuck_fields(info: dict[str, Any]) -> dict[str, Any]:
         return dict.fromkeys(STUCK_FIELDS)
     values = (cause["label"], cause["ahead"], cause["gap_m"], cause["ahead_still_s"], cause["at_junction"])
     return dict(zip(STUCK_FIELDS, values, strict=True))
+
+
+def collision_fields(info: dict[str, Any]) -> dict[str, Any]:
+    """Where on the ego a collision ending's contact was, whether at a junction, and the other object's
+    speed (all None for other endings)."""
+    record = info.get("collision") or {}
+    return dict(
+        zip(
+            COLLISION_FIELDS, (record.get(k) for k in ("side", "at_junction", "other_speed_kmh")), strict=True
+        )
+    )
 
 
 PROTOCOL_PRESET = "fast"  # scripted drivers are evaluated in the env of this preset (the CLI's default)
@@ -166,6 +178,7 @@ def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
         "collision_with": info.get("collision_with"),  # the class the ego hit (collision endings)
         # the ego's speed just before the contact: near 0 means it was struck standing, not driving into it
         "collision_speed_kmh": info.get("impact_speed_kmh"),
+        **collision_fields(info),
         "npc_deadlocks": info.get("npc_deadlocks", 0),
     }
 

@@ -15,7 +15,14 @@ import jinja2
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.evaluation.paper import PAPER_EPISODES, PAPER_TOWN, paper_row
-from covlm_mj.evaluation.results import collision_rows, group_rows, method_groups, run_rows, stuck_rows
+from covlm_mj.evaluation.results import (
+    collision_rows,
+    collision_side_rows,
+    group_rows,
+    method_groups,
+    run_rows,
+    stuck_rows,
+)
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect
@@ -81,6 +88,10 @@ def tables(inputs: ReportInputs, results: Sequence, groups: Sequence[dict[str, A
         header, rows = collision_rows(results)
         if rows:
             out.append(Table("collisions", "What the ego hit (collision endings by class)", header, rows))
+        header, rows = collision_side_rows(results)
+        if rows:
+            caption = "Where the ego was hit (collision endings; front: it drove into the object)"
+            out.append(Table("collision-sides", caption, header, rows))
     if inputs.evaluations:
         out.append(provenance_table(inputs.evaluations))
     return out

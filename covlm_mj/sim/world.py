@@ -88,6 +88,12 @@ class World:
 
     def ego_collision(self) -> SemanticClass | None:
         """The class of what the ego chassis touches now (the ground too: a flipped car), or None."""
+        contact = self.ego_contact()
+        return None if contact is None else contact[0]
+
+    def ego_contact(self) -> tuple[SemanticClass, np.ndarray] | None:
+        """The ego chassis's first contact now: the class it touches and the contact point (world x, y, z),
+        or None."""
         n = self.data.ncon
         if n == 0:
             return None
@@ -98,6 +104,7 @@ class World:
             return None
         k = int(np.flatnonzero(mask)[0])
         other = geom[k, 1] if hits[k, 0] else geom[k, 0]
-        return (
+        kind = (
             SemanticClass(int(self.geom_class[other])) if self.geom_class is not None else SemanticClass.NONE
         )
+        return kind, self.data.contact.pos[k].copy()
