@@ -107,6 +107,16 @@ def test_the_reported_numbers_are_the_evaluations(results, report):
         assert format_interval((metrics[column], *metrics["ci"][column])) in html, column
 
 
+def test_the_tables_are_also_written_as_markdown(results, report):
+    metrics = json.loads((results / "eval" / "metrics.json").read_text())
+    text = (report / "tables.md").read_text()
+    methods = text.split("## By method")[1].split("\n## ")[0]
+    rows = [line for line in methods.splitlines() if line.startswith("| tiny COVLM-RL")]
+    assert len(rows) == 2  # plain and stopped_vehicle, as in the HTML table
+    assert format_interval((metrics["SR"], *metrics["ci"]["SR"])) in text
+    assert text.startswith("# Tiny\n") and "## Where the numbers come from" in text
+
+
 def test_the_provenance_table_names_the_commits_that_trained_and_evaluated(report):
     commit = (git_commit()["commit"] or "unknown")[:7]
     html = (report / "index.html").read_text()

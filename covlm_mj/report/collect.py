@@ -196,7 +196,8 @@ def collect(specs: Sequence[str]) -> ReportInputs:
         for e in found:
             if e.key not in kept or len(e.rows) > len(kept[e.key].rows):
                 kept[e.key] = e
-        inputs.runs += runs
+        known = {(r.label, r.name) for r in inputs.runs}  # a run found twice (a sweep and its export)
+        inputs.runs += [r for r in runs if (r.label, r.name) not in known]
         inputs.clips += _clips(folder, found)
     inputs.evaluations = list(kept.values())
     return inputs

@@ -1,7 +1,8 @@
 """`covlm report`: a static HTML report (one folder, opens from disk, no server, no network) of result
 folders: the paper's tables with CIs (sortable), Fig. 4 training curves with seed bands, Fig. 5 eval bars,
 the stuck causes, a per-episode table, and recorded episodes whose VLM dialogues follow the video on a
-time scrubber. Rendered with Jinja2 from `templates/index.html.j2`; figures are SVG."""
+time scrubber. Rendered with Jinja2 from `templates/index.html.j2`; figures are SVG. The same tables are
+written as Markdown (`tables.md`), for READMEs and papers."""
 
 from __future__ import annotations
 
@@ -220,6 +221,16 @@ def clips(inputs: ReportInputs, out: Path, limit: int) -> list[dict[str, Any]]:
     return entries
 
 
+def markdown(title: str, tables: Sequence[Table]) -> str:
+    """The tables as GitHub Markdown, each under its caption (pipes in cells escaped)."""
+    lines = [f"# {title}", ""]
+    for t in tables:
+        lines += [f"## {t.caption}", "", "| " + " | ".join(t.header) + " |", "|---" * len(t.header) + "|"]
+        lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in t.rows]
+        lines.append("")
+    return "\n".join(lines)
+
+
 def render(context: dict[str, Any]) -> str:
     """The page: the package's Jinja2 template filled with `context` (autoescaped)."""
     env = jinja2.Environment(
@@ -232,7 +243,7 @@ def render(context: dict[str, Any]) -> str:
 
 def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6) -> Path:
     """Read the result folders `specs` (DIR or LABEL=DIR) and write `out/index.html` with its figures and
-    videos; returns the index path. Written file by file, the index last, so a stopped build leaves no
+    videos, and `out/tables.md`; returns the index path. Written file by file, the index last, so a stopped build leaves no
     page that points at missing files."""
     if videos < 0:
         raise ValueError(f"--videos must be >= 0, got {videos}")
@@ -250,6 +261,8 @@ def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results
         "episodes": episode_table(inputs, names),
         "clips": entries,
     }
+    text = markdown(title, context["tables"])
+    atomic_write(out / "tables.md", lambda p: Path(p).write_text(text, encoding="utf-8"), suffix=".md")
     index = out / "index.html"
     atomic_write(index, lambda p: Path(p).write_text(render(context), encoding="utf-8"), suffix=".html")
     return index

@@ -1,16 +1,26 @@
 #!/usr/bin/env bash
-# Copies the headline experiment's small result files from runs/exp17 (not in git) into
-# results/headline/data/, in the same layout: each sweep's sweep.json, metrics.json / .md and episodes.csv,
-# each job's training episodes.csv and eval/ tables, and each extra evaluation's tables. Dialogue logs
-# (MBs per evaluation) and models stay out (the models ship in results/headline/models/, exported).
+# Keeps the headline experiment's results in git: copies the small files of runs/exp17 (not in git) into
+# results/headline/data/, in the same layout (each sweep's sweep.json, metrics.json / .md and episodes.csv,
+# each job's done.json, config.yaml, training episodes.csv and eval/ tables, each extra evaluation's tables
+# and video timelines), and exports every finished main-row policy (stages main, main-extra) into
+# results/headline/models/ (`covlm export`, ~3 MB each). Dialogue logs, checkpoints and videos stay out.
+# run.sh calls it after every job; running it again copies what changed.
 set -eu
 cd "$(dirname "$0")/../.."
+ROOT=$PWD
 SRC=runs/exp17
 DST=results/headline/data
-cd "$SRC"
-find . -path ./code -prune -o -path ./eval-code -prune -o -type f \
+[ -d "$SRC" ] || exit 0
+(cd "$SRC" && find . -path ./code -prune -o -path ./eval-code -prune -o -type f \
   \( -name sweep.json -o -name metrics.json -o -name metrics.md -o -name episodes.csv -o -name done.json \
-     -o -name config.yaml -o -name '*.timeline.json' \) -print |
-  while read -r f; do mkdir -p "../../$DST/$(dirname "$f")" && cp "$f" "../../$DST/$f"; done
-cd ../..
-echo "copied to $DST: $(find "$DST" -type f | wc -l) files, $(du -sh "$DST" | cut -f1)"
+     -o -name config.yaml -o -name '*.timeline.json' -o -name provenance.json \) -print) |
+  while read -r f; do
+    mkdir -p "$DST/$(dirname "$f")" && cmp -s "$SRC/$f" "$DST/$f" || cp "$SRC/$f" "$DST/$f"
+  done
+for run in "$SRC"/main/runs/* "$SRC"/main-extra/runs/*; do
+  [ -f "$run/done.json" ] && [ -f "$run/model.zip" ] || continue
+  dest=results/headline/models/$(basename "$run")
+  [ -f "$dest/model.zip" ] || (cd "$SRC/eval-code" && PYTHONPATH=. "$ROOT/.venv/bin/python" -m cli.main export \
+    "$ROOT/$run" --out "$ROOT/$dest" >/dev/null) || echo "collect: export of $run failed"
+done
+echo "collect: $DST holds $(find "$DST" -type f | wc -l) files ($(du -sh "$DST" | cut -f1))"

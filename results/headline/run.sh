@@ -2,8 +2,10 @@
 # Issue #17's headline experiment: COVLM-RL against RL and M-RL on CARLA's Town02 (seen, training) and
 # Town03 (unseen), with ablations and the held-out towns. Every stage is a `covlm sweep` (finished jobs are
 # skipped, checkpoints resume) or an eval that is skipped once its metrics.json exists: run the script
-# again to continue after a stop. Training code is pinned in a git worktree (runs/exp17/code, the commit in
-# runs/exp17/COMMIT); the extra evaluations use a second one (runs/exp17/eval-code, EVAL_COMMIT).
+# again to continue after a stop, on this machine or a fresh clone: each finished job's small files are
+# copied into results/headline/data (and the main rows' policies exported into results/headline/models) by
+# collect.sh, and restored from there. Training code is pinned in a git worktree (runs/exp17/code, COMMIT);
+# the extra evaluations use a second one (runs/exp17/eval-code, EVAL_COMMIT).
 #   main:      rl, mrl, covlm (seg reasoner), seeds 0-2, 50k steps, fast preset (lambda 1.0, chosen on the
 #              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town;
 #              main-extra: seeds 3-4 of rl and covlm, whose intervals overlapped after three seeds
@@ -12,45 +14,65 @@
 #   evals-*:   expert and the main rows on seen and unseen again (collision classes, 2 videos each), on
 #              the held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
 #              scenario on the unseen town (20 each)
-# STAGES picks and orders them (default ORDER: the issue's priority, with the main rows' seen/unseen
-# re-evaluation right after them: it gives the collision classes and the report's videos; evals-main runs
-# again after main-extra for its new models, the finished evaluations being skipped).
+# STAGES picks and orders them (default ORDER: the issue's priority: the main rows with seeds 3-4, the two
+# ablations that tell VLM reasoning from M-RL's prior, then the main rows' seen/unseen re-evaluation with
+# collision sides, the learned VLM, the other conditions and ablations).
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
 export MUJOCO_GL=egl
-OUT=$ROOT/runs/exp17
+OUT=$ROOT/runs/exp17            # working files (not in git; a new machine starts without them)
+DATA=$ROOT/results/headline/data     # what is kept: collect.sh copies the small files here after each
+MODELS_DIR=$ROOT/results/headline/models  # stage, and exports the main rows' policies here
+# The pinned code: training at 06026d0 (every training stage so far), evaluations at 178e80b (collision
+# classes, sides and impact speeds, videos, provenance). A worktree left at another commit is moved.
+COMMIT=${COMMIT:-06026d051eb8d09738519690f0fda96ae0d452c5}
+EVAL_COMMIT=${EVAL_COMMIT:-178e80b90d09e401c67ea1469a4a9d13a14ac604}
+pin() {  # WORKTREE COMMIT
+  [ -d "$1" ] || git worktree add -q --detach "$1" "$2"
+  [ "$(git -C "$1" rev-parse HEAD)" = "$(git rev-parse "$2")" ] || git -C "$1" checkout -q --detach "$2"
+}
 mkdir -p "$OUT"
-COMMIT=${COMMIT:-$(cat "$OUT/COMMIT" 2>/dev/null || git rev-parse HEAD)}
-echo "$COMMIT" > "$OUT/COMMIT"
-[ -d "$OUT/code" ] || git worktree add -q --detach "$OUT/code" "$COMMIT"
-EVAL_COMMIT=${EVAL_COMMIT:-$(cat "$OUT/EVAL_COMMIT" 2>/dev/null || git rev-parse HEAD)}
-echo "$EVAL_COMMIT" > "$OUT/EVAL_COMMIT"
-[ -d "$OUT/eval-code" ] || git worktree add -q --detach "$OUT/eval-code" "$EVAL_COMMIT"
+pin "$OUT/code" "$COMMIT"
+pin "$OUT/eval-code" "$EVAL_COMMIT"
 run_in() { local wt=$1; shift; (cd "$wt" && PYTHONPATH=$wt /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" -m cli.main "$@"); }
+collect() { bash "$ROOT/results/headline/collect.sh"; }
 # One job at a time: the fast preset's 4 subprocess envs fill both cores.
 SWEEP=(--timesteps 50000 --episodes 50 --train-town carla_town02 --towns carla_town02,carla_town03
        --cpus-per-job 2 --parallel 1)
+finished() {  # NAME: the stage's sweep finished with every job done (its copy in results/ says so)
+  local f=$DATA/$1/sweep.json
+  [ -f "$f" ] && grep -q '"finished"' "$f" && ! grep -qE '"status": "(failed|interrupted|pending)"' "$f"
+}
+sweep() {  # NAME ARGS...: a `covlm sweep` into runs/exp17/NAME, its finished jobs restored from results/
+  local name=$1; shift
+  if finished "$name"; then echo "$name: finished (results/headline/data/$name)"; return 0; fi
+  mkdir -p "$OUT/$name" && { [ ! -d "$DATA/$name" ] || cp -rn "$DATA/$name/." "$OUT/$name/"; }
+  run_in "$OUT/code" sweep "${SWEEP[@]}" "$@" --out "$OUT/$name"
+  local rc=$?; collect; return $rc
+}
 ablation() {  # NAME SET...: a 3-seed covlm sweep with these config values
   local name=$1; shift
-  run_in "$OUT/code" sweep --methods covlm --seeds 0-2 "${SWEEP[@]}" "$@" --out "$OUT/$name"
+  sweep "$name" --methods covlm --seeds 0-2 "$@"
 }
-evaluate() {  # OUT_DIR ARGS...: one `covlm eval`, skipped when done
+evaluate() {  # OUT_DIR ARGS...: one `covlm eval`, skipped when done (here or in results/)
   local dir=$1; shift
-  [ -f "$dir/metrics.json" ] || run_in "$OUT/eval-code" eval "$@" --workers 2 --out "$dir"
+  [ -f "$dir/metrics.json" ] || [ -f "$DATA/${dir#"$OUT"/}/metrics.json" ] && return 0
+  run_in "$OUT/eval-code" eval "$@" --workers 2 --out "$dir"
+  local rc=$?; collect; return $rc
 }
-MODELS() {  # the expert and every finished main-row model
+MODELS() {  # the expert and every main-row policy exported so far
   echo expert
-  for d in "$OUT"/main/runs/{rl,mrl,covlm}-seed{0,1,2} "$OUT"/main-extra/runs/{rl,covlm}-seed{3,4}; do
-    if [ -f "$d/done.json" ]; then echo "$d"; fi
+  for d in "$MODELS_DIR"/{rl,mrl,covlm}-seed{0,1,2,3,4}; do
+    if [ -f "$d/model.zip" ]; then echo "$d"; fi
   done
 }
-ORDER="main evals-main main-extra evals-main lambda-0 no-route-hint learned evals-heldout evals-conditions no-embedding n5 n20 text action"
+ORDER="main main-extra lambda-0 no-route-hint evals-main learned evals-heldout evals-conditions no-embedding n5 n20 text action"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
-    main) run_in "$OUT/code" sweep --methods covlm,rl,mrl --seeds 0-2 "${SWEEP[@]}" --out "$OUT/main" || exit $? ;;
+    main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
     # the issue's "5 seeds where the intervals still overlap": RL's seeds 0.60 / 0.00 / 0.78 on the seen town
-    main-extra) run_in "$OUT/code" sweep --methods covlm,rl --seeds 3-4 "${SWEEP[@]}" --out "$OUT/main-extra" || exit $? ;;
+    main-extra) sweep main-extra --methods covlm,rl --seeds 3-4 || exit $? ;;
     lambda-0) ablation lambda-0 --set consistency.coef=0 || exit $? ;;
     no-route-hint) ablation no-route-hint --set guidance.route_hint=false || exit $? ;;
     learned) ablation learned --set guidance.backend=hf --set "guidance.model=$OUT/code/results/vlm/model" || exit $? ;;
