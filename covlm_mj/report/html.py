@@ -243,8 +243,8 @@ def render(context: dict[str, Any]) -> str:
 
 def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6) -> Path:
     """Read the result folders `specs` (DIR or LABEL=DIR) and write `out/index.html` with its figures and
-    videos, and `out/tables.md`; returns the index path. Written file by file, the index last, so a stopped build leaves no
-    page that points at missing files."""
+    videos, and `out/tables.md`; returns the index path. Written file by file, the index last, so a
+    stopped build leaves no page that points at missing files."""
     if videos < 0:
         raise ValueError(f"--videos must be >= 0, got {videos}")
     inputs = collect(specs)
