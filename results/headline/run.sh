@@ -15,7 +15,8 @@
 #              the held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
 #              scenario on the unseen town (20 each)
 # STAGES picks and orders them (default ORDER: the issue's priority: the main rows with seeds 3-4, the two
-# ablations that tell VLM reasoning from M-RL's prior, then the main rows' seen/unseen re-evaluation with
+# ablations that tell VLM reasoning from M-RL's prior, N = 5 (guidance twice as often: does it cut the
+# collisions that limit COVLM-RL's seen-town SR?), then the main rows' seen/unseen re-evaluation with
 # collision sides, the learned VLM, the other conditions and ablations).
 set -u
 cd "$(dirname "$0")/../.."
@@ -67,7 +68,7 @@ MODELS() {  # the expert and every main-row policy exported so far
     if [ -f "$d/model.zip" ]; then echo "$d"; fi
   done
 }
-ORDER="main main-extra lambda-0 no-route-hint evals-main learned evals-heldout evals-conditions no-embedding n5 n20 text action"
+ORDER="main main-extra lambda-0 no-route-hint n5 evals-main learned evals-heldout evals-conditions no-embedding n20 text action"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
