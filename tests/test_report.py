@@ -155,6 +155,43 @@ def test_a_model_evaluated_twice_is_one_seed_with_its_larger_evaluation(
     assert row.split("</tr>")[0].split("<td>")[2].startswith("1<")  # seeds
 
 
+def test_an_exported_copy_is_the_same_model_as_its_source(results, short_routes, tmp_path):
+    (run,) = (results / "runs").iterdir()
+    copy = tmp_path / "exported"
+    assert CliRunner().invoke(app, ["export", str(run), "--out", str(copy)]).exit_code == 0
+    again = [
+        "eval",
+        "--model",
+        str(copy),
+        "--town",
+        "town03",
+        "--routes",
+        str(short_routes),
+        "--episodes",
+        "2",
+    ]
+    assert CliRunner().invoke(app, [*again, "--out", str(tmp_path / "copy-eval")]).exit_code == 0
+    out = tmp_path / "report"
+    result = CliRunner().invoke(
+        app, ["report", f"tiny={results}", f"tiny={tmp_path / 'copy-eval'}", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    row = (out / "index.html").read_text().split('id="table-methods"')[1].split("<tbody>")[1]
+    assert row.split("</tr>")[0].split("<td>")[2].startswith("1<")  # one seed, not two
+    other = tmp_path / "other"  # a copy that names another source is another model
+    shutil.copytree(copy, other)
+    (other / "export.json").write_text(json.dumps({"source": str(tmp_path / "elsewhere")}))
+    assert (
+        CliRunner().invoke(app, [*again[:2], str(other), *again[3:], "--out", str(tmp_path / "o")]).exit_code
+        == 0
+    )
+    result = CliRunner().invoke(
+        app, ["report", f"tiny={results}", f"tiny={tmp_path / 'o'}", "--out", str(out)]
+    )
+    row = (out / "index.html").read_text().split('id="table-methods"')[1].split("<tbody>")[1]
+    assert row.split("</tr>")[0].split("<td>")[2].startswith("2<")
+
+
 def test_a_stopped_sweeps_own_metrics_do_not_hide_its_later_jobs(results, tmp_path):
     """A sweep writes its own metrics.json as jobs finish; after a stop it lacks the jobs run since."""
     sweep = tmp_path / "sweep"

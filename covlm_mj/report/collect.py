@@ -21,6 +21,16 @@ from covlm_mj.viz.eval_plots import METHOD_NAMES
 from covlm_mj.viz.video import timeline_path
 
 
+def model_origin(run_dir: str) -> str:
+    """The run a model was trained in: an exported copy (`covlm export`) names its source in export.json,
+    so that evaluations of the copy and of the original count as one model."""
+    path = Path(run_dir).resolve()
+    try:
+        return str(Path(json.loads((path / "export.json").read_text())["source"]).resolve())
+    except (OSError, ValueError, KeyError, TypeError):
+        return str(path)
+
+
 @dataclass
 class Evaluation:
     """One (model, town) evaluation: its metrics, its episode rows, and the row label of its variant."""
@@ -55,7 +65,7 @@ class Evaluation:
         """One model under one condition and variant: a sweep's and its job's metrics.json repeat an
         evaluation, and a model evaluated twice is still one seed, not two."""
         m = self.metrics
-        where = str(Path(m["run_dir"]).resolve()) if m.get("run_dir") else m.get("run")
+        where = model_origin(m["run_dir"]) if m.get("run_dir") else m.get("run")
         deterministic = m.get("deterministic", True)  # a sampled evaluation is a variant of its own
         return (self.label, where, self.condition, deterministic)
 

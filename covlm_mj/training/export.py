@@ -50,7 +50,7 @@ def export_run(path: Path | str, out: Path) -> dict[str, Any]:
             if (run_dir / name).is_file():
                 shutil.copyfile(run_dir / name, out / name)
         record = {
-            "source": str(run_dir),
+            "source": str(run_dir.resolve()),  # absolute: the report tells copy from original by it
             "method": cfg.method,
             "model_bytes": (out / MODEL).stat().st_size,
             "source_model_bytes": model_path.stat().st_size,
