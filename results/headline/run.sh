@@ -11,9 +11,10 @@
 #              main-extra: seeds 3-4 of rl and covlm, whose intervals overlapped after three seeds
 #   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
 #              embedding | N = 5 | N = 20 | text prototypes | action prototypes; 3 seeds each
-#   evals-*:   expert and the main rows on seen and unseen again (collision classes, 2 videos each), on
-#              the held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
+#   evals-*:   expert and the main rows on seen and unseen again (collision classes and sides), on the
+#              held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
 #              scenario on the unseen town (20 each)
+#   clips, report: a few recorded episodes, then `covlm report` of all the above into results/report/
 # STAGES picks and orders them (default ORDER: the issue's priority: the main rows with seeds 3-4, the two
 # ablations that tell VLM reasoning from M-RL's prior, N = 5 (guidance twice as often: does it cut the
 # collisions that limit COVLM-RL's seen-town SR?), then the main rows' seen/unseen re-evaluation with
@@ -68,7 +69,14 @@ MODELS() {  # the expert and every main-row policy exported so far
     if [ -f "$d/model.zip" ]; then echo "$d"; fi
   done
 }
-ORDER="main main-extra lambda-0 no-route-hint n5 evals-main learned evals-heldout evals-conditions no-embedding n20 text action"
+# Recorded episodes for the report, one of each way an episode ends (picked from stage main's
+# episodes.csv): RUN TOWN EPISODES VIDEO_EPISODES. Videos are not kept in git (the report copies them), so
+# these small evaluations rerun on a machine that lacks them.
+CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
+       "expert carla_town03 1 0")
+ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 learned:learned-VLM no-embedding:no-embedding
+  n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
+ORDER="main main-extra lambda-0 no-route-hint n5 evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -83,10 +91,10 @@ for stage in ${STAGES:-$ORDER}; do
     text) ablation text --set consistency.prototypes=text || exit $? ;;
     action) ablation action --set consistency.prototypes=action || exit $? ;;
     # seen and unseen again with the eval code (the sweep's own eval predates collision classes and
-    # videos; deterministic, so the same episodes), two episodes recorded for the report
+    # sides; deterministic, so the same episodes)
     evals-main) for m in $(MODELS); do
         evaluate "$OUT/evals/$(basename "$m")/main" --model "$m" --town carla_town02 --town carla_town03 \
-          --episodes 50 --video-episodes 0,1 || exit $?
+          --episodes 50 || exit $?
       done ;;
     evals-heldout) for m in $(MODELS); do
         evaluate "$OUT/evals/$(basename "$m")/heldout" --model "$m" --town heldout --episodes 20 || exit $?
@@ -99,6 +107,21 @@ for stage in ${STAGES:-$ORDER}; do
           evaluate "$OUT/evals/$name/$s" --model "$m" --town carla_town03 --scenario $s --episodes 20 || exit $?
         done
       done ;;
+    clips) for c in "${CLIPS[@]}"; do
+        read -r run town n videos <<< "$c"
+        model=$MODELS_DIR/$run; [ "$run" = expert ] && model=expert
+        dir=$OUT/clips/$run-$town
+        [ -f "$dir/metrics.json" ] || run_in "$OUT/eval-code" eval --model "$model" --town "$town" --episodes "$n" \
+          --video-episodes "$videos" --workers 1 --out "$dir" || exit $?
+      done ;;
+    # the HTML report of everything finished so far (results/report/, its tables also in tables.md), by
+    # the checkout's own code: it reads the numbers, it makes none
+    report) sources=()
+      for d in main main-extra evals; do [ -d "$DATA/$d" ] && sources+=("$DATA/$d"); done
+      for a in $ABLATIONS; do [ -d "$DATA/${a%%:*}" ] && sources+=("${a#*:}=$DATA/${a%%:*}"); done
+      [ -d "$OUT/clips" ] && sources+=("$OUT/clips")
+      run_in "$ROOT" report "${sources[@]}" "$MODELS_DIR" --out "$ROOT/results/report" --videos 6 \
+        --title "covlm-mj: COVLM-RL, RL and M-RL on CARLA's Town02 (seen) and Town03 (unseen)" || exit $? ;;
     *) echo "unknown stage $stage"; exit 2 ;;
   esac
 done
