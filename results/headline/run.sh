@@ -84,7 +84,8 @@ for stage in ${STAGES:-$ORDER}; do
     main-extra) sweep main-extra --methods covlm,rl --seeds 3-4 || exit $? ;;
     lambda-0) ablation lambda-0 --set consistency.coef=0 || exit $? ;;
     no-route-hint) ablation no-route-hint --set guidance.route_hint=false || exit $? ;;
-    learned) ablation learned --set guidance.backend=hf --set "guidance.model=$OUT/code/results/vlm/model" || exit $? ;;
+    # the shipped learned VLM (results/vlm/model: run D since 2026-12-18), read by the pinned training code
+    learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
     n20) ablation n20 --set guidance.every_n_steps=20 || exit $? ;;
