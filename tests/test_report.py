@@ -86,7 +86,7 @@ def report(results, tmp_path_factory) -> Path:
     return out
 
 
-def test_the_report_holds_tables_figures_episodes_and_a_video_and_every_link_resolves(report):
+def test_the_report_holds_tables_figures_episodes_and_a_video_and_every_link_resolves(results, report):
     page = Links()
     page.feed((report / "index.html").read_text())
     assert page.links and all((report / link).is_file() for link in page.links), page.links
@@ -97,6 +97,8 @@ def test_the_report_holds_tables_figures_episodes_and_a_video_and_every_link_res
     assert page.rows["table-methods"] == 2 and page.rows["table-runs"] == 2  # a scenario is its own row
     assert "town03 · stopped_vehicle" in (report / "index.html").read_text()
     assert page.rows["table-success"] == 1  # one variant, its two conditions side by side
+    (run,) = (results / "runs").iterdir()
+    assert f"tiny COVLM-RL, {run.name}, town03, episode 1" in (report / "index.html").read_text()
 
 
 def test_the_reported_numbers_are_the_evaluations(results, report):

@@ -87,6 +87,7 @@ class Clip:
     timeline: dict[str, Any]
     label: str
     row: dict[str, Any]
+    run: str = ""  # the evaluated run's name (episode rows leave it out)
 
 
 @dataclass
@@ -159,7 +160,7 @@ def _clips(folder: Path, evaluations: Sequence[Evaluation]) -> list[Clip]:
             hits = sorted(folder.rglob(Path(row["video"]).name))
             if hits and hits[0] not in clips and timeline_path(hits[0]).is_file():
                 timeline = json.loads(timeline_path(hits[0]).read_text())
-                clips[hits[0]] = Clip(hits[0], timeline, ev.label, row)
+                clips[hits[0]] = Clip(hits[0], timeline, ev.label, row, str(ev.metrics.get("run", "")))
     return list(clips.values())
 
 

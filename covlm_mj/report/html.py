@@ -206,9 +206,7 @@ def clips(inputs: ReportInputs, out: Path, limit: int) -> list[dict[str, Any]]:
         shutil.copyfile(clip.video, target)
         shutil.copyfile(timeline_path(clip.video), timeline_path(target))
         row = clip.row
-        title = (
-            f"{clip.label}, {row.get('run')}, {town_label(row.get('town', ''))}, episode {row.get('episode')}"
-        )
+        title = f"{clip.label}, {clip.run}, {town_label(row.get('town', ''))}, episode {row.get('episode')}"
         entries.append(
             {
                 "id": f"clip-{k}",

@@ -11,7 +11,7 @@ import numpy as np
 from covlm_mj.env.metrics import METRIC_COLUMNS
 from covlm_mj.towns.registry import ALIASES
 
-METHOD_NAMES = {"rl": "RL", "mrl": "M-RL", "covlm": "COVLM-RL"}
+METHOD_NAMES = {"rl": "RL", "mrl": "M-RL", "covlm": "COVLM-RL", "expert": "Expert"}
 METRIC_TITLES = {
     "SR": "SR success rate",
     "TD": "TD total distance (m)",
