@@ -10,7 +10,8 @@
 #              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town;
 #              main-extra: seeds 3-4 of rl and covlm, whose intervals overlapped after three seeds
 #   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
-#              embedding | N = 5 | N = 20 | text prototypes | action prototypes; 3 seeds each
+#              embedding | N = 5 | N = 20 | text prototypes | action prototypes; rl without its image;
+#              3 seeds each
 #   evals-*:   expert and the main rows on seen and unseen again (collision classes and sides), on the
 #              held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
 #              scenario on the unseen town (20 each)
@@ -74,9 +75,9 @@ MODELS() {  # the expert and every main-row policy exported so far
 # these small evaluations rerun on a machine that lacks them.
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
-ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 learned:learned-VLM no-embedding:no-embedding
+ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -88,6 +89,9 @@ for stage in ${STAGES:-$ORDER}; do
     learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
+    # RL without its segmentation image (waypoints and measurements only, as COVLM-RL without guidance):
+    # are RL's junction stand-stills the image's doing? (COVLM-RL sees no image and never stops there)
+    no-image-rl) sweep no-image-rl --methods rl --seeds 0-2 --set env.seg_camera=null || exit $? ;;
     n20) ablation n20 --set guidance.every_n_steps=20 || exit $? ;;
     text) ablation text --set consistency.prototypes=text || exit $? ;;
     action) ablation action --set consistency.prototypes=action || exit $? ;;
