@@ -138,6 +138,11 @@ def vlm_train(
     patch: int = typer.Option(16, callback=at_least(1), help="tiny: vision patch size in px (tiles: 64 px)."),
     vision_lr_scale: float = typer.Option(1.0, help="Vision tower + projector learning rate x this."),
     ident_steps: int = typer.Option(0, callback=at_least(0), help="First N steps: Identification loss only."),
+    aux_weight: float = typer.Option(
+        0.0,
+        callback=at_least(0.0),
+        help="Weight of training-only heads that read critical class and view off the image tokens.",
+    ),
     seed: int = typer.Option(0, help="Initialisation and sampling seed."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
@@ -149,7 +154,8 @@ def vlm_train(
     tiny = TinyConfig(patch=patch, channels=3 if image_input == "rgb" else 12)
     cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
                       max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
-                      vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, seed=seed)  # fmt: skip
+                      vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,
+                      seed=seed)  # fmt: skip
     try:
         summary = train(cfg, data, out, resume=resume)
     except (ValueError, FileNotFoundError, OSError) as err:

@@ -225,3 +225,35 @@ def test_class_fraction_model_trains_with_its_own_vision_rate_and_loads(tmp_path
 
     groups = param_groups(build_tiny(backend.tokenizer, tiny), cfg)
     assert [g["lr"] for g in groups] == [1e-3, 5e-3]
+
+
+def test_aux_targets_index_the_oracle_labels():
+    from covlm_mj.vlm.learned.aux_target import CLASSES, VIEWS, aux_targets
+
+    assert aux_targets({"critical_class": "pedestrian", "critical_view": "rear_left"}) == (
+        CLASSES.index("pedestrian"),
+        VIEWS.index("rear_left"),
+    )
+    assert aux_targets({"critical_class": None, "critical_view": None}) == (0, 0)
+    assert aux_targets({"critical_class": "object", "critical_view": "front"})[0] == 0  # unknown kind
+
+
+@pytest.mark.slow
+def test_the_aux_heads_learn_the_image_and_stay_out_of_the_saved_model(tmp_path):
+    from safetensors import safe_open
+
+    from covlm_mj.vlm.backends.hf import HFBackend
+
+    write_synthetic(tmp_path / "d", n=16)
+    tiny = dataclasses.replace(MICRO, channels=12)
+    cfg = TrainConfig(epochs=12, batch_size=8, tiny=tiny, checkpoint_every=1000, threads=1, lr=3e-3,
+                      warmup_steps=2, vision_lr_scale=3.0, aux_weight=1.0)  # fmt: skip
+    train(cfg, tmp_path / "d", tmp_path / "m", progress=False)
+    with (tmp_path / "m" / "metrics.csv").open() as f:
+        aux = [float(r["aux_loss"]) for r in csv.DictReader(f)]
+    assert len(aux) == 24 and np.mean(aux[-4:]) < 0.5 * np.mean(aux[:4])  # blob -> vehicle/front is learned
+    with safe_open(str(tmp_path / "m" / "model.safetensors"), "pt") as f:
+        assert not any("kind" in k or k.startswith("view") for k in f.keys())
+    assert HFBackend(str(tmp_path / "m"), max_new_tokens=8).class_input
+    resumed = dataclasses.replace(cfg, epochs=13)
+    assert train(resumed, tmp_path / "d", tmp_path / "m", resume=True, progress=False)["steps"] == 26

@@ -29,6 +29,7 @@ import numpy as np
 import torch
 
 from covlm_mj.atomic import atomic_write
+from covlm_mj.vlm.learned.aux_target import AuxTarget, aux_targets
 from covlm_mj.vlm.learned.dataset import read_records, read_views
 from covlm_mj.vlm.learned.model import (
     TinyConfig,
@@ -66,6 +67,7 @@ class TrainConfig:
     warmup_steps: int = 20
     vision_lr_scale: float = 1.0  # the vision tower's and projector's learning rate, x the peak rate
     ident_steps: int = 0  # the first steps learn the Identification answer only (the image's own turn)
+    aux_weight: float = 0.0  # > 0: training-only heads read critical class and view off the image tokens
     lora: bool = False
     lora_rank: int = 8
     plan_weight: float = 3.0  # loss weight of the Planning answer's tokens
@@ -123,7 +125,8 @@ class Encoded:
         self.root, self.records, self.tile, self.max_tiles = root, records, _tile(model), cfg.max_tiles
         self._tiles: dict[int, np.ndarray] = {}  # uint8 tiles (RGB) or class views, decoded once
         self.class_input = int(getattr(model.config.vision_config, "num_channels", 3)) == N_CLASSES
-        n_image = image_seq_length(model) * len(self.pixel_values(0))
+        self.n_image = n_image = image_seq_length(model) * len(self.pixel_values(0))
+        self.aux = torch.tensor([aux_targets(r["label"]) for r in records], dtype=torch.long)
         self.rows, self.turns = [], []
         for r in records:
             ids, labels, turns = encode_dialogue(tokenizer, system, r["messages"], n_image)
@@ -245,10 +248,13 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     train_set = Encoded(root, records, tokenizer, manifest["system"], model, cfg)
     val_records = read_records(root, ("val",))[: cfg.val_samples]
     val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, cfg) if val_records else None
-    params = [p for p in model.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(
-        param_groups(model, cfg), lr=cfg.learning_rate(), weight_decay=cfg.weight_decay
-    )
+    aux = None
+    groups = param_groups(model, cfg)
+    if cfg.aux_weight > 0:  # the heads learn at the vision tower's rate
+        aux = AuxTarget(model, train_set.n_image, model.config.text_config.hidden_size)
+        groups.append({"params": list(aux.parameters()), "lr": cfg.learning_rate() * cfg.vision_lr_scale})
+    params = [p for g in groups for p in g["params"]]
+    optimizer = torch.optim.AdamW(groups, lr=cfg.learning_rate(), weight_decay=cfg.weight_decay)
     steps_per_epoch = math.ceil(len(records) / cfg.batch_size)
     total = max(1, round(cfg.epochs * steps_per_epoch))
 
@@ -262,6 +268,8 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
         optimizer.load_state_dict(state["optimizer"])
         schedule.load_state_dict(state["scheduler"])
         step, history = state["step"], state["history"]
+        if aux is not None and "aux" in state:
+            aux.load_state_dict(state["aux"])
     (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": str(root)}, indent=1))
     writer = _logger(out)
     started = time.monotonic()
@@ -273,6 +281,8 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     def checkpoint() -> None:
         state = {"optimizer": optimizer.state_dict(), "scheduler": schedule.state_dict(), "step": step,
                  "history": history}  # fmt: skip
+        if aux is not None:
+            state["aux"] = aux.state_dict()
         save_checkpoint(out, model, tokenizer, state, cfg.lora)
 
     counts = Counter(r["label"]["meta_action"] for r in records)
@@ -285,6 +295,10 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
             ).tolist()
         idx, order = order[: cfg.batch_size], order[cfg.batch_size :]
         loss, plain = weighted_loss(model, train_set.batch(idx, pad, step < cfg.ident_steps))
+        aux_loss = None
+        if aux is not None:
+            aux_loss = aux.loss(train_set.aux[idx])
+            loss = loss + cfg.aux_weight * aux_loss
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)
@@ -292,7 +306,8 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
         schedule.step()
         step += 1
         row: dict[str, Any] = {"step": step, "loss": plain.item(), "lr": schedule.get_last_lr()[0],
-               "seconds": round(time.monotonic() - started, 2), "val_loss": None}  # fmt: skip
+               "seconds": round(time.monotonic() - started, 2), "val_loss": None,
+               "aux_loss": None if aux_loss is None else aux_loss.item()}  # fmt: skip
         end_of_epoch = step % steps_per_epoch == 0 or step == total
         if end_of_epoch and val_set is not None:
             val_loss = row["val_loss"] = evaluate_loss(model, val_set, pad, cfg.batch_size)
@@ -310,6 +325,8 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
             break
     bar.close()
     checkpoint()
+    if aux is not None:
+        aux.detach()
     if writer is not None:
         writer.close()
     write_metrics(out, history)
@@ -324,7 +341,7 @@ def write_metrics(out: Path, history: list[dict[str, Any]]) -> None:
 
     def write_csv(tmp: str) -> None:
         with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, ["step", "loss", "lr", "seconds", "val_loss"])
+            w = csv.DictWriter(f, ["step", "loss", "lr", "seconds", "val_loss", "aux_loss"])
             w.writeheader()
             w.writerows(history)
 
