@@ -304,7 +304,9 @@ def test_circuit_breaker_bounds_a_hanging_server(oa, caplog):
     assert backend.stats.queries == 40 and backend.stats.fallbacks == 40
     assert backend.breaker.times_opened == 1 and len(server.connections) <= 4
     said = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
-    assert sum(server.url in m for m in said) == 1  # the breaker said so once, with the URL
+    # the breaker said so once, with the URL (a loaded machine may also name it in the first failure, when
+    # the 0.5 s deadline fires before the client's 0.3 s timeout)
+    assert sum(server.url in m and "in a row" in m for m in said) == 1
     assert len(said) <= 3  # not a line per failed query
 
 
