@@ -3,20 +3,19 @@ features at a given view width (per view and class vehicle / pedestrian / obstac
 row, column of that pixel; the cue the `seg` reasoner uses) and (b) the context line only (speed, next
 route option, its distance). Trained on the train split, scored on test and unseen against the oracle.
 
-    python results/vlm/probe.py DATA_DIR [--width 128]
+    python results/vlm/probe.py DATA_DIR [--width 128]      (needs scikit-learn, in the test lock)
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 from sklearn.ensemble import HistGradientBoostingClassifier
 
 from covlm_mj.semantics import SemanticClass
+from covlm_mj.vlm.learned.dataset import read_records, read_views
 
 CLASSES = (SemanticClass.VEHICLE, SemanticClass.PEDESTRIAN, SemanticClass.STATIC_OBSTACLE)
 OPTIONS = ["LANEFOLLOW", "LEFT", "RIGHT", "STRAIGHT", "CHANGELANELEFT", "CHANGELANERIGHT"]
@@ -24,8 +23,7 @@ OPTIONS = ["LANEFOLLOW", "LEFT", "RIGHT", "STRAIGHT", "CHANGELANELEFT", "CHANGEL
 
 def image_features(path: Path, width: int) -> list[float]:
     """Per view and class: pixels, lowest row and its column (fractions of the view), at `width` px."""
-    ids = np.array(Image.open(path))
-    views = ids.reshape(6, ids.shape[0] // 6, ids.shape[1])
+    views = read_views(path)
     step = max(1, views.shape[2] // width)
     views = views[:, ::step, ::step]  # nearest-neighbour downsampling, as coarse as the model's input
     out: list[float] = []
@@ -47,8 +45,7 @@ def context_features(context: dict) -> list[float]:
 
 
 def load(root: Path, split: str, width: int) -> dict[str, np.ndarray]:
-    rows = [json.loads(line) for f in sorted(root.glob("episodes/*/*.jsonl")) for line in f.open()]
-    rows = [r for r in rows if r["split"] == split]
+    rows = read_records(root, (split,))
     return {
         "image": np.array([image_features(root / r["views"], width) for r in rows], np.float32),
         "context": np.array([context_features(r["context"]) for r in rows], np.float32),
