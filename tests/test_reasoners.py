@@ -13,7 +13,14 @@ from covlm_mj.vlm.backends.oracle import OracleBackend
 from covlm_mj.vlm.backends.seg import SegBackend, detect
 from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.vlm.prompts import NO_ROUTE_HINT, DrivingContext
-from covlm_mj.vlm.reasoning import Detection, assess
+from covlm_mj.vlm.reasoning import (
+    Detection,
+    ReasonerConfig,
+    assess,
+    times_to_conflict,
+    times_to_conflict_on_path,
+    turn_path,
+)
 
 W, H = 256, 128
 
@@ -149,3 +156,47 @@ def test_detection_time_to_conflict_rules():
     a = assess([beside, crossing], ctx)
     assert a.critical is crossing and a.meta_action == MetaAction.SLOW and a.ttc < 3.0
     assert assess([beside], ctx).meta_action == MetaAction.IDLE
+
+
+def test_turn_path_is_straight_then_a_circular_arc_then_straight():
+    # a right turn of 12 m and -90 degrees starting 6 m ahead: radius 12 / (pi / 2) = 7.64 m
+    points, tangents = turn_path(DrivingContext(20.0, "RIGHT", 6.0, 12.0, -90.0), 40.0, 0.5)
+    r = 12.0 / (np.pi / 2)
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    np.testing.assert_allclose(steps, 0.5, atol=0.02)  # parametrised by arc length
+    end = int(round((6.0 + 12.0) / 0.5)) + 1  # index of s = 18 m (s starts at -0.5 m)
+    np.testing.assert_allclose(points[end], [6.0 + r, -r], atol=0.05)
+    np.testing.assert_allclose(tangents[end], [0.0, -1.0], atol=1e-6)
+    np.testing.assert_allclose(points[-1], [6.0 + r, -r - (40.0 - 18.0)], atol=0.05)
+
+
+def test_a_straight_path_gives_the_straight_corridor_times():
+    rng = np.random.default_rng(0)
+    dets = [
+        Detection(
+            SemanticClass.VEHICLE, *rng.uniform([-3, -6], [40, 6]), *rng.uniform(-8, 3, 2), tracked=True
+        )
+        for _ in range(40)
+    ]
+    cfg = ReasonerConfig()
+    path = turn_path(DrivingContext(25.0, "RIGHT", 0.0, 10.0, 0.0), 60.0, cfg.path_step_m)
+    on_path, along = times_to_conflict_on_path(dets, 25.0 / 3.6, path, cfg)
+    np.testing.assert_array_equal(on_path, times_to_conflict(dets, cfg))
+    np.testing.assert_allclose(along, [d.x for d in dets], atol=1e-9)
+
+
+def test_the_corridor_follows_the_turn():
+    """The car the ego is about to turn into is on its path; the one straight on beyond the junction is
+    not (a straight corridor had them the other way round: it drove into the first)."""
+    ctx = DrivingContext(21.0, "RIGHT", 4.0, 12.0, -90.0)
+    in_turn = Detection(SemanticClass.VEHICLE, 11.0, -6.5, vx=-21.0 / 3.6, vy=0.0, tracked=True)  # stopped
+    straight_on = Detection(SemanticClass.VEHICLE, 15.0, 0.0, vx=-21.0 / 3.6, vy=0.0, tracked=True)
+    straight = ReasonerConfig(follow_turns=False)
+    assert assess([in_turn], ctx, straight).meta_action == MetaAction.RIGHT
+    a = assess([in_turn], ctx)
+    assert a.meta_action == MetaAction.SLOW and a.critical is in_turn and np.isfinite(a.ttc)
+    assert assess([straight_on], ctx, straight).meta_action == MetaAction.SLOW
+    assert assess([straight_on], ctx).meta_action == MetaAction.RIGHT
+    # without the turn's shape (no route hint, or an old record) the corridor stays straight
+    no_shape = DrivingContext(21.0, "RIGHT", 4.0)
+    assert assess([in_turn], no_shape).meta_action == MetaAction.RIGHT

@@ -201,6 +201,13 @@ def test_route_options_and_maneuver_ahead():
     # the west road starts at x = -80 and stops 7.5 m before the junction centre
     assert dist == pytest.approx(80 - 7.5 - 10.0, abs=2.0)
     assert route.maneuver_ahead(len(route.s) - 1)[0] == RoadOption.LANEFOLLOW
+    # the left turn: a quarter circle ahead of the start; inside it, only what is left of it
+    length, degrees = route.turn_ahead(0)
+    assert degrees == pytest.approx(90.0, abs=3.0) and 5.0 < length < 30.0
+    inside = int(np.flatnonzero(route.options == RoadOption.LEFT)[len(route.s) // 100 + 1])
+    rest, rest_degrees = route.turn_ahead(inside)
+    assert rest < length and 0.0 < rest_degrees < degrees
+    assert route.turn_ahead(len(route.s) - 1) == (0.0, 0.0)
 
 
 def test_route_length_bounds_are_checked():

@@ -319,10 +319,13 @@ class DrivingEnv(gym.Env):
         self, width: int | None = None, height: int | None = None, privileged: bool = False
     ) -> dict:
         """What the VLM step needs now: six views, driving context, sim time, camera model (+ sim state)."""
-        option, distance = self.tracker.route.maneuver_ahead(self.tracker.index)
+        route, index = self.tracker.route, self.tracker.index
+        option, distance = route.maneuver_ahead(index)
+        turn_m, turn_deg = route.turn_ahead(index)
+        context = {"speed_kmh": self.speed_kmh, "next_option": option.name, "distance_m": distance}
         out = {
             "views": self.views(width, height),
-            "context": {"speed_kmh": self.speed_kmh, "next_option": option.name, "distance_m": distance},
+            "context": {**context, "turn_m": turn_m, "turn_deg": turn_deg},
             "time_s": float(self.world.data.time),
             "rig": self.camera_config(width, height),
         }

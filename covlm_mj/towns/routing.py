@@ -43,6 +43,19 @@ class Route:
             return RoadOption.LANEFOLLOW, float(self.length - self.s[index])
         return RoadOption(int(self.options[j])), float(self.s[j] - self.s[index])
 
+    def turn_ahead(self, index: int) -> tuple[float, float]:
+        """What is left of the next maneuver from waypoint `index`: its length (m) and its heading change
+        (degrees, + left), measured from its start or from `index` once inside it; (0, 0) if none."""
+        index = min(index, len(self.s) - 1)
+        j = int(self.next_maneuver[index])
+        if j >= len(self.s):
+            return 0.0, 0.0
+        start = max(index, j)
+        others = np.flatnonzero(self.options[start:] != self.options[j])
+        end = start + int(others[0]) if len(others) else len(self.s) - 1
+        turn = wrap_angle(float(self.headings[end] - self.headings[start]))
+        return float(self.s[end] - self.s[start]), float(np.degrees(turn))
+
 
 def narrowed_lanes(network: RoadNetwork) -> frozenset[int]:
     """Lanes that a construction zone narrows (the outermost lane of its direction): no route starts or

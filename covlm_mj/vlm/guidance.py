@@ -27,7 +27,7 @@ from covlm_mj.vlm.dialogue import Dialogue, DialogueLog
 from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
 from covlm_mj.vlm.plan_semantics import SemanticFallback
-from covlm_mj.vlm.prompts import NO_ROUTE_HINT, Prompts, load_prompts
+from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT, Prompts, load_prompts
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
 REFERENCE_KEY = "action_reference"  # [d_r, speed km/h]: the route-following steer and the speed
@@ -160,7 +160,7 @@ class GuidanceVecEnv(VecEnvWrapper):
         )
         if not self.cfg.route_hint:
             for x in inputs:
-                x["context"] = {**x["context"], "next_option": NO_ROUTE_HINT, "distance_m": 0.0}
+                x["context"] = {**x["context"], **NO_ROUTE_CONTEXT}
         queries = [Query.from_inputs(x, int(i)) for i, x in zip(indices, inputs, strict=True)]
         dialogues = self.backend.query(queries)
         if self.embedder is not None:

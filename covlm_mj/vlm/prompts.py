@@ -21,6 +21,7 @@ ROUTE_PHRASES = {
 
 
 NO_ROUTE_HINT = "NONE"  # next_option when the VLM is told nothing of the route (the route-hint ablation)
+NO_ROUTE_CONTEXT = {"next_option": NO_ROUTE_HINT, "distance_m": 0.0, "turn_m": 0.0, "turn_deg": 0.0}
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,8 @@ class DrivingContext:
     speed_kmh: float
     next_option: str = "LANEFOLLOW"  # a RoadOption name
     distance_m: float = 0.0  # to the next maneuver (or to the goal when LANEFOLLOW)
+    turn_m: float = 0.0  # what is left of that maneuver: its length (m) and heading change (deg, + left),
+    turn_deg: float = 0.0  # as a navigation map knows them (the prompt does not show them)
 
     @property
     def route(self) -> str:

@@ -57,6 +57,10 @@ class ReasonerConfig:
     turn_within_m: float = 5.0
     turn_lead_s: float = 1.0
     fast_below_kmh: float = 20.0  # clear road below this speed -> FAST
+    # Bend the corridor through the next LEFT / RIGHT turn (its length and heading change from the
+    # context): with a straight corridor, a car on the road the ego turns into was "not on its path".
+    follow_turns: bool = True
+    path_step_m: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -82,23 +86,75 @@ def times_to_conflict(dets: list[Detection], cfg: ReasonerConfig) -> np.ndarray:
     return np.where(inside.any(axis=1), t[first], np.inf)
 
 
+def turn_path(context: DrivingContext, length_m: float, step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ego's path in its own frame, from `step_m` behind it to `length_m` ahead: points (P, 2) and unit
+    tangents (P, 2), straight to the next turn, around it at constant curvature, then straight on."""
+    s = np.arange(-step_m, length_m + step_m, step_m)
+    d, turn_m = max(context.distance_m, 0.0), max(context.turn_m, 1e-3)
+    k = math.radians(context.turn_deg) / turn_m  # curvature, + left
+    u = np.clip(s - d, 0.0, turn_m)  # arc length into the turn
+    heading = k * u
+    if abs(k) > 1e-9:
+        x, y = d + np.sin(heading) / k, (1.0 - np.cos(heading)) / k
+    else:
+        x, y = d + u, np.zeros_like(u)
+    beyond = np.maximum(s - d - turn_m, 0.0)
+    x = np.where(s < d, s, x + beyond * np.cos(heading))
+    y = np.where(s < d, 0.0, y + beyond * np.sin(heading))
+    return np.stack([x, y], axis=1), np.stack([np.cos(heading), np.sin(heading)], axis=1)
+
+
+def times_to_conflict_on_path(
+    dets: list[Detection], v_ego: float, path: tuple[np.ndarray, np.ndarray], cfg: ReasonerConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Like `times_to_conflict`, with the corridor following `path` as the ego drives along it at `v_ego`:
+    each detection's first time (s) in it, or inf, and its distance along the path now (m)."""
+    points, tangents = path
+    p = np.array([[d.x, d.y] for d in dets])
+    v = np.array([[d.vx + v_ego, d.vy] for d in dets])  # world velocity, ego-aligned
+    t = np.arange(0.0, cfg.horizon_s + 1e-9, cfg.step_s)
+    o = p[:, None, :] + v[:, None, :] * t[None, :, None]  # (n, T, 2)
+    rel = o[:, :, None, :] - points[None, None]  # (n, T, P, 2)
+    k = np.argmin(np.einsum("ntpc,ntpc->ntp", rel, rel), axis=2)
+    nearest = np.take_along_axis(rel, k[..., None, None].repeat(2, axis=-1), axis=2)[:, :, 0]
+    tx, ty = tangents[k, 0], tangents[k, 1]
+    lateral = tx * nearest[..., 1] - ty * nearest[..., 0]
+    along = (k - 1) * cfg.path_step_m + tx * nearest[..., 0] + ty * nearest[..., 1] - v_ego * t
+    inside = (
+        (along > -cfg.rear_m) & (along < cfg.front_m + cfg.safety_m) & (np.abs(lateral) < cfg.half_width_m)
+    )
+    first = np.argmax(inside, axis=1)
+    return np.where(inside.any(axis=1), t[first], np.inf), along[:, 0]
+
+
+def _turn_ahead(context: DrivingContext, reach_m: float, cfg: ReasonerConfig) -> bool:
+    """Whether the corridor bends: a LEFT / RIGHT turn of known shape starts within `reach_m`."""
+    turning = context.next_option in ("LEFT", "RIGHT") and context.turn_m > 0 and abs(context.turn_deg) > 5
+    return cfg.follow_turns and turning and context.distance_m < reach_m
+
+
 def assess(
     dets: list[Detection], context: DrivingContext, cfg: ReasonerConfig = ReasonerConfig()
 ) -> Assessment:
     """Pick the critical object and the meta-action."""
     v_ego = max(context.speed_kmh / 3.6, 0.0)
-    ttc = times_to_conflict(dets, cfg)
-    critical, best = None, math.inf
+    reach = v_ego * cfg.horizon_s + cfg.front_m + cfg.safety_m + 1.0
+    if dets and _turn_ahead(context, reach, cfg):
+        path = turn_path(context, reach + cfg.rear_m, cfg.path_step_m)
+        ttc, along = times_to_conflict_on_path(dets, v_ego, path, cfg)
+    else:
+        ttc, along = times_to_conflict(dets, cfg), np.array([d.x for d in dets])
+    critical, best, critical_along = None, math.inf, math.inf
     if len(dets):
         i = int(np.argmin(ttc))
         if math.isfinite(ttc[i]):
-            critical, best = dets[i], float(ttc[i])
+            critical, best, critical_along = dets[i], float(ttc[i]), float(along[i])
         else:  # nothing conflicts: the nearest object ahead, for the narrative
             ahead = [d for d in dets if d.x > 0]
             critical = min(ahead, key=lambda d: d.distance) if ahead else None
     stopping = v_ego * v_ego / (2 * cfg.comfort_decel) + cfg.front_m + cfg.safety_m
     blocked = (
-        critical is not None and math.isfinite(best) and (best <= cfg.slow_ttc_s or critical.x < stopping)
+        critical is not None and math.isfinite(best) and (best <= cfg.slow_ttc_s or critical_along < stopping)
     )
     if blocked:
         action = MetaAction.SLOW
