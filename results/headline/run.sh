@@ -31,6 +31,8 @@ MODELS_DIR=$ROOT/results/headline/models  # stage, and exports the main rows' po
 # classes, sides and impact speeds, videos, provenance). A worktree left at another commit is moved.
 COMMIT=${COMMIT:-06026d051eb8d09738519690f0fda96ae0d452c5}
 EVAL_COMMIT=${EVAL_COMMIT:-178e80b90d09e401c67ea1469a4a9d13a14ac604}
+# Stage turn-path trains at ef99dfd: the reasoners' corridor follows the next turn (else as COMMIT)
+TURNS_COMMIT=${TURNS_COMMIT:-ef99dfd}
 pin() {  # WORKTREE COMMIT
   [ -d "$1" ] || git worktree add -q --detach "$1" "$2"
   [ "$(git -C "$1" rev-parse HEAD)" = "$(git rev-parse "$2")" ] || git -C "$1" checkout -q --detach "$2"
@@ -38,6 +40,7 @@ pin() {  # WORKTREE COMMIT
 mkdir -p "$OUT"
 pin "$OUT/code" "$COMMIT"
 pin "$OUT/eval-code" "$EVAL_COMMIT"
+pin "$OUT/code-turns" "$TURNS_COMMIT"
 run_in() { local wt=$1; shift; (cd "$wt" && PYTHONPATH=$wt /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" -m cli.main "$@"); }
 collect() { bash "$ROOT/results/headline/collect.sh"; }
 # One job at a time: the fast preset's 4 subprocess envs fill both cores.
@@ -47,11 +50,12 @@ finished() {  # NAME: the stage's sweep finished with every job done (its copy i
   local f=$DATA/$1/sweep.json
   [ -f "$f" ] && grep -q '"finished"' "$f" && ! grep -qE '"status": "(failed|interrupted|pending)"' "$f"
 }
-sweep() {  # NAME ARGS...: a `covlm sweep` into runs/exp17/NAME, its finished jobs restored from results/
+sweep() {  # NAME ARGS...: a `covlm sweep` into runs/exp17/NAME (by the code in $CODE, default the
+  # training pin), its finished jobs restored from results/
   local name=$1; shift
   if finished "$name"; then echo "$name: finished (results/headline/data/$name)"; return 0; fi
   mkdir -p "$OUT/$name" && { [ ! -d "$DATA/$name" ] || cp -rn "$DATA/$name/." "$OUT/$name/"; }
-  run_in "$OUT/code" sweep "${SWEEP[@]}" "$@" --out "$OUT/$name"
+  run_in "${CODE:-$OUT/code}" sweep "${SWEEP[@]}" "$@" --out "$OUT/$name"
   local rc=$?; collect; return $rc
 }
 ablation() {  # NAME SET...: a 3-seed covlm sweep with these config values
@@ -75,9 +79,9 @@ MODELS() {  # the expert and every main-row policy exported so far
 # these small evaluations rerun on a machine that lacks them.
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
-ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
+ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 turn-path:turn-path no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 turn-path no-image-rl evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -89,6 +93,9 @@ for stage in ${STAGES:-$ORDER}; do
     learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
+    # the reasoner's corridor bent through the next turn (71 of 72 of COVLM-RL's Town02 collisions were
+    # on its front, at junctions, with the plan saying RIGHT or IDLE for the car in the turn)
+    turn-path) CODE=$OUT/code-turns ablation turn-path || exit $? ;;
     # RL without its segmentation image (waypoints and measurements only, as COVLM-RL without guidance):
     # are RL's junction stand-stills the image's doing? (COVLM-RL sees no image and never stops there)
     no-image-rl) sweep no-image-rl --methods rl --seeds 0-2 --set env.seg_camera=null || exit $? ;;
