@@ -197,6 +197,20 @@ def test_the_corridor_follows_the_turn():
     assert a.meta_action == MetaAction.SLOW and a.critical is in_turn and np.isfinite(a.ttc)
     assert assess([straight_on], ctx, straight).meta_action == MetaAction.SLOW
     assert assess([straight_on], ctx).meta_action == MetaAction.RIGHT
+    # a slower car 4 m into a turn of radius 8.9 m, 4 m/s along its heading: it is followed, not left behind
+    r, u, v_ego = 14.0 / (np.pi / 2), 4.0, 21.8 / 3.6
+    heading = -u / r
+    lead = Detection(
+        SemanticClass.VEHICLE,
+        6.0 + r * np.sin(-heading),
+        -r * (1 - np.cos(heading)),
+        vx=4.0 * np.cos(heading) - v_ego,
+        vy=4.0 * np.sin(heading),
+        tracked=True,
+    )
+    turn = DrivingContext(21.8, "RIGHT", 6.0, 14.0, -90.0)
+    assert assess([lead], turn).meta_action == MetaAction.SLOW
+    assert assess([lead], turn, straight).meta_action == MetaAction.RIGHT
     # without the turn's shape (no route hint, or an old record) the corridor stays straight
     no_shape = DrivingContext(21.0, "RIGHT", 4.0)
     assert assess([in_turn], no_shape).meta_action == MetaAction.RIGHT

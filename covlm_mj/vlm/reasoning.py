@@ -108,23 +108,28 @@ def times_to_conflict_on_path(
     dets: list[Detection], v_ego: float, path: tuple[np.ndarray, np.ndarray], cfg: ReasonerConfig
 ) -> tuple[np.ndarray, np.ndarray]:
     """Like `times_to_conflict`, with the corridor following `path` as the ego drives along it at `v_ego`:
-    each detection's first time (s) in it, or inf, and its distance along the path now (m)."""
+    each detection's first time (s) in it, or inf, and its distance along the path now (m).
+
+    Objects keep their velocity in the path's frame (along and across it at their nearest point), so a
+    car ahead in the turn is predicted to follow it, as a lead car does; on a straight path this is the
+    constant velocity of `times_to_conflict`."""
     points, tangents = path
     p = np.array([[d.x, d.y] for d in dets])
     v = np.array([[d.vx + v_ego, d.vy] for d in dets])  # world velocity, ego-aligned
+    rel = p[:, None, :] - points[None]  # (n, P, 2)
+    k = np.argmin(np.einsum("npc,npc->np", rel, rel), axis=1)
+    nearest, tangent = rel[np.arange(len(dets)), k], tangents[k]
+    normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+    along0 = (k - 1) * cfg.path_step_m + np.einsum("nc,nc->n", nearest, tangent)
+    lateral0 = np.einsum("nc,nc->n", nearest, normal)
     t = np.arange(0.0, cfg.horizon_s + 1e-9, cfg.step_s)
-    o = p[:, None, :] + v[:, None, :] * t[None, :, None]  # (n, T, 2)
-    rel = o[:, :, None, :] - points[None, None]  # (n, T, P, 2)
-    k = np.argmin(np.einsum("ntpc,ntpc->ntp", rel, rel), axis=2)
-    nearest = np.take_along_axis(rel, k[..., None, None].repeat(2, axis=-1), axis=2)[:, :, 0]
-    tx, ty = tangents[k, 0], tangents[k, 1]
-    lateral = tx * nearest[..., 1] - ty * nearest[..., 0]
-    along = (k - 1) * cfg.path_step_m + tx * nearest[..., 0] + ty * nearest[..., 1] - v_ego * t
+    along = along0[:, None] + (np.einsum("nc,nc->n", v, tangent)[:, None] - v_ego) * t
+    lateral = lateral0[:, None] + np.einsum("nc,nc->n", v, normal)[:, None] * t
     inside = (
         (along > -cfg.rear_m) & (along < cfg.front_m + cfg.safety_m) & (np.abs(lateral) < cfg.half_width_m)
     )
     first = np.argmax(inside, axis=1)
-    return np.where(inside.any(axis=1), t[first], np.inf), along[:, 0]
+    return np.where(inside.any(axis=1), t[first], np.inf), along0
 
 
 def _turn_ahead(context: DrivingContext, reach_m: float, cfg: ReasonerConfig) -> bool:
