@@ -15,7 +15,7 @@ from covlm_mj.vlm.backends.base import VLMBackend
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import converse
 from covlm_mj.vlm.embedding import PlanEmbedder
-from covlm_mj.vlm.guidance import REFERENCE_KEY, Guidance, GuidanceFailure, GuidanceVecEnv
+from covlm_mj.vlm.guidance import REFERENCE_KEY, Guidance, GuidanceFailure, GuidanceVecEnv, make_backend
 from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.vlm.prompts import NO_ROUTE_HINT
 
@@ -84,7 +84,14 @@ def test_reference_action_and_route_hint_ablation():
     for _ in range(3):
         venv.step(np.array([[0.5, 0.0]], np.float32))
     assert seen and all(c.next_option == NO_ROUTE_HINT and c.distance_m == 0.0 for c in seen)
+    assert all(c.turn_m == 0.0 and c.turn_deg == 0.0 for c in seen)  # nor the turn's shape
     venv.close()
+
+
+@pytest.mark.parametrize("backend", ["seg", "oracle"])
+def test_follow_turns_reaches_the_reasoner(backend):
+    assert make_backend(GuidanceConfig(backend=backend)).cfg.follow_turns
+    assert not make_backend(GuidanceConfig(backend=backend, follow_turns=False)).cfg.follow_turns
 
 
 def test_failures_become_counted_fallbacks_not_crashes():

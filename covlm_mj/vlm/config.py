@@ -19,6 +19,7 @@ class GuidanceConfig:
     embedding: str = "minilm"
     plan_embedding: bool = True  # add omega_t to the observation
     route_hint: bool = True  # tell the VLM the route's next maneuver (False: M-RL's prior withheld)
+    follow_turns: bool = True  # seg / oracle: the conflict corridor bends through the next turn
     model: str | None = None  # hf: hub id or local folder; openai: served model name
     device: str = "cpu"
     dtype: str = "float32"

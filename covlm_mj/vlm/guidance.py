@@ -28,6 +28,7 @@ from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
 from covlm_mj.vlm.plan_semantics import SemanticFallback
 from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT, Prompts, load_prompts
+from covlm_mj.vlm.reasoning import ReasonerConfig
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
 REFERENCE_KEY = "action_reference"  # [d_r, speed km/h]: the route-following steer and the speed
@@ -54,11 +55,11 @@ def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBack
     if cfg.backend == "seg":
         from covlm_mj.vlm.backends.seg import SegBackend
 
-        return SegBackend(prompts)
+        return SegBackend(prompts, ReasonerConfig(follow_turns=cfg.follow_turns))
     if cfg.backend == "oracle":
         from covlm_mj.vlm.backends.oracle import OracleBackend
 
-        return OracleBackend(prompts)
+        return OracleBackend(prompts, ReasonerConfig(follow_turns=cfg.follow_turns))
     if cfg.backend == "hf":
         from covlm_mj.vlm.backends.hf import HFBackend
 
