@@ -31,8 +31,8 @@ MODELS_DIR=$ROOT/results/headline/models  # stage, and exports the main rows' po
 # classes, sides and impact speeds, videos, provenance). A worktree left at another commit is moved.
 COMMIT=${COMMIT:-06026d051eb8d09738519690f0fda96ae0d452c5}
 EVAL_COMMIT=${EVAL_COMMIT:-178e80b90d09e401c67ea1469a4a9d13a14ac604}
-# Stage turn-path trains at ef99dfd: the reasoners' corridor follows the next turn (else as COMMIT)
-TURNS_COMMIT=${TURNS_COMMIT:-ef99dfd}
+# Stage turn-path trains at c83fd0c: the reasoners' corridor follows the next turn (else as COMMIT)
+TURNS_COMMIT=${TURNS_COMMIT:-c83fd0c}
 pin() {  # WORKTREE COMMIT
   [ -d "$1" ] || git worktree add -q --detach "$1" "$2"
   [ "$(git -C "$1" rev-parse HEAD)" = "$(git rev-parse "$2")" ] || git -C "$1" checkout -q --detach "$2"
@@ -95,7 +95,7 @@ for stage in ${STAGES:-$ORDER}; do
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
     # the reasoner's corridor bent through the next turn (71 of 72 of COVLM-RL's Town02 collisions were
     # on its front, at junctions, with the plan saying RIGHT or IDLE for the car in the turn)
-    turn-path) CODE=$OUT/code-turns ablation turn-path || exit $? ;;
+    turn-path) CODE=$OUT/code-turns ablation turn-path --set guidance.follow_turns=true || exit $? ;;
     # RL without its segmentation image (waypoints and measurements only, as COVLM-RL without guidance):
     # are RL's junction stand-stills the image's doing? (COVLM-RL sees no image and never stops there)
     no-image-rl) sweep no-image-rl --methods rl --seeds 0-2 --set env.seg_camera=null || exit $? ;;
