@@ -10,15 +10,17 @@
 #              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town;
 #              main-extra: seeds 3-4 of rl and covlm, whose intervals overlapped after three seeds
 #   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
-#              embedding | N = 5 | N = 20 | text prototypes | action prototypes; rl without its image;
-#              3 seeds each
+#              embedding | N = 5 | N = 20 | text prototypes | action prototypes | the reasoner's corridor
+#              following the next turn (turn-path, trained at TURNS_COMMIT); rl without its image; 3 seeds
+#   select:    main, no-route-hint and turn-path on the seen town's validation routes: which is the default
 #   evals-*:   expert and the main rows on seen and unseen again (collision classes and sides), on the
 #              held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
 #              scenario on the unseen town (20 each)
 #   clips, report: a few recorded episodes, then `covlm report` of all the above into results/report/
 # STAGES picks and orders them (default ORDER: the issue's priority: the main rows with seeds 3-4, the two
 # ablations that tell VLM reasoning from M-RL's prior, N = 5 (guidance twice as often: does it cut the
-# collisions that limit COVLM-RL's seen-town SR?), then the main rows' seen/unseen re-evaluation with
+# collisions that limit COVLM-RL's seen-town SR?), the turn-path variant and the choice of the default,
+# then the main rows' seen/unseen re-evaluation with
 # collision sides, the learned VLM, the other conditions and ablations).
 set -u
 cd "$(dirname "$0")/../.."
@@ -31,7 +33,8 @@ MODELS_DIR=$ROOT/results/headline/models  # stage, and exports the main rows' po
 # classes, sides and impact speeds, videos, provenance). A worktree left at another commit is moved.
 COMMIT=${COMMIT:-06026d051eb8d09738519690f0fda96ae0d452c5}
 EVAL_COMMIT=${EVAL_COMMIT:-178e80b90d09e401c67ea1469a4a9d13a14ac604}
-# Stage turn-path trains at c83fd0c: the reasoners' corridor follows the next turn (else as COMMIT)
+# Stage turn-path trains at c83fd0c: the reasoners' corridor follows the next turn; what else changed
+# since COMMIT is evaluation records, the report and the hf backend (training of seg runs is the same)
 TURNS_COMMIT=${TURNS_COMMIT:-c83fd0c}
 pin() {  # WORKTREE COMMIT
   [ -d "$1" ] || git worktree add -q --detach "$1" "$2"
@@ -65,7 +68,7 @@ ablation() {  # NAME SET...: a 3-seed covlm sweep with these config values
 evaluate() {  # OUT_DIR ARGS...: one `covlm eval`, skipped when done (here or in results/)
   local dir=$1; shift
   [ -f "$dir/metrics.json" ] || [ -f "$DATA/${dir#"$OUT"/}/metrics.json" ] && return 0
-  run_in "$OUT/eval-code" eval "$@" --workers 2 --out "$dir"
+  run_in "${CODE:-$OUT/eval-code}" eval "$@" --workers 2 --out "$dir"
   local rc=$?; collect; return $rc
 }
 MODELS() {  # the expert and every main-row policy exported so far
@@ -81,7 +84,7 @@ CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0
        "expert carla_town03 1 0")
 ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 turn-path:turn-path no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 turn-path no-image-rl evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 turn-path select no-image-rl evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -102,6 +105,19 @@ for stage in ${STAGES:-$ORDER}; do
     n20) ablation n20 --set guidance.every_n_steps=20 || exit $? ;;
     text) ablation text --set consistency.prototypes=text || exit $? ;;
     action) ablation action --set consistency.prototypes=action || exit $? ;;
+    # Which COVLM-RL should be the default, chosen on the seen town's 50 validation routes (never the eval
+    # routes): main, no route hint, turn path, seeds 0-2 each, each by its own training code's reasoner.
+    # Rule, fixed before any of these numbers: the highest mean SR; within 0.02 of it, the highest
+    # meta-action agreement.
+    select) for v in main no-route-hint turn-path; do
+        for s in 0 1 2; do
+          model=$ROOT/results/headline/variant-models/$v/covlm-seed$s code=$OUT/eval-code
+          [ "$v" = main ] && model=$MODELS_DIR/covlm-seed$s
+          [ "$v" = turn-path ] && code=$OUT/code-turns
+          CODE=$code evaluate "$OUT/select/$v/covlm-seed$s" --model "$model" --town carla_town02 \
+            --split validation --episodes 50 || exit $?
+        done
+      done ;;
     # seen and unseen again with the eval code (the sweep's own eval predates collision classes and
     # sides; deterministic, so the same episodes)
     evals-main) for m in $(MODELS); do
