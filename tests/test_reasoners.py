@@ -17,6 +17,7 @@ from covlm_mj.vlm.reasoning import (
     Detection,
     ReasonerConfig,
     assess,
+    narrate,
     times_to_conflict,
     times_to_conflict_on_path,
     turn_path,
@@ -214,3 +215,31 @@ def test_the_corridor_follows_the_turn():
     # without the turn's shape (no route hint, or an old record) the corridor stays straight
     no_shape = DrivingContext(21.0, "RIGHT", 4.0)
     assert assess([in_turn], no_shape).meta_action == MetaAction.RIGHT
+
+
+def test_yield_at_the_junction_to_a_crossing_car():
+    """Waiting 8 m before a junction: a car crossing towards its middle is given way to (SLOW, named in
+    the plan); one driving away from it, a standing one, or any once the ego is inside, is not."""
+    ctx = DrivingContext(0.0, "STRAIGHT", 8.0, 20.0, 0.0)  # the junction's middle: 18 m ahead
+    crossing = Detection(SemanticClass.VEHICLE, 18.0, -20.0, vx=0.0, vy=7.0, tracked=True)
+    leaving = Detection(SemanticClass.VEHICLE, 18.0, -12.0, vx=0.0, vy=-7.0, tracked=True)
+    standing = Detection(SemanticClass.VEHICLE, 18.0, -5.0, tracked=True)
+    a = assess([leaving, crossing, standing], ctx)
+    assert a.meta_action == MetaAction.SLOW and a.yielding and a.critical is crossing
+    assert a.ttc == pytest.approx((20.0 - 8.0) / 7.0, abs=0.25)  # until it is within 8 m of the middle
+    ident, pred, plan = narrate(a, ctx)
+    assert "in the junction ahead" in pred and "give way to the vehicle" in plan
+    assert assess([leaving, standing], ctx).meta_action == MetaAction.FAST
+    inside = DrivingContext(0.0, "STRAIGHT", 0.0, 12.0, 0.0)
+    assert assess([crossing], inside).meta_action == MetaAction.FAST
+    far = DrivingContext(20.0, "STRAIGHT", 40.0, 20.0, 0.0)
+    assert assess([crossing], far).meta_action != MetaAction.SLOW
+    assert assess([crossing], ctx, ReasonerConfig(yield_at_junctions=False)).meta_action == MetaAction.FAST
+
+
+def test_oncoming_traffic_is_given_way_to_only_on_a_left_turn():
+    oncoming = Detection(SemanticClass.VEHICLE, 35.0, 3.5, vx=-8.0, vy=0.0, tracked=True)
+    left = DrivingContext(0.0, "LEFT", 6.0, 18.0, 90.0)
+    assert assess([oncoming], left).yielding
+    for option, degrees in (("STRAIGHT", 0.0), ("RIGHT", -90.0)):
+        assert not assess([oncoming], DrivingContext(0.0, option, 6.0, 12.0, degrees)).yielding

@@ -20,6 +20,7 @@ class GuidanceConfig:
     plan_embedding: bool = True  # add omega_t to the observation
     route_hint: bool = True  # tell the VLM the route's next maneuver (False: M-RL's prior withheld)
     follow_turns: bool = True  # seg / oracle: the conflict corridor bends through the next turn
+    yield_at_junctions: bool = True  # seg / oracle: SLOW to give way to cars crossing the junction ahead
     model: str | None = None  # hf: hub id or local folder; openai: served model name
     device: str = "cpu"
     dtype: str = "float32"

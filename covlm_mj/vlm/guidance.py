@@ -49,17 +49,22 @@ class Guidance:
     embedder: PlanEmbedder | None
 
 
+def _reasoner_config(cfg: GuidanceConfig) -> ReasonerConfig:
+    """The seg / oracle reasoner's switches from the guidance config."""
+    return ReasonerConfig(follow_turns=cfg.follow_turns, yield_at_junctions=cfg.yield_at_junctions)
+
+
 def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBackend:
     """The backend named in the config (imports heavy dependencies only for the one asked for)."""
     prompts = prompts or (load_prompts(cfg.prompts_file) if cfg.prompts_file else Prompts())
     if cfg.backend == "seg":
         from covlm_mj.vlm.backends.seg import SegBackend
 
-        return SegBackend(prompts, ReasonerConfig(follow_turns=cfg.follow_turns))
+        return SegBackend(prompts, _reasoner_config(cfg))
     if cfg.backend == "oracle":
         from covlm_mj.vlm.backends.oracle import OracleBackend
 
-        return OracleBackend(prompts, ReasonerConfig(follow_turns=cfg.follow_turns))
+        return OracleBackend(prompts, _reasoner_config(cfg))
     if cfg.backend == "hf":
         from covlm_mj.vlm.backends.hf import HFBackend
 

@@ -61,6 +61,15 @@ class ReasonerConfig:
     # context): with a straight corridor, a car on the road the ego turns into was "not on its path".
     follow_turns: bool = True
     path_step_m: float = 0.5
+    # Yield at junctions, as the NPCs' rule and the expert do: about to enter the next junction, SLOW for a
+    # moving vehicle predicted inside it (within junction_radius_m of its middle) in yield_horizon_s.
+    # Cars going our way are the corridor's business; oncoming ones cross our path only on a left turn.
+    yield_at_junctions: bool = True
+    junction_radius_m: float = 8.0
+    yield_horizon_s: float = 4.0
+    yield_lead_s: float = 1.0  # the zone before the junction: this long at the current speed + stopping,
+    yield_zone_min_m: float = 10.0  # and at least this (where a car waits to enter)
+    yield_min_speed: float = 1.0  # m/s: a standing car waits for us (or for others): no yielding to it
 
 
 @dataclass(frozen=True)
@@ -70,6 +79,7 @@ class Assessment:
     critical: Detection | None
     ttc: float
     meta_action: MetaAction
+    yielding: bool = False  # SLOW to give way at the junction ahead (ttc: until the object is in it)
 
 
 def times_to_conflict(dets: list[Detection], cfg: ReasonerConfig) -> np.ndarray:
@@ -138,6 +148,40 @@ def _turn_ahead(context: DrivingContext, reach_m: float, cfg: ReasonerConfig) ->
     return cfg.follow_turns and turning and context.distance_m < reach_m
 
 
+def junction_middle(context: DrivingContext, cfg: ReasonerConfig) -> np.ndarray:
+    """The middle of the next junction in the ego frame: halfway along its maneuver on the ego's path."""
+    length = context.distance_m + max(context.turn_m, 2 * cfg.front_m) / 2
+    if context.turn_m > 0 and abs(context.turn_deg) > 5:
+        points, _ = turn_path(context, length, cfg.path_step_m)
+        return points[-2]  # the point at `length` (the path runs one step past it)
+    return np.array([length, 0.0])
+
+
+def junction_conflict(
+    dets: list[Detection], context: DrivingContext, v_ego: float, cfg: ReasonerConfig
+) -> tuple[int, float] | None:
+    """The vehicle to give way to before entering the next junction and the time (s) until it is in it;
+    None to go on (no junction close ahead, already in it, or nobody to yield to)."""
+    if not cfg.yield_at_junctions or context.next_option not in ("LEFT", "RIGHT", "STRAIGHT"):
+        return None
+    zone = max(v_ego * cfg.yield_lead_s + v_ego * v_ego / (2 * cfg.comfort_decel), cfg.yield_zone_min_m)
+    if not 0.0 < context.distance_m <= zone:
+        return None
+    middle = junction_middle(context, cfg)
+    t = np.arange(0.0, cfg.yield_horizon_s + 1e-9, cfg.step_s)
+    best: tuple[int, float] | None = None
+    for i, d in enumerate(dets):
+        wx, wy = d.vx + v_ego, d.vy  # world velocity, ego-aligned
+        if d.kind != SemanticClass.VEHICLE or not d.tracked or math.hypot(wx, wy) < cfg.yield_min_speed:
+            continue
+        if abs(wy) < 0.5 * abs(wx) and (wx > 0 or context.next_option != "LEFT" or d.y <= 0):
+            continue  # going our way, or oncoming while we do not turn across it
+        inside = np.hypot(d.x + wx * t - middle[0], d.y + wy * t - middle[1]) < cfg.junction_radius_m
+        if inside.any() and (best is None or t[np.argmax(inside)] < best[1]):
+            best = (i, float(t[np.argmax(inside)]))
+    return best
+
+
 def assess(
     dets: list[Detection], context: DrivingContext, cfg: ReasonerConfig = ReasonerConfig()
 ) -> Assessment:
@@ -161,7 +205,10 @@ def assess(
     blocked = (
         critical is not None and math.isfinite(best) and (best <= cfg.slow_ttc_s or critical_along < stopping)
     )
-    if blocked:
+    give_way = None if blocked else junction_conflict(dets, context, v_ego, cfg)
+    if give_way is not None:
+        critical, best = dets[give_way[0]], give_way[1]
+    if blocked or give_way is not None:
         action = MetaAction.SLOW
     elif context.next_option in ("LEFT", "RIGHT") and context.distance_m <= max(
         cfg.turn_within_m, cfg.turn_lead_s * v_ego
@@ -171,7 +218,7 @@ def assess(
         action = MetaAction.FAST
     else:
         action = MetaAction.IDLE
-    return Assessment(critical, best, action)
+    return Assessment(critical, best, action, yielding=give_way is not None)
 
 
 def _where(d: Detection) -> str:
@@ -209,7 +256,9 @@ def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
         kind = KIND_NAMES.get(d.kind, "object")
         view = f" in the {d.view.replace('_', '-')} view" if d.view else ""
         ident = f"The most critical object is a {kind}{view}, about {d.distance:.0f} m {_where(d)}."
-        if math.isfinite(a.ttc):
+        if a.yielding:
+            pred = f"The {kind} is {_motion(d, v_ego)}; it will be in the junction ahead in {a.ttc:.1f} s."
+        elif math.isfinite(a.ttc):
             pred = (
                 f"The {kind} is {_motion(d, v_ego)}; it will reach the ego vehicle's path in {a.ttc:.1f} s."
             )
@@ -220,9 +269,11 @@ def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
     junction = "at the next junction"  # the plan carries no numbers: few distinct plans, cached embeddings
     plans = {
         MetaAction.SLOW: f"The ego vehicle should slow down and keep a safe distance from the {kind}.",
+        "yield": f"The ego vehicle should slow down and give way to the {kind} {junction}.",
         MetaAction.LEFT: f"{clear} turn left {junction}.",
         MetaAction.RIGHT: f"{clear} turn right {junction}.",
         MetaAction.FAST: f"{clear} accelerate towards the target speed.",
         MetaAction.IDLE: f"{clear} keep its current speed and lane.",
     }
-    return ident, pred, f"{plans[a.meta_action]}\nMeta-action: {a.meta_action.name}"
+    plan = plans["yield" if a.yielding else a.meta_action]
+    return ident, pred, f"{plan}\nMeta-action: {a.meta_action.name}"
