@@ -4,7 +4,7 @@
 # each job's done.json, config.yaml, training episodes.csv and eval/ tables, each extra evaluation's tables
 # and video timelines), and exports every finished main-row policy (stages main, main-extra) into
 # results/headline/models/ (`covlm export`, ~3 MB each), and those of the variants no-route-hint and
-# turn-path into variant-models/STAGE/. Dialogue logs, checkpoints and videos stay out.
+# reasoner2 into variant-models/STAGE/. Dialogue logs, checkpoints and videos stay out.
 # run.sh calls it after every job; running it again copies what changed.
 set -eu
 cd "$(dirname "$0")/../.."
@@ -12,7 +12,7 @@ ROOT=$PWD
 SRC=runs/exp17
 DST=results/headline/data
 [ -d "$SRC" ] || exit 0
-(cd "$SRC" && find . \( -path ./code -o -path ./code-turns -o -path ./eval-code \) -prune -o -type f \
+(cd "$SRC" && find . \( -path ./code -o -path ./code-v2 -o -path ./eval-code \) -prune -o -type f \
   \( -name sweep.json -o -name metrics.json -o -name metrics.md -o -name episodes.csv -o -name done.json \
      -o -name config.yaml -o -name '*.timeline.json' -o -name provenance.json \) -print) |
   while read -r f; do
@@ -20,7 +20,7 @@ DST=results/headline/data
   done
 # the main rows as models/RUN; the variants that may become the default as variant-models/STAGE/RUN
 # (apart, so that the report, which reads models/, does not take them for main-row runs)
-for run in "$SRC"/{main,main-extra,no-route-hint,turn-path}/runs/*; do
+for run in "$SRC"/{main,main-extra,no-route-hint,reasoner2}/runs/*; do
   [ -f "$run/done.json" ] && [ -f "$run/model.zip" ] || continue
   stage=$(basename "$(dirname "$(dirname "$run")")")
   case $stage in main|main-extra) dest=results/headline/models/$(basename "$run") ;;

@@ -10,17 +10,18 @@
 #              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town;
 #              main-extra: seeds 3-4 of rl and covlm, whose intervals overlapped after three seeds
 #   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
-#              embedding | N = 5 | N = 20 | text prototypes | action prototypes | the reasoner's corridor
-#              following the next turn (turn-path, trained at TURNS_COMMIT); rl without its image; 3 seeds
-#   select:    main, no-route-hint and turn-path on the seen town's validation routes: which is the default
+#              embedding | N = 5 | N = 20 | text prototypes | action prototypes | reasoner v2 (its corridor
+#              follows the next turn and it yields at junctions: stage reasoner2, trained at V2_COMMIT);
+#              rl without its image; 3 seeds each
+#   select:    main, no-route-hint and reasoner2 on the seen town's validation routes: the default
 #   evals-*:   expert and the main rows on seen and unseen again (collision classes and sides), on the
 #              held-out towns (20 per town), in dense traffic (20 per town) and in each critical-object
 #              scenario on the unseen town (20 each)
 #   clips, report: a few recorded episodes, then `covlm report` of all the above into results/report/
 # STAGES picks and orders them (default ORDER: the issue's priority: the main rows with seeds 3-4, the two
 # ablations that tell VLM reasoning from M-RL's prior, N = 5 (guidance twice as often: does it cut the
-# collisions that limit COVLM-RL's seen-town SR?), the turn-path variant and the choice of the default,
-# then the main rows' seen/unseen re-evaluation with
+# collisions that limit COVLM-RL's seen-town SR?), RL without its image, reasoner v2 and the choice of
+# the default, then the main rows' seen/unseen re-evaluation with
 # collision sides, the learned VLM, the other conditions and ablations).
 set -u
 cd "$(dirname "$0")/../.."
@@ -33,9 +34,9 @@ MODELS_DIR=$ROOT/results/headline/models  # stage, and exports the main rows' po
 # classes, sides and impact speeds, videos, provenance). A worktree left at another commit is moved.
 COMMIT=${COMMIT:-06026d051eb8d09738519690f0fda96ae0d452c5}
 EVAL_COMMIT=${EVAL_COMMIT:-178e80b90d09e401c67ea1469a4a9d13a14ac604}
-# Stage turn-path trains at c83fd0c: the reasoners' corridor follows the next turn; what else changed
-# since COMMIT is evaluation records, the report and the hf backend (training of seg runs is the same)
-TURNS_COMMIT=${TURNS_COMMIT:-c83fd0c}
+# Stage reasoner2 trains at ed7e613: the seg reasoner's corridor follows the next turn and it yields at
+# junctions; what else changed since COMMIT is evaluation records, the report and the hf backend
+V2_COMMIT=${V2_COMMIT:-ed7e613}
 pin() {  # WORKTREE COMMIT
   [ -d "$1" ] || git worktree add -q --detach "$1" "$2"
   [ "$(git -C "$1" rev-parse HEAD)" = "$(git rev-parse "$2")" ] || git -C "$1" checkout -q --detach "$2"
@@ -43,7 +44,7 @@ pin() {  # WORKTREE COMMIT
 mkdir -p "$OUT"
 pin "$OUT/code" "$COMMIT"
 pin "$OUT/eval-code" "$EVAL_COMMIT"
-pin "$OUT/code-turns" "$TURNS_COMMIT"
+pin "$OUT/code-v2" "$V2_COMMIT"
 run_in() { local wt=$1; shift; (cd "$wt" && PYTHONPATH=$wt /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" -m cli.main "$@"); }
 collect() { bash "$ROOT/results/headline/collect.sh"; }
 # One job at a time: the fast preset's 4 subprocess envs fill both cores.
@@ -82,9 +83,9 @@ MODELS() {  # the expert and every main-row policy exported so far
 # these small evaluations rerun on a machine that lacks them.
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
-ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 turn-path:turn-path no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
+ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 turn-path select no-image-rl evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -96,9 +97,10 @@ for stage in ${STAGES:-$ORDER}; do
     learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
-    # the reasoner's corridor bent through the next turn (71 of 72 of COVLM-RL's Town02 collisions were
-    # on its front, at junctions, with the plan saying RIGHT or IDLE for the car in the turn)
-    turn-path) CODE=$OUT/code-turns ablation turn-path --set guidance.follow_turns=true || exit $? ;;
+    # reasoner v2 (71 of 72 of COVLM-RL's Town02 collisions were on its front, at junctions; the plan
+    # said RIGHT or IDLE for the car in the turn, and SLOW at 0.16 of the moments the expert yields)
+    reasoner2) CODE=$OUT/code-v2 ablation reasoner2 --set guidance.follow_turns=true \
+      --set guidance.yield_at_junctions=true || exit $? ;;
     # RL without its segmentation image (waypoints and measurements only, as COVLM-RL without guidance):
     # are RL's junction stand-stills the image's doing? (COVLM-RL sees no image and never stops there)
     no-image-rl) sweep no-image-rl --methods rl --seeds 0-2 --set env.seg_camera=null || exit $? ;;
@@ -106,14 +108,14 @@ for stage in ${STAGES:-$ORDER}; do
     text) ablation text --set consistency.prototypes=text || exit $? ;;
     action) ablation action --set consistency.prototypes=action || exit $? ;;
     # Which COVLM-RL should be the default, chosen on the seen town's 50 validation routes (never the eval
-    # routes): main, no route hint, turn path, seeds 0-2 each, each by its own training code's reasoner.
+    # routes): main, no route hint, reasoner v2, seeds 0-2 each, each by its own training code's reasoner.
     # Rule, fixed before any of these numbers: the highest mean SR; within 0.02 of it, the highest
     # meta-action agreement.
-    select) for v in main no-route-hint turn-path; do
+    select) for v in main no-route-hint reasoner2; do
         for s in 0 1 2; do
           model=$ROOT/results/headline/variant-models/$v/covlm-seed$s code=$OUT/eval-code
           [ "$v" = main ] && model=$MODELS_DIR/covlm-seed$s
-          [ "$v" = turn-path ] && code=$OUT/code-turns
+          [ "$v" = reasoner2 ] && code=$OUT/code-v2
           CODE=$code evaluate "$OUT/select/$v/covlm-seed$s" --model "$model" --town carla_town02 \
             --split validation --episodes 50 || exit $?
         done
