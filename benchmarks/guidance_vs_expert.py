@@ -1,6 +1,6 @@
 """How good is the guidance? The expert drives the eval routes; every N steps the `seg` reasoner (with and
-without the route hint, without yielding at junctions, and as before both: straight corridor, no
-yielding) and the `oracle` are asked, and each
+without the route hint, and reasoner v2: its corridor through turns, with and without yielding at
+junctions) and the `oracle` (v1 and v2) are asked, and each
 meta-action is checked against what the expert actually does at that moment, with the `relative`
 agreement that the consistency loss trains: relative_agreement(expert action, route-following reference,
 meta-action). If the plans often disagree with a driver that completes every route, binding the policy
@@ -31,10 +31,10 @@ from covlm_mj.vlm.backends.oracle import OracleBackend
 from covlm_mj.vlm.backends.seg import SegBackend
 from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT
-from covlm_mj.vlm.reasoning import ReasonerConfig
+from covlm_mj.vlm.reasoning import REASONER_V2, ReasonerConfig
 
-# seg_v1: the reasoner of the runs before c83fd0c (a straight corridor, no yielding at junctions)
-REASONERS = ("seg", "seg_no_yield", "seg_v1", "seg_no_route_hint", "oracle")
+# seg / oracle: the default reasoner (v1: a straight corridor, no yielding at junctions); _v2: reasoner v2
+REASONERS = ("seg", "seg_v2", "seg_v2_no_yield", "seg_no_route_hint", "oracle", "oracle_v2")
 NEAR_TURN_M = 15.0
 
 
@@ -46,10 +46,11 @@ def measure(town: str, routes: int, every: int, density: str, split: str = "test
     route_set = load_eval_routes(load_town(town), path)
     backends = {
         "seg": SegBackend(),
-        "seg_no_yield": SegBackend(cfg=ReasonerConfig(yield_at_junctions=False)),
-        "seg_v1": SegBackend(cfg=ReasonerConfig(follow_turns=False, yield_at_junctions=False)),
+        "seg_v2": SegBackend(cfg=REASONER_V2),
+        "seg_v2_no_yield": SegBackend(cfg=ReasonerConfig(follow_turns=True)),
         "seg_no_route_hint": SegBackend(),
         "oracle": OracleBackend(),
+        "oracle_v2": OracleBackend(cfg=REASONER_V2),
     }
     pursuit, expert = PurePursuitAgent(), ExpertDriver()
     agree, turn_agree, slow_hit = Counter(), Counter(), Counter()

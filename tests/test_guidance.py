@@ -90,10 +90,10 @@ def test_reference_action_and_route_hint_ablation():
 
 @pytest.mark.parametrize("backend", ["seg", "oracle"])
 def test_reasoner_switches_reach_the_reasoner(backend):
-    assert make_backend(GuidanceConfig(backend=backend)).cfg.follow_turns
-    assert not make_backend(GuidanceConfig(backend=backend, follow_turns=False)).cfg.follow_turns
-    assert make_backend(GuidanceConfig(backend=backend)).cfg.yield_at_junctions
-    assert not make_backend(GuidanceConfig(backend=backend, yield_at_junctions=False)).cfg.yield_at_junctions
+    default = make_backend(GuidanceConfig(backend=backend)).cfg
+    assert not default.follow_turns and not default.yield_at_junctions  # v1: the runs before ed7e613
+    v2 = make_backend(GuidanceConfig(backend=backend, follow_turns=True, yield_at_junctions=True)).cfg
+    assert v2.follow_turns and v2.yield_at_junctions
 
 
 def test_failures_become_counted_fallbacks_not_crashes():

@@ -13,6 +13,7 @@ from covlm_mj.vlm.backends.oracle import OracleBackend
 from covlm_mj.vlm.backends.seg import SegBackend, detect
 from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.vlm.prompts import NO_ROUTE_HINT, DrivingContext
+from covlm_mj.vlm.reasoning import REASONER_V2 as V2
 from covlm_mj.vlm.reasoning import (
     Detection,
     ReasonerConfig,
@@ -192,12 +193,12 @@ def test_the_corridor_follows_the_turn():
     ctx = DrivingContext(21.0, "RIGHT", 4.0, 12.0, -90.0)
     in_turn = Detection(SemanticClass.VEHICLE, 11.0, -6.5, vx=-21.0 / 3.6, vy=0.0, tracked=True)  # stopped
     straight_on = Detection(SemanticClass.VEHICLE, 15.0, 0.0, vx=-21.0 / 3.6, vy=0.0, tracked=True)
-    straight = ReasonerConfig(follow_turns=False)
+    straight, turns = ReasonerConfig(), ReasonerConfig(follow_turns=True)
     assert assess([in_turn], ctx, straight).meta_action == MetaAction.RIGHT
-    a = assess([in_turn], ctx)
+    a = assess([in_turn], ctx, turns)
     assert a.meta_action == MetaAction.SLOW and a.critical is in_turn and np.isfinite(a.ttc)
     assert assess([straight_on], ctx, straight).meta_action == MetaAction.SLOW
-    assert assess([straight_on], ctx).meta_action == MetaAction.RIGHT
+    assert assess([straight_on], ctx, turns).meta_action == MetaAction.RIGHT
     # a slower car 4 m into a turn of radius 8.9 m, 4 m/s along its heading: it is followed, not left behind
     r, u, v_ego = 14.0 / (np.pi / 2), 4.0, 21.8 / 3.6
     heading = -u / r
@@ -210,11 +211,11 @@ def test_the_corridor_follows_the_turn():
         tracked=True,
     )
     turn = DrivingContext(21.8, "RIGHT", 6.0, 14.0, -90.0)
-    assert assess([lead], turn).meta_action == MetaAction.SLOW
+    assert assess([lead], turn, turns).meta_action == MetaAction.SLOW
     assert assess([lead], turn, straight).meta_action == MetaAction.RIGHT
     # without the turn's shape (no route hint, or an old record) the corridor stays straight
     no_shape = DrivingContext(21.0, "RIGHT", 4.0)
-    assert assess([in_turn], no_shape).meta_action == MetaAction.RIGHT
+    assert assess([in_turn], no_shape, turns).meta_action == MetaAction.RIGHT
 
 
 def test_yield_at_the_junction_to_a_crossing_car():
@@ -224,22 +225,22 @@ def test_yield_at_the_junction_to_a_crossing_car():
     crossing = Detection(SemanticClass.VEHICLE, 18.0, -20.0, vx=0.0, vy=7.0, tracked=True)
     leaving = Detection(SemanticClass.VEHICLE, 18.0, -12.0, vx=0.0, vy=-7.0, tracked=True)
     standing = Detection(SemanticClass.VEHICLE, 18.0, -5.0, tracked=True)
-    a = assess([leaving, crossing, standing], ctx)
+    a = assess([leaving, crossing, standing], ctx, V2)
     assert a.meta_action == MetaAction.SLOW and a.yielding and a.critical is crossing
     assert a.ttc == pytest.approx((20.0 - 8.0) / 7.0, abs=0.25)  # until it is within 8 m of the middle
     ident, pred, plan = narrate(a, ctx)
     assert "in the junction ahead" in pred and "give way to the vehicle" in plan
-    assert assess([leaving, standing], ctx).meta_action == MetaAction.FAST
+    assert assess([leaving, standing], ctx, V2).meta_action == MetaAction.FAST
     inside = DrivingContext(0.0, "STRAIGHT", 0.0, 12.0, 0.0)
-    assert assess([crossing], inside).meta_action == MetaAction.FAST
+    assert assess([crossing], inside, V2).meta_action == MetaAction.FAST
     far = DrivingContext(20.0, "STRAIGHT", 40.0, 20.0, 0.0)
-    assert assess([crossing], far).meta_action != MetaAction.SLOW
-    assert assess([crossing], ctx, ReasonerConfig(yield_at_junctions=False)).meta_action == MetaAction.FAST
+    assert assess([crossing], far, V2).meta_action != MetaAction.SLOW
+    assert assess([crossing], ctx, ReasonerConfig(follow_turns=True)).meta_action == MetaAction.FAST
 
 
 def test_oncoming_traffic_is_given_way_to_only_on_a_left_turn():
     oncoming = Detection(SemanticClass.VEHICLE, 35.0, 3.5, vx=-8.0, vy=0.0, tracked=True)
     left = DrivingContext(0.0, "LEFT", 6.0, 18.0, 90.0)
-    assert assess([oncoming], left).yielding
+    assert assess([oncoming], left, V2).yielding
     for option, degrees in (("STRAIGHT", 0.0), ("RIGHT", -90.0)):
-        assert not assess([oncoming], DrivingContext(0.0, option, 6.0, 12.0, degrees)).yielding
+        assert not assess([oncoming], DrivingContext(0.0, option, 6.0, 12.0, degrees), V2).yielding

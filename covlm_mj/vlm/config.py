@@ -19,8 +19,11 @@ class GuidanceConfig:
     embedding: str = "minilm"
     plan_embedding: bool = True  # add omega_t to the observation
     route_hint: bool = True  # tell the VLM the route's next maneuver (False: M-RL's prior withheld)
-    follow_turns: bool = True  # seg / oracle: the conflict corridor bends through the next turn
-    yield_at_junctions: bool = True  # seg / oracle: SLOW to give way to cars crossing the junction ahead
+    # seg / oracle reasoner v2 (off: the reasoner every run before ed7e613 trained with, so that their
+    # configs, which lack these keys, replay the same plans): the conflict corridor bends through the
+    # next turn; SLOW to give way to cars crossing the junction ahead
+    follow_turns: bool = False
+    yield_at_junctions: bool = False
     model: str | None = None  # hf: hub id or local folder; openai: served model name
     device: str = "cpu"
     dtype: str = "float32"

@@ -57,19 +57,24 @@ class ReasonerConfig:
     turn_within_m: float = 5.0
     turn_lead_s: float = 1.0
     fast_below_kmh: float = 20.0  # clear road below this speed -> FAST
-    # Bend the corridor through the next LEFT / RIGHT turn (its length and heading change from the
-    # context): with a straight corridor, a car on the road the ego turns into was "not on its path".
-    follow_turns: bool = True
+    # Reasoner v2 (off by default, so that every run trained before it reads the same plans; on with
+    # REASONER_V2 or guidance.follow_turns / yield_at_junctions). Bend the corridor through the next
+    # LEFT / RIGHT turn (its length and heading change from the context): with a straight corridor, a
+    # car on the road the ego turns into was "not on its path".
+    follow_turns: bool = False
     path_step_m: float = 0.5
     # Yield at junctions, as the NPCs' rule and the expert do: about to enter the next junction, SLOW for a
     # moving vehicle predicted inside it (within junction_radius_m of its middle) in yield_horizon_s.
     # Cars going our way are the corridor's business; oncoming ones cross our path only on a left turn.
-    yield_at_junctions: bool = True
+    yield_at_junctions: bool = False
     junction_radius_m: float = 8.0
     yield_horizon_s: float = 4.0
     yield_lead_s: float = 1.0  # the zone before the junction: this long at the current speed + stopping,
     yield_zone_min_m: float = 10.0  # and at least this (where a car waits to enter)
     yield_min_speed: float = 1.0  # m/s: a standing car waits for us (or for others): no yielding to it
+
+
+REASONER_V2 = ReasonerConfig(follow_turns=True, yield_at_junctions=True)
 
 
 @dataclass(frozen=True)
