@@ -18,6 +18,7 @@ from covlm_mj.vlm.embedding import PlanEmbedder
 from covlm_mj.vlm.guidance import REFERENCE_KEY, Guidance, GuidanceFailure, GuidanceVecEnv, make_backend
 from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.vlm.prompts import NO_ROUTE_HINT
+from covlm_mj.vlm.reasoning import REASONER_V2, ReasonerConfig
 
 
 class CountingBackend(VLMBackend):
@@ -91,9 +92,10 @@ def test_reference_action_and_route_hint_ablation():
 @pytest.mark.parametrize("backend", ["seg", "oracle"])
 def test_reasoner_switches_reach_the_reasoner(backend):
     default = make_backend(GuidanceConfig(backend=backend)).cfg
-    assert not default.follow_turns and not default.yield_at_junctions  # v1: the runs before ed7e613
-    v2 = make_backend(GuidanceConfig(backend=backend, follow_turns=True, yield_at_junctions=True)).cfg
-    assert v2.follow_turns and v2.yield_at_junctions
+    assert default == ReasonerConfig()  # v1: what every run before reasoner v2 trained with
+    assert make_backend(GuidanceConfig(backend=backend, reasoner="v2")).cfg == REASONER_V2
+    with pytest.raises(ValueError, match="unknown reasoner 'v3'; choose one of v1, v2"):
+        GuidanceConfig(reasoner="v3")
 
 
 def test_failures_become_counted_fallbacks_not_crashes():

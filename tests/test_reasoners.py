@@ -229,7 +229,14 @@ def test_yield_at_the_junction_to_a_crossing_car():
     assert a.meta_action == MetaAction.SLOW and a.yielding and a.critical is crossing
     assert a.ttc == pytest.approx((20.0 - 8.0) / 7.0, abs=0.25)  # until it is within 8 m of the middle
     ident, pred, plan = narrate(a, ctx)
-    assert "in the junction ahead" in pred and "give way to the vehicle" in plan
+    assert "in the junction ahead" in pred and "stop and give way to the vehicle" in plan  # at the line
+    # at 30 km/h: yielding within 19.9 m of the junction, "stop" within 16.9 m (braking + 2.3 + 3 m)
+    approaching = DrivingContext(30.0, "STRAIGHT", 18.0, 20.0, 0.0)
+    coming = Detection(SemanticClass.VEHICLE, 28.0, -30.0, vx=-30.0 / 3.6, vy=7.0, tracked=True)  # after us
+    early = assess([coming], approaching, V2)
+    assert early.yielding and "slow down and give way" in narrate(early, approaching)[2]
+    closer = DrivingContext(30.0, "STRAIGHT", 15.0, 20.0, 0.0)
+    assert "stop and give way" in narrate(assess([coming], closer, V2), closer)[2]
     assert assess([leaving, standing], ctx, V2).meta_action == MetaAction.FAST
     inside = DrivingContext(0.0, "STRAIGHT", 0.0, 12.0, 0.0)
     assert assess([crossing], inside, V2).meta_action == MetaAction.FAST
@@ -244,3 +251,15 @@ def test_oncoming_traffic_is_given_way_to_only_on_a_left_turn():
     assert assess([oncoming], left, V2).yielding
     for option, degrees in (("STRAIGHT", 0.0), ("RIGHT", -90.0)):
         assert not assess([oncoming], DrivingContext(0.0, option, 6.0, 12.0, degrees), V2).yielding
+
+
+def test_a_slow_plan_says_stop_when_the_ego_must_stop():
+    """Same meta-action, two plans: "stop" for a car within stopping distance + 3 m, "slow down" beyond;
+    v1 says "slow down" for both (its plans, and the runs trained on them, stay as they were)."""
+    ctx = DrivingContext(2.0)
+    near = Detection(SemanticClass.VEHICLE, 6.0, 0.0, vx=-2.0 / 3.6, tracked=True)  # a stopped car
+    far = Detection(SemanticClass.VEHICLE, 14.0, 0.0, vx=-2.0 / 3.6 - 3.0, tracked=True)  # coming closer
+    for det, word in ((near, "stop and keep"), (far, "slow down and keep")):
+        a = assess([det], ctx, V2)
+        assert a.meta_action == MetaAction.SLOW and word in narrate(a, ctx)[2]
+        assert "slow down and keep" in narrate(assess([det], ctx), ctx)[2]

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 BACKENDS = ("seg", "oracle", "hf", "openai")
 EMBEDDINGS = ("minilm", "hashing")
+REASONERS = ("v1", "v2")
 
 
 @dataclass(frozen=True)
@@ -19,11 +20,10 @@ class GuidanceConfig:
     embedding: str = "minilm"
     plan_embedding: bool = True  # add omega_t to the observation
     route_hint: bool = True  # tell the VLM the route's next maneuver (False: M-RL's prior withheld)
-    # seg / oracle reasoner v2 (off: the reasoner every run before ed7e613 trained with, so that their
-    # configs, which lack these keys, replay the same plans): the conflict corridor bends through the
-    # next turn; SLOW to give way to cars crossing the junction ahead
-    follow_turns: bool = False
-    yield_at_junctions: bool = False
+    # The seg / oracle rules (`vlm.reasoning`): v1, those of every run before reasoner v2 (default, so
+    # that their configs, which lack this key, replay the plans they trained with); v2: the corridor
+    # follows the next turn, SLOW to give way at junctions, "stop" in the plan when close.
+    reasoner: str = "v1"
     model: str | None = None  # hf: hub id or local folder; openai: served model name
     device: str = "cpu"
     dtype: str = "float32"
@@ -43,6 +43,8 @@ class GuidanceConfig:
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown VLM backend {self.backend!r}; choose one of {', '.join(BACKENDS)}")
+        if self.reasoner not in REASONERS:
+            raise ValueError(f"unknown reasoner {self.reasoner!r}; choose one of {', '.join(REASONERS)}")
         if self.embedding not in EMBEDDINGS:
             raise ValueError(f"unknown embedding {self.embedding!r}; choose one of {', '.join(EMBEDDINGS)}")
         if not 0.0 <= self.max_fallback_rate <= 1.0:

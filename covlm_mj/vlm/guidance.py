@@ -28,7 +28,7 @@ from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
 from covlm_mj.vlm.plan_semantics import SemanticFallback
 from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT, Prompts, load_prompts
-from covlm_mj.vlm.reasoning import ReasonerConfig
+from covlm_mj.vlm.reasoning import REASONER_V2, ReasonerConfig
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
 REFERENCE_KEY = "action_reference"  # [d_r, speed km/h]: the route-following steer and the speed
@@ -50,8 +50,8 @@ class Guidance:
 
 
 def _reasoner_config(cfg: GuidanceConfig) -> ReasonerConfig:
-    """The seg / oracle reasoner's switches from the guidance config."""
-    return ReasonerConfig(follow_turns=cfg.follow_turns, yield_at_junctions=cfg.yield_at_junctions)
+    """The seg / oracle reasoner's rules named in the guidance config."""
+    return REASONER_V2 if cfg.reasoner == "v2" else ReasonerConfig()
 
 
 def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBackend:

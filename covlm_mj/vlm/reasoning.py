@@ -58,9 +58,9 @@ class ReasonerConfig:
     turn_lead_s: float = 1.0
     fast_below_kmh: float = 20.0  # clear road below this speed -> FAST
     # Reasoner v2 (off by default, so that every run trained before it reads the same plans; on with
-    # REASONER_V2 or guidance.follow_turns / yield_at_junctions). Bend the corridor through the next
-    # LEFT / RIGHT turn (its length and heading change from the context): with a straight corridor, a
-    # car on the road the ego turns into was "not on its path".
+    # REASONER_V2 or guidance.reasoner=v2). Bend the corridor through the next LEFT / RIGHT turn (its
+    # length and heading change from the context): with a straight corridor, a car on the road the ego
+    # turns into was "not on its path".
     follow_turns: bool = False
     path_step_m: float = 0.5
     # Yield at junctions, as the NPCs' rule and the expert do: about to enter the next junction, SLOW for a
@@ -72,9 +72,14 @@ class ReasonerConfig:
     yield_lead_s: float = 1.0  # the zone before the junction: this long at the current speed + stopping,
     yield_zone_min_m: float = 10.0  # and at least this (where a car waits to enter)
     yield_min_speed: float = 1.0  # m/s: a standing car waits for us (or for others): no yielding to it
+    # A SLOW plan says "stop" when the ego must stop: the object is within its stopping distance +
+    # stop_margin_m, or it yields within that distance of the junction (or in the zone's minimum, where
+    # it waits); the meta-action stays SLOW, the plan embedding tells them apart
+    stop_plans: bool = False
+    stop_margin_m: float = 3.0
 
 
-REASONER_V2 = ReasonerConfig(follow_turns=True, yield_at_junctions=True)
+REASONER_V2 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_plans=True)
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,7 @@ class Assessment:
     ttc: float
     meta_action: MetaAction
     yielding: bool = False  # SLOW to give way at the junction ahead (ttc: until the object is in it)
+    stop: bool = False  # SLOW that must bring the ego to a stop (the plan says "stop")
 
 
 def times_to_conflict(dets: list[Detection], cfg: ReasonerConfig) -> np.ndarray:
@@ -223,7 +229,12 @@ def assess(
         action = MetaAction.FAST
     else:
         action = MetaAction.IDLE
-    return Assessment(critical, best, action, yielding=give_way is not None)
+    braking = v_ego * v_ego / (2 * cfg.comfort_decel) + cfg.front_m + cfg.stop_margin_m
+    stop = cfg.stop_plans and (
+        (blocked and critical_along < braking + cfg.safety_m)
+        or (give_way is not None and context.distance_m <= max(braking, cfg.yield_zone_min_m))
+    )
+    return Assessment(critical, best, action, yielding=give_way is not None, stop=stop)
 
 
 def _where(d: Detection) -> str:
@@ -275,10 +286,13 @@ def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
     plans = {
         MetaAction.SLOW: f"The ego vehicle should slow down and keep a safe distance from the {kind}.",
         "yield": f"The ego vehicle should slow down and give way to the {kind} {junction}.",
+        "stop": f"The ego vehicle should stop and keep a safe distance from the {kind}.",
+        "stop-yield": f"The ego vehicle should stop and give way to the {kind} {junction}.",
         MetaAction.LEFT: f"{clear} turn left {junction}.",
         MetaAction.RIGHT: f"{clear} turn right {junction}.",
         MetaAction.FAST: f"{clear} accelerate towards the target speed.",
         MetaAction.IDLE: f"{clear} keep its current speed and lane.",
     }
-    plan = plans["yield" if a.yielding else a.meta_action]
+    key = "stop-yield" if a.stop and a.yielding else "stop" if a.stop else "yield" if a.yielding else None
+    plan = plans[key or a.meta_action]
     return ident, pred, f"{plan}\nMeta-action: {a.meta_action.name}"

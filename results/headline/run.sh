@@ -99,8 +99,7 @@ for stage in ${STAGES:-$ORDER}; do
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
     # reasoner v2 (71 of 72 of COVLM-RL's Town02 collisions were on its front, at junctions; the plan
     # said RIGHT or IDLE for the car in the turn, and SLOW at 0.16 of the moments the expert yields)
-    reasoner2) CODE=$OUT/code-v2 ablation reasoner2 --set guidance.follow_turns=true \
-      --set guidance.yield_at_junctions=true || exit $? ;;
+    reasoner2) CODE=$OUT/code-v2 ablation reasoner2 --set guidance.reasoner=v2 || exit $? ;;
     # RL without its segmentation image (waypoints and measurements only, as COVLM-RL without guidance):
     # are RL's junction stand-stills the image's doing? (COVLM-RL sees no image and never stops there)
     no-image-rl) sweep no-image-rl --methods rl --seeds 0-2 --set env.seg_camera=null || exit $? ;;
