@@ -34,9 +34,9 @@ MODELS_DIR=$ROOT/results/headline/models  # stage, and exports the main rows' po
 # classes, sides and impact speeds, videos, provenance). A worktree left at another commit is moved.
 COMMIT=${COMMIT:-06026d051eb8d09738519690f0fda96ae0d452c5}
 EVAL_COMMIT=${EVAL_COMMIT:-178e80b90d09e401c67ea1469a4a9d13a14ac604}
-# Stage reasoner2 trains at 7b8b3e6 with reasoner v2 on: its corridor follows the next turn, it yields at
+# Stage reasoner2 trains at 2e0791c with reasoner v2 on: its corridor follows the next turn, it yields at
 # junctions; what else changed since COMMIT is evaluation records, the report and the hf backend
-V2_COMMIT=${V2_COMMIT:-7b8b3e6}
+V2_COMMIT=${V2_COMMIT:-2e0791c}
 pin() {  # WORKTREE COMMIT
   [ -d "$1" ] || git worktree add -q --detach "$1" "$2"
   [ "$(git -C "$1" rev-parse HEAD)" = "$(git rev-parse "$2")" ] || git -C "$1" checkout -q --detach "$2"
