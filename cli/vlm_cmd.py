@@ -99,6 +99,7 @@ def vlm_dataset(
     ),
     max_steps: int = typer.Option(1000, callback=at_least(1), help="Steps per episode at most."),
     view_width: int = typer.Option(256, help="Width of each recorded view (height: half of it)."),
+    reasoner: str = typer.Option("v1", help="The oracle's rules for the labels: v1 or v2 (turns, yielding)."),
 ) -> None:
     """Drive episodes and record every guidance moment: six class-id views (PNG), the context and the
     oracle's three-turn dialogue with its labels (JSONL); splits by seed plus the unseen town; data card."""
@@ -111,7 +112,7 @@ def vlm_dataset(
         town=town, episodes=episodes, unseen_town=unseen_town or None, unseen_episodes=unseen_episodes,
         density=density, scenario=None if scenario in (None, "none") else scenario, every=every, seed=seed,
         policy=policy, view_width=view_width, view_height=view_width // 2, max_steps=max_steps,
-        command=shlex.join(["covlm", *sys.argv[1:]]),
+        reasoner=reasoner, command=shlex.join(["covlm", *sys.argv[1:]]),
     )  # fmt: skip
     try:
         summary = record_dataset(cfg, out)

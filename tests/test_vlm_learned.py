@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -71,6 +72,9 @@ def test_dataset_labels_splits_card_and_resume(data):
     assert "per driver" in card and {r["driver"] for r in records} == {"expert"}
     cfg = ds.DatasetConfig(**json.loads((data / "manifest.json").read_text())["config"])
     assert ds.record_dataset(cfg, data, progress=False)["recorded"] == 0  # finished episodes are skipped
+    for key, value in (("reasoner", "v2"), ("every", 5)):  # other labels or moments: not into this folder
+        with pytest.raises(ValueError, match=f"recorded with {key}=.*asks {key}={value!r}"):
+            ds.record_dataset(dataclasses.replace(cfg, **{key: value}), data, progress=False)
     assert [ds.split_of(s) for s in (0, 7, 8, 9, 10)] == ["train", "train", "val", "test", "train"]
     plan = ds.DatasetConfig(episodes=10, scenario="all").episode_plan()
     assert [e["split"] for e in plan] == ["train"] * 8 + ["val", "test"] + ["unseen"] * 2
@@ -185,7 +189,7 @@ def test_cli_evaluate_and_bad_input(data, tmp_path):
 
 
 def test_dataset_bad_input_writes_nothing(tmp_path):
-    for bad in ({"town": "town99"}, {"scenario": "no_such_event"}, {"policy": "nope"}):
+    for bad in ({"town": "town99"}, {"scenario": "no_such_event"}, {"policy": "nope"}, {"reasoner": "v9"}):
         with pytest.raises(ValueError):
             ds.record_dataset(ds.DatasetConfig(**bad), tmp_path / "x", progress=False)
     assert not (tmp_path / "x").exists()

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from covlm_mj.vlm.reasoning import reasoner_rules
+
 BACKENDS = ("seg", "oracle", "hf", "openai")
 EMBEDDINGS = ("minilm", "hashing")
-REASONERS = ("v1", "v2")
 
 
 @dataclass(frozen=True)
@@ -43,8 +44,7 @@ class GuidanceConfig:
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown VLM backend {self.backend!r}; choose one of {', '.join(BACKENDS)}")
-        if self.reasoner not in REASONERS:
-            raise ValueError(f"unknown reasoner {self.reasoner!r}; choose one of {', '.join(REASONERS)}")
+        reasoner_rules(self.reasoner)  # an unknown name: ValueError naming the known ones
         if self.embedding not in EMBEDDINGS:
             raise ValueError(f"unknown embedding {self.embedding!r}; choose one of {', '.join(EMBEDDINGS)}")
         if not 0.0 <= self.max_fallback_rate <= 1.0:

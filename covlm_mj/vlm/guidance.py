@@ -28,7 +28,7 @@ from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
 from covlm_mj.vlm.plan_semantics import SemanticFallback
 from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT, Prompts, load_prompts
-from covlm_mj.vlm.reasoning import REASONER_V2, ReasonerConfig
+from covlm_mj.vlm.reasoning import reasoner_rules
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
 REFERENCE_KEY = "action_reference"  # [d_r, speed km/h]: the route-following steer and the speed
@@ -49,22 +49,17 @@ class Guidance:
     embedder: PlanEmbedder | None
 
 
-def _reasoner_config(cfg: GuidanceConfig) -> ReasonerConfig:
-    """The seg / oracle reasoner's rules named in the guidance config."""
-    return REASONER_V2 if cfg.reasoner == "v2" else ReasonerConfig()
-
-
 def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBackend:
     """The backend named in the config (imports heavy dependencies only for the one asked for)."""
     prompts = prompts or (load_prompts(cfg.prompts_file) if cfg.prompts_file else Prompts())
     if cfg.backend == "seg":
         from covlm_mj.vlm.backends.seg import SegBackend
 
-        return SegBackend(prompts, _reasoner_config(cfg))
+        return SegBackend(prompts, reasoner_rules(cfg.reasoner))
     if cfg.backend == "oracle":
         from covlm_mj.vlm.backends.oracle import OracleBackend
 
-        return OracleBackend(prompts, _reasoner_config(cfg))
+        return OracleBackend(prompts, reasoner_rules(cfg.reasoner))
     if cfg.backend == "hf":
         from covlm_mj.vlm.backends.hf import HFBackend
 

@@ -80,6 +80,14 @@ class ReasonerConfig:
 
 
 REASONER_V2 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_plans=True)
+REASONER_VERSIONS = {"v1": ReasonerConfig(), "v2": REASONER_V2}
+
+
+def reasoner_rules(version: str) -> ReasonerConfig:
+    """The rules of a named reasoner version (v1: every run before v2; v2: turns, yielding, stop)."""
+    if version not in REASONER_VERSIONS:
+        raise ValueError(f"unknown reasoner {version!r}; choose one of {', '.join(REASONER_VERSIONS)}")
+    return REASONER_VERSIONS[version]
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from covlm_mj.sensors.cameras import CAMERA_NAMES, CAMERA_YAWS_DEG
 from covlm_mj.sim.traffic_config import TrafficConfig
 from covlm_mj.vlm.backends.oracle import privileged_detections
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
-from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, narrate
+from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, narrate, reasoner_rules
 
 SPLITS = ("train", "val", "test", "unseen")
 #: What `--scenario all` cycles through, episode by episode (None: plain traffic).
@@ -63,6 +63,7 @@ class DatasetConfig:
     view_width: int = 256
     view_height: int = 128
     max_steps: int = 1000
+    reasoner: str = "v1"  # the oracle's rules for the labels: v1 or v2 (`vlm.reasoning.reasoner_rules`)
     command: str = ""
 
     def driver_of(self, k: int) -> str:
@@ -163,7 +164,7 @@ def record_episode(env: DrivingEnv, driver: Any, episode: dict[str, Any], cfg: D
     while True:
         if step % cfg.every == 0:
             x = env.vlm_inputs(cfg.view_width, cfg.view_height, privileged=True)
-            messages, label = oracle_moment(x, prompts)
+            messages, label = oracle_moment(x, prompts, reasoner_rules(cfg.reasoner))
             name = f"{len(records):04d}.png"
             _write_bytes(folder / name, encode_views(x["views"]))
             records.append({
@@ -184,6 +185,26 @@ def record_episode(env: DrivingEnv, driver: Any, episode: dict[str, Any], cfg: D
     return len(records)
 
 
+# What a recorded moment depends on: a rerun into the same folder must keep them (more episodes may come)
+MOMENT_FIELDS = ("town", "unseen_town", "density", "scenario", "every", "seed", "policy", "mix_every",
+                 "view_width", "view_height", "max_steps", "reasoner")  # fmt: skip
+
+
+def _check_resumable(cfg: DatasetConfig, manifest: Path) -> None:
+    """A ValueError when `manifest` (an earlier recording) was made with other moment settings."""
+    if not manifest.is_file():
+        return
+    before = json.loads(manifest.read_text()).get("config", {})
+    now = dataclasses.asdict(cfg)
+    for key in MOMENT_FIELDS:
+        was = before.get(key, "v1" if key == "reasoner" else now[key])  # recordings before v2 lack it
+        if was != now[key]:
+            raise ValueError(
+                f"{manifest.parent} was recorded with {key}={was!r}; this run asks {key}={now[key]!r}: "
+                "record into another --out"
+            )
+
+
 def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -> dict[str, Any]:
     """Record every planned episode not yet done into `out`; write the manifest and the data card."""
     from tqdm import tqdm
@@ -193,6 +214,8 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
 
     out = Path(out)
     prompts = Prompts()
+    reasoner_rules(cfg.reasoner)  # an unknown reasoner fails here
+    _check_resumable(cfg, out / "manifest.json")
     plan = cfg.episode_plan()  # an unknown policy fails here, before anything is written
     drivers = {name: make_driver(name) for name in {e["driver"] for e in plan}}
     for town in {e["town"] for e in plan}:
