@@ -25,7 +25,8 @@ for run in "$SRC"/{main,main-extra,no-route-hint,reasoner2}/runs/*; do
   stage=$(basename "$(dirname "$(dirname "$run")")")
   case $stage in main|main-extra) dest=results/headline/models/$(basename "$run") ;;
     *) dest=results/headline/variant-models/$stage/$(basename "$run") ;; esac
-  [ -f "$dest/model.zip" ] || (cd "$SRC/eval-code" && PYTHONPATH=. "$ROOT/.venv/bin/python" -m cli.main export \
+  code=$SRC/eval-code; [ "$stage" = reasoner2 ] && code=$SRC/code-v2  # the code that knows its config
+  [ -f "$dest/model.zip" ] || (cd "$code" && PYTHONPATH=. "$ROOT/.venv/bin/python" -m cli.main export \
     "$ROOT/$run" --out "$ROOT/$dest" >/dev/null) || echo "collect: export of $run failed"
 done
 echo "collect: $DST holds $(find "$DST" -type f | wc -l) files ($(du -sh "$DST" | cut -f1))"
