@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import yaml
 
@@ -57,3 +59,14 @@ def test_saved_config_round_trips(tmp_path):
         load_run_config(tmp_path / "missing.yaml")
     with pytest.raises(ConfigError, match="unknown key"):
         build_config({**cfg.to_dict(), "extra": 1})
+
+
+def test_a_run_from_before_reasoner_v2_keeps_reasoner_v1():
+    """The shipped policies' configs have no `guidance.reasoner`: they must replay with the rules they
+    trained with (v1); a v2 run's config names it."""
+    old = Path(__file__).parents[1] / "results/headline/models/covlm-seed0/config.yaml"
+    assert "reasoner" not in old.read_text() and load_run_config(old).guidance.reasoner == "v1"
+    cfg = resolve_config("covlm", "fast", sets=["guidance.reasoner=v2"])
+    assert build_config(cfg.to_dict()).guidance.reasoner == "v2"
+    with pytest.raises(ConfigError, match="unknown reasoner 'v3'"):
+        resolve_config("covlm", "fast", sets=["guidance.reasoner=v3"])
