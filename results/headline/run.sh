@@ -109,7 +109,7 @@ for stage in ${STAGES:-$ORDER}; do
     # Which COVLM-RL should be the default, chosen on the seen town's 50 validation routes (never the eval
     # routes): main, no route hint, reasoner v2, seeds 0-2 each, each by its own training code's reasoner.
     # Rule, fixed before any of these numbers: the highest mean SR; within 0.02 of it, the highest
-    # meta-action agreement.
+    # meta-action agreement. (2026-12-18: main 0.73, no route hint 0.69, reasoner v2 0.71: main stays.)
     select) for v in main no-route-hint reasoner2; do
         for s in 0 1 2; do
           model=$ROOT/results/headline/variant-models/$v/covlm-seed$s code=$OUT/eval-code
