@@ -172,7 +172,7 @@ def junction_middle(context: DrivingContext, cfg: ReasonerConfig) -> np.ndarray:
     length = context.distance_m + max(context.turn_m, 2 * cfg.front_m) / 2
     if context.turn_m > 0 and abs(context.turn_deg) > 5:
         points, _ = turn_path(context, length, cfg.path_step_m)
-        return points[-2]  # the point at `length` (the path runs one step past it)
+        return points[-2]  # one path step (0.5 m) short of `length`, as the v2 runs trained with
     return np.array([length, 0.0])
 
 
