@@ -4,7 +4,15 @@ Importing the package registers the Gymnasium ids `covlm/carla_town02-v0` (seen)
 (unseen), `covlm/town02-v0` and `covlm/town03-v0`.
 """
 
+import os
+
 __version__ = "0.1.0"
+
+# OpenMP threads that sleep when idle instead of spinning (unless the user chose): on a busy 2-core machine
+# (a second training job, evaluation workers, the envs' own processes) spinning threads made one PPO update
+# 30x slower (14.4 s against 0.47 s per 1024 steps); on an idle machine it costs nothing measurable
+# (results/README.md §4.7). Set before torch loads libgomp, which reads it once.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from covlm_mj.env.registration import register_envs as _register_envs  # noqa: E402
 

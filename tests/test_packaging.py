@@ -236,3 +236,16 @@ def test_installed_wheel_runs_the_readme_job_outside_the_checkout(wheel, tmp_pat
         assert (work / "eval" / name).is_file(), name
     (evaluation,) = json.loads((work / "eval" / "metrics.json").read_text())["evaluations"]
     assert evaluation["method"] == "covlm"
+
+
+@pytest.mark.parametrize(("given", "expected"), [(None, "PASSIVE"), ("ACTIVE", "ACTIVE")])
+def test_import_makes_openmp_threads_sleep_unless_the_user_chose(given, expected):
+    """Spinning OpenMP threads made PPO updates 30x slower on a busy machine (results/README.md §4.7)."""
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if given is not None:
+        env["OMP_WAIT_POLICY"] = given
+    code = "import os, sys, covlm_mj; print(os.environ['OMP_WAIT_POLICY'], 'torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    policy, torch_loaded_by_import = out.stdout.split()
+    assert policy == expected
+    assert torch_loaded_by_import == "False"  # the package sets it before anything loads libgomp

@@ -68,6 +68,7 @@ def machine_info() -> dict:
         "numpy": np.__version__,
         "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
         "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
+        "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY"),
         "load_avg": [round(x, 2) for x in os.getloadavg()],
     }
 
