@@ -33,7 +33,7 @@ METHODS = ("rl", "mrl", "covlm")
 class BenchConfig:
     """Budgets of each section; every figure is a median over `repeats`."""
 
-    towns: tuple[str, ...] = ("town02", "town03")
+    towns: tuple[str, ...] = ("seen", "unseen")  # the towns `covlm train` and `covlm eval` default to
     sections: tuple[str, ...] = SECTIONS
     repeats: int = 3
     env_steps: int = 1000
@@ -59,7 +59,7 @@ class BenchConfig:
     def quick(cls, **overrides: Any) -> BenchConfig:
         """About 20 s on a 2-core laptop: one town, small budgets, one env per training run."""
         small = dict(
-            towns=("town02",), repeats=2, env_steps=150, physics_substeps=2000, render_frames=6,
+            towns=("seen",), repeats=2, env_steps=150, physics_substeps=2000, render_frames=6,
             render_poses=2, vlm_queries=20, train_n_steps=64, train_n_envs=(1,), resets=20, peer_steps=20,
         )  # fmt: skip
         return cls(**{**small, **overrides})
