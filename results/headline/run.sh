@@ -85,7 +85,7 @@ CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0
        "expert carla_town03 1 0")
 ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -117,6 +117,18 @@ for stage in ${STAGES:-$ORDER}; do
           [ "$v" = reasoner2 ] && code=$OUT/code-v2
           CODE=$code evaluate "$OUT/select/$v/covlm-seed$s" --model "$model" --town carla_town02 \
             --split validation --episodes 50 || exit $?
+        done
+      done ;;
+    # select-more (added 2026-12-18, sixth sitting): main and v2 were within their intervals on select's
+    # 50 routes, so the same rule on 100 more validation routes of the same generator (routes 50-149,
+    # results/headline/select-routes/), 300 episodes per candidate over both stages; still never eval routes.
+    select-more) for v in main reasoner2; do
+        for s in 0 1 2; do
+          model=$ROOT/results/headline/variant-models/$v/covlm-seed$s code=$OUT/eval-code
+          [ "$v" = main ] && model=$MODELS_DIR/covlm-seed$s
+          [ "$v" = reasoner2 ] && code=$OUT/code-v2
+          CODE=$code evaluate "$OUT/select-more/$v/covlm-seed$s" --model "$model" --town carla_town02 \
+            --routes "$ROOT/results/headline/select-routes/carla_town02-validation-50-149.yaml" --episodes 100 || exit $?
         done
       done ;;
     # seen and unseen again with the eval code (the sweep's own eval predates collision classes and
