@@ -196,7 +196,8 @@ def torch_check() -> Check:
         return Check(
             "environment", "torch threads", False, f"torch does not import ({err})", "pip install torch"
         )
-    set_by = {k: os.environ[k] for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OMP_WAIT_POLICY") if k in os.environ}
+    names = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OMP_WAIT_POLICY")
+    set_by = {k: os.environ[k] for k in names if k in os.environ}
     where = ", ".join(f"{k}={v}" for k, v in set_by.items()) or "OMP_NUM_THREADS unset"
     detail = f"{torch.get_num_threads()} of {os.cpu_count()} cores ({where})"
     return Check(
