@@ -225,6 +225,10 @@ def test_class_fraction_model_trains_with_its_own_vision_rate_and_loads(tmp_path
 
     groups = param_groups(build_tiny(backend.tokenizer, tiny), cfg)
     assert [g["lr"] for g in groups] == [1e-3, 5e-3]
+    heads = torch.nn.Linear(4, 2)  # the aux heads learn at the base rate, not the vision tower's
+    groups = param_groups(build_tiny(backend.tokenizer, tiny), cfg, heads)
+    assert [g["lr"] for g in groups] == [1e-3, 5e-3, 1e-3]
+    assert groups[-1]["params"] == list(heads.parameters())
 
 
 def test_aux_targets_index_the_oracle_labels():

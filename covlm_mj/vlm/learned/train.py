@@ -187,16 +187,19 @@ def build(cfg: TrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, A
     return (add_lora(model, cfg.lora_rank, 2 * cfg.lora_rank) if cfg.lora else model), tokenizer
 
 
-def param_groups(model: Any, cfg: TrainConfig) -> list[dict[str, Any]]:
-    """Trainable parameters in two groups: the vision tower and projector (learning rate x
-    `vision_lr_scale`: a from-scratch decoder learns the text prior fast, the image path needs a push)
-    and the rest."""
+def param_groups(model: Any, cfg: TrainConfig, aux: torch.nn.Module | None = None) -> list[dict[str, Any]]:
+    """Trainable parameters in groups: the vision tower and projector (learning rate x
+    `vision_lr_scale`: a from-scratch decoder learns the text prior fast, the image path needs a push),
+    the rest, and the training-only aux heads at the base rate (at run E's 10x, tower and heads
+    collapsed to the majority class: results/vlm/README.md, "Why the image path does not learn")."""
     vision, rest = [], []
     for name, p in model.named_parameters():
         if p.requires_grad:
             (vision if "vision_tower" in name or "multi_modal_projector" in name else rest).append(p)
     lr = cfg.learning_rate()
     groups = [{"params": rest, "lr": lr}, {"params": vision, "lr": lr * cfg.vision_lr_scale}]
+    if aux is not None:
+        groups.append({"params": list(aux.parameters()), "lr": lr})
     return [g for g in groups if g["params"]]
 
 
@@ -249,10 +252,9 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     val_records = read_records(root, ("val",))[: cfg.val_samples]
     val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, cfg) if val_records else None
     aux = None
-    groups = param_groups(model, cfg)
-    if cfg.aux_weight > 0:  # the heads learn at the vision tower's rate
+    if cfg.aux_weight > 0:
         aux = AuxTarget(model, train_set.n_image, model.config.text_config.hidden_size)
-        groups.append({"params": list(aux.parameters()), "lr": cfg.learning_rate() * cfg.vision_lr_scale})
+    groups = param_groups(model, cfg, aux)
     params = [p for g in groups for p in g["params"]]
     optimizer = torch.optim.AdamW(groups, lr=cfg.learning_rate(), weight_decay=cfg.weight_decay)
     steps_per_epoch = math.ceil(len(records) / cfg.batch_size)
