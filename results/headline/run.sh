@@ -72,6 +72,18 @@ evaluate() {  # OUT_DIR ARGS...: one `covlm eval`, skipped when done (here or in
   run_in "${CODE:-$OUT/eval-code}" eval "$@" --workers 2 --out "$dir"
   local rc=$?; collect; return $rc
 }
+variants_eval() {  # STAGE "VARIANTS" ARGS...: `covlm eval ARGS` of seeds 0-2 of each COVLM-RL variant
+  # (main, no-route-hint, reasoner2) into runs/exp17/STAGE/VARIANT/covlm-seedS, each by the code it trained with
+  local stage=$1 v s model code; shift
+  for v in $1; do
+    for s in 0 1 2; do
+      model=$ROOT/results/headline/variant-models/$v/covlm-seed$s code=$OUT/eval-code
+      [ "$v" = main ] && model=$MODELS_DIR/covlm-seed$s
+      [ "$v" = reasoner2 ] && code=$OUT/code-v2
+      CODE=$code evaluate "$OUT/$stage/$v/covlm-seed$s" --model "$model" "${@:2}" || return $?
+    done
+  done
+}
 MODELS() {  # the expert and every main-row policy exported so far
   echo expert
   for d in "$MODELS_DIR"/{rl,mrl,covlm}-seed{0,1,2,3,4}; do
@@ -85,7 +97,7 @@ CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0
        "expert carla_town03 1 0")
 ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions no-embedding n20 text action clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -110,27 +122,16 @@ for stage in ${STAGES:-$ORDER}; do
     # routes): main, no route hint, reasoner v2, seeds 0-2 each, each by its own training code's reasoner.
     # Rule, fixed before any of these numbers: the highest mean SR; within 0.02 of it, the highest
     # meta-action agreement. (2026-12-18: main 0.73, no route hint 0.69, reasoner v2 0.71: main stays.)
-    select) for v in main no-route-hint reasoner2; do
-        for s in 0 1 2; do
-          model=$ROOT/results/headline/variant-models/$v/covlm-seed$s code=$OUT/eval-code
-          [ "$v" = main ] && model=$MODELS_DIR/covlm-seed$s
-          [ "$v" = reasoner2 ] && code=$OUT/code-v2
-          CODE=$code evaluate "$OUT/select/$v/covlm-seed$s" --model "$model" --town carla_town02 \
-            --split validation --episodes 50 || exit $?
-        done
-      done ;;
+    select) variants_eval select "main no-route-hint reasoner2" --town carla_town02 --split validation \
+      --episodes 50 || exit $? ;;
     # select-more (added 2026-12-18, sixth sitting): main and v2 were within their intervals on select's
     # 50 routes, so the same rule on 100 more validation routes of the same generator (routes 50-149,
     # results/headline/select-routes/), 300 episodes per candidate over both stages; still never eval routes.
-    select-more) for v in main reasoner2; do
-        for s in 0 1 2; do
-          model=$ROOT/results/headline/variant-models/$v/covlm-seed$s code=$OUT/eval-code
-          [ "$v" = main ] && model=$MODELS_DIR/covlm-seed$s
-          [ "$v" = reasoner2 ] && code=$OUT/code-v2
-          CODE=$code evaluate "$OUT/select-more/$v/covlm-seed$s" --model "$model" --town carla_town02 \
-            --routes "$ROOT/results/headline/select-routes/carla_town02-validation-50-149.yaml" --episodes 100 || exit $?
-        done
-      done ;;
+    select-more) variants_eval select-more "main reasoner2" --town carla_town02 --episodes 100 \
+      --routes "$ROOT/results/headline/select-routes/carla_town02-validation-50-149.yaml" || exit $? ;;
+    # v2-stopped (sixth sitting): no policy of evals-conditions passed the stopped car; do v2's "stop" plans?
+    v2-stopped) variants_eval v2-stopped reasoner2 --town carla_town03 --scenario stopped_vehicle \
+      --episodes 20 || exit $? ;;
     # seen and unseen again with the eval code (the sweep's own eval predates collision classes and
     # sides; deterministic, so the same episodes)
     evals-main) for m in $(MODELS); do
