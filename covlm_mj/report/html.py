@@ -239,6 +239,16 @@ def render(context: dict[str, Any]) -> str:
     return env.get_template("index.html.j2").render(**context)
 
 
+def _shown(folder: Path) -> str:
+    """A source folder as the page names it: relative to the working directory when inside it, so that a
+    committed report does not carry the machine's absolute paths."""
+    folder = Path(folder).resolve()
+    try:
+        return str(folder.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(folder)
+
+
 def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6) -> Path:
     """Read the result folders `specs` (DIR or LABEL=DIR) and write `out/index.html` with its figures and
     videos, and `out/tables.md`; returns the index path. Written file by file, the index last, so a
@@ -253,7 +263,7 @@ def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results
     groups = method_groups(results) if results else []  # the bootstrap, once for tables and figures
     context = {
         "title": title,
-        "sources": [(label or "", str(folder)) for label, folder in inputs.sources],
+        "sources": [(label or "", _shown(folder)) for label, folder in inputs.sources],
         "tables": tables(inputs, results, groups),
         "figures": figures(inputs, groups, out),
         "episodes": episode_table(inputs, names),

@@ -96,8 +96,8 @@ MODELS() {  # the expert and every main-row policy exported so far
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
 ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
-  n20:N20 text:text-prototypes action:action-prototypes"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action clips report"
+  n20:N20 text:text-prototypes action:action-prototypes scenario-mix:scenario-mix"  # stage:report label
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action scenario-mix mix-conditions clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -118,6 +118,14 @@ for stage in ${STAGES:-$ORDER}; do
     n20) ablation n20 --set guidance.every_n_steps=20 || exit $? ;;
     text) ablation text --set consistency.prototypes=text || exit $? ;;
     action) ablation action --set consistency.prototypes=action || exit $? ;;
+    # scenario-mix (2026-12-21, issue #14): no policy passed a stopped car (evals-conditions, v2-stopped),
+    # and none had met one in training. The main recipe with a critical-object scenario drawn per training
+    # episode (the `random_default` preset: every registered scenario possible in Town02) on top of the
+    # usual traffic; then the five scenario evaluations of evals-conditions on the unseen town.
+    scenario-mix) ablation scenario-mix --set env.scenario=random_default || exit $? ;;
+    mix-conditions) for s in stopped_vehicle cut_in pedestrian_stepping_out oncoming_turn construction; do
+        variants_eval "mix-conditions/$s" scenario-mix --town carla_town03 --scenario $s --episodes 20 || exit $?
+      done ;;
     # Which COVLM-RL should be the default, chosen on the seen town's 50 validation routes (never the eval
     # routes): main, no route hint, reasoner v2, seeds 0-2 each, each by its own training code's reasoner.
     # Rule, fixed before any of these numbers: the highest mean SR; within 0.02 of it, the highest
