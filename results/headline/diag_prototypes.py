@@ -19,9 +19,9 @@ import numpy as np
 
 from covlm_mj.evaluation.protocol import PROTOCOL
 from covlm_mj.evaluation.routes import load_eval_routes, routes_path
-from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.training.train import load_run
 from covlm_mj.vlm.guidance import META_ACTION_KEY, REFERENCE_KEY
+from covlm_mj.vlm.meta_actions import MetaAction
 
 
 def episodes(model: str, town: str, n: int) -> list[dict]:
@@ -62,9 +62,8 @@ def summary(label: str, eps: list[dict]) -> None:
                 f"| {m.name} | {k.mean():.2f} | {u[k].mean():+.2f} | {d[k].mean():+.2f} | "
                 f"{d_r[k].mean():+.2f} | {np.abs(d[k] - d_r[k]).mean():.2f} |"
             )
-    print(
-        f"| all | 1.00 | {u.mean():+.2f} | {d.mean():+.2f} | {d_r.mean():+.2f} | {np.abs(d - d_r).mean():.2f} |"
-    )
+    err = np.abs(d - d_r).mean()
+    print(f"| all | 1.00 | {u.mean():+.2f} | {d.mean():+.2f} | {d_r.mean():+.2f} | {err:.2f} |")
     last = [e["steps"][-20:] for e in eps if e["end"] == "off_route"]
     if last:
         tail = np.concatenate(last)
