@@ -84,7 +84,9 @@ def _train_overrides(options: dict, given: set[str]) -> dict:
     if o.get("with_seg_image"):
         out["env"]["seg_camera"] = "front"
     guidance = {
-        k: o[n] for n, k in (("backend", "backend"), ("every", "every_n_steps")) if o.get(n) is not None
+        k: o[n]
+        for n, k in (("backend", "backend"), ("vlm_model", "model"), ("every", "every_n_steps"))
+        if o.get(n) is not None
     }
     if o.get("no_plan_embedding"):
         guidance["plan_embedding"] = False
@@ -121,6 +123,9 @@ def train(
     ),
     preset: str = typer.Option("fast", help="paper, fast, or a YAML file."),
     backend: str | None = typer.Option(None, help="VLM backend for covlm: seg, oracle, hf, openai."),
+    vlm_model: str | None = typer.Option(
+        None, "--model", help="The VLM of --backend hf or openai: a folder (results/vlm/model) or a Hub id."
+    ),
     lam: float | None = typer.Option(None, "--lambda", help="Consistency loss weight (0 = plain PPO)."),
     every: int | None = typer.Option(None, help="Query the VLM every N steps."),
     density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),

@@ -65,3 +65,13 @@ def test_train_leaves_the_env_count_to_the_preset_unless_given():
     assert resolve_config("rl", "paper", overrides).run.n_envs == 1
     given = _train_overrides({**options, "n_envs": 2}, {"town", "seed", "n_envs"})
     assert resolve_config("rl", "fast", given).run.n_envs == 2
+
+
+def test_train_model_option_names_the_vlm_of_the_hf_backend():
+    """`covlm train --backend hf --model DIR` puts DIR in guidance.model (the issue's command line)."""
+    from covlm_mj.cli.main import _train_overrides
+
+    options = {"backend": "hf", "vlm_model": "results/vlm/model", "method": "covlm"}
+    cfg = resolve_config("covlm", "fast", _train_overrides(options, set(options)))
+    assert (cfg.guidance.backend, cfg.guidance.model) == ("hf", "results/vlm/model")
+    assert resolve_config("covlm", "fast", _train_overrides(options, {"method"})).guidance.backend == "seg"

@@ -9,7 +9,7 @@
 #   main:      rl, mrl, covlm (seg reasoner), seeds 0-2, 50k steps, fast preset (lambda 1.0, chosen on the
 #              validation routes, results/README.md §4.9), deterministic eval on 50 v2 routes per town;
 #              main-extra: seeds 3-4 of rl and covlm, whose intervals overlapped after three seeds
-#   ablations: covlm with lambda 0 | no route hint | learned VLM (hf, results/vlm/model) | no plan
+#   ablations: covlm with lambda 0 | no route hint | learned VLM (hf: run D, then run H) | no plan
 #              embedding | N = 5 | N = 20 | text prototypes | action prototypes | reasoner v2 (its corridor
 #              follows the next turn and it yields at junctions: stage reasoner2, trained at V2_COMMIT);
 #              rl without its image; 3 seeds each
@@ -95,9 +95,9 @@ MODELS() {  # the expert and every main-row policy exported so far
 # these small evaluations rerun on a machine that lacks them.
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
-ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM no-embedding:no-embedding
+ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM learned2:learned-VLM-runH no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes scenario-mix:scenario-mix"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action scenario-mix mix-conditions clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action learned2 scenario-mix seg-image-mix select-image mix-conditions clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -105,8 +105,11 @@ for stage in ${STAGES:-$ORDER}; do
     main-extra) sweep main-extra --methods covlm,rl --seeds 3-4 || exit $? ;;
     lambda-0) ablation lambda-0 --set consistency.coef=0 || exit $? ;;
     no-route-hint) ablation no-route-hint --set guidance.route_hint=false || exit $? ;;
-    # the shipped learned VLM (results/vlm/model: run D since 2026-12-18), read by the pinned training code
-    learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model" || exit $? ;;
+    # the learned VLM shipped on 2026-12-18 (run D, kept as results/vlm/model-runD), by the pinned training code
+    learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runD" || exit $? ;;
+    # learned2 (2026-12-21): the model shipped since (run H, results/vlm/model: it reads the critical object
+    # off the image, 0.85 class accuracy on test against run D's majority-class 0.65), same code and budget
+    learned2) ablation learned2 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
     # reasoner v2 (71 of 72 of COVLM-RL's Town02 collisions were on its front, at junctions; the plan
@@ -124,8 +127,15 @@ for stage in ${STAGES:-$ORDER}; do
     # usual traffic; then the five scenario evaluations of evals-conditions on the unseen town.
     scenario-mix) ablation scenario-mix --set env.scenario=random_default || exit $? ;;
     mix-conditions) for s in stopped_vehicle cut_in pedestrian_stepping_out oncoming_turn construction; do
-        variants_eval "mix-conditions/$s" scenario-mix --town carla_town03 --scenario $s --episodes 20 || exit $?
+        variants_eval "mix-conditions/$s" "scenario-mix seg-image-mix" --town carla_town03 \
+          --scenario $s --episodes 20 || exit $?
       done ;;
+    # seg-image-mix (planned 2026-12-21): its seed 0 passed 15 of 20 stopped cars and scored 0.78 / 0.96
+    # (results/README.md §5.3b), the scenario mix with the front segmentation view in COVLM-RL's input
+    # (beyond the paper's observation); 3 seeds, then chosen or not on the validation routes (select-image)
+    seg-image-mix) ablation seg-image-mix --set env.scenario=random_default --set env.seg_camera=front || exit $? ;;
+    select-image) variants_eval select-image "seg-image-mix" --town carla_town02 --split validation --episodes 50 \
+      || exit $? ;;
     # Which COVLM-RL should be the default, chosen on the seen town's 50 validation routes (never the eval
     # routes): main, no route hint, reasoner v2, seeds 0-2 each, each by its own training code's reasoner.
     # Rule, fixed before any of these numbers: the highest mean SR; within 0.02 of it, the highest
