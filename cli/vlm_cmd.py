@@ -145,6 +145,7 @@ def vlm_train(
         help="Weight of training-only heads that read critical class and view off the image tokens.",
     ),
     seed: int = typer.Option(0, help="Initialisation and sampling seed."),
+    device: str = typer.Option("auto", help="auto (a CUDA GPU when torch sees one), cpu, cuda or cuda:N."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
     from covlm_mj.vlm.learned.model import TinyConfig
@@ -156,7 +157,7 @@ def vlm_train(
     cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
                       max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
                       vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,
-                      seed=seed)  # fmt: skip
+                      seed=seed, device=device)  # fmt: skip
     try:
         summary = train(cfg, data, out, resume=resume)
     except (ValueError, FileNotFoundError, OSError) as err:

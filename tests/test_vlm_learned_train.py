@@ -261,3 +261,28 @@ def test_the_aux_heads_learn_the_image_and_stay_out_of_the_saved_model(tmp_path)
     assert HFBackend(str(tmp_path / "m"), max_new_tokens=8).class_input
     resumed = dataclasses.replace(cfg, epochs=13)
     assert train(resumed, tmp_path / "d", tmp_path / "m", resume=True, progress=False)["steps"] == 26
+
+
+def test_the_device_is_resolved_or_refused_by_name(monkeypatch):
+    """auto takes a CUDA GPU only when torch sees one; a CUDA device that is not there, or an unknown
+    name, is a ValueError naming it (never a silent CPU run)."""
+    import torch
+
+    from covlm_mj.vlm.learned.train import resolve_device
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    assert resolve_device("auto") == resolve_device("cpu") == torch.device("cpu")
+    with pytest.raises(ValueError, match="'cuda:1' asked, but torch sees no CUDA GPU"):
+        resolve_device("cuda:1")
+    with pytest.raises(ValueError, match="unknown device 'tpu'"):
+        resolve_device("tpu")
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    assert resolve_device("auto") == torch.device("cuda")
+
+
+@pytest.mark.slow
+def test_a_run_records_the_device_it_trained_on(trained):
+    from covlm_mj.vlm.learned.train import resolve_device
+
+    _, out, _ = trained
+    assert json.loads((out / "train_config.json").read_text())["device_used"] == str(resolve_device("auto"))

@@ -81,6 +81,7 @@ class TrainConfig:
     val_samples: int = 64
     seed: int = 0
     threads: int | None = None
+    device: str = "auto"  # auto (a CUDA GPU when torch sees one, else the CPU), cpu, cuda or cuda:N
     tiny: TinyConfig = field(default_factory=TinyConfig)
 
     def learning_rate(self) -> float:
@@ -88,6 +89,23 @@ class TrainConfig:
         if self.lr is not None:
             return self.lr
         return 2e-3 if self.base == "tiny" else 2e-4 if self.lora else 5e-5
+
+
+def resolve_device(device: str) -> torch.device:
+    """The torch device of `device` (auto: CUDA when available); a CUDA device torch cannot see is an
+    error naming it, not a silent CPU run."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device != "cpu" and not device.startswith("cuda"):
+        raise ValueError(f"unknown device {device!r}; use auto, cpu, cuda or cuda:N")
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"device {device!r} asked, but torch sees no CUDA GPU; use --device cpu or auto")
+    return torch.device(device)
+
+
+def _on(batch: dict[str, torch.Tensor], device: torch.device) -> dict[str, torch.Tensor]:
+    """A collated batch on `device`."""
+    return {k: v.to(device) for k, v in batch.items()}
 
 
 def _replace_files(src: Path, dst: Path) -> None:
@@ -212,14 +230,14 @@ def _logger(out: Path) -> Any:
         return None
 
 
-def evaluate_loss(model: Any, data: Encoded, pad_id: int, batch_size: int) -> float:
+def evaluate_loss(model: Any, data: Encoded, pad_id: int, batch_size: int, device: str = "cpu") -> float:
     """Mean token loss over a split (no gradients)."""
     model.eval()
     total, count = 0.0, 0
     with torch.inference_mode():
         for start in range(0, len(data.rows), batch_size):
             idx = list(range(start, min(start + batch_size, len(data.rows))))
-            batch = data.batch(idx, pad_id)
+            batch = _on(data.batch(idx, pad_id), torch.device(device))
             n = int((batch["labels"][:, 1:] != -100).sum())
             total += float(model(**batch).loss) * n
             count += n
@@ -236,6 +254,7 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     out.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
+    device = resolve_device(cfg.device)
     resume = resume and (out / STATE_FILE).is_file()
     random.seed(cfg.seed)
     torch.manual_seed(cfg.seed)
@@ -246,14 +265,14 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     if not records:
         raise ValueError(f"{root}: no training samples (split 'train')")
     model, tokenizer = build(cfg, root, out, resume)
-    model.train()
+    model.to(device).train()
     pad = tokenizer.pad_token_id
     train_set = Encoded(root, records, tokenizer, manifest["system"], model, cfg)
     val_records = read_records(root, ("val",))[: cfg.val_samples]
     val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, cfg) if val_records else None
     aux = None
     if cfg.aux_weight > 0:
-        aux = AuxTarget(model, train_set.n_image, model.config.text_config.hidden_size)
+        aux = AuxTarget(model, train_set.n_image, model.config.text_config.hidden_size).to(device)
     groups = param_groups(model, cfg, aux)
     params = [p for g in groups for p in g["params"]]
     optimizer = torch.optim.AdamW(groups, lr=cfg.learning_rate(), weight_decay=cfg.weight_decay)
@@ -266,13 +285,15 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
     step, history = 0, []
     if resume:
-        state = torch.load(out / STATE_FILE, weights_only=False)
+        state = torch.load(out / STATE_FILE, weights_only=False, map_location=device)
         optimizer.load_state_dict(state["optimizer"])
         schedule.load_state_dict(state["scheduler"])
         step, history = state["step"], state["history"]
         if aux is not None and "aux" in state:
             aux.load_state_dict(state["aux"])
-    (out / "train_config.json").write_text(json.dumps({**asdict(cfg), "data": str(root)}, indent=1))
+    (out / "train_config.json").write_text(
+        json.dumps({**asdict(cfg), "data": str(root), "device_used": str(device)}, indent=1)
+    )
     writer = _logger(out)
     started = time.monotonic()
     rng = np.random.default_rng(cfg.seed + step)
@@ -296,10 +317,10 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
                 rng.choice(len(records), len(records), p=p) if cfg.balance else rng.permutation(len(records))
             ).tolist()
         idx, order = order[: cfg.batch_size], order[cfg.batch_size :]
-        loss, plain = weighted_loss(model, train_set.batch(idx, pad, step < cfg.ident_steps))
+        loss, plain = weighted_loss(model, _on(train_set.batch(idx, pad, step < cfg.ident_steps), device))
         aux_loss = None
         if aux is not None:
-            aux_loss = aux.loss(train_set.aux[idx])
+            aux_loss = aux.loss(train_set.aux[idx].to(device))
             loss = loss + cfg.aux_weight * aux_loss
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -312,7 +333,7 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
                "aux_loss": None if aux_loss is None else aux_loss.item()}  # fmt: skip
         end_of_epoch = step % steps_per_epoch == 0 or step == total
         if end_of_epoch and val_set is not None:
-            val_loss = row["val_loss"] = evaluate_loss(model, val_set, pad, cfg.batch_size)
+            val_loss = row["val_loss"] = evaluate_loss(model, val_set, pad, cfg.batch_size, str(device))
         history.append(row)
         if writer is not None:
             writer.add_scalar("train/loss", row["loss"], step)
