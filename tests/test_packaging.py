@@ -45,13 +45,14 @@ def _walk(folder: Path):
 
 
 def source_packages() -> dict[str, Path]:
-    """Every package of the tree (a folder with __init__.py under a root) -> its folder."""
+    """Every package of the tree -> its folder: a folder with __init__.py under a root, or a folder of
+    data files only inside one (setuptools wants those listed as packages too)."""
     found = {}
     for name, root in package_roots().items():
-        for init in [root / "__init__.py", *(p for p in _walk(root) if p.name == "__init__.py")]:
-            if init.is_file():
-                rel = init.parent.relative_to(root).parts
-                found.setdefault(".".join((name, *rel)), init.parent)
+        for folder in [root, *(p for p in _walk(root) if p.is_dir())]:
+            files = [f for f in folder.iterdir() if f.is_file()]
+            if (folder / "__init__.py").is_file() or (files and not any(f.suffix == ".py" for f in files)):
+                found.setdefault(".".join((name, *folder.relative_to(root).parts)), folder)
     return found
 
 
