@@ -156,7 +156,7 @@ def test_a_model_evaluated_twice_is_one_seed_with_its_larger_evaluation(
     html = (out / "index.html").read_text()
     assert "<code>tiny=one</code>" in html  # a source inside the working directory: named relative to it
     assert f"<code>tiny={results.resolve()}</code>" in html  # one outside it: its absolute path
-    row = (out / "index.html").read_text().split('id="table-methods"')[1].split("<tbody>")[1]
+    row = html.split('id="table-methods"')[1].split("<tbody>")[1]
     assert row.split("</tr>")[0].split("<td>")[2].startswith("1<")  # seeds
 
 

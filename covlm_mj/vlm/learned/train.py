@@ -103,7 +103,7 @@ def resolve_device(device: str) -> torch.device:
     return torch.device(device)
 
 
-def _on(batch: dict[str, torch.Tensor], device: torch.device) -> dict[str, torch.Tensor]:
+def _on(batch: dict[str, torch.Tensor], device: torch.device | str) -> dict[str, torch.Tensor]:
     """A collated batch on `device`."""
     return {k: v.to(device) for k, v in batch.items()}
 
@@ -230,14 +230,16 @@ def _logger(out: Path) -> Any:
         return None
 
 
-def evaluate_loss(model: Any, data: Encoded, pad_id: int, batch_size: int, device: str = "cpu") -> float:
+def evaluate_loss(
+    model: Any, data: Encoded, pad_id: int, batch_size: int, device: torch.device | str = "cpu"
+) -> float:
     """Mean token loss over a split (no gradients)."""
     model.eval()
     total, count = 0.0, 0
     with torch.inference_mode():
         for start in range(0, len(data.rows), batch_size):
             idx = list(range(start, min(start + batch_size, len(data.rows))))
-            batch = _on(data.batch(idx, pad_id), torch.device(device))
+            batch = _on(data.batch(idx, pad_id), device)
             n = int((batch["labels"][:, 1:] != -100).sum())
             total += float(model(**batch).loss) * n
             count += n
@@ -333,7 +335,7 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
                "aux_loss": None if aux_loss is None else aux_loss.item()}  # fmt: skip
         end_of_epoch = step % steps_per_epoch == 0 or step == total
         if end_of_epoch and val_set is not None:
-            val_loss = row["val_loss"] = evaluate_loss(model, val_set, pad, cfg.batch_size, str(device))
+            val_loss = row["val_loss"] = evaluate_loss(model, val_set, pad, cfg.batch_size, device)
         history.append(row)
         if writer is not None:
             writer.add_scalar("train/loss", row["loss"], step)
