@@ -135,7 +135,11 @@ def vlm_train(
     threads: int | None = typer.Option(None, help="torch CPU threads."),
     resume: bool = typer.Option(False, "--resume", help="Continue from OUT's checkpoint."),
     balance: float = typer.Option(0.0, help="Oversample rare meta-actions: weight ~ count ** -BALANCE."),
-    image_input: str = typer.Option("rgb", help="tiny: rgb (palette panorama) or classes (class fractions)."),
+    image_input: str = typer.Option(
+        "rgb",
+        help="tiny: rgb (palette panorama), classes (class fractions) or motion (class fractions of "
+        "this moment and the one before).",
+    ),
     patch: int = typer.Option(16, callback=at_least(1), help="tiny: vision patch size in px (tiles: 64 px)."),
     vision_lr_scale: float = typer.Option(1.0, help="Vision tower + projector learning rate x this."),
     ident_steps: int = typer.Option(0, callback=at_least(0), help="First N steps: Identification loss only."),
@@ -148,12 +152,12 @@ def vlm_train(
     device: str = typer.Option("auto", help="auto (a CUDA GPU when torch sees one), cpu, cuda or cuda:N."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
-    from covlm_mj.vlm.learned.model import TinyConfig
+    from covlm_mj.vlm.learned.model import IMAGE_INPUTS, TinyConfig
     from covlm_mj.vlm.learned.train import TrainConfig, train
 
-    if image_input not in ("rgb", "classes"):
-        fail(ValueError(f"--image-input must be rgb or classes, not {image_input!r}"))
-    tiny = TinyConfig(patch=patch, channels=3 if image_input == "rgb" else 12)
+    if image_input not in IMAGE_INPUTS:
+        fail(ValueError(f"--image-input must be one of {', '.join(IMAGE_INPUTS)}, not {image_input!r}"))
+    tiny = TinyConfig(patch=patch, channels=IMAGE_INPUTS[image_input])
     cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
                       max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
                       vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,

@@ -190,6 +190,22 @@ def test_class_fraction_input_counts_the_share_of_each_class():
     assert x.shape == (13, N_CLASSES, 32, 32) and x.dtype == np.float32
 
 
+def test_two_moment_input_stacks_this_moment_then_the_previous_one():
+    import pytest
+
+    from covlm_mj.vlm.panorama import N_CLASSES, class_frames, class_pixel_values
+
+    rng = np.random.default_rng(3)
+    now, before = rng.integers(0, N_CLASSES, (2, 6, 64, 128), dtype=np.uint8)
+    x = class_pixel_values(now, 32, previous=before)
+    assert x.shape == (13, 2 * N_CLASSES, 32, 32)
+    assert (x[:, :N_CLASSES] == class_pixel_values(now, 32)).all()
+    assert (x[:, N_CLASSES:] == class_pixel_values(before, 32)).all()
+    assert [class_frames(c) for c in (3, N_CLASSES, 2 * N_CLASSES)] == [0, 1, 2]
+    with pytest.raises(ValueError, match="num_channels 5: expected 3 \\(RGB\\), 12 or 24"):
+        class_frames(5)
+
+
 def test_whole_block_shrinks_of_float_images_equal_opencvs_area_resize():
     import cv2
 

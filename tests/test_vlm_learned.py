@@ -13,7 +13,7 @@ pytest.importorskip("transformers")
 pytest.importorskip("tokenizers")
 
 from covlm_mj.vlm.learned import dataset as ds  # noqa: E402
-from covlm_mj.vlm.learned.evaluate import episode_bootstrap, per_sample, read_identification  # noqa: E402
+from covlm_mj.vlm.learned.evaluate import confusions, episode_bootstrap, per_sample, read_identification  # noqa: E402
 from covlm_mj.vlm.learned.model import TinyConfig  # noqa: E402
 
 #: A model small enough to train in seconds: 32 px tiles of 16 px patches (1 visual token per tile).
@@ -161,6 +161,10 @@ def test_evaluation_matches_hand_counts():
     assert out["parsed"].tolist() == [1, 1, 1, 0] and np.nansum(out["disagree"]) == 1
     mean, lo, hi = episode_bootstrap(out["meta_action"], [s.episode for s in samples])
     assert mean == 0.5 and lo <= mean <= hi
+    meta, classes = confusions(samples, dialogues)
+    assert meta == {"FAST->IDLE": 1, "IDLE->FAST": 1, "LEFT->LEFT": 1, "SLOW->SLOW": 1}
+    assert classes == {"none->none": 1, "pedestrian->pedestrian": 1, "vehicle->None": 1,
+                       "vehicle->vehicle": 1}  # fmt: skip
 
 
 def test_seg_reasoner_report(data):
@@ -187,6 +191,12 @@ def test_cli_evaluate_and_bad_input(data, tmp_path):
     assert bad.exit_code == 2 and "unknown split" in bad.output
     bad = runner.invoke(app, ["vlm", "dataset", "--out", str(tmp_path / "x"), "--policy", "nope"])
     assert bad.exit_code == 2 and "unknown driver" in bad.output
+    bad = runner.invoke(app, ["vlm", "train", "--data", str(data), "--out", str(tmp_path / "m"),
+                              "--image-input", "depth"])  # fmt: skip
+    assert (
+        bad.exit_code == 2 and "--image-input must be one of rgb, classes, motion, not 'depth'" in bad.output
+    )
+    assert not (tmp_path / "m").exists()
 
 
 def test_dataset_bad_input_writes_nothing(tmp_path):

@@ -219,7 +219,7 @@ def test_class_fraction_model_trains_with_its_own_vision_rate_and_loads(tmp_path
                       vision_lr_scale=5.0, ident_steps=1)  # fmt: skip
     assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 4
     backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
-    assert backend.class_input
+    assert backend.frames == 1
     assert backend.pixel_values(ds.load_samples(tmp_path / "d", "train")[0]).shape[1] == 12
     from covlm_mj.vlm.learned.model import build_tiny
 
@@ -229,6 +229,41 @@ def test_class_fraction_model_trains_with_its_own_vision_rate_and_loads(tmp_path
     groups = param_groups(build_tiny(backend.tokenizer, tiny), cfg, heads)
     assert [g["lr"] for g in groups] == [1e-3, 5e-3, 1e-3]
     assert groups[-1]["params"] == list(heads.parameters())
+
+
+@pytest.mark.slow
+def test_a_motion_model_sees_the_previous_moment_in_training_and_in_the_backend(tmp_path):
+    """Two-moment input: training pairs each moment with the one before in its episode, and the hf
+    backend pairs each query with its stream's previous one: the same pixels for the same moments."""
+    from covlm_mj.vlm.backends.base import Query
+    from covlm_mj.vlm.backends.hf import HFBackend
+    from covlm_mj.vlm.learned.train import Encoded, previous_moments
+    from covlm_mj.vlm.panorama import class_pixel_values
+
+    write_synthetic(tmp_path / "d", n=6)
+    tiny = dataclasses.replace(MICRO, channels=24)
+    cfg = TrainConfig(epochs=1, batch_size=3, tiny=tiny, checkpoint_every=1000, threads=1)
+    assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 2
+    backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
+    assert backend.frames == 2
+    records = ds.read_records(tmp_path / "d", ("train",))
+    enc = Encoded(tmp_path / "d", records, backend.tokenizer, Prompts().system, backend.model, cfg)
+    assert enc.previous == [records[k]["views"] for k in (0, 0, 1, 2, 3, 4)]
+    picked = [records[4], records[1]]  # a subsample (--max-samples) still pairs with the recorded moment
+    assert previous_moments(picked, records) == [records[3]["views"], records[0]["views"]]
+    samples = ds.load_samples(tmp_path / "d", "train")
+    for k, s in enumerate(samples):
+        served = backend.pixel_values(Query(s.views, s.context, stream=7, time_s=s.time_s))
+        np.testing.assert_array_equal(served, enc.pixel_values(k))
+        before = samples[max(k - 1, 0)].views
+        np.testing.assert_array_equal(served[:, 12:], class_pixel_values(before, backend.tile)[:, :12])
+    first = samples[0]  # time goes back on the stream: a new episode, no previous moment
+    again = backend.pixel_values(Query(first.views, first.context, stream=7, time_s=0.0))
+    np.testing.assert_array_equal(again[:, 12:], again[:, :12])
+    backend.reset(7)
+    assert 7 not in backend._last_views
+    dialogues = backend.query([Query(s.views, s.context, stream=1, time_s=s.time_s) for s in samples[:2]])
+    assert backend.stats.fallbacks == 0 and len(dialogues) == 2
 
 
 def test_aux_targets_index_the_oracle_labels():
@@ -258,7 +293,7 @@ def test_the_aux_heads_learn_the_image_and_stay_out_of_the_saved_model(tmp_path)
     assert len(aux) == 24 and np.mean(aux[-4:]) < 0.5 * np.mean(aux[:4])  # blob -> vehicle/front is learned
     with safe_open(str(tmp_path / "m" / "model.safetensors"), "pt") as f:
         assert not any("kind" in k or k.startswith("view") for k in f.keys())
-    assert HFBackend(str(tmp_path / "m"), max_new_tokens=8).class_input
+    assert HFBackend(str(tmp_path / "m"), max_new_tokens=8).frames == 1
     resumed = dataclasses.replace(cfg, epochs=13)
     assert train(resumed, tmp_path / "d", tmp_path / "m", resume=True, progress=False)["steps"] == 26
 

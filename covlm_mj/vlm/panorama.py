@@ -228,9 +228,25 @@ def class_fraction_panorama(
     return out
 
 
-def class_pixel_values(views: np.ndarray, H: int = 448, max_tiles: int = 12, n_classes: int = N_CLASSES
-                       ) -> np.ndarray:  # fmt: skip
+def class_pixel_values(views: np.ndarray, H: int = 448, max_tiles: int = 12, n_classes: int = N_CLASSES,
+                       previous: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """The class-fraction model input (for vision towers with `num_channels == n_classes`): the panorama of
-    class fractions at tile size H, tiled like the RGB one: (13, n_classes, H, H) float32."""
+    class fractions at tile size H, tiled like the RGB one: (13, n_classes, H, H) float32. With `previous`
+    (the same stream's views one query earlier) both moments, this one first: (13, 2 n_classes, H, H), so
+    the tower sees motion (a tower with `num_channels == 2 n_classes`)."""
     panorama = class_fraction_panorama(views, H, n_classes, CLASS_SCALE)
+    if previous is not None:
+        before = class_fraction_panorama(previous, H, n_classes, CLASS_SCALE)
+        panorama = np.concatenate([panorama, before], -1)
     return np.ascontiguousarray(dynamic_tiles(panorama, tile=H, max_tiles=max_tiles).transpose(0, 3, 1, 2))
+
+
+def class_frames(channels: int) -> int:
+    """How many moments a vision tower with this many input channels reads as class fractions: 0 for
+    palette RGB (3 channels), 1 for N_CLASSES channels, 2 for twice that (this moment and the one before)."""
+    if channels in (N_CLASSES, 2 * N_CLASSES):
+        return channels // N_CLASSES
+    if channels == 3:
+        return 0
+    allowed = f"3 (RGB), {N_CLASSES} or {2 * N_CLASSES}"
+    raise ValueError(f"vision tower num_channels {channels}: expected {allowed}")

@@ -61,7 +61,7 @@ from covlm_mj.vlm.backends.turn_cache import (
     real_tokens,
 )
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
-from covlm_mj.vlm.panorama import N_CLASSES, class_pixel_values, compose_panorama, panorama_pixel_values
+from covlm_mj.vlm.panorama import class_frames, class_pixel_values, compose_panorama, panorama_pixel_values
 from covlm_mj.vlm.prompts import Prompts
 
 log = logging.getLogger(__name__)
@@ -222,6 +222,7 @@ class HFBackend(VLMBackend):
         self.cache_turns = 0  # turns continued from the previous turn's cache (a speed figure)
         self.cache_choices = 0  # constrained choices scored on top of the planning turn's cache
         self._turns: dict[int, TurnState] = {}
+        self._last_views: dict[int, tuple[float, np.ndarray]] = {}  # stream -> its last (time, views)
         self.eos_ids = end_token_ids(self.model.generation_config.eos_token_id, self.tokenizer.eos_token_id)
 
     def _ensure_chat_template(self, common: dict[str, Any]) -> None:
@@ -242,8 +243,9 @@ class HFBackend(VLMBackend):
         """Image-token convention of transformers' InternVL (as InternVLProcessor expands it)."""
         tok = self.tokenizer
         self.tile, _ = _tile_size(config.vision_config)
-        # a vision tower with one input channel per semantic class reads class fractions, not palette RGB
-        self.class_input = int(getattr(config.vision_config, "num_channels", 3)) == N_CLASSES
+        # a vision tower with one input channel per semantic class reads class fractions, not palette RGB;
+        # with twice that, also the stream's previous query (so it sees how objects move)
+        self.frames = class_frames(int(getattr(config.vision_config, "num_channels", 3)))
         self.image_seq_length = image_tokens_per_tile(config)
         if getattr(config, "image_seq_length", self.image_seq_length) != self.image_seq_length:
             log.warning("config.image_seq_length %s != %s from the vision config; using the latter",
@@ -259,10 +261,27 @@ class HFBackend(VLMBackend):
     # -- inputs -----------------------------------------------------------------------------------------
     def pixel_values(self, query: Query) -> np.ndarray:
         """One decision's (tiles, 3, tile, tile) float32 input: the panorama at the tile size, tiled (or
-        (tiles, 12, tile, tile) class fractions for a vision tower with one channel per class)."""
-        if self.class_input:
+        (tiles, 12, tile, tile) class fractions for a vision tower with one channel per class, or 24 with
+        the stream's previous query). Call it once per query, in time order: it remembers the views."""
+        if self.frames == 2:
+            return class_pixel_values(query.views, self.tile, self.max_tiles, previous=self._previous(query))
+        if self.frames == 1:
             return class_pixel_values(query.views, self.tile, self.max_tiles)
         return panorama_pixel_values(query.views, self.tile, self.max_tiles, self.labels)
+
+    def _previous(self, query: Query) -> np.ndarray:
+        """The views of the stream's previous query (its own at a stream's first, or after time went back:
+        a new episode), and remember this one's."""
+        last = self._last_views.get(query.stream)
+        self._last_views[query.stream] = (query.time_s, query.views)
+        return last[1] if last is not None and query.time_s > last[0] else query.views
+
+    def reset(self, stream: int | None = None) -> None:
+        super().reset(stream)
+        if stream is None:
+            self._last_views.clear()
+        else:
+            self._last_views.pop(stream, None)
 
     def prompt(self, history: Sequence[Message], tiles: int) -> str:
         text = self.tokenizer.apply_chat_template(

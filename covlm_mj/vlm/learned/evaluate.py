@@ -104,6 +104,16 @@ def per_sample(samples: list[Sample], dialogues: list[Dialogue]) -> dict[str, np
     return {k: np.array(v, np.float64) for k, v in rows.items()}
 
 
+def confusions(samples: list[Sample], dialogues: list[Dialogue]) -> tuple[dict[str, int], dict[str, int]]:
+    """Counts of "truth->answer" for the meta-action and for the critical class ("None": unread)."""
+    pairs = list(zip(samples, dialogues, strict=True))
+    meta = Counter(f"{s.label['meta_action']}->{d.meta_action.name}" for s, d in pairs)
+    answers = [d.answers() for _, d in pairs]
+    cls = Counter(f"{s.label['critical_class'] or 'none'}->{read_identification(a[0] if a else '')[0]}"
+                  for (s, _), a in zip(pairs, answers, strict=True))  # fmt: skip
+    return dict(sorted(meta.items())), dict(sorted(cls.items()))
+
+
 def episode_bootstrap(values: np.ndarray, groups: list[str], n: int = 2000, seed: int = 0) -> list[float]:
     """[mean, lo, hi]: the mean of the finite values and its 95 % interval, resampling whole groups."""
     ok = np.isfinite(values)
@@ -150,8 +160,7 @@ def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> di
     outcomes = per_sample(samples, dialogues)
     groups = [s.episode for s in samples]
     metrics = {k: episode_bootstrap(v, groups, cfg.n_resamples) for k, v in outcomes.items()}
-    confusion = Counter(f"{s.label['meta_action']}->{d.meta_action.name}"
-                        for s, d in zip(samples, dialogues, strict=True))  # fmt: skip
+    meta_confusion, class_confusion = confusions(samples, dialogues)
     stats = backend.stats
     report = {
         "model": model, "data": str(data), "split": cfg.split, "moments": len(samples),
@@ -159,7 +168,8 @@ def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> di
         "chance_meta_action": max(Counter(s.label["meta_action"] for s in samples).values()) / len(samples),
         "dialogues_per_s": len(samples) / seconds if seconds > 0 else float("inf"),
         "batch_size": cfg.batch_size, "threads": cfg.threads, "size": model_size(backend, model),
-        "confusion": dict(sorted(confusion.items())),
+        "confusion": meta_confusion,
+        "class_confusion": class_confusion,
         "backend_stats": {"queries": stats.queries, "fallbacks": stats.fallbacks, "unparsed": stats.unparsed,
                           "constrained": stats.constrained, "disagreements": stats.disagreements},
     }  # fmt: skip

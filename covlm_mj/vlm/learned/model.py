@@ -17,6 +17,10 @@ import torch
 from covlm_mj.vlm.backends.hf import chat_messages, expand_image_token, image_tokens_per_tile
 from covlm_mj.vlm.dialogue import Message
 from covlm_mj.vlm.learned.tokenizer import IMAGE_TOKENS
+from covlm_mj.vlm.panorama import N_CLASSES
+
+#: The tiny model's image inputs, by name: its vision tower's input channels (`panorama.class_frames`).
+IMAGE_INPUTS = {"rgb": 3, "classes": N_CLASSES, "motion": 2 * N_CLASSES}
 
 
 @dataclass(frozen=True)
@@ -25,7 +29,8 @@ class TinyConfig:
 
     tile: int = 64
     patch: int = 16
-    channels: int = 3  # 3: palette RGB (ImageNet-normalised); 12: one class-fraction channel per class id
+    channels: int = 3  # 3: palette RGB (ImageNet-normalised); 12: one class-fraction channel per class id;
+    # 24: the class fractions of this moment and of the stream's previous one
     vision_hidden: int = 64
     vision_layers: int = 2
     vision_heads: int = 2

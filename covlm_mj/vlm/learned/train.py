@@ -45,7 +45,7 @@ from covlm_mj.vlm.learned.model import (
 )
 from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
 from covlm_mj.vlm.panorama import (
-    N_CLASSES,
+    class_frames,
     class_pixel_values,
     compose_panorama,
     dynamic_tiles,
@@ -141,8 +141,10 @@ class Encoded:
     def __init__(self, root: Path, records: list[dict[str, Any]], tokenizer: Any, system: str, model: Any,
                  cfg: TrainConfig):  # fmt: skip
         self.root, self.records, self.tile, self.max_tiles = root, records, _tile(model), cfg.max_tiles
-        self._tiles: dict[int, np.ndarray] = {}  # uint8 tiles (RGB) or class views, decoded once
-        self.class_input = int(getattr(model.config.vision_config, "num_channels", 3)) == N_CLASSES
+        self._tiles: dict[int, np.ndarray] = {}  # uint8 RGB tiles, decoded once
+        self._views: dict[str, np.ndarray] = {}  # class views by path, decoded once
+        self.frames = class_frames(int(getattr(model.config.vision_config, "num_channels", 3)))
+        self.previous = previous_moments(records, read_records(root) if self.frames == 2 else records)
         self.n_image = n_image = image_seq_length(model) * len(self.pixel_values(0))
         self.aux = torch.tensor([aux_targets(r["label"]) for r in records], dtype=torch.long)
         self.rows, self.turns = [], []
@@ -161,12 +163,19 @@ class Encoded:
         return self._tiles[i]
 
     def pixel_values(self, i: int) -> np.ndarray:
-        """Sample i's model input, as the hf backend makes it: RGB tiles, or class fractions."""
-        if self.class_input:
-            if i not in self._tiles:
-                self._tiles[i] = read_views(self.root / self.records[i]["views"])
-            return class_pixel_values(self._tiles[i], self.tile, self.max_tiles)
+        """Sample i's model input, as the hf backend makes it: RGB tiles, or class fractions (of this
+        moment, and of the one before for a two-moment tower)."""
+        if self.frames:
+            previous = self.views(self.previous[i]) if self.frames == 2 else None
+            return class_pixel_values(self.views(self.records[i]["views"]), self.tile, self.max_tiles,
+                                      previous=previous)  # fmt: skip
         return to_pixel_values(self.tiles(i))
+
+    def views(self, path: str) -> np.ndarray:
+        """The six class views of the moment recorded at `path`, decoded once."""
+        if path not in self._views:
+            self._views[path] = read_views(self.root / path)
+        return self._views[path]
 
     def batch(
         self, indices: list[int], pad_id: int, first_turn_only: bool = False
@@ -178,6 +187,19 @@ class Encoded:
             rows = [(ids, lab, [w * (t == 0) for w, t in zip(ws, self.turns[i], strict=True)])
                     for i, (ids, lab, ws) in zip(indices, rows, strict=True)]  # fmt: skip
         return collate(rows, pad_id, pvs)
+
+
+def previous_moments(records: list[dict[str, Any]], recorded: list[dict[str, Any]]) -> list[str]:
+    """The views path of each record's previous moment in its episode among all `recorded` ones (its own
+    at the episode's first), as the hf backend pairs a query with its stream's previous one."""
+    steps: dict[str, list[tuple[int, str]]] = {}
+    for r in recorded:
+        steps.setdefault(r["episode"], []).append((r["step"], r["views"]))
+    out = []
+    for r in records:
+        earlier = [(step, path) for step, path in steps.get(r["episode"], []) if step < r["step"]]
+        out.append(max(earlier)[1] if earlier else r["views"])
+    return out
 
 
 def _tile(model: Any) -> int:
