@@ -131,6 +131,22 @@ def test_tracking_measures_relative_speed(env):
     del slot
 
 
+def test_reset_forgets_one_streams_tracks_and_plan_or_all(env):
+    """A new episode on one stream drops its tracks and last plan, and leaves the other streams'."""
+    import dataclasses
+
+    straight_start(env)
+    backend = SegBackend()
+    place_vehicle_ahead(env, 14.0)
+    q = query(env)
+    backend.query([q, dataclasses.replace(q, stream=1)])
+    assert set(backend._tracks) == set(backend._last) == {0, 1}
+    backend.reset(0)
+    assert set(backend._tracks) == set(backend._last) == {1}
+    backend.reset()
+    assert not backend._tracks and not backend._last
+
+
 def test_pedestrian_crossing_in_front(env):
     """A pedestrian walking across the lane 10 m ahead is the critical object for both reasoners."""
     straight_start(env)

@@ -62,6 +62,7 @@ class VLMBackend(ABC):
     name = "base"
     model_id: str | None = None  # the model a served or in-process backend runs, for the run's record
     plan_fallback: Any = None  # a SemanticFallback for free-text plans no parser rule reads (hf, openai)
+    stream_memory: tuple[str, ...] = ("_last",)  # attributes holding per-stream dicts, cleared by `reset`
 
     def __init__(self, prompts: Prompts | None = None):
         self.prompts = prompts or Prompts()
@@ -106,11 +107,14 @@ class VLMBackend(ABC):
         return previous.fallback_copy(self.name, query.context, error)
 
     def reset(self, stream: int | None = None) -> None:
-        """Forget a stream's history (a new episode), or every stream's."""
-        if stream is None:
-            self._last.clear()
-        else:
-            self._last.pop(stream, None)
+        """Forget a stream's history (a new episode), or every stream's: every dict named in
+        `stream_memory`, keyed by stream."""
+        for name in self.stream_memory:
+            memory = getattr(self, name)
+            if stream is None:
+                memory.clear()
+            else:
+                memory.pop(stream, None)
 
     def close(self) -> None:  # noqa: B027 - optional hook, most backends hold nothing to release
         """Release resources (models, sessions)."""

@@ -164,6 +164,7 @@ class HFBackend(VLMBackend):
     """In-process transformers VLM: greedy three-turn CO-CoT over the panorama, batched across streams."""
 
     name = "hf"
+    stream_memory = (*VLMBackend.stream_memory, "_last_views")
 
     def __init__(
         self,
@@ -275,13 +276,6 @@ class HFBackend(VLMBackend):
         last = self._last_views.get(query.stream)
         self._last_views[query.stream] = (query.time_s, query.views)
         return last[1] if last is not None and query.time_s > last[0] else query.views
-
-    def reset(self, stream: int | None = None) -> None:
-        super().reset(stream)
-        if stream is None:
-            self._last_views.clear()
-        else:
-            self._last_views.pop(stream, None)
 
     def prompt(self, history: Sequence[Message], tiles: int) -> str:
         text = self.tokenizer.apply_chat_template(

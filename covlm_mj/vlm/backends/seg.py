@@ -59,6 +59,7 @@ class SegBackend(VLMBackend):
     """Reasons over the six class images; tracks objects per stream between queries for velocities."""
 
     name = "seg"
+    stream_memory = (*VLMBackend.stream_memory, "_tracks")
 
     def __init__(self, prompts: Prompts | None = None, cfg: ReasonerConfig | None = None):
         super().__init__(prompts)
@@ -102,13 +103,6 @@ class SegBackend(VLMBackend):
 
     def _query(self, queries: list[Query]) -> list[Dialogue]:
         return answer_with(self, queries)
-
-    def reset(self, stream: int | None = None) -> None:
-        super().reset(stream)
-        if stream is None:
-            self._tracks.clear()
-        else:
-            self._tracks.pop(stream, None)
 
 
 def answer_with(backend: SegBackend | VLMBackend, queries: list[Query]) -> list[Dialogue]:
