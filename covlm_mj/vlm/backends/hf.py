@@ -264,10 +264,9 @@ class HFBackend(VLMBackend):
         """One decision's (tiles, 3, tile, tile) float32 input: the panorama at the tile size, tiled (or
         (tiles, 12, tile, tile) class fractions for a vision tower with one channel per class, or 24 with
         the stream's previous query). Call it once per query, in time order: it remembers the views."""
-        if self.frames == 2:
-            return class_pixel_values(query.views, self.tile, self.max_tiles, previous=self._previous(query))
-        if self.frames == 1:
-            return class_pixel_values(query.views, self.tile, self.max_tiles)
+        if self.frames:
+            previous = self._previous(query) if self.frames == 2 else None
+            return class_pixel_values(query.views, self.tile, self.max_tiles, previous=previous)
         return panorama_pixel_values(query.views, self.tile, self.max_tiles, self.labels)
 
     def _previous(self, query: Query) -> np.ndarray:

@@ -106,11 +106,11 @@ def per_sample(samples: list[Sample], dialogues: list[Dialogue]) -> dict[str, np
 
 def confusions(samples: list[Sample], dialogues: list[Dialogue]) -> tuple[dict[str, int], dict[str, int]]:
     """Counts of "truth->answer" for the meta-action and for the critical class ("None": unread)."""
-    pairs = list(zip(samples, dialogues, strict=True))
-    meta = Counter(f"{s.label['meta_action']}->{d.meta_action.name}" for s, d in pairs)
-    answers = [d.answers() for _, d in pairs]
-    cls = Counter(f"{s.label['critical_class'] or 'none'}->{read_identification(a[0] if a else '')[0]}"
-                  for (s, _), a in zip(pairs, answers, strict=True))  # fmt: skip
+    meta, cls = Counter(), Counter()
+    for s, d in zip(samples, dialogues, strict=True):
+        meta[f"{s.label['meta_action']}->{d.meta_action.name}"] += 1
+        answered = read_identification((d.answers() or [""])[0])[0]
+        cls[f"{s.label['critical_class'] or 'none'}->{answered}"] += 1
     return dict(sorted(meta.items())), dict(sorted(cls.items()))
 
 

@@ -144,7 +144,8 @@ class Encoded:
         self._tiles: dict[int, np.ndarray] = {}  # uint8 RGB tiles, decoded once
         self._views: dict[str, np.ndarray] = {}  # class views by path, decoded once
         self.frames = class_frames(int(getattr(model.config.vision_config, "num_channels", 3)))
-        self.previous = previous_moments(records, read_records(root) if self.frames == 2 else records)
+        # a two-moment tower's second input: each moment's previous one among all recorded moments
+        self.previous = previous_moments(records, read_records(root)) if self.frames == 2 else []
         self.n_image = n_image = image_seq_length(model) * len(self.pixel_values(0))
         self.aux = torch.tensor([aux_targets(r["label"]) for r in records], dtype=torch.long)
         self.rows, self.turns = [], []
