@@ -121,7 +121,9 @@ def train(
         callback=at_least(1),
         help="Parallel envs, subprocesses when > 1 (default: the preset's; fast: 4).",
     ),
-    preset: str = typer.Option("fast", help="paper, fast, or a YAML file."),
+    preset: str = typer.Option(
+        "fast", help="paper, fast, seg-image-mix (the best COVLM-RL here), or a YAML file."
+    ),
     backend: str | None = typer.Option(None, help="VLM backend for covlm: seg, oracle, hf, openai."),
     vlm_model: str | None = typer.Option(
         None, "--model", help="The VLM of --backend hf or openai: a folder (results/vlm/model) or a Hub id."

@@ -88,6 +88,12 @@ def vlm_dataset(
     episodes: int = typer.Option(20, callback=at_least(1), help="Episodes in the seen town."),
     unseen_town: str | None = typer.Option("unseen", help="Town of the 'unseen' split ('' for none)."),
     unseen_episodes: int | None = typer.Option(None, help="Episodes there (default: a fifth of --episodes)."),
+    train_town: list[str] = typer.Option(
+        [], "--train-town", help="A town whose every episode is training data (repeatable)."
+    ),
+    train_town_episodes: int | None = typer.Option(
+        None, help="Episodes in each --train-town (default: a fifth of --episodes)."
+    ),
     density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
     scenario: str | None = typer.Option("all", help="A scenario name, 'all' (cycle them) or 'none'."),
     every: int = typer.Option(10, callback=at_least(1), help="A moment every N control steps."),
@@ -110,6 +116,7 @@ def vlm_dataset(
 
     cfg = DatasetConfig(
         town=town, episodes=episodes, unseen_town=unseen_town or None, unseen_episodes=unseen_episodes,
+        train_towns=tuple(train_town), train_town_episodes=train_town_episodes,
         density=density, scenario=None if scenario in (None, "none") else scenario, every=every, seed=seed,
         policy=policy, view_width=view_width, view_height=view_width // 2, max_steps=max_steps,
         reasoner=reasoner, command=shlex.join(["covlm", *sys.argv[1:]]),

@@ -70,3 +70,40 @@ def test_a_run_from_before_reasoner_v2_keeps_reasoner_v1():
     assert build_config(cfg.to_dict()).guidance.reasoner == "v2"
     with pytest.raises(ConfigError, match="unknown reasoner 'v3'"):
         resolve_config("covlm", "fast", sets=["guidance.reasoner=v3"])
+
+
+def test_seg_image_mix_preset_is_the_recipe_of_its_shipped_policies():
+    """`--preset seg-image-mix` resolves to exactly the config the shipped seg-image-mix policies trained
+    with (fast + `--set env.scenario=random_default --set env.seg_camera=front` for COVLM-RL)."""
+    shipped = (
+        Path(__file__).parents[1] / "results/headline/variant-models/seg-image-mix/covlm-seed0/config.yaml"
+    )
+    run = load_run_config(shipped).to_dict()
+    cfg = resolve_config("covlm", "seg-image-mix", sets=[f"run.{k}={v}" for k, v in run["run"].items()]
+                         + [f"env.town={run['env']['town']}"]).to_dict()  # fmt: skip
+    assert cfg["preset"] == "seg-image-mix" and run["preset"] == "fast"
+    assert {k: v for k, v in cfg.items() if k != "preset"} == {k: v for k, v in run.items() if k != "preset"}
+    by_sets = resolve_config("covlm", "fast", sets=["env.scenario=random_default", "env.seg_camera=front"])
+    assert resolve_config("covlm", "seg-image-mix").to_dict() == {
+        **by_sets.to_dict(),
+        "preset": "seg-image-mix",
+    }
+    rl = resolve_config("rl", "seg-image-mix")  # the view is COVLM-RL's section; the scenario mix is for all
+    assert rl.env.scenario == "random_default" and rl.env.seg_camera == "front" and rl.guidance is None
+
+
+def test_presets_extend_files_beside_them_and_loops_are_named(tmp_path):
+    (tmp_path / "base.yaml").write_text(
+        "extends: fast\nppo: {n_epochs: 3}\nmethods: {rl: {ppo: {gamma: 0.9}}}\n"
+    )
+    (tmp_path / "top.yaml").write_text("extends: base.yaml\nppo: {batch_size: 64}\n")
+    rl, covlm = (resolve_config(m, str(tmp_path / "top.yaml")) for m in ("rl", "covlm"))
+    assert (rl.ppo.n_epochs, rl.ppo.batch_size, rl.ppo.gamma) == (3, 64, 0.9)
+    assert covlm.ppo.gamma == resolve_config("covlm", "fast").ppo.gamma and covlm.ppo.learning_rate == 3e-4
+    (tmp_path / "a.yaml").write_text("extends: b.yaml\n")
+    (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
+    with pytest.raises(ConfigError, match="in a loop"):
+        resolve_config("rl", str(tmp_path / "a.yaml"))
+    (tmp_path / "bad.yaml").write_text("methods: {sac: {}}\n")
+    with pytest.raises(ConfigError, match=r"'methods' must map method names \(rl, mrl, covlm\)"):
+        resolve_config("rl", str(tmp_path / "bad.yaml"))

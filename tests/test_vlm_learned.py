@@ -107,6 +107,19 @@ def test_dataset_drivers_come_from_the_env_registry():
         ds.DatasetConfig(policy="nope").episode_plan()
 
 
+def test_training_towns_add_only_training_episodes():
+    base = ds.DatasetConfig(episodes=20, unseen_episodes=3).episode_plan()
+    more = ds.DatasetConfig(episodes=20, unseen_episodes=3, train_towns=("a.yaml", "b"),
+                            train_town_episodes=4).episode_plan()  # fmt: skip
+    assert more[: len(base)] == base  # an existing recording resumes: its episodes are unchanged
+    extra = more[len(base) :]
+    assert [e["town"] for e in extra] == ["a.yaml"] * 4 + ["b"] * 4
+    assert {e["split"] for e in extra} == {"train"} and len({e["id"] for e in more}) == len(more)
+    assert extra[0]["id"] == "a-traffic-s0" and extra[1]["scenario"] == "cut_in"
+    default = ds.DatasetConfig(episodes=20, train_towns=("a",)).episode_plan()
+    assert sum(e["town"] == "a" for e in default) == 4  # a fifth of --episodes
+
+
 def test_tokenizer_and_encoding_label_exactly_the_answers(data):
     from covlm_mj.vlm.learned.model import encode_dialogue
     from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer

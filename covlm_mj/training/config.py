@@ -1,8 +1,10 @@
 """Training configuration: dataclasses for the run, env, PPO, consistency loss and VLM guidance.
 
 A config is resolved in layers, each a nested mapping: the dataclass defaults, a preset file from
-`configs/` (`paper`, `fast`, or a path), the method's recipe (`rl`, `mrl`, `covlm`), then overrides
-(ablation switches and `--set key.path=value`). The fully resolved config is saved with every run.
+`configs/` (`paper`, `fast`, `seg-image-mix`, or a path), the method's recipe (`rl`, `mrl`, `covlm`), the
+preset's own section for that method (`methods: {covlm: ...}`), then overrides (ablation switches and
+`--set key.path=value`). A preset may start from another (`extends: fast`). The fully resolved config is
+saved with every run.
 """
 
 from __future__ import annotations
@@ -211,6 +213,26 @@ def _read_yaml(path: Path, what: str) -> Any:
 
 
 DEFAULT_PRESET = "fast"  # the CLI's and the evaluation protocol's (covlm_mj.evaluation.protocol)
+PRESET_KEYS = ("extends", "methods")  # a preset's keys that are not config sections
+
+
+def read_preset(preset: str, seen: tuple[Path, ...] = ()) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(config layer, per-method layers) of a preset, merged over the preset it `extends` (if any)."""
+    path = preset_path(preset).resolve()
+    if path in seen:
+        raise ConfigError(f"{path}: presets extend each other in a loop")
+    data = _read_yaml(path, "preset") or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a preset must be a mapping")
+    methods = data.get("methods") or {}
+    if not isinstance(methods, dict) or not set(methods) <= set(METHODS):
+        raise ConfigError(f"{path}: 'methods' must map method names ({', '.join(METHODS)}) to sections")
+    parent = data.get("extends")
+    if parent is not None and (path.parent / str(parent)).is_file():  # a file beside this one
+        parent = str(path.parent / str(parent))
+    layer, by_method = ({}, {}) if parent is None else read_preset(str(parent), (*seen, path))
+    layer = deep_merge(layer, {k: v for k, v in data.items() if k not in PRESET_KEYS})
+    return layer, {m: deep_merge(by_method.get(m, {}), methods.get(m) or {}) for m in METHODS}
 
 
 def resolve_config(
@@ -219,15 +241,13 @@ def resolve_config(
     overrides: dict[str, Any] | None = None,
     sets: list[str] | None = None,
 ) -> TrainConfig:
-    """Defaults <- preset file <- method recipe <- overrides <- `--set` items."""
+    """Defaults <- preset <- method recipe <- the preset's section for the method <- overrides <- `--set`."""
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    path = preset_path(preset)
-    preset_data = _read_yaml(path, "preset") or {}
-    if not isinstance(preset_data, dict):
-        raise ConfigError(f"{path}: a preset must be a mapping")
+    preset_data, by_method = read_preset(preset)
     data = TrainConfig(method=method, preset=preset).to_dict()
-    for layer in (preset_data, RECIPES[method], overrides or {}, parse_set(sets or [])):
+    layers = (preset_data, RECIPES[method], by_method[method], overrides or {}, parse_set(sets or []))
+    for layer in layers:
         data = deep_merge(data, layer)
     data["method"], data["preset"] = method, preset
     return build_config(data, source=f"{method} with preset {preset}")

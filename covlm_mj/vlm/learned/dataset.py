@@ -8,12 +8,14 @@ Layout of a dataset folder::
     episodes/<episode>/moments.jsonl   one record per moment: context, the six messages, the labels
     episodes/<episode>/done.json  written last: the episode is complete (a rerun skips it)
 
-Splits are by seed: in the seen town seed % 10 < 8 is `train`, 8 is `val`, 9 is `test`; every episode of
-the unseen town is `unseen`. Drivers come from `covlm_mj.env.drivers.registry` (default `expert`, the
-privileged traffic-aware driver); `mix` drives every `mix_every`-th episode with pure pursuit (blind to
-traffic: closer calls, harder brakes) and the rest with the expert. Labels come from privileged state
-through the oracle's rules (`privileged_detections` -> `assess` -> `narrate`), with the critical object's
-camera view (nearest view yaw to its bearing) added to the Identification answer.
+Splits are by seed: in the seen town seed % 10 < 8 is `train`, 8 is `val`, 9 is `test`; every episode of the
+unseen town is `unseen`; every episode of a `train_towns` town is `train` (more varied training data that
+leaves the seen town's val/test and the unseen split as they are). Drivers come from
+`covlm_mj.env.drivers.registry` (default `expert`, the privileged traffic-aware driver); `mix` drives every
+`mix_every`-th episode with pure pursuit (blind to traffic: closer calls, harder brakes) and the rest with
+the expert. Labels come from privileged state through the oracle's rules (`privileged_detections` ->
+`assess` -> `narrate`), with the critical object's camera view (nearest view yaw to its bearing) added to
+the Identification answer.
 """
 
 from __future__ import annotations
@@ -54,6 +56,8 @@ class DatasetConfig:
     episodes: int = 20
     unseen_town: str | None = "unseen"
     unseen_episodes: int | None = None  # None: a fifth of `episodes` (at least one)
+    train_towns: tuple[str, ...] = ()  # more towns whose every episode is training data
+    train_town_episodes: int | None = None  # episodes in each of them (None: a fifth of `episodes`)
     density: str | None = None
     scenario: str | None = "all"  # a scenario name, "all" (cycle ALL_SCENARIOS) or None
     every: int = 10
@@ -73,18 +77,22 @@ class DatasetConfig:
         return driver_name(self.policy)
 
     def episode_plan(self) -> list[dict[str, Any]]:
-        """(id, town, seed, scenario, split, driver) of every episode, in recording order."""
-        n_unseen = self.unseen_episodes if self.unseen_episodes is not None else max(1, self.episodes // 5)
-        towns = [(self.town, self.episodes)] + ([(self.unseen_town, n_unseen)] if self.unseen_town else [])
+        """(id, town, seed, scenario, split, driver) of every episode, in recording order: the seen town,
+        the unseen town, then the training-only towns."""
+        fifth = max(1, self.episodes // 5)
+        n_unseen = self.unseen_episodes if self.unseen_episodes is not None else fifth
+        n_extra = self.train_town_episodes if self.train_town_episodes is not None else fifth
+        towns = [(self.town, self.episodes, None)]
+        towns += [(self.unseen_town, n_unseen, "unseen")] if self.unseen_town else []
+        towns += [(town, n_extra, "train") for town in self.train_towns]
         plan = []
-        for town_index, (town, count) in enumerate(towns):
+        for town, count, split in towns:
             for k in range(count):
                 seed = self.seed + k
                 scenario = ALL_SCENARIOS[k % len(ALL_SCENARIOS)] if self.scenario == "all" else self.scenario
-                split = "unseen" if town_index == 1 else split_of(seed)
                 name = f"{Path(str(town)).stem}-{scenario or 'traffic'}-s{seed}"
-                plan.append({"id": name, "town": town, "seed": seed, "scenario": scenario, "split": split,
-                             "driver": self.driver_of(k)})  # fmt: skip
+                plan.append({"id": name, "town": town, "seed": seed, "scenario": scenario,
+                             "split": split or split_of(seed), "driver": self.driver_of(k)})  # fmt: skip
         return plan
 
 
@@ -335,7 +343,9 @@ def write_card(root: Path | str) -> dict[str, Any]:
         f"{len(records)} moments from {sum(len(v) for v in episodes.values())} episodes: "
         + sizes + ".", "",
         "Made by:", "", "```", cfg.get("command") or "(library call)", "```", "",
-        f"Towns: seen `{cfg['town']}`, unseen `{cfg['unseen_town']}` (its own split `unseen`); driver "
+        f"Towns: seen `{cfg['town']}`, unseen `{cfg['unseen_town']}` (its own split `unseen`)"
+        + "".join(f", `{t}` (training only)" for t in cfg.get("train_towns") or ())
+        + "; driver "
         f"`{cfg.get('policy')}`" + (f" (pure pursuit every {cfg.get('mix_every')}th episode, else expert)"
                                     if cfg.get("policy") == "mix" else "") + ";"
         f" traffic `{cfg['density'] or 'default'}`; scenarios `{cfg['scenario']}`; "
