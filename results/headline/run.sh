@@ -96,7 +96,7 @@ MODELS() {  # the expert and every main-row policy exported so far
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
 ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM learned2:learned-VLM-runH no-embedding:no-embedding
-  n20:N20 text:text-prototypes action:action-prototypes scenario-mix:scenario-mix"  # stage:report label
+  n20:N20 text:text-prototypes action:action-prototypes scenario-mix:scenario-mix seg-image-mix:seg-image-mix"  # stage:report label
 ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action learned2 scenario-mix seg-image-mix select-image select-mix mix-conditions clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
