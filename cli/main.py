@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.table import Table
@@ -360,6 +361,15 @@ app.command("sweep")(sweep)
 app.command("report")(report)
 
 
+def command_path(ctx: Any) -> str:
+    """`covlm vlm dataset` for a click context of that subcommand, whatever the program was called."""
+    names = []
+    while ctx.parent is not None:
+        names.append(ctx.info_name)
+        ctx = ctx.parent
+    return " ".join(["covlm", *reversed(names)])
+
+
 def main() -> None:
     """The `covlm` console script: the app, with every error as one line on stderr and no traceback
     unless --debug or COVLM_DEBUG=1 asks for one. Exit codes: 2 bad input, 1 an unexpected error, 130
@@ -367,7 +377,8 @@ def main() -> None:
     try:
         code = app(standalone_mode=False)
     except typer.TyperException as err:  # usage errors: bad option values, unknown options
-        hint = f" (see covlm {err.ctx.info_name} --help)" if getattr(err, "ctx", None) is not None else ""
+        ctx = getattr(err, "ctx", None)
+        hint = f" (see {command_path(ctx)} --help)" if ctx is not None else ""
         error_line(f"{err.format_message()}{hint}")
         code = getattr(err, "exit_code", 2)
     except (KeyboardInterrupt, typer.Abort):

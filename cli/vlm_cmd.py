@@ -92,7 +92,7 @@ def vlm_dataset(
         [], "--train-town", help="A town whose every episode is training data (repeatable)."
     ),
     train_town_episodes: int | None = typer.Option(
-        None, help="Episodes in each --train-town (default: a fifth of --episodes)."
+        None, callback=at_least(1), help="Episodes in each --train-town (default: a fifth of --episodes)."
     ),
     density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
     scenario: str | None = typer.Option("all", help="A scenario name, 'all' (cycle them) or 'none'."),

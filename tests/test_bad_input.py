@@ -218,11 +218,17 @@ CLI_CASES = [
     ("drive-episodes", ["drive", "--episodes", "0"], "0 is too small"),
     ("towns-show", ["towns", "show", "atlantis"], "atlantis"),
     ("vlm-ask-backend", ["vlm", "ask", "--backend", "gpt9"], "gpt9"),
+    ("vlm-dataset-town", ["vlm", "dataset", "--out", "d", "--train-town", "atlantis"], "atlantis"),
+    (
+        "vlm-dataset-count",
+        ["vlm", "dataset", "--out", "d", "--train-town-episodes", "0"],
+        "0 is too small (the minimum is 1) (see covlm vlm dataset --help)",
+    ),  # fmt: skip
     ("plot-curves", ["plot-curves", "nowhere", "--out", "c.png"], "nowhere"),
     ("sweep-method", ["sweep", "--methods", "sac", "--out", "sw"], "sac"),
     ("sweep-seeds", ["sweep", "--seeds", "x-y", "--out", "sw"], "x-y"),
     ("bench-section", ["bench", "--section", "gpu", "--out", "b.json"], "gpu"),
-    ("unknown-option", ["train", "--colour", "red"], "--colour"),
+    ("unknown-option", ["train", "--colour", "red"], "--colour (see covlm train --help)"),
 ]
 
 

@@ -97,7 +97,7 @@ CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0
        "expert carla_town03 1 0")
 ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM learned2:learned-VLM-runH no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes scenario-mix:scenario-mix seg-image-mix:seg-image-mix"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action learned2 scenario-mix seg-image-mix select-image select-mix mix-conditions clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action learned2 scenario-mix seg-image-mix select-image select-mix mix-conditions seg-image-mix-l3 clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -134,6 +134,11 @@ for stage in ${STAGES:-$ORDER}; do
     # (results/README.md §5.3b), the scenario mix with the front segmentation view in COVLM-RL's input
     # (beyond the paper's observation); 3 seeds, then chosen or not on the validation routes (select-image)
     seg-image-mix) ablation seg-image-mix --set env.scenario=random_default --set env.seg_camera=front || exit $? ;;
+    # seg-image-mix-l3 (2026-12-22, a one-seed probe): the recipe follows the plan little (agreement 0.39-0.43
+    # unseen; item 5 of issue #14 asks 0.7 at the chosen lambda): lambda 3 instead of the preset's 1. Judged
+    # on validation routes only (by hand, into data/select-l3/); more seeds need a new stage name
+    seg-image-mix-l3) sweep seg-image-mix-l3 --methods covlm --seeds 0 --set env.scenario=random_default \
+      --set env.seg_camera=front --set consistency.coef=3 || exit $? ;;
     select-image) variants_eval select-image "seg-image-mix" --town carla_town02 --split validation --episodes 50 \
       || exit $? ;;
     # select-mix (2026-12-22): the scenario mix alone (the paper's observation) on the same validation routes
