@@ -4,7 +4,7 @@
 # each job's done.json, config.yaml, training episodes.csv and eval/ tables, each extra evaluation's tables
 # and video timelines), and exports every finished main-row policy (stages main, main-extra) into
 # results/headline/models/ (`covlm export`, ~3 MB each), and those of the variants no-route-hint,
-# reasoner2, scenario-mix and seg-image-mix into variant-models/STAGE/. Dialogue logs, checkpoints and videos stay out.
+# reasoner2, scenario-mix, seg-image-mix and seg-image-mix-l3 into variant-models/STAGE/. Dialogue logs, checkpoints and videos stay out.
 # run.sh calls it after every job; running it again copies what changed.
 set -eu
 cd "$(dirname "$0")/../.."
@@ -20,7 +20,7 @@ DST=results/headline/data
   done
 # the main rows as models/RUN; the variants that may become the default as variant-models/STAGE/RUN
 # (apart, so that the report, which reads models/, does not take them for main-row runs)
-for run in "$SRC"/{main,main-extra,no-route-hint,reasoner2,scenario-mix,seg-image-mix}/runs/*; do
+for run in "$SRC"/{main,main-extra,no-route-hint,reasoner2,scenario-mix,seg-image-mix,seg-image-mix-l3}/runs/*; do
   [ -f "$run/done.json" ] && [ -f "$run/model.zip" ] || continue
   stage=$(basename "$(dirname "$(dirname "$run")")")
   case $stage in main|main-extra) dest=results/headline/models/$(basename "$run") ;;

@@ -107,9 +107,10 @@ for stage in ${STAGES:-$ORDER}; do
     no-route-hint) ablation no-route-hint --set guidance.route_hint=false || exit $? ;;
     # the learned VLM shipped on 2026-12-18 (run D, kept as results/vlm/model-runD), by the pinned training code
     learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runD" || exit $? ;;
-    # learned2 (2026-12-21): the model shipped since (run H, results/vlm/model: it reads the critical object
-    # off the image, 0.85 class accuracy on test against run D's majority-class 0.65), same code and budget
-    learned2) ablation learned2 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model" || exit $? ;;
+    # learned2 (2026-12-21): the model shipped then (run H: it reads the critical object off the image, 0.85
+    # class accuracy on test against run D's majority-class 0.65), same code and budget. It ran with
+    # results/vlm/model, which held run H until 2026-12-22 (since: run T); run H is kept as model-runH
+    learned2) ablation learned2 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runH" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
     # reasoner v2 (71 of 72 of COVLM-RL's Town02 collisions were on its front, at junctions; the plan
