@@ -95,7 +95,7 @@ MODELS() {  # the expert and every main-row policy exported so far
 # these small evaluations rerun on a machine that lacks them.
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
-ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM learned2:learned-VLM-runH learned3:learned-VLM-runT no-embedding:no-embedding
+ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM learned2:learned-VLM-runH learned3:learned-VLM-runP no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes scenario-mix:scenario-mix seg-image-mix:seg-image-mix"  # stage:report label
 ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action learned2 scenario-mix seg-image-mix select-image select-mix mix-conditions seg-image-mix-l3 learned3 clips report"
 for stage in ${STAGES:-$ORDER}; do
@@ -109,12 +109,12 @@ for stage in ${STAGES:-$ORDER}; do
     learned) ablation learned --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runD" || exit $? ;;
     # learned2 (2026-12-21): the model shipped then (run H: it reads the critical object off the image, 0.85
     # class accuracy on test against run D's majority-class 0.65), same code and budget. It ran with
-    # results/vlm/model, which held run H until 2026-12-22 (since: run T); run H is kept as model-runH
+    # results/vlm/model, which held run H until 2026-12-22 (since: run P); run H is kept as model-runH
     learned2) ablation learned2 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runH" || exit $? ;;
-    # learned3 (2026-12-22): run T in the loop (shipped since 2026-12-22; `model-runT` holds the same files
-    # as `model` under a name that stays): data from three more towns, unseen critical class 0.83 against
-    # run H's 0.75, the meta-action unchanged; same code and budget as learned and learned2
-    learned3) ablation learned3 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runT" || exit $? ;;
+    # learned3 (planned 2026-12-22): run P in the loop (shipped since 2026-12-22; `model-runP` holds the same
+    # files as `model` under a name that stays): VLM data from six generated towns besides Town02, critical
+    # class 0.83 on the unseen town against run H's 0.75, the meta-action unchanged; same code and budget
+    learned3) ablation learned3 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runP" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
     # reasoner v2 (71 of 72 of COVLM-RL's Town02 collisions were on its front, at junctions; the plan
