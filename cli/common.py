@@ -31,6 +31,9 @@ def fail(err: Exception | str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+PRESET_HELP = "paper, fast, seg-image-mix (the best COVLM-RL here), or a YAML file."
+
+
 def at_least(low: float):
     """A Typer option callback that rejects values below `low`, naming the value given."""
 

@@ -11,7 +11,16 @@ import typer
 from rich.table import Table
 
 from covlm_mj.cli.bench_cmd import bench
-from covlm_mj.cli.common import DEBUG_ENV, at_least, console, debugging, error_line, fail, print_eval_tables
+from covlm_mj.cli.common import (
+    DEBUG_ENV,
+    PRESET_HELP,
+    at_least,
+    console,
+    debugging,
+    error_line,
+    fail,
+    print_eval_tables,
+)
 from covlm_mj.cli.doctor_cmd import doctor
 from covlm_mj.cli.report_cmd import report
 from covlm_mj.cli.sweep_cmd import sweep
@@ -122,9 +131,7 @@ def train(
         callback=at_least(1),
         help="Parallel envs, subprocesses when > 1 (default: the preset's; fast: 4).",
     ),
-    preset: str = typer.Option(
-        "fast", help="paper, fast, seg-image-mix (the best COVLM-RL here), or a YAML file."
-    ),
+    preset: str = typer.Option("fast", help=PRESET_HELP),
     backend: str | None = typer.Option(None, help="VLM backend for covlm: seg, oracle, hf, openai."),
     vlm_model: str | None = typer.Option(
         None, "--model", help="The VLM of --backend hf or openai: a folder (results/vlm/model) or a Hub id."

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from covlm_mj.cli.common import console, fail, print_eval_tables
+from covlm_mj.cli.common import PRESET_HELP, console, fail, print_eval_tables
 
 
 def sweep(
@@ -19,9 +19,7 @@ def sweep(
     ),
     train_town: str = typer.Option("seen", help="Training town: name, alias or path."),
     timesteps: int | None = typer.Option(None, help="Environment steps per run (default: the preset's)."),
-    preset: str = typer.Option(
-        "fast", help="paper, fast, seg-image-mix (the best COVLM-RL here), or a YAML file."
-    ),
+    preset: str = typer.Option("fast", help=PRESET_HELP),
     episodes: int = typer.Option(10, help="Evaluation episodes per run and town."),
     set_: list[str] = typer.Option([], "--set", help="Any config value for every run, e.g. ppo.n_steps=512."),
     routes: list[Path] = typer.Option(

@@ -118,6 +118,12 @@ def test_training_towns_add_only_training_episodes():
     assert extra[0]["id"] == "a-traffic-s0" and extra[1]["scenario"] == "cut_in"
     default = ds.DatasetConfig(episodes=20, train_towns=("a",)).episode_plan()
     assert sum(e["town"] == "a" for e in default) == 4  # a fifth of --episodes
+    ds.check_towns(ds.DatasetConfig(train_towns=("carla_town01", "proc_grid_1")))
+    for towns, match in ((("carla_town03",), "'carla_town03' is the unseen town"),
+                         (("seen",), "'seen' is the seen town"),
+                         (("proc_grid_1", "proc_grid_1"), "given twice")):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            ds.check_towns(ds.DatasetConfig(train_towns=towns))
 
 
 def test_tokenizer_and_encoding_label_exactly_the_answers(data):

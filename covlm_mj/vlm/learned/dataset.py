@@ -96,6 +96,20 @@ class DatasetConfig:
         return plan
 
 
+def check_towns(cfg: DatasetConfig) -> None:
+    """Resolve every town (an unknown one fails here); a training-only town may be neither the seen nor
+    the unseen town (its moments would leak into their splits) nor listed twice."""
+    from covlm_mj.towns.registry import resolve_town
+
+    held = {resolve_town(t): role for t, role in ((cfg.town, "seen"), (cfg.unseen_town, "unseen")) if t}
+    extra = [resolve_town(t) for t in cfg.train_towns]
+    for town, path in zip(cfg.train_towns, extra, strict=True):
+        if path in held:
+            raise ValueError(f"--train-town {town!r} is the {held[path]} town; name another town")
+        if extra.count(path) > 1:
+            raise ValueError(f"--train-town {town!r} is given twice")
+
+
 def split_of(seed: int) -> str:
     """The seen-town split of a seed: 80 % train, 10 % val, 10 % test."""
     r = seed % 10
@@ -218,7 +232,6 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
     from tqdm import tqdm
 
     from covlm_mj.sim.scenarios.base import make_scenario
-    from covlm_mj.towns.registry import resolve_town
 
     out = Path(out)
     prompts = Prompts()
@@ -226,8 +239,7 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
     _check_resumable(cfg, out / "manifest.json")
     plan = cfg.episode_plan()  # an unknown policy fails here, before anything is written
     drivers = {name: make_driver(name) for name in {e["driver"] for e in plan}}
-    for town in {e["town"] for e in plan}:
-        resolve_town(town)
+    check_towns(cfg)
     for scenario in {e["scenario"] for e in plan} - {None}:
         make_scenario(scenario)
     manifest = {"config": dataclasses.asdict(cfg), "system": prompts.system, "splits": list(SPLITS),
