@@ -155,6 +155,10 @@ def vlm_train(
         callback=at_least(0.0),
         help="Weight of training-only heads that read critical class and view off the image tokens.",
     ),
+    aux_head: list[str] = typer.Option(
+        ["class", "view"],
+        help="A training-only head (repeat): class, view, meta_action or distance (log metres).",
+    ),
     seed: int = typer.Option(0, help="Initialisation and sampling seed."),
     device: str = typer.Option("auto", help="auto (a CUDA GPU when torch sees one), cpu, cuda or cuda:N."),
 ) -> None:
@@ -168,6 +172,7 @@ def vlm_train(
     cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
                       max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
                       vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,
+                      aux_heads=tuple(aux_head),
                       seed=seed, device=device)  # fmt: skip
     try:
         summary = train(cfg, data, out, resume=resume)

@@ -277,6 +277,54 @@ def test_aux_targets_index_the_oracle_labels():
     assert aux_targets({"critical_class": "object", "critical_view": "front"})[0] == 0  # unknown kind
 
 
+def test_head_targets_give_meta_action_and_log_distance_only_where_an_object_is_named():
+    from covlm_mj.vlm.learned.aux_target import CLASSES, META_ACTIONS, VIEWS, head_targets
+
+    row = head_targets({"critical_class": "vehicle", "critical_view": "front", "meta_action": "SLOW",
+                        "critical_distance_m": 5.0})  # fmt: skip
+    assert row[:3] == (CLASSES.index("vehicle"), VIEWS.index("front"), META_ACTIONS.index("SLOW"))
+    assert row[3] == pytest.approx(np.log(6.0))
+    clear = head_targets({"critical_class": None, "critical_view": None, "meta_action": "FAST",
+                          "critical_distance_m": 30.0})  # fmt: skip
+    assert clear[2] == META_ACTIONS.index("FAST") and np.isnan(clear[3])
+
+
+def test_unknown_or_repeated_aux_heads_are_one_clear_error():
+    from covlm_mj.vlm.learned.aux_target import check_heads
+
+    assert check_heads(("class", "distance")) == ("class", "distance")
+    with pytest.raises(ValueError, match="unknown auxiliary head 'size'; use any of class, view"):
+        check_heads(("class", "size"))
+    with pytest.raises(ValueError, match="at most once"):
+        check_heads(("view", "view"))
+
+
+def test_aux_loss_sums_the_heads_and_scores_distance_only_where_named():
+    from covlm_mj.vlm.learned.aux_target import AuxTarget
+
+    class Tiny(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.multi_modal_projector = torch.nn.Linear(3, 4)
+
+    model, f = Tiny(), torch.nn.functional
+    torch.manual_seed(0)
+    aux = AuxTarget(model, tokens=2, hidden=4, heads=("class", "meta_action", "distance"))
+    feats = model.multi_modal_projector(torch.randn(3, 2, 3))  # 3 samples x 2 image tokens
+    targets = torch.tensor([[1, 0, 0, np.log(6.0)], [0, 0, 1, np.nan], [2, 0, 4, np.log(11.0)]])
+    flat = feats.reshape(3, -1)
+    named = torch.tensor([0, 2])
+    want = (f.cross_entropy(aux.out["class"](flat), targets[:, 0].long())
+            + f.cross_entropy(aux.out["meta_action"](flat), targets[:, 2].long())
+            + f.smooth_l1_loss(aux.out["distance"](flat[named]).squeeze(1), targets[named, 3]))  # fmt: skip
+    got = aux.loss(targets)
+    assert torch.isfinite(got) and got.item() == pytest.approx(want.item(), rel=1e-6)
+    got.backward()  # the gradient reaches the projector (the image path), not only the heads
+    assert model.multi_modal_projector.weight.grad.abs().sum() > 0
+    aux.detach()
+    assert not model.multi_modal_projector._forward_hooks
+
+
 @pytest.mark.slow
 def test_the_aux_heads_learn_the_image_and_stay_out_of_the_saved_model(tmp_path):
     from safetensors import safe_open
@@ -292,7 +340,7 @@ def test_the_aux_heads_learn_the_image_and_stay_out_of_the_saved_model(tmp_path)
         aux = [float(r["aux_loss"]) for r in csv.DictReader(f)]
     assert len(aux) == 24 and np.mean(aux[-4:]) < 0.5 * np.mean(aux[:4])  # blob -> vehicle/front is learned
     with safe_open(str(tmp_path / "m" / "model.safetensors"), "pt") as f:
-        assert not any("kind" in k or k.startswith("view") for k in f.keys())
+        assert not any(k.startswith(("out.", "kind", "view")) for k in f.keys())
     assert HFBackend(str(tmp_path / "m"), max_new_tokens=8).frames == 1
     resumed = dataclasses.replace(cfg, epochs=13)
     assert train(resumed, tmp_path / "d", tmp_path / "m", resume=True, progress=False)["steps"] == 26

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from covlm_mj.atomic import atomic_write
-from covlm_mj.vlm.learned.aux_target import AuxTarget, aux_targets
+from covlm_mj.vlm.learned.aux_target import DEFAULT_HEADS, AuxTarget, check_heads, head_targets
 from covlm_mj.vlm.learned.dataset import read_records, read_views
 from covlm_mj.vlm.learned.model import (
     TinyConfig,
@@ -68,6 +68,7 @@ class TrainConfig:
     vision_lr_scale: float = 1.0  # the vision tower's and projector's learning rate, x the peak rate
     ident_steps: int = 0  # the first steps learn the Identification answer only (the image's own turn)
     aux_weight: float = 0.0  # > 0: training-only heads read critical class and view off the image tokens
+    aux_heads: tuple[str, ...] = DEFAULT_HEADS  # which (aux_target.HEADS): + meta_action, distance
     lora: bool = False
     lora_rank: int = 8
     plan_weight: float = 3.0  # loss weight of the Planning answer's tokens
@@ -147,7 +148,7 @@ class Encoded:
         # a two-moment tower's second input: each moment's previous one among all recorded moments
         self.previous = previous_moments(records, read_records(root)) if self.frames == 2 else []
         self.n_image = n_image = image_seq_length(model) * len(self.pixel_values(0))
-        self.aux = torch.tensor([aux_targets(r["label"]) for r in records], dtype=torch.long)
+        self.aux = torch.tensor([head_targets(r["label"]) for r in records], dtype=torch.float32)
         self.rows, self.turns = [], []
         for r in records:
             ids, labels, turns = encode_dialogue(tokenizer, system, r["messages"], n_image)
@@ -276,6 +277,7 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     from tqdm import tqdm
 
     root, out = Path(data), Path(out)
+    check_heads(cfg.aux_heads)
     out.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
@@ -297,7 +299,8 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, cfg) if val_records else None
     aux = None
     if cfg.aux_weight > 0:
-        aux = AuxTarget(model, train_set.n_image, model.config.text_config.hidden_size).to(device)
+        hidden = model.config.text_config.hidden_size
+        aux = AuxTarget(model, train_set.n_image, hidden, cfg.aux_heads).to(device)
     groups = param_groups(model, cfg, aux)
     params = [p for g in groups for p in g["params"]]
     optimizer = torch.optim.AdamW(groups, lr=cfg.learning_rate(), weight_decay=cfg.weight_decay)
