@@ -224,6 +224,7 @@ CLI_CASES = [
         ["vlm", "dataset", "--out", "d", "--train-town-episodes", "0"],
         "0 is too small (the minimum is 1) (see covlm vlm dataset --help)",
     ),  # fmt: skip
+    ("vlm-train-aux-head", ["vlm", "train", "--data", "d", "--out", "m", "--aux-head", "size"], "'size'"),
     ("plot-curves", ["plot-curves", "nowhere", "--out", "c.png"], "nowhere"),
     ("sweep-method", ["sweep", "--methods", "sac", "--out", "sw"], "sac"),
     ("sweep-seeds", ["sweep", "--seeds", "x-y", "--out", "sw"], "x-y"),
