@@ -237,7 +237,7 @@ def test_a_motion_model_sees_the_previous_moment_in_training_and_in_the_backend(
     backend pairs each query with its stream's previous one: the same pixels for the same moments."""
     from covlm_mj.vlm.backends.base import Query
     from covlm_mj.vlm.backends.hf import HFBackend
-    from covlm_mj.vlm.learned.train import Encoded, previous_moments
+    from covlm_mj.vlm.learned.encoded import Encoded, previous_moments
     from covlm_mj.vlm.panorama import class_pixel_values
 
     write_synthetic(tmp_path / "d", n=6)
@@ -247,7 +247,8 @@ def test_a_motion_model_sees_the_previous_moment_in_training_and_in_the_backend(
     backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
     assert backend.frames == 2
     records = ds.read_records(tmp_path / "d", ("train",))
-    enc = Encoded(tmp_path / "d", records, backend.tokenizer, Prompts().system, backend.model, cfg)
+    enc = Encoded(tmp_path / "d", records, backend.tokenizer, Prompts().system, backend.model,
+                  cfg.max_tiles, cfg.plan_weight, cfg.digit_weight)  # fmt: skip
     assert enc.previous == [records[k]["views"] for k in (0, 0, 1, 2, 3, 4)]
     picked = [records[4], records[1]]  # a subsample (--max-samples) still pairs with the recorded moment
     assert previous_moments(picked, records) == [records[3]["views"], records[0]["views"]]

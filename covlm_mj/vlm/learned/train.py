@@ -29,28 +29,18 @@ import numpy as np
 import torch
 
 from covlm_mj.atomic import atomic_write
-from covlm_mj.vlm.learned.aux_target import DEFAULT_HEADS, AuxTarget, check_heads, head_targets
-from covlm_mj.vlm.learned.dataset import read_records, read_views
+from covlm_mj.vlm.learned.aux_target import DEFAULT_HEADS, AuxTarget, check_heads
+from covlm_mj.vlm.learned.dataset import read_records
+from covlm_mj.vlm.learned.encoded import Encoded
 from covlm_mj.vlm.learned.model import (
     TinyConfig,
     add_lora,
     build_tiny,
-    collate,
-    encode_dialogue,
-    image_seq_length,
     load_base,
     set_generation_tokens,
-    token_weights,
     weighted_loss,
 )
 from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
-from covlm_mj.vlm.panorama import (
-    class_frames,
-    class_pixel_values,
-    compose_panorama,
-    dynamic_tiles,
-    to_pixel_values,
-)
 
 STATE_FILE = "trainer_state.pt"
 
@@ -134,79 +124,6 @@ def save_checkpoint(out: Path, model: Any, tokenizer: Any, state: dict[str, Any]
         atomic_write(out / STATE_FILE, lambda p: torch.save(state, p))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-
-
-class Encoded:
-    """A split's dialogues, tokenised once; the images are decoded and tiled per batch."""
-
-    def __init__(self, root: Path, records: list[dict[str, Any]], tokenizer: Any, system: str, model: Any,
-                 cfg: TrainConfig):  # fmt: skip
-        self.root, self.records, self.tile, self.max_tiles = root, records, _tile(model), cfg.max_tiles
-        self._tiles: dict[int, np.ndarray] = {}  # uint8 RGB tiles, decoded once
-        self._views: dict[str, np.ndarray] = {}  # class views by path, decoded once
-        self.frames = class_frames(int(getattr(model.config.vision_config, "num_channels", 3)))
-        # a two-moment tower's second input: each moment's previous one among all recorded moments
-        self.previous = previous_moments(records, read_records(root)) if self.frames == 2 else []
-        self.n_image = n_image = image_seq_length(model) * len(self.pixel_values(0))
-        self.aux = torch.tensor([head_targets(r["label"]) for r in records], dtype=torch.float32)
-        self.rows, self.turns = [], []
-        for r in records:
-            ids, labels, turns = encode_dialogue(tokenizer, system, r["messages"], n_image)
-            self.rows.append((ids, labels, token_weights(tokenizer, ids, turns, cfg.plan_weight,
-                                                          cfg.digit_weight)))  # fmt: skip
-            self.turns.append(turns)
-
-    def tiles(self, i: int) -> np.ndarray:
-        """The (n, tile, tile, 3) uint8 tiles of sample i (the hf backend's panorama and tiling)."""
-        if i not in self._tiles:
-            views = read_views(self.root / self.records[i]["views"])
-            pano = compose_panorama(views, self.tile)
-            self._tiles[i] = dynamic_tiles(pano, self.tile, self.max_tiles)
-        return self._tiles[i]
-
-    def pixel_values(self, i: int) -> np.ndarray:
-        """Sample i's model input, as the hf backend makes it: RGB tiles, or class fractions (of this
-        moment, and of the one before for a two-moment tower)."""
-        if self.frames:
-            previous = self.views(self.previous[i]) if self.frames == 2 else None
-            return class_pixel_values(self.views(self.records[i]["views"]), self.tile, self.max_tiles,
-                                      previous=previous)  # fmt: skip
-        return to_pixel_values(self.tiles(i))
-
-    def views(self, path: str) -> np.ndarray:
-        """The six class views of the moment recorded at `path`, decoded once."""
-        if path not in self._views:
-            self._views[path] = read_views(self.root / path)
-        return self._views[path]
-
-    def batch(
-        self, indices: list[int], pad_id: int, first_turn_only: bool = False
-    ) -> dict[str, torch.Tensor]:
-        """Model inputs of some samples (with loss weights on the Identification answer only, if asked)."""
-        pvs = [self.pixel_values(i) for i in indices]
-        rows = [self.rows[i] for i in indices]
-        if first_turn_only:
-            rows = [(ids, lab, [w * (t == 0) for w, t in zip(ws, self.turns[i], strict=True)])
-                    for i, (ids, lab, ws) in zip(indices, rows, strict=True)]  # fmt: skip
-        return collate(rows, pad_id, pvs)
-
-
-def previous_moments(records: list[dict[str, Any]], recorded: list[dict[str, Any]]) -> list[str]:
-    """The views path of each record's previous moment in its episode among all `recorded` ones (its own
-    at the episode's first), as the hf backend pairs a query with its stream's previous one."""
-    steps: dict[str, list[tuple[int, str]]] = {}
-    for r in recorded:
-        steps.setdefault(r["episode"], []).append((r["step"], r["views"]))
-    out = []
-    for r in records:
-        earlier = [(step, path) for step, path in steps.get(r["episode"], []) if step < r["step"]]
-        out.append(max(earlier)[1] if earlier else r["views"])
-    return out
-
-
-def _tile(model: Any) -> int:
-    size = model.config.vision_config.image_size
-    return int(size[0] if isinstance(size, (list, tuple)) else size)
 
 
 def build(cfg: TrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, Any]:
@@ -294,9 +211,12 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     model, tokenizer = build(cfg, root, out, resume)
     model.to(device).train()
     pad = tokenizer.pad_token_id
-    train_set = Encoded(root, records, tokenizer, manifest["system"], model, cfg)
+    weights = (cfg.max_tiles, cfg.plan_weight, cfg.digit_weight)
+    train_set = Encoded(root, records, tokenizer, manifest["system"], model, *weights)
     val_records = read_records(root, ("val",))[: cfg.val_samples]
-    val_set = Encoded(root, val_records, tokenizer, manifest["system"], model, cfg) if val_records else None
+    val_set = (
+        Encoded(root, val_records, tokenizer, manifest["system"], model, *weights) if val_records else None
+    )
     aux = None
     if cfg.aux_weight > 0:
         hidden = model.config.text_config.hidden_size
