@@ -10,7 +10,7 @@ from typing import Any
 import torch
 
 from covlm_mj.vlm.backends.base import Query, VLMBackend
-from covlm_mj.vlm.backends.hf import offline_default, resolve_dtype
+from covlm_mj.vlm.backends.checkpoint import offline_default, resolve_dtype
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
 from covlm_mj.vlm.panorama import panorama_pixel_values
 from covlm_mj.vlm.prompts import Prompts

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from covlm_mj.vlm.backends.checkpoint import tile_size
 from covlm_mj.vlm.learned.aux_target import head_targets
 from covlm_mj.vlm.learned.dataset import read_records, read_views
 from covlm_mj.vlm.learned.model import collate, encode_dialogue, image_seq_length, token_weights
@@ -26,7 +27,8 @@ class Encoded:
 
     def __init__(self, root: Path, records: list[dict[str, Any]], tokenizer: Any, system: str, model: Any,
                  max_tiles: int, plan_weight: float, digit_weight: float):  # fmt: skip
-        self.root, self.records, self.tile, self.max_tiles = root, records, tile_size(model), max_tiles
+        self.root, self.records, self.max_tiles = root, records, max_tiles
+        self.tile = tile_size(model.config.vision_config)[0]
         self._tiles: dict[int, np.ndarray] = {}  # uint8 RGB tiles, decoded once
         self._views: dict[str, np.ndarray] = {}  # class views by path, decoded once
         self.frames = class_frames(int(getattr(model.config.vision_config, "num_channels", 3)))
@@ -87,9 +89,3 @@ def previous_moments(records: list[dict[str, Any]], recorded: list[dict[str, Any
         earlier = [(step, path) for step, path in steps.get(r["episode"], []) if step < r["step"]]
         out.append(max(earlier)[1] if earlier else r["views"])
     return out
-
-
-def tile_size(model: Any) -> int:
-    """The vision tower's tile side in pixels."""
-    size = model.config.vision_config.image_size
-    return int(size[0] if isinstance(size, (list, tuple)) else size)

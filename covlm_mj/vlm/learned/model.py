@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from covlm_mj.vlm.backends.hf import chat_messages, expand_image_token, image_tokens_per_tile
+from covlm_mj.vlm.backends.checkpoint import chat_messages, expand_image_token, image_tokens_per_tile
 from covlm_mj.vlm.dialogue import Message
 from covlm_mj.vlm.learned.tokenizer import IMAGE_TOKENS
 from covlm_mj.vlm.panorama import N_CLASSES
@@ -78,7 +78,7 @@ def load_base(path: str, local_files_only: bool | None = None) -> tuple[Any, Any
     """(model, tokenizer) of an InternVL-hf checkpoint (Hub id or folder) to fine-tune, in float32."""
     from transformers import AutoModelForImageTextToText, AutoTokenizer
 
-    from covlm_mj.vlm.backends.hf import offline_default
+    from covlm_mj.vlm.backends.checkpoint import offline_default
 
     offline = offline_default(path) if local_files_only is None else local_files_only
     model = AutoModelForImageTextToText.from_pretrained(path, dtype=torch.float32, local_files_only=offline)
@@ -86,7 +86,7 @@ def load_base(path: str, local_files_only: bool | None = None) -> tuple[Any, Any
         raise ValueError(f"{path}: model type {model.config.model_type!r}; training supports InternVL only")
     tokenizer = AutoTokenizer.from_pretrained(path, local_files_only=offline)
     if not tokenizer.chat_template:  # InternVL-hf keeps it with the processor
-        from covlm_mj.vlm.backends.hf import processor_chat_template
+        from covlm_mj.vlm.backends.checkpoint import processor_chat_template
 
         tokenizer.chat_template = processor_chat_template(path, {"local_files_only": offline})
         if not tokenizer.chat_template:
