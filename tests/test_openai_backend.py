@@ -169,6 +169,7 @@ def make_queries(n: int):
 
 def backend_for(oa, url: str, **kw):
     opts = dict(model="test-vlm", base_url=url, max_tokens=64, image_height=32, timeout=5.0, max_retries=0)
+    opts["guided_choice"] = "off"  # the three turns only (test_openai_guided_choice asks for the label)
     return oa.OpenAIBackend(**{**opts, **kw})
 
 

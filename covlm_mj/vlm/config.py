@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from covlm_mj.vlm.backends.guided_choice import check_mode
 from covlm_mj.vlm.reasoning import reasoner_rules
 
 BACKENDS = ("seg", "oracle", "hf", "openai")
@@ -35,6 +36,9 @@ class GuidanceConfig:
     deadline_s: float = 60.0  # openai: a whole three-turn query
     breaker_failures: int = 3  # openai: failed queries in a row that open the circuit breaker
     breaker_cooldown_s: float = 30.0  # openai: how long an open breaker stops calling the server
+    # openai: the meta-action by the server's guided choice over the five labels (vLLM), continuing the
+    # plan's "Meta-action:": auto (whichever of the two vLLM fields the server honours), off, or one field
+    guided_choice: str = "auto"
     prompts_file: str | None = None
     # A run whose VLM keeps failing is not guided: abort when more than this share of the last
     # `fallback_window` queries fell back (1.0 never aborts).
@@ -45,6 +49,7 @@ class GuidanceConfig:
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown VLM backend {self.backend!r}; choose one of {', '.join(BACKENDS)}")
         reasoner_rules(self.reasoner)  # an unknown name: ValueError naming the known ones
+        check_mode(self.guided_choice)
         if self.embedding not in EMBEDDINGS:
             raise ValueError(f"unknown embedding {self.embedding!r}; choose one of {', '.join(EMBEDDINGS)}")
         if not 0.0 <= self.max_fallback_rate <= 1.0:

@@ -23,6 +23,16 @@ if TYPE_CHECKING:
     from covlm_mj.vlm.plan_semantics import SemanticFallback
 
 TURNS = ("identification", "prediction", "planning")
+#: The plan's tag that a constrained choice of the meta-action continues.
+META_KEY = "Meta-action:"
+
+
+def plan_prefix(plan: str) -> str:
+    """The plan up to and including its last `Meta-action:`, or the plan with such a line added."""
+    at = plan.rfind(META_KEY)
+    if at >= 0:
+        return plan[: at + len(META_KEY)]
+    return (plan.rstrip() + "\n" if plan.strip() else "") + META_KEY
 
 
 @dataclass(frozen=True)
@@ -52,7 +62,7 @@ class Dialogue:
     fallback: bool = False
     error: str | None = None
     critical_object: str | None = None  # class of the critical object, when the backend knows it
-    choice: dict[str, Any] | None = None  # hf constrained choice: free-text parse, chosen label, scores
+    choice: dict[str, Any] | None = None  # constrained choice: free-text parse, chosen label (hf: scores)
     id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
 
     @property
@@ -63,6 +73,16 @@ class Dialogue:
     def answers(self) -> list[str]:
         """The three assistant answers in turn order."""
         return [m.content for m in self.messages if m.role == "assistant"]
+
+    def take_choice(self, best: MetaAction, scores: dict[str, float] | None = None) -> bool:
+        """Let a constrained choice decide the meta-action; `choice` keeps the free-text parse (None when
+        unparsed) beside it, and the label scores where there are some. True when the two differ."""
+        free = self.meta_action.name if self.parsed else None
+        self.choice = {"free": free, "constrained": best.name}
+        if scores is not None:
+            self.choice["scores"] = scores
+        self.meta_action = best
+        return free != best.name
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly record."""

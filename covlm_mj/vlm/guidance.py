@@ -75,7 +75,8 @@ def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBack
     return OpenAIBackend(
         prompts=prompts, timeout=cfg.timeout_s, connect_timeout=cfg.connect_timeout_s,
         deadline_s=cfg.deadline_s, breaker_failures=cfg.breaker_failures,
-        breaker_cooldown_s=cfg.breaker_cooldown_s, max_tokens=cfg.max_new_tokens, **kwargs,
+        breaker_cooldown_s=cfg.breaker_cooldown_s, max_tokens=cfg.max_new_tokens,
+        guided_choice=cfg.guided_choice, **kwargs,
     )  # fmt: skip
 
 

@@ -46,8 +46,9 @@ class BackendStats:
     fallbacks: int = 0
     unparsed: int = 0
     seconds: float = 0.0
-    constrained: int = 0  # hf: meta-actions taken by constrained choice over the five labels
+    constrained: int = 0  # meta-actions taken by constrained choice over the five labels (hf, openai)
     disagreements: int = 0  # ... where that choice differs from the free-text parse
+    choice_failures: int = 0  # openai: guided choice requests that failed (the free-text parse decided)
     errors: list[str] = field(default_factory=list)
 
     @property

@@ -20,18 +20,7 @@ import numpy as np
 import torch
 
 from covlm_mj.vlm.backends.turn_cache import TurnState, real_tokens
-from covlm_mj.vlm.dialogue import Dialogue, Message
-
-#: The plan's tag that constrained choice continues.
-META_KEY = "Meta-action:"
-
-
-def plan_prefix(plan: str) -> str:
-    """The plan up to and including its last `Meta-action:`, or the plan with such a line added."""
-    at = plan.rfind(META_KEY)
-    if at >= 0:
-        return plan[: at + len(META_KEY)]
-    return (plan.rstrip() + "\n" if plan.strip() else "") + META_KEY
+from covlm_mj.vlm.dialogue import Dialogue, Message, plan_prefix
 
 
 def common_prefix_length(rows: Sequence[Sequence[int]]) -> int:
@@ -162,10 +151,6 @@ def choose_labels(backend: Any, dialogues: Sequence[Dialogue], scores: np.ndarra
 
     for d, row in zip(dialogues, scores, strict=True):
         best = MetaAction(int(np.argmax(row)))
-        d.choice = {
-            "free": d.meta_action.name if d.parsed else None, "constrained": best.name,
-            "scores": {a.name: round(float(v), 4) for a, v in zip(MetaAction, row, strict=True)},
-        }  # fmt: skip
+        named = {a.name: round(float(v), 4) for a, v in zip(MetaAction, row, strict=True)}
         backend.stats.constrained += 1
-        backend.stats.disagreements += d.choice["free"] != best.name
-        d.meta_action = best
+        backend.stats.disagreements += d.take_choice(best, named)

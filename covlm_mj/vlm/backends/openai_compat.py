@@ -4,7 +4,10 @@ The panorama (`compose_panorama` of `Query.views`, 6H x 2H) goes as a base64 PNG
 part of the first user message; every turn resends the whole history (system, user 1 + image, answer 1,
 ...), so the server needs no session state. The batch's conversations run concurrently in a thread pool;
 decoding is greedy (`temperature=0`). Any failure (timeout, HTTP error, server down, a reply without
-text) raises inside `_query`, and `VLMBackend.query` turns it into counted fallback plans. Connecting
+text) raises inside `_query`, and `VLMBackend.query` turns it into counted fallback plans. Then, where
+the server honours it (vLLM), the meta-action is taken by guided choice over the five labels as the
+continuation of the plan's `Meta-action:` (`guided_choice="auto"`, the default; `guided_choice.py`); a
+failed choice request keeps the free-text parse and is counted (`stats.choice_failures`). Connecting
 has its own short timeout, a whole query (three turns) a total deadline, and a circuit breaker stops
 calling a server that failed `breaker_failures` queries in a row for `breaker_cooldown_s` seconds (said
 once, with the URL), so a dead server costs a run a few seconds, not a timeout per query.
@@ -37,6 +40,7 @@ import cv2
 import numpy as np
 
 from covlm_mj.vlm.backends.base import Query, VLMBackend
+from covlm_mj.vlm.backends.guided_choice import GuidedChoice, take_choices
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
 from covlm_mj.vlm.panorama import compose_panorama
 from covlm_mj.vlm.prompts import Prompts
@@ -140,6 +144,7 @@ class OpenAIBackend(VLMBackend):
         image_format: str = "png",
         labels: bool = True,
         extra_body: dict[str, Any] | None = None,
+        guided_choice: str = "auto",
         client: Any = None,
     ):
         super().__init__(prompts)
@@ -153,6 +158,7 @@ class OpenAIBackend(VLMBackend):
         self.deadline_s = deadline_s
         self._deadline = float("inf")  # of the query in flight
         self.breaker = CircuitBreaker(base_url, breaker_failures, breaker_cooldown_s)
+        self.choice = GuidedChoice(guided_choice, base_url)
         if client is None:
             from openai import OpenAI, Timeout  # Timeout: httpx's (or httpx2's), re-exported
 
@@ -167,12 +173,17 @@ class OpenAIBackend(VLMBackend):
         pano = compose_panorama(query.views, self.image_height, self.labels)
         return image_data_url(pano, self.image_format)
 
-    def complete(self, history: Sequence[Message], image_url: str) -> str:
-        """One chat completion for one conversation; raises on an empty or malformed reply."""
-        kwargs: dict[str, Any] = {"extra_body": self.extra_body} if self.extra_body else {}
+    def complete(
+        self, history: Sequence[Message], image_url: str, max_tokens: int | None = None,
+        extra: dict[str, Any] | None = None,
+    ) -> str:  # fmt: skip
+        """One chat completion for one conversation (`extra`: request fields beside `extra_body`); raises
+        on an empty or malformed reply."""
+        body = {**(self.extra_body or {}), **(extra or {})}
+        kwargs: dict[str, Any] = {"extra_body": body} if body else {}
         response = self.client.chat.completions.create(
             model=self.model, messages=openai_messages(history, image_url), temperature=0.0,
-            max_tokens=self.max_tokens, **kwargs,
+            max_tokens=max_tokens or self.max_tokens, **kwargs,
         )  # fmt: skip
         choices = getattr(response, "choices", None)
         if not choices:
@@ -202,11 +213,35 @@ class OpenAIBackend(VLMBackend):
             urls = list(self._pool.map(self.panorama_url, queries))
             contexts = [q.context for q in queries]
             dialogues = converse(self.ask, self.prompts, contexts, urls, self.name, self.plan_fallback)
+            if self.choice.enabled:
+                self.choose(dialogues, urls)
         except Exception as err:
             self.breaker.record(False, f"{type(err).__name__}: {err}")
             raise
         self.breaker.record(True)
         return dialogues
+
+    def choose(self, dialogues: Sequence[Dialogue], urls: Sequence[str]) -> None:
+        """Guided choice of every dialogue's meta-action, concurrently, within the query's deadline; a
+        request that fails or is late leaves its free-text parse (counted, the first failure logged)."""
+        system = self.prompts.system
+        futures = [
+            self._pool.submit(self.choice.ask, self.complete, system, d, url)
+            for d, url in zip(dialogues, urls, strict=True)
+        ]
+        _, pending = wait(futures, timeout=max(self._deadline - time.monotonic(), 0.0))
+        labels = []
+        for f in futures:
+            error = "deadline passed" if f in pending else f.exception()
+            if error is not None:
+                f.cancel()
+                self.stats.choice_failures += 1
+                if "choice" not in self._logged:
+                    self._logged.add("choice")
+                    log.warning("guided choice request to %s failed (%s): the free-text parse decides "
+                                "(further failures are counted)", self.base_url, error)  # fmt: skip
+            labels.append(None if error is not None else f.result())
+        take_choices(self.stats, dialogues, labels)
 
     def close(self) -> None:
         """Stop the worker threads and the HTTP client."""
