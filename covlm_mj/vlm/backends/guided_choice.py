@@ -61,7 +61,6 @@ class GuidedChoice:
         check_mode(mode)
         self.url = url
         self.flavours = list(FLAVOURS) if mode == "auto" else [] if mode == "off" else [mode]
-        self.enabled = bool(self.flavours)
         self._lock = threading.Lock()
 
     @property

@@ -213,7 +213,7 @@ class OpenAIBackend(VLMBackend):
             urls = list(self._pool.map(self.panorama_url, queries))
             contexts = [q.context for q in queries]
             dialogues = converse(self.ask, self.prompts, contexts, urls, self.name, self.plan_fallback)
-            if self.choice.enabled:
+            if self.choice.flavour is not None:  # asked for, and not yet refused by this server
                 self.choose(dialogues, urls)
         except Exception as err:
             self.breaker.record(False, f"{type(err).__name__}: {err}")
