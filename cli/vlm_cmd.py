@@ -163,23 +163,17 @@ def vlm_train(
     device: str = typer.Option("auto", help="auto (a CUDA GPU when torch sees one), cpu, cuda or cuda:N."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
-    from covlm_mj.vlm.learned.aux_target import check_heads
     from covlm_mj.vlm.learned.model import IMAGE_INPUTS, TinyConfig
     from covlm_mj.vlm.learned.train import TrainConfig, train
 
     if image_input not in IMAGE_INPUTS:
         fail(ValueError(f"--image-input must be one of {', '.join(IMAGE_INPUTS)}, not {image_input!r}"))
-    try:
-        check_heads(tuple(aux_head))
-    except ValueError as err:
-        fail(err)
     tiny = TinyConfig(patch=patch, channels=IMAGE_INPUTS[image_input])
-    cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
-                      max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
-                      vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,
-                      aux_heads=tuple(aux_head),
-                      seed=seed, device=device)  # fmt: skip
-    try:
+    try:  # a bad --aux-head fails here, before any work
+        cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
+                          max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
+                          vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,
+                          aux_heads=tuple(aux_head), seed=seed, device=device)  # fmt: skip
         summary = train(cfg, data, out, resume=resume)
     except (ValueError, FileNotFoundError, OSError) as err:
         fail(err)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from covlm_mj.vlm.dialogue import Dialogue, idle_fallback
+from covlm_mj.vlm.meta_actions import MetaAction
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
 
 log = logging.getLogger(__name__)
@@ -50,6 +51,13 @@ class BackendStats:
     disagreements: int = 0  # ... where that choice differs from the free-text parse
     choice_failures: int = 0  # openai: guided choice requests that failed (the free-text parse decided)
     errors: list[str] = field(default_factory=list)
+
+    def take_choice(
+        self, dialogue: Dialogue, best: MetaAction, scores: dict[str, float] | None = None
+    ) -> None:
+        """Let a constrained choice decide `dialogue`'s meta-action (`Dialogue.take_choice`), counted."""
+        self.constrained += 1
+        self.disagreements += dialogue.take_choice(best, scores)
 
     @property
     def fallback_rate(self) -> float:

@@ -152,5 +152,4 @@ def choose_labels(backend: Any, dialogues: Sequence[Dialogue], scores: np.ndarra
     for d, row in zip(dialogues, scores, strict=True):
         best = MetaAction(int(np.argmax(row)))
         named = {a.name: round(float(v), 4) for a, v in zip(MetaAction, row, strict=True)}
-        backend.stats.constrained += 1
-        backend.stats.disagreements += d.take_choice(best, named)
+        backend.stats.take_choice(d, best, named)

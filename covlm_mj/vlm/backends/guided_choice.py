@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Sequence
 from typing import Any
 
 from covlm_mj.vlm.dialogue import Dialogue, Message, plan_prefix
@@ -99,11 +98,3 @@ class GuidedChoice:
                 return label
             self.refused(flavour, f"it answered {text[:40]!r}")
         return None
-
-
-def take_choices(stats: Any, dialogues: Sequence[Dialogue], labels: Sequence[MetaAction | None]) -> None:
-    """Let each obtained label decide its dialogue's meta-action, counting choices and disagreements."""
-    for d, label in zip(dialogues, labels, strict=True):
-        if label is not None:
-            stats.constrained += 1
-            stats.disagreements += d.take_choice(label)

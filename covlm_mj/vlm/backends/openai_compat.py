@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 
 from covlm_mj.vlm.backends.base import Query, VLMBackend
-from covlm_mj.vlm.backends.guided_choice import GuidedChoice, take_choices
+from covlm_mj.vlm.backends.guided_choice import GuidedChoice
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
 from covlm_mj.vlm.panorama import compose_panorama
 from covlm_mj.vlm.prompts import Prompts
@@ -230,8 +230,7 @@ class OpenAIBackend(VLMBackend):
             for d, url in zip(dialogues, urls, strict=True)
         ]
         _, pending = wait(futures, timeout=max(self._deadline - time.monotonic(), 0.0))
-        labels = []
-        for f in futures:
+        for d, f in zip(dialogues, futures, strict=True):
             error = "deadline passed" if f in pending else f.exception()
             if error is not None:
                 f.cancel()
@@ -240,8 +239,8 @@ class OpenAIBackend(VLMBackend):
                     self._logged.add("choice")
                     log.warning("guided choice request to %s failed (%s): the free-text parse decides "
                                 "(further failures are counted)", self.base_url, error)  # fmt: skip
-            labels.append(None if error is not None else f.result())
-        take_choices(self.stats, dialogues, labels)
+            elif (label := f.result()) is not None:
+                self.stats.take_choice(d, label)
 
     def close(self) -> None:
         """Stop the worker threads and the HTTP client."""

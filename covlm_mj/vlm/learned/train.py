@@ -75,6 +75,9 @@ class TrainConfig:
     device: str = "auto"  # auto (a CUDA GPU when torch sees one, else the CPU), cpu, cuda or cuda:N
     tiny: TinyConfig = field(default_factory=TinyConfig)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "aux_heads", check_heads(tuple(self.aux_heads)))  # one clear error
+
     def learning_rate(self) -> float:
         """The peak learning rate."""
         if self.lr is not None:
@@ -194,7 +197,6 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     from tqdm import tqdm
 
     root, out = Path(data), Path(out)
-    check_heads(cfg.aux_heads)
     out.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
