@@ -13,7 +13,13 @@ pytest.importorskip("transformers")
 pytest.importorskip("tokenizers")
 
 from covlm_mj.vlm.learned import dataset as ds  # noqa: E402
-from covlm_mj.vlm.learned.evaluate import confusions, episode_bootstrap, per_sample, read_identification  # noqa: E402
+from covlm_mj.vlm.learned.evaluate import (  # noqa: E402
+    confusions,
+    episode_bootstrap,
+    per_meta_action,
+    per_sample,
+    read_identification,
+)
 from covlm_mj.vlm.learned.model import TinyConfig  # noqa: E402
 
 #: A model small enough to train in seconds: 32 px tiles of 16 px patches (1 visual token per tile).
@@ -182,6 +188,10 @@ def test_evaluation_matches_hand_counts():
     assert mean == 0.5 and lo <= mean <= hi
     meta, classes = confusions(samples, dialogues)
     assert meta == {"FAST->IDLE": 1, "IDLE->FAST": 1, "LEFT->LEFT": 1, "SLOW->SLOW": 1}
+    counts = per_meta_action({**meta, "SLOW->IDLE": 2})  # 3 SLOW moments, 1 answered SLOW; 3 IDLE answers
+    assert counts["SLOW"] == {"moments": 3, "answered": 1, "right": 1}
+    assert counts["IDLE"] == {"moments": 1, "answered": 3, "right": 0}
+    assert counts["RIGHT"] == {"moments": 0, "answered": 0, "right": 0}
     assert classes == {"none->none": 1, "pedestrian->pedestrian": 1, "vehicle->None": 1,
                        "vehicle->vehicle": 1}  # fmt: skip
 

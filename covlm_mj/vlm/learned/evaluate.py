@@ -23,6 +23,7 @@ from covlm_mj.sensors.cameras import CameraRigConfig
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue
 from covlm_mj.vlm.learned.dataset import Sample, load_samples
+from covlm_mj.vlm.meta_actions import MetaAction
 
 IDENT = re.compile(
     r"critical object is an? (?P<cls>vehicle|pedestrian|obstacle)(?: in the (?P<view>[a-z-]+) view)?"
@@ -114,6 +115,18 @@ def confusions(samples: list[Sample], dialogues: list[Dialogue]) -> tuple[dict[s
     return dict(sorted(meta.items())), dict(sorted(cls.items()))
 
 
+def per_meta_action(confusion: dict[str, int]) -> dict[str, dict[str, int]]:
+    """Per meta-action, from a "truth->answer" confusion: oracle moments, answers given, and right ones
+    (recall = right / moments; precision = right / answered). SLOW recall is what a policy brakes on."""
+    out = {a: {"moments": 0, "answered": 0, "right": 0} for a in MetaAction.__members__}
+    for key, n in confusion.items():
+        truth, answer = key.split("->")
+        out[truth]["moments"] += n
+        out[answer]["answered"] += n
+        out[truth]["right"] += n if truth == answer else 0
+    return out
+
+
 def episode_bootstrap(values: np.ndarray, groups: list[str], n: int = 2000, seed: int = 0) -> list[float]:
     """[mean, lo, hi]: the mean of the finite values and its 95 % interval, resampling whole groups."""
     ok = np.isfinite(values)
@@ -169,6 +182,7 @@ def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> di
         "dialogues_per_s": len(samples) / seconds if seconds > 0 else float("inf"),
         "batch_size": cfg.batch_size, "threads": cfg.threads, "size": model_size(backend, model),
         "confusion": meta_confusion,
+        "per_meta_action": per_meta_action(meta_confusion),
         "class_confusion": class_confusion,
         "backend_stats": {"queries": stats.queries, "fallbacks": stats.fallbacks, "unparsed": stats.unparsed,
                           "constrained": stats.constrained, "disagreements": stats.disagreements},
@@ -189,4 +203,10 @@ def report_markdown(report: dict[str, Any]) -> str:
         f"{report['dialogues_per_s']:.1f} |",
         f"| parameters | {report['size']['parameters']:,} ({report['size']['disk_mb']} MB) |",
     ]
+    lines += ["", "| meta-action | moments | right (recall) | answered (precision) |", "|---|---|---|---|"]
+    for action, c in report.get("per_meta_action", {}).items():
+        recall = f"{c['right'] / c['moments']:.2f}" if c["moments"] else "n/a"
+        precision = f"{c['right'] / c['answered']:.2f}" if c["answered"] else "n/a"
+        row = f"| {action} | {c['moments']} | {c['right']} ({recall}) | {c['answered']} ({precision}) |"
+        lines.append(row)
     return "\n".join(lines) + "\n"
