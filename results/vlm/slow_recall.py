@@ -38,21 +38,16 @@ def main() -> None:
     args = ap.parse_args()
     samples = load_samples(args.data, args.split)
     slow = [i for i, s in enumerate(samples) if s.label["meta_action"] == "SLOW"]
-    groups = {i: (motion_of(samples[i].answers[1]), distance_of(samples[i].label["critical_distance_m"]))
+    groups = {i: (("motion", motion_of(samples[i].answers[1])),
+                  ("distance", distance_of(samples[i].label["critical_distance_m"])))
               for i in slow}  # fmt: skip
+    total = Counter(key for keys in groups.values() for key in keys)
     cfg = EvalConfig()
     hits: dict[str, Counter] = {}
     for model in args.model:
         dialogues, _ = run_backend(make_eval_backend(model, cfg), samples, cfg.batch_size)
-        hits[model] = Counter()
-        for i in slow:
-            if dialogues[i].meta_action.name == "SLOW":
-                hits[model][("motion", groups[i][0])] += 1
-                hits[model][("distance", groups[i][1])] += 1
-    total = Counter()
-    for motion, distance in groups.values():
-        total[("motion", motion)] += 1
-        total[("distance", distance)] += 1
+        said = [i for i in slow if dialogues[i].meta_action.name == "SLOW"]
+        hits[model] = Counter(key for i in said for key in groups[i])
     print(f"{args.data} {args.split}: {len(slow)} SLOW moments of {len(samples)}")
     print("| by | group | SLOW moments | " + " | ".join(re.sub(r".*/", "", m) for m in args.model) + " |")
     print("|---|---|---|" + "---|" * len(args.model))
