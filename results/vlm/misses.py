@@ -1,0 +1,75 @@
+"""Where a reasoner misses, on one split: (1) the oracle's SLOW moments grouped by the critical object's
+motion (its Prediction answer: stationary, moving along, towards, crossing) and by distance, with how
+many each model answers SLOW; (2) critical-class accuracy grouped by the oracle's class and distance.
+
+    python results/vlm/misses.py DATA_DIR --split unseen --model results/vlm/model --model seg
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections import Counter
+
+from covlm_mj.vlm.learned.dataset import Sample, load_samples
+from covlm_mj.vlm.learned.evaluate import EvalConfig, make_eval_backend, read_identification, run_backend
+
+MOTIONS = (("stationary", "stationary"), ("same direction", "moving along"), ("towards", "towards"),
+           ("crossing", "crossing"))  # fmt: skip
+DISTANCES = ((10.0, "< 10 m"), (20.0, "10-20 m"), (float("inf"), ">= 20 m"))
+
+
+def motion_of(prediction: str) -> str:
+    """The oracle's motion phrase, one of MOTIONS' names ("none" where no object is named)."""
+    return next((name for phrase, name in MOTIONS if phrase in prediction), "none")
+
+
+def distance_of(metres: float | None) -> str:
+    if metres is None:
+        return "none"
+    return next(name for limit, name in DISTANCES if metres < limit)
+
+
+def oracle_class(sample: Sample) -> str:
+    return sample.label["critical_class"] or "none"
+
+
+def print_table(title: str, groups: dict[int, tuple], hits: dict[str, Counter]) -> None:
+    """One markdown table: each group's moments and, per model, how many it gets right."""
+    total = Counter(key for keys in groups.values() for key in keys)
+    print(f"\n{title}\n| by | group | moments | " + " | ".join(re.sub(r".*/", "", m) for m in hits) + " |")
+    print("|---|---|---|" + "---|" * len(hits))
+    for key in sorted(total):
+        counts = " | ".join(str(h[key]) for h in hits.values())
+        print(f"| {key[0]} | {key[1]} | {total[key]} | {counts} |")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("data")
+    ap.add_argument("--split", default="unseen")
+    ap.add_argument("--model", action="append", required=True, help="a model folder, or seg (repeat)")
+    args = ap.parse_args()
+    samples = load_samples(args.data, args.split)
+    distance = [distance_of(s.label["critical_distance_m"]) for s in samples]
+    slow = {i: (("motion", motion_of(s.answers[1])), ("distance", distance[i]))
+            for i, s in enumerate(samples) if s.label["meta_action"] == "SLOW"}  # fmt: skip
+    by_class = {i: (("class", oracle_class(s)), ("class, distance", f"{oracle_class(s)}, {distance[i]}"))
+                for i, s in enumerate(samples)}  # fmt: skip
+    cfg = EvalConfig()
+    slow_hits: dict[str, Counter] = {}
+    class_hits: dict[str, Counter] = {}
+    for model in args.model:
+        dialogues, _ = run_backend(make_eval_backend(model, cfg), samples, cfg.batch_size)
+        said_slow = [i for i in slow if dialogues[i].meta_action.name == "SLOW"]
+        slow_hits[model] = Counter(key for i in said_slow for key in slow[i])
+        answered = [read_identification((d.answers() or [""])[0])[0] for d in dialogues]
+        right = [i for i, s in enumerate(samples) if answered[i] == oracle_class(s)]
+        class_hits[model] = Counter(key for i in right for key in by_class[i])
+    print(f"{args.data} {args.split}: {len(slow)} SLOW moments of {len(samples)}")
+    print_table("The oracle's SLOW moments; answered SLOW:", slow, slow_hits)
+    print_table("All moments, by the oracle's critical class; class answered right:", by_class, class_hits)
+
+
+if __name__ == "__main__":
+    main()
