@@ -1,6 +1,7 @@
 """Where a reasoner misses, on one split: (1) the oracle's SLOW moments grouped by the critical object's
 motion (its Prediction answer: stationary, moving along, towards, crossing) and by distance, with how
-many each model answers SLOW; (2) critical-class accuracy grouped by the oracle's class and distance.
+many each model answers SLOW; (2) critical-class accuracy grouped by the oracle's class and distance,
+and by how many pixels of that class the oracle's view shows (0: the object cannot be seen there).
 
     python results/vlm/misses.py DATA_DIR --split unseen --model results/vlm/model --model seg
 """
@@ -11,12 +12,16 @@ import argparse
 import re
 from collections import Counter
 
+from covlm_mj.semantics import SemanticClass
+from covlm_mj.sensors.cameras import CAMERA_NAMES
 from covlm_mj.vlm.learned.dataset import Sample, load_samples
 from covlm_mj.vlm.learned.evaluate import EvalConfig, make_eval_backend, read_identification, run_backend
 
 MOTIONS = (("stationary", "stationary"), ("same direction", "moving along"), ("towards", "towards"),
            ("crossing", "crossing"))  # fmt: skip
 DISTANCES = ((10.0, "< 10 m"), (20.0, "10-20 m"), (float("inf"), ">= 20 m"))
+PIXELS = ((1, "0 px"), (21, "1-20 px"), (10**9, "> 20 px"))
+CLASS_IDS = {"vehicle": SemanticClass.VEHICLE, "pedestrian": SemanticClass.PEDESTRIAN}
 
 
 def motion_of(prediction: str) -> str:
@@ -32,6 +37,15 @@ def distance_of(metres: float | None) -> str:
 
 def oracle_class(sample: Sample) -> str:
     return sample.label["critical_class"] or "none"
+
+
+def pixels_of(sample: Sample) -> str:
+    """How many pixels of the critical object's class its view shows, binned by PIXELS ("none": no object)."""
+    cls, view = oracle_class(sample), sample.label["critical_view"]
+    if cls not in CLASS_IDS or view not in CAMERA_NAMES:
+        return "none"
+    count = int((sample.views[CAMERA_NAMES.index(view)] == CLASS_IDS[cls]).sum())
+    return next(name for limit, name in PIXELS if count < limit)
 
 
 def print_table(title: str, groups: dict[int, tuple], hits: dict[str, Counter]) -> None:
@@ -54,7 +68,8 @@ def main() -> None:
     distance = [distance_of(s.label["critical_distance_m"]) for s in samples]
     slow = {i: (("motion", motion_of(s.answers[1])), ("distance", distance[i]))
             for i, s in enumerate(samples) if s.label["meta_action"] == "SLOW"}  # fmt: skip
-    by_class = {i: (("class", oracle_class(s)), ("class, distance", f"{oracle_class(s)}, {distance[i]}"))
+    by_class = {i: (("class", oracle_class(s)), ("class, distance", f"{oracle_class(s)}, {distance[i]}"),
+                    ("class, distance, pixels in view", f"{oracle_class(s)}, {distance[i]}, {pixels_of(s)}"))
                 for i, s in enumerate(samples)}  # fmt: skip
     cfg = EvalConfig()
     slow_hits: dict[str, Counter] = {}
