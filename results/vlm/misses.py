@@ -12,10 +12,12 @@ import argparse
 import re
 from collections import Counter
 
+import numpy as np
+
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CAMERA_NAMES
 from covlm_mj.vlm.learned.dataset import Sample, load_samples
-from covlm_mj.vlm.learned.evaluate import EvalConfig, make_eval_backend, read_identification, run_backend
+from covlm_mj.vlm.learned.evaluate import EvalConfig, make_eval_backend, oracle_class, per_sample, run_backend
 
 MOTIONS = (("stationary", "stationary"), ("same direction", "moving along"), ("towards", "towards"),
            ("crossing", "crossing"))  # fmt: skip
@@ -35,10 +37,6 @@ def distance_of(metres: float | None) -> str:
     return next(name for limit, name in DISTANCES if metres < limit)
 
 
-def oracle_class(sample: Sample) -> str:
-    return sample.label["critical_class"] or "none"
-
-
 def pixels_of(sample: Sample) -> str:
     """How many pixels of the critical object's class its view shows, binned by PIXELS ("none": no object)."""
     cls, view = oracle_class(sample), sample.label["critical_view"]
@@ -46,6 +44,11 @@ def pixels_of(sample: Sample) -> str:
         return "none"
     count = int((sample.views[CAMERA_NAMES.index(view)] == CLASS_IDS[cls]).sum())
     return next(name for limit, name in PIXELS if count < limit)
+
+
+def hits(groups: dict[int, tuple], right: np.ndarray) -> Counter:
+    """Per group key, how many of the grouped moments a model gets right."""
+    return Counter(key for i, keys in groups.items() if right[i] for key in keys)
 
 
 def print_table(title: str, groups: dict[int, tuple], hits: dict[str, Counter]) -> None:
@@ -76,11 +79,9 @@ def main() -> None:
     class_hits: dict[str, Counter] = {}
     for model in args.model:
         dialogues, _ = run_backend(make_eval_backend(model, cfg), samples, cfg.batch_size)
-        said_slow = [i for i in slow if dialogues[i].meta_action.name == "SLOW"]
-        slow_hits[model] = Counter(key for i in said_slow for key in slow[i])
-        answered = [read_identification((d.answers() or [""])[0])[0] for d in dialogues]
-        right = [i for i, s in enumerate(samples) if answered[i] == oracle_class(s)]
-        class_hits[model] = Counter(key for i in right for key in by_class[i])
+        right = per_sample(samples, dialogues)  # 1.0 where the answer matches the oracle's, as in the report
+        slow_hits[model] = hits(slow, right["meta_action"])
+        class_hits[model] = hits(by_class, right["critical_class"])
     print(f"{args.data} {args.split}: {len(slow)} SLOW moments of {len(samples)}")
     print_table("The oracle's SLOW moments; answered SLOW:", slow, slow_hits)
     print_table("All moments, by the oracle's critical class; class answered right:", by_class, class_hits)

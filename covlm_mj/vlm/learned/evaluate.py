@@ -84,6 +84,11 @@ def run_backend(backend: VLMBackend, samples: list[Sample], batch_size: int) -> 
     return dialogues, seconds
 
 
+def oracle_class(sample: Sample) -> str:
+    """The oracle's critical-object class, "none" where it says the road is clear."""
+    return sample.label["critical_class"] or "none"
+
+
 def per_sample(samples: list[Sample], dialogues: list[Dialogue]) -> dict[str, np.ndarray]:
     """Per-moment outcomes (NaN where a measure does not apply)."""
     rows: dict[str, list[float]] = {k: [] for k in
@@ -92,7 +97,7 @@ def per_sample(samples: list[Sample], dialogues: list[Dialogue]) -> dict[str, np
     for s, d in zip(samples, dialogues, strict=True):
         answers = d.answers()
         cls, view, dist = read_identification(answers[0] if answers else "")
-        truth = s.label["critical_class"] or "none"
+        truth = oracle_class(s)
         both = cls not in (None, "none") and truth != "none"
         rows["meta_action"].append(float(d.meta_action.name == s.label["meta_action"]))
         rows["critical_class"].append(float(cls == truth))
@@ -111,7 +116,7 @@ def confusions(samples: list[Sample], dialogues: list[Dialogue]) -> tuple[dict[s
     for s, d in zip(samples, dialogues, strict=True):
         meta[f"{s.label['meta_action']}->{d.meta_action.name}"] += 1
         answered = read_identification((d.answers() or [""])[0])[0]
-        cls[f"{s.label['critical_class'] or 'none'}->{answered}"] += 1
+        cls[f"{oracle_class(s)}->{answered}"] += 1
     return dict(sorted(meta.items())), dict(sorted(cls.items()))
 
 
