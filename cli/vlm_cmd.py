@@ -148,6 +148,9 @@ def vlm_train(
         "this moment and the one before).",
     ),
     patch: int = typer.Option(16, callback=at_least(1), help="tiny: vision patch size in px (tiles: 64 px)."),
+    downsample: float = typer.Option(
+        0.5, help="tiny: pixel-shuffle ratio; (64 / patch)^2 x downsample^2 visual tokens per tile."
+    ),
     vision_lr_scale: float = typer.Option(1.0, help="Vision tower + projector learning rate x this."),
     ident_steps: int = typer.Option(0, callback=at_least(0), help="First N steps: Identification loss only."),
     aux_weight: float = typer.Option(
@@ -168,8 +171,8 @@ def vlm_train(
 
     if image_input not in IMAGE_INPUTS:
         fail(ValueError(f"--image-input must be one of {', '.join(IMAGE_INPUTS)}, not {image_input!r}"))
-    tiny = TinyConfig(patch=patch, channels=IMAGE_INPUTS[image_input])
-    try:  # a bad --aux-head fails here, before any work
+    try:  # a bad --aux-head, --patch or --downsample fails here, before any work
+        tiny = TinyConfig(patch=patch, downsample=downsample, channels=IMAGE_INPUTS[image_input])
         cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
                           max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
                           vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,

@@ -370,3 +370,25 @@ def test_a_run_records_the_device_it_trained_on(trained):
 
     _, out, _ = trained
     assert json.loads((out / "train_config.json").read_text())["device_used"] == str(resolve_device("auto"))
+
+
+def test_finer_patches_keep_the_visual_tokens_with_a_stronger_pixel_shuffle(tmp_path):
+    from covlm_mj.vlm.backends.hf import HFBackend
+
+    write_synthetic(tmp_path / "d", n=8)
+    tiny = dataclasses.replace(MICRO, patch=8, downsample=0.25, channels=12)  # 4 x 4 patches -> 1 token
+    cfg = TrainConfig(epochs=1, batch_size=4, tiny=tiny, checkpoint_every=1000, threads=1)
+    assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 2
+    backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
+    assert backend.image_seq_length == 1 and backend.model.config.downsample_ratio == 0.25
+    pixels = torch.from_numpy(backend.pixel_values(ds.load_samples(tmp_path / "d", "train")[0]))
+    features = backend.model.model.get_image_features(pixel_values=pixels, vision_feature_layer=-1,
+                                                      vision_feature_select_strategy="default")  # fmt: skip
+    features = getattr(features, "pooler_output", features)
+    assert features.shape == (len(pixels), 1, MICRO.hidden)
+
+
+@pytest.mark.parametrize(("patch", "downsample"), [(16, 0.25), (12, 0.5), (32, 0.25)])
+def test_tile_patch_and_pixel_shuffle_must_give_whole_tokens(patch, downsample):
+    with pytest.raises(ValueError, match=f"tile 32 px / patch {patch} px x downsample {downsample}"):
+        dataclasses.replace(MICRO, patch=patch, downsample=downsample)

@@ -29,6 +29,7 @@ class TinyConfig:
 
     tile: int = 64
     patch: int = 16
+    downsample: float = 0.5  # InternVL's pixel shuffle: (tile / patch * downsample)^2 tokens per tile
     channels: int = 3  # 3: palette RGB (ImageNet-normalised); 12: one class-fraction channel per class id;
     # 24: the class fractions of this moment and of the stream's previous one
     vision_hidden: int = 64
@@ -41,6 +42,12 @@ class TinyConfig:
     kv_heads: int = 2
     intermediate: int = 384
     max_positions: int = 2048
+
+    def __post_init__(self) -> None:
+        side = self.tile / self.patch * self.downsample  # visual tokens along a tile's side
+        if self.tile % self.patch or side < 1 or side != int(side):
+            sizes = f"tile {self.tile} px / patch {self.patch} px x downsample {self.downsample}"
+            raise ValueError(f"{sizes} = {side:g} tokens a side: it must be a whole number >= 1")
 
 
 def build_tiny(tokenizer: Any, cfg: TinyConfig = TinyConfig(), seed: int = 0) -> Any:
@@ -58,8 +65,8 @@ def build_tiny(tokenizer: Any, cfg: TinyConfig = TinyConfig(), seed: int = 0) ->
                          max_position_embeddings=cfg.max_positions, tie_word_embeddings=True,
                          bos_token_id=None, eos_token_id=tokenizer.eos_token_id,
                          pad_token_id=tokenizer.pad_token_id),
-        image_token_id=image_token, image_seq_length=(cfg.tile // cfg.patch) ** 2 // 4,
-        tie_word_embeddings=True,
+        image_token_id=image_token, image_seq_length=round((cfg.tile / cfg.patch * cfg.downsample) ** 2),
+        downsample_ratio=cfg.downsample, tie_word_embeddings=True,
     )  # fmt: skip
     torch.manual_seed(seed)
     model = InternVLForConditionalGeneration(config)
