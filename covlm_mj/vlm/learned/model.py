@@ -65,9 +65,9 @@ def build_tiny(tokenizer: Any, cfg: TinyConfig = TinyConfig(), seed: int = 0) ->
                          max_position_embeddings=cfg.max_positions, tie_word_embeddings=True,
                          bos_token_id=None, eos_token_id=tokenizer.eos_token_id,
                          pad_token_id=tokenizer.pad_token_id),
-        image_token_id=image_token, image_seq_length=round((cfg.tile / cfg.patch * cfg.downsample) ** 2),
-        downsample_ratio=cfg.downsample, tie_word_embeddings=True,
+        image_token_id=image_token, downsample_ratio=cfg.downsample, tie_word_embeddings=True,
     )  # fmt: skip
+    config.image_seq_length = image_tokens_per_tile(config)  # the count the hf backend derives
     torch.manual_seed(seed)
     model = InternVLForConditionalGeneration(config)
     set_generation_tokens(model, tokenizer)
