@@ -95,9 +95,9 @@ MODELS() {  # the expert and every main-row policy exported so far
 # these small evaluations rerun on a machine that lacks them.
 CLIPS=("covlm-seed0 carla_town02 5 0,4" "rl-seed1 carla_town02 6 0,5" "mrl-seed0 carla_town02 6 2,5"
        "expert carla_town03 1 0")
-ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM learned2:learned-VLM-runH learned3:learned-VLM-runP learned4:learned-VLM-runR no-embedding:no-embedding
+ABLATIONS="lambda-0:lambda0 no-route-hint:no-route-hint n5:N5 reasoner2:reasoner-v2 no-image-rl:no-image learned:learned-VLM learned2:learned-VLM-runH learned3:learned-VLM-runP learned4:learned-VLM-runR learned5:learned-VLM-runAA1 no-embedding:no-embedding
   n20:N20 text:text-prototypes action:action-prototypes scenario-mix:scenario-mix seg-image-mix:seg-image-mix"  # stage:report label
-ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action learned2 scenario-mix seg-image-mix select-image select-mix mix-conditions seg-image-mix-l3 learned3 learned4 clips report"
+ORDER="main main-extra lambda-0 no-route-hint n5 no-image-rl reasoner2 select select-more evals-main learned evals-heldout evals-conditions v2-stopped no-embedding n20 text action learned2 scenario-mix seg-image-mix select-image select-mix mix-conditions seg-image-mix-l3 learned3 learned4 learned5 clips report"
 for stage in ${STAGES:-$ORDER}; do
   case $stage in
     main) sweep main --methods covlm,rl,mrl --seeds 0-2 || exit $? ;;
@@ -119,6 +119,11 @@ for stage in ${STAGES:-$ORDER}; do
     # the same files as `model`): VLM data from twelve generated towns, SLOW said right for 37 of the
     # validation town's 125 SLOW moments against run P's 23 (its gap in the loop: collisions); same code and budget
     learned4) ablation learned4 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runR" || exit $? ;;
+    # learned5 (planned 2026-12-23, second sitting): run AA1 in the loop (`model-runAA1`, not shipped): Z's 24-town
+    # data for 2.6 epochs, unseen class 0.864, SLOW 30 of 125 on the validation town against R's 37. Decided
+    # before it runs: AA1 replaces R as `model` if its 3-seed mean success is at least R's on both towns
+    # (learned4: 0.61 seen, 0.92 unseen); same code and budget
+    learned5) ablation learned5 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runAA1" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
     # reasoner v2 (71 of 72 of COVLM-RL's Town02 collisions were on its front, at junctions; the plan
