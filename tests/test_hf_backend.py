@@ -132,6 +132,22 @@ def test_prompt_expands_image_tokens_like_internvl_processor(hf, tiny_model):
     assert ids.count(backend.model.config.image_token_id) == 13 * backend.image_seq_length
 
 
+def test_pixel_tensor_stacks_the_values_channels_last_and_the_tower_reads_them_alike(hf, tiny_model):
+    from covlm_mj.vlm.backends.checkpoint import pixel_tensor
+
+    backend = hf.HFBackend(str(tiny_model), max_new_tokens=2)
+    pvs = [backend.pixel_values(q) for q in make_queries(2)]
+    stacked = pixel_tensor(pvs)
+    assert stacked.is_contiguous(memory_format=torch.channels_last) and stacked.shape == (26, 3, 28, 28)
+    np.testing.assert_array_equal(stacked.numpy(), np.concatenate(pvs))
+
+    def features(pixels):
+        with torch.inference_mode():
+            return backend.model.get_image_features(pixel_values=pixels, return_dict=True).pooler_output
+
+    torch.testing.assert_close(features(stacked), features(torch.from_numpy(np.concatenate(pvs))))
+
+
 def test_batched_answers_match_one_by_one_and_feature_reuse(hf, tiny_model):
     queries = make_queries(3)
     batched = hf.HFBackend(str(tiny_model), max_new_tokens=6, batch_size=3)

@@ -188,6 +188,7 @@ def test_class_fraction_input_counts_the_share_of_each_class():
     assert odd.shape == (64, 192, N_CLASSES) and np.allclose(odd.sum(-1), 1.0, atol=1e-5)
     x = class_pixel_values(views, 32)
     assert x.shape == (13, N_CLASSES, 32, 32) and x.dtype == np.float32
+    assert x.transpose(0, 2, 3, 1).flags.c_contiguous  # channels-last memory: stacked without reordering
 
 
 def test_two_moment_input_stacks_this_moment_then_the_previous_one():

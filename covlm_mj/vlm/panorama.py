@@ -231,14 +231,15 @@ def class_fraction_panorama(
 def class_pixel_values(views: np.ndarray, H: int = 448, max_tiles: int = 12, n_classes: int = N_CLASSES,
                        previous: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """The class-fraction model input (for vision towers with `num_channels == n_classes`): the panorama of
-    class fractions at tile size H, tiled like the RGB one: (13, n_classes, H, H) float32. With `previous`
+    class fractions at tile size H, tiled like the RGB one: (13, n_classes, H, H) float32, a view of the
+    (13, H, H, n_classes) tiles (channels-last memory, as `pixel_tensor` feeds the tower). With `previous`
     (the same stream's views one query earlier) both moments, this one first: (13, 2 n_classes, H, H), so
     the tower sees motion (a tower with `num_channels == 2 n_classes`)."""
     panorama = class_fraction_panorama(views, H, n_classes, CLASS_SCALE)
     if previous is not None:
         before = class_fraction_panorama(previous, H, n_classes, CLASS_SCALE)
         panorama = np.concatenate([panorama, before], -1)
-    return np.ascontiguousarray(dynamic_tiles(panorama, tile=H, max_tiles=max_tiles).transpose(0, 3, 1, 2))
+    return dynamic_tiles(panorama, tile=H, max_tiles=max_tiles).transpose(0, 3, 1, 2)  # channels-last memory
 
 
 def class_frames(channels: int) -> int:

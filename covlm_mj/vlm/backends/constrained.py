@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from covlm_mj.vlm.backends.checkpoint import pixel_tensor
 from covlm_mj.vlm.backends.turn_cache import TurnState, real_tokens
 from covlm_mj.vlm.dialogue import Dialogue, Message, plan_prefix
 
@@ -102,8 +103,8 @@ def label_scores(backend: Any, dialogues: Sequence[Dialogue], images: Sequence[A
         feats = torch.cat([img["features"] for img in images])
         extra["mm_encoder_outputs"] = {"image": BaseModelOutputWithPooling(pooler_output=feats)}
     else:
-        pv = np.concatenate([img["pixel_values"] for img in images])
-        extra["pixel_values"] = torch.from_numpy(pv).to(backend.device, backend.dtype)
+        pv = pixel_tensor([img["pixel_values"] for img in images])
+        extra["pixel_values"] = pv.to(backend.device, backend.dtype)
     positions = (mask.cumsum(-1) - 1).clamp(min=0)  # left padding: pads share position 0
     with torch.inference_mode():
         out = backend.model(

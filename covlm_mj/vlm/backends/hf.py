@@ -55,6 +55,7 @@ from covlm_mj.vlm.backends.checkpoint import (
     expand_image_token,
     image_tokens_per_tile,
     offline_default,
+    pixel_tensor,
     processor_chat_template,
     resolve_dtype,
     tile_size,
@@ -216,7 +217,7 @@ class HFBackend(VLMBackend):
 
     def image_features(self, pixel_values: Sequence[np.ndarray]) -> list[torch.Tensor]:
         """Projected vision features of each decision's tiles: (tiles, tokens per tile, hidden) each."""
-        pv = torch.from_numpy(np.concatenate(pixel_values)).to(self.device, self.dtype)
+        pv = pixel_tensor(pixel_values).to(self.device, self.dtype)
         with torch.inference_mode():
             feats = self.model.get_image_features(pixel_values=pv, return_dict=True).pooler_output
         return list(torch.split(feats, [len(p) for p in pixel_values]))
@@ -255,7 +256,7 @@ class HFBackend(VLMBackend):
             feats = BaseModelOutputWithPooling(pooler_output=torch.cat([img["features"] for img in imgs]))
             replies, out = self._generate(inputs, mm_encoder_outputs={"image": feats})
         else:
-            inputs["pixel_values"] = torch.from_numpy(np.concatenate(pixel_values))
+            inputs["pixel_values"] = pixel_tensor(pixel_values)
             replies, out = self._generate(inputs)
         if self.reuse_cache:
             self._turns[start] = next_state(imgs[0], inputs, out, self.eos_ids)

@@ -14,7 +14,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from covlm_mj.vlm.backends.checkpoint import chat_messages, expand_image_token, image_tokens_per_tile
+from covlm_mj.vlm.backends.checkpoint import (
+    chat_messages,
+    expand_image_token,
+    image_tokens_per_tile,
+    pixel_tensor,
+)
 from covlm_mj.vlm.dialogue import Message
 from covlm_mj.vlm.learned.tokenizer import IMAGE_TOKENS
 from covlm_mj.vlm.panorama import N_CLASSES
@@ -185,7 +190,7 @@ def collate(
         labels[row, : len(lab)] = torch.tensor(lab)
         weights[row, : len(w)] = torch.tensor(w)
         mask[row, : len(ids)] = 1
-    pv = torch.from_numpy(np.concatenate(pixel_values))
+    pv = pixel_tensor(pixel_values)
     return {"input_ids": input_ids, "attention_mask": mask, "labels": labels, "pixel_values": pv,
             "weights": weights}  # fmt: skip
 
