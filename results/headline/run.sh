@@ -115,14 +115,14 @@ for stage in ${STAGES:-$ORDER}; do
     # files as `model` under a name that stays): VLM data from six generated towns besides Town02, critical
     # class 0.83 on the unseen town against run H's 0.75, the meta-action unchanged; same code and budget
     learned3) ablation learned3 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runP" || exit $? ;;
-    # learned4 (planned 2026-12-22, fourth sitting): run R in the loop (shipped since then; `model-runR` holds
-    # the same files as `model`): VLM data from twelve generated towns, SLOW said right for 37 of the
+    # learned4 (planned 2026-12-22, fourth sitting): run R in the loop (shipped 2026-12-22 to -23; `model-runR`
+    # keeps it): VLM data from twelve generated towns, SLOW said right for 37 of the
     # validation town's 125 SLOW moments against run P's 23 (its gap in the loop: collisions); same code and budget
     learned4) ablation learned4 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runR" || exit $? ;;
-    # learned5 (planned 2026-12-23, second sitting): run AA1 in the loop (`model-runAA1`, not shipped): Z's 24-town
-    # data for 2.6 epochs, unseen class 0.864, SLOW 30 of 125 on the validation town against R's 37. Decided
-    # before it runs: AA1 replaces R as `model` if its 3-seed mean success is at least R's on both towns
-    # (learned4: 0.61 seen, 0.92 unseen); same code and budget
+    # learned5 (planned 2026-12-23, second sitting; ran in the third): run AA1 in the loop (`model-runAA1`):
+    # Z's 24-town data for 2.6 epochs, unseen class 0.864, SLOW 30 of 125 on the validation town against
+    # R's 37. Decided before it ran: AA1 replaces R as `model` if its 3-seed mean success is at least R's
+    # on both towns (learned4: 0.61 seen, 0.92 unseen); same code and budget. It did (0.63 / 0.95): shipped
     learned5) ablation learned5 --set guidance.backend=hf --set "guidance.model=$ROOT/results/vlm/model-runAA1" || exit $? ;;
     no-embedding) ablation no-embedding --set guidance.plan_embedding=false || exit $? ;;
     n5) ablation n5 --set guidance.every_n_steps=5 || exit $? ;;
