@@ -110,9 +110,9 @@ def processor_chat_template(model: str, common: dict[str, Any]) -> str | None:
 
 
 def pixel_tensor(pixel_values: Sequence[np.ndarray]) -> torch.Tensor:
-    """Decisions' (tiles, C, t, t) inputs stacked into one float32 (N, C, t, t) tensor laid out channels-last
-    in memory: CPU convolution reads the vision tower's patch embedding ~3x faster that way
-    (`benchmarks/patch_layout.py`); the values are those of the arrays."""
+    """Decisions' (tiles, C, t, t) inputs stacked into one (N, C, t, t) tensor of their values and dtype, laid
+    out channels-last in memory: the vision tower runs ~2.5x faster on it on a CPU, as its patch
+    convolution reads that layout best (`benchmarks/patch_layout.py`)."""
     parts = [np.asarray(p).transpose(0, 2, 3, 1) for p in pixel_values]
     nhwc = np.empty((sum(len(p) for p in parts), *parts[0].shape[1:]), parts[0].dtype)  # C order, always
     return torch.from_numpy(np.concatenate(parts, out=nhwc)).permute(0, 3, 1, 2)
