@@ -185,6 +185,19 @@ def test_constrained_choice_scores_match_a_plain_forward(tmp_path):
             assert row[int(a)] == pytest.approx(expect, abs=1e-3)
 
 
+def test_tree_mask_lets_each_label_see_the_cache_and_only_its_own_earlier_tokens():
+    from covlm_mj.vlm.backends.constrained import tree_mask
+
+    mask = tree_mask(torch.tensor([[0, 1, 1], [1, 1, 1]]), labels=2, span=2, dtype=torch.float32)
+    assert mask.shape == (2, 1, 4, 7)
+    seen = (mask == 0).int()[0, 0].tolist()  # row 0: its first cached column is padding
+    assert seen == [[0, 1, 1, 1, 0, 0, 0],  # label 0, token 0: the cache and itself
+                    [0, 1, 1, 1, 1, 0, 0],  # label 0, token 1: and label 0's token 0
+                    [0, 1, 1, 0, 0, 1, 0],  # label 1, token 0: never label 0's tokens
+                    [0, 1, 1, 0, 0, 1, 1]]  # fmt: skip
+    assert (mask[1, 0, :, 0] == 0).all() and mask.min() == torch.finfo(torch.float32).min
+
+
 def test_constrained_choice_takes_the_best_label_and_counts_disagreements():
     from types import SimpleNamespace
 

@@ -4,10 +4,11 @@ After an in-process model (the `hf` backend) has written its plan, each MetaActi
 text that follows the plan's last `Meta-action:` (or a `Meta-action:` line added to a plan without one),
 with the end-of-turn token: its summed log-probability given the whole conversation and the image. One
 left-padded pass over the shared prefix (prompt + plan up to the tag, up to where the five tokenisations
-part) fills a KV cache that is repeated five times for the right-padded label continuations, so the
-prompt is encoded once per decision, not once per label; where the planning turn's cache is at hand
-(`turn_cache`), only the plan's shared tail is read on top of it. Tokenisation-agnostic: the candidates are
-compared from the first token in which they differ (a tokenizer may merge "Meta-action: SLOW" into one).
+part) fills a KV cache on which the five right-padded label continuations are read, side by side in one
+row per decision under a tree mask, so the prompt is encoded once per decision, not once per label; where
+the planning turn's cache is at hand (`turn_cache`), only the plan's shared tail is read on top of it.
+Tokenisation-agnostic: the candidates are compared from the first token in which they differ (a tokenizer
+may merge "Meta-action: SLOW" into one).
 `backend` is an `HFBackend` (model, tokenizer, device, dtype, prompts, reuse_features, prompt(), stats).
 """
 
@@ -63,25 +64,42 @@ def _prompts(backend: Any, dialogues: Sequence[Dialogue], images: Sequence[Any])
     return backend.tokenizer(prompts, add_special_tokens=False)["input_ids"]
 
 
+def tree_mask(cached: torch.Tensor, labels: int, span: int, dtype: torch.dtype) -> torch.Tensor:
+    """The additive (batch, 1, labels * span, columns + labels * span) attention mask that reads the labels'
+    continuations side by side in one row: each token sees the cached columns where `cached` is 1 and the
+    earlier tokens of its own continuation, never another label's (0 where seen, dtype min elsewhere)."""
+    label = torch.arange(labels * span, device=cached.device) // span
+    offset = torch.arange(labels * span, device=cached.device) % span
+    own = (label[:, None] == label[None, :]) & (offset[None, :] <= offset[:, None])
+    n = labels * span
+    seen = torch.cat(
+        [cached.bool()[:, None, None, :].expand(-1, 1, n, -1), own.expand(len(cached), 1, n, n)], -1
+    )
+    return torch.zeros(seen.shape, dtype=dtype, device=cached.device).masked_fill(
+        ~seen, torch.finfo(dtype).min
+    )
+
+
 def _score_continuations(
     backend: Any, out: Any, mask: torch.Tensor, positions: torch.Tensor, continuations: list[list[int]]
 ) -> np.ndarray:
     """(dialogues, 5) summed log-probabilities of the continuations, given the forward output `out`
     over each dialogue's shared prefix (its cache and last logits), `mask` over the cached columns and
-    `positions`, each row's next position."""
+    `positions`, each row's next position. The five continuations of a dialogue are read in one row
+    under a `tree_mask`, so the cache is neither copied five times nor extended by five times the rows."""
     k, pad, device = 5, backend.tokenizer.pad_token_id, backend.device
     span = max(len(c) for c in continuations)
+    rows = len(continuations) // k
     cont = torch.tensor([c + [pad] * (span - len(c)) for c in continuations], device=device)
     valid = torch.tensor([[1] * len(c) + [0] * (span - len(c)) for c in continuations], device=device)
     with torch.inference_mode():
-        cache = out.cache
-        cache.batch_repeat_interleave(k)
         first = torch.log_softmax(out.logits[:, -1].float(), -1).repeat_interleave(k, 0)
-        attention = torch.cat([mask.repeat_interleave(k, 0), valid], dim=1)
-        steps = positions.repeat_interleave(k, 0)[:, None] + torch.arange(span, device=device)
+        steps = positions[:, None] + (torch.arange(k * span, device=device) % span)
+        attention = tree_mask(mask, k, span, backend.dtype)
         nxt = backend.model(
-            input_ids=cont, attention_mask=attention, position_ids=steps, cache=cache, use_cache=False
-        ).logits
+            input_ids=cont.reshape(rows, k * span), attention_mask=attention, position_ids=steps,
+            cache=out.cache, use_cache=False,
+        ).logits.reshape(rows * k, span, -1)  # fmt: skip
     logp = torch.cat([first[:, None], torch.log_softmax(nxt[:, :-1].float(), -1)], dim=1)
     picked = logp.gather(-1, cont[..., None])[..., 0] * valid
     return picked.sum(-1).reshape(-1, k).cpu().numpy()
