@@ -40,7 +40,7 @@ def main(argv: list[str]) -> None:
         outcomes[info["termination_reason"]] += 1
         longest.append(most * env.world.dt)
         if info["termination_reason"] != "success":
-            print(entry.index, info["termination_reason"], info["collision_with"], expert.reason)
+            print(entry.index, info["termination_reason"], info["collision_with"] or None, expert.reason)
     w = np.array(longest)
     print(
         f"max standstill s: p50 {np.median(w):.1f} p90 {np.percentile(w, 90):.1f} max {w.max():.1f}; "

@@ -125,7 +125,7 @@ def test_expert_keeps_its_distance_to_a_stopped_car():
         assert not terminated or info["termination_reason"] == "stuck"
         if terminated:
             break
-    assert info.get("collision_with") is None
+    assert info["collision_with"] == ""  # no collision
     gap = info["stuck_cause"]["gap_m"] if "stuck_cause" in info else None
     assert expert.reason == "leader"
     assert gap is None or 1.5 < gap < 6.0

@@ -382,8 +382,14 @@ class DrivingEnv(gym.Env):
         return self._info("running")
 
     def _info(self, reason: str) -> dict[str, Any]:
+        """The per-step info. Every key has one type at every step, reset included, so that Gymnasium's
+        vector envs can merge the info of a world that just reset with the others' (`_add_info` makes a
+        key's array from the first world's value): `collision_with` is "" without a collision and
+        `reward_terms` the zero terms before the first step. `impact_speed_kmh` (the ego's speed just before
+        its first contact) is there only once measured, a float; Gymnasium masks it (`_impact_speed_kmh`)
+        for the other worlds. NaN instead would break Gymnasium's env checker (NaN != NaN)."""
         t = self.tracker
-        return {
+        info = {
             "speed_kmh": self.speed_kmh,
             "center_deviation": abs(t.deviation),
             "heading_error": t.heading_error,
@@ -391,8 +397,10 @@ class DrivingEnv(gym.Env):
             "route_completion": t.completion,
             "route_length": t.route.length,
             "termination_reason": reason,
-            "collision_with": None if self.collision is None else self.collision.name.lower(),
-            "impact_speed_kmh": self.impact_speed_kmh,  # the ego's speed just before its first contact
-            "reward_terms": self.reward_fn.terms.to_dict() if self.steps else None,
+            "collision_with": "" if self.collision is None else self.collision.name.lower(),
+            "reward_terms": self.reward_fn.terms.to_dict(),  # all zero (failed False) after reset
             "critical_objects": self.scenario.critical_objects() if self.scenario is not None else [],
         }
+        if self.impact_speed_kmh is not None:
+            info["impact_speed_kmh"] = float(self.impact_speed_kmh)
+        return info

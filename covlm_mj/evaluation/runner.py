@@ -175,9 +175,10 @@ def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
         "scenario": env.cfg.scenario,
         **{k: info["summary"][k] for k in SUMMARY_FIELDS},
         **stuck_fields(info),
-        "collision_with": info.get("collision_with"),  # the class the ego hit (collision endings)
+        # the class the ego hit (collision endings; the env's info has "" for none)
+        "collision_with": info.get("collision_with") or None,
         # the ego's speed just before the contact: near 0 means it was struck standing, not driving into it
-        "collision_speed_kmh": info.get("impact_speed_kmh"),
+        "collision_speed_kmh": info.get("impact_speed_kmh"),  # only in a collision ending's info
         **collision_fields(info),
         "npc_deadlocks": info.get("npc_deadlocks", 0),
     }
