@@ -179,26 +179,43 @@ class DrivingEnv(gym.Env):
         return self._observation(), self._info("running")
 
     def step(self, action):
+        self.begin_step(action)
+        self.world.advance()
+        return self.end_step()
+
+    # --- a step in two halves around the physics (a batch runs many worlds' physics at once) --------
+    @staticmethod
+    def check_action(action) -> np.ndarray:
+        """The action as a (2,) float array, or the one-line ValueError a malformed one gets."""
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,) = [throttle, steer], got shape {np.shape(action)}")
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
+        return a
+
+    def begin_step(self, action) -> None:
+        """The step up to the physics: smoothing, the scenario's and the road users' step, the control."""
+        a = self.check_action(action)
         throttle, steer = min(max(a[0], -1.0), 1.0), min(max(a[1], -1.0), 1.0)
         if self.cfg.action_smoothing:
             k = self.cfg.action_smoothing
             throttle = k * self.last_action[0] + (1.0 - k) * throttle
             steer = k * self.last_action[1] + (1.0 - k) * steer
         self.last_action = np.array([throttle, steer])
-        x0, y0, _ = self.ego_pose
         if self.scenario is not None:
             self.scenario.step(self.tracker.s, float(self.world.data.time))
         if self.road_users is not None:
             self.road_users.step()
             if self.steps % DEADLOCK_CHECK_STEPS == 0:  # a 30 s standstill needs no per-step check
                 self.npc_deadlocks = max(self.npc_deadlocks, self.road_users.vehicles.deadlocked())
+        self.world.apply_control(throttle, steer)
+
+    def end_step(self):
+        """The step after the physics: state, tracking, termination, reward, info and observation (the
+        5-tuple of `step`)."""
+        x0, y0, _ = self.ego_pose
         speed_before = self.speed_kmh
-        self.world.step(throttle, steer)
         self._read_state()
         if self.collision is not None:  # the contact itself changes the speed: keep the one before it
             self.impact_speed_kmh = abs(speed_before)

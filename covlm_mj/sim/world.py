@@ -83,7 +83,15 @@ class World:
 
     def step(self, throttle: float, steer: float) -> None:
         """Apply the (already clipped) control and advance one control step."""
+        self.apply_control(throttle, steer)
+        self.advance()
+
+    def apply_control(self, throttle: float, steer: float) -> None:
+        """Write the (already clipped) control for the next control step."""
         self.car.apply_control(self.data, throttle, steer)
+
+    def advance(self) -> None:
+        """One control step of physics (`substeps` calls of mj_step; a PhysicsBatch does this for many)."""
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
 
     def ego_collision(self) -> SemanticClass | None:
