@@ -38,6 +38,9 @@ class DrivingWorlds:
         if not envs:
             raise ValueError("a batch needs at least one world")
         self.envs = list(envs)
+        renderers: dict[str, dict] = {}  # one set of GL renderers per town, not per world
+        for env in self.envs:
+            env.share_renderers(renderers)
         threads = 1 if len(self.envs) == 1 else physics_threads
         self.physics = PhysicsBatch(threads)
         self.physics.plan(len(self.envs))

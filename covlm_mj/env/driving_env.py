@@ -282,6 +282,12 @@ class DrivingEnv(gym.Env):
         users = RoadUsers(world, cfg.traffic) if has_users else None
         return TownWorld(town, world, users, *static_obstacles(world.model))
 
+    def share_renderers(self, pool: dict[str, dict]) -> None:
+        """Draw views with the renderers in `pool`, shared with other envs of this process that hold the
+        same towns (a batch's worlds; see `TownWorldCache.share_renderers`)."""
+        self._worlds.share_renderers(pool)
+        self._renderers = self._worlds.get(self.town).renderers
+
     def _use_town(self, town: Town) -> None:
         """Make `town` current: its world, road users, obstacle arrays and renderers (LRU-cached)."""
         if getattr(self, "town", None) is town:

@@ -58,12 +58,24 @@ def static_obstacles(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.
 
 
 class TownWorldCache:
-    """The last `maxsize` towns' worlds, least recently used evicted first (its renderers closed)."""
+    """The last `maxsize` towns' worlds, least recently used evicted first (its renderers closed).
+
+    `share_renderers(pool)` makes the worlds of one town in several caches (the worlds of a batch) draw
+    with one set of renderers: a renderer reads only the model's visual data, which every compiled copy
+    of a town has alike (collision culling writes contact masks only), so one GL context serves them all
+    instead of one per world (~110 MB each for the six views)."""
 
     def __init__(self, build: Callable[[Town], TownWorld], maxsize: int = WORLD_CACHE_SIZE):
         self._build, self.maxsize = build, maxsize
         self._items: OrderedDict[str, TownWorld] = OrderedDict()
+        self._renderer_pool: dict[str, dict] | None = None
         self.builds = 0  # how many worlds were compiled (tests and benchmarks read it)
+
+    def share_renderers(self, pool: dict[str, dict]) -> None:
+        """Draw every town of this cache, now and later, with the renderers kept in `pool` per town."""
+        self._renderer_pool = pool
+        for key, item in self._items.items():
+            item.renderers = pool.setdefault(key, item.renderers)
 
     def get(self, town: Town) -> TownWorld:
         """The town's world, built on first use."""
@@ -73,6 +85,8 @@ class TownWorldCache:
             return self._items[key]
         item = self._build(town)
         self.builds += 1
+        if self._renderer_pool is not None:
+            item.renderers = self._renderer_pool.setdefault(key, item.renderers)
         self._items[key] = item
         while len(self._items) > self.maxsize:
             _, old = self._items.popitem(last=False)

@@ -1,0 +1,211 @@
+"""The batched simulator: K worlds in one process give, world for world, the episodes of single envs seeded
+alike (bit for bit, through autoresets), as Gymnasium's own sync vector env and SB3's DummyVecEnv do."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import covlm_mj.env  # noqa: F401  (registers the ids)
+from covlm_mj.env.batched_env import BatchedDrivingEnv, DrivingWorlds
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.env.registration import ENV_IDS, VECTOR_ENTRY_POINT
+from covlm_mj.env.vec_env import BatchedVecEnv
+from covlm_mj.sim.batch import PhysicsBatch
+from covlm_mj.sim.traffic_config import TrafficConfig
+
+# Short episodes in regular traffic: stuck after 1 s standing, a step limit, routes of 40-80 m.
+SHORT = dict(
+    town="town02",
+    route_length_m=(40.0, 80.0),
+    max_episode_steps=40,
+    stuck_time_s=1.0,
+    traffic=TrafficConfig(density="regular"),
+)
+
+
+def actions(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Mostly forward with random steering and some braking: collisions, stops, timeouts and successes."""
+    a = rng.uniform(-1.0, 1.0, (n, 2)).astype(np.float32)
+    a[:, 0] = np.where(rng.random(n) < 0.8, np.abs(a[:, 0]), -np.abs(a[:, 0]))
+    a[:, 1] *= 0.3
+    return a
+
+
+def world_info(infos: dict, k: int) -> dict:
+    """World k's info out of a vector env's merged info (the keys its `_key` mask sets)."""
+    out = {}
+    for key, value in infos.items():
+        if key.startswith("_") or not infos[f"_{key}"][k]:
+            continue
+        out[key] = world_info(value, k) if isinstance(value, dict) else value[k]
+    return out
+
+
+def assert_same_info(single: dict, merged: dict) -> None:
+    assert set(single) == set(merged)
+    for key, value in single.items():
+        if isinstance(value, dict):
+            assert_same_info(value, merged[key])
+        else:
+            np.testing.assert_equal(merged[key], value, err_msg=key)
+
+
+def test_world_k_is_the_single_env_seeded_s_plus_k():
+    n, seed, rng = 3, 11, np.random.default_rng(0)
+    batch = BatchedDrivingEnv(n, physics_threads=2, **SHORT)
+    singles = [DrivingEnv(**SHORT) for _ in range(n)]
+    obs, infos = batch.reset(seed=seed)
+    for k, env in enumerate(singles):
+        o, info = env.reset(seed=seed + k)
+        for key in o:
+            assert np.array_equal(o[key], obs[key][k])
+        assert_same_info(info, world_info(infos, k))
+    ended, endings = np.zeros(n, bool), 0
+    for _ in range(160):
+        a = actions(rng, n)
+        obs, rewards, terms, truncs, infos = batch.step(a)
+        for k, env in enumerate(singles):
+            if ended[k]:  # next-step autoreset: the world resets with its own generator, as sync does
+                o, info = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, info = env.step(a[k])
+            for key in o:
+                assert np.array_equal(o[key], obs[key][k]), key
+            assert (r, te, tr) == (rewards[k], terms[k], truncs[k])
+            assert_same_info(info, world_info(infos, k))
+        ended = terms | truncs
+        endings += int(ended.sum())
+    assert endings >= 6  # every world went through autoresets
+
+
+def test_batched_env_matches_gymnasiums_sync_vector_env():
+    # the env's own step limit, in the config: a `max_episode_steps` keyword would make gym.make (sync)
+    # add Gymnasium's TimeLimit instead, which ends episodes without the env's summary
+    n, rng, cfg = 2, np.random.default_rng(1), EnvConfig(**SHORT)
+    ours = gym.make_vec("covlm/town02-v0", num_envs=n, config=cfg)
+    sync = gym.make_vec("covlm/town02-v0", num_envs=n, vectorization_mode="sync", config=cfg)
+    assert isinstance(ours.unwrapped, BatchedDrivingEnv)
+    assert ours.metadata["autoreset_mode"] == sync.metadata["autoreset_mode"]
+    assert ours.observation_space == sync.observation_space
+    assert ours.single_action_space == sync.single_action_space
+    a_obs, a_info = ours.reset(seed=5)
+    b_obs, b_info = sync.reset(seed=5)
+    np.testing.assert_equal(a_obs, b_obs)
+    np.testing.assert_equal(a_info, b_info)
+    for _ in range(120):
+        act = actions(rng, n)
+        a, b = ours.step(act), sync.step(act)
+        assert ours.observation_space.contains(a[0])
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_equal(x, y)
+    ours.close()
+    sync.close()
+
+
+def test_every_covlm_id_makes_the_batched_env_by_default():
+    for env_id in ENV_IDS:
+        assert gym.spec(env_id).vector_entry_point == VECTOR_ENTRY_POINT
+
+
+def test_a_batch_mixes_towns():
+    batch = BatchedDrivingEnv(2, towns=["town02", "town03"], route_length_m=(40.0, 80.0))
+    batch.reset(seed=3)
+    assert [env.town.name for env in batch.envs] == ["town02", "town03"]
+    single = DrivingEnv(town="town03", route_length_m=(40.0, 80.0))
+    o, _ = single.reset(seed=4)
+    for _ in range(20):
+        obs, *_ = batch.step(np.tile([0.5, 0.0], (2, 1)))
+        o, *_ = single.step([0.5, 0.0])
+    assert np.array_equal(obs["waypoints"][1], o["waypoints"])
+
+
+def test_reset_mask_seeds_and_bad_input():
+    batch = BatchedDrivingEnv(3, **SHORT)
+    batch.reset(seed=[7, None, 9])
+    for _ in range(5):
+        batch.step(np.zeros((3, 2)))
+    times = [float(e.world.data.time) for e in batch.envs]
+    batch.reset(options={"reset_mask": np.array([False, True, False])})
+    assert [float(e.world.data.time) for e in batch.envs] == [times[0], 0.0, times[2]]
+    with pytest.raises(ValueError, match="reset_mask"):
+        batch.reset(options={"reset_mask": [True, True, True]})
+    with pytest.raises(ValueError, match="3 seeds|seeds for 3"):
+        batch.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match=r"shape \(3, 2\)"):
+        batch.step(np.zeros((2, 2)))
+    bad = np.zeros((3, 2))
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        batch.step(bad)
+    assert [float(e.world.data.time) for e in batch.envs] == [times[0], 0.0, times[2]]  # none moved
+
+
+def test_sb3_batched_vec_env_matches_dummy_vec_env():
+    n, rng = 3, np.random.default_rng(2)
+    ours = BatchedVecEnv([DrivingEnv(**SHORT) for _ in range(n)], physics_threads=2)
+    dummy = DummyVecEnv([lambda: DrivingEnv(**SHORT) for _ in range(n)])
+    ours.seed(3)
+    dummy.seed(3)
+    np.testing.assert_equal(ours.reset(), dummy.reset())
+    dones = 0
+    for _ in range(150):
+        act = actions(rng, n)
+        a_obs, a_rew, a_done, a_info = ours.step(act)
+        b_obs, b_rew, b_done, b_info = dummy.step(act)
+        np.testing.assert_equal(a_obs, b_obs)
+        np.testing.assert_equal(a_rew, b_rew)
+        np.testing.assert_equal(a_done, b_done)
+        np.testing.assert_equal(a_info, b_info)  # terminal_observation included
+        dones += int(a_done.sum())
+    assert dones >= 6
+    assert ours.env_method("step_info", indices=[1])[0] == dummy.env_method("step_info", indices=[1])[0]
+    ours.close()
+
+
+def test_worlds_of_a_town_share_one_renderer_and_draw_their_own_state():
+    batch = BatchedDrivingEnv(2, town="town02")
+    batch.reset(seed=[1, 2])
+    for _ in range(10):
+        batch.step(np.array([[0.6, 0.0], [0.6, 0.2]]))
+    views = [env.views(64, 32) for env in batch.envs]
+    assert batch.envs[0]._renderers is batch.envs[1]._renderers
+    assert len(batch.envs[0]._renderers) == 1
+    single = DrivingEnv(town="town02")
+    single.reset(seed=2)
+    for _ in range(10):
+        single.step([0.6, 0.2])
+    assert np.array_equal(single.views(64, 32), views[1])
+    assert not np.array_equal(views[0], views[1])
+    batch.close()
+    single.close()
+
+
+def test_physics_batch_threads_give_the_inline_result():
+    worlds = [DrivingEnv(town="town02") for _ in range(2)]  # two copies of each seed's world
+    copies = [DrivingEnv(town="town02") for _ in range(2)]
+    for k in range(2):
+        for env in (worlds[k], copies[k]):
+            env.reset(seed=k)
+            env.world.apply_control(0.8, 0.1 * k)
+    threaded, inline = PhysicsBatch(threads=2, chunk=1), PhysicsBatch(threads=1)
+    threaded.plan(2)
+    inline.plan(2)
+    for _ in range(5):
+        for env in worlds:
+            threaded.submit(env.world)
+        assert [w is env.world for w, env in zip(threaded.wait(), worlds, strict=True)] == [True, True]
+        for env in copies:
+            inline.submit(env.world)
+        list(inline.wait())
+    for a, b in zip(worlds, copies, strict=True):
+        assert np.array_equal(a.world.data.qpos, b.world.data.qpos)
+        assert np.array_equal(a.world.data.qvel, b.world.data.qvel)
+    threaded.close()
+    with pytest.raises(ValueError, match="threads"):
+        PhysicsBatch(threads=-1)
+    with pytest.raises(ValueError, match="at least one world"):
+        DrivingWorlds([])
