@@ -157,6 +157,7 @@ def train(
     SIGTERM save a checkpoint and exit with 130 and 143."""
     from covlm_mj.training import train as training
     from covlm_mj.training.config import resolve_config
+    from covlm_mj.training.rundir import run_lock
     from covlm_mj.vlm.guidance import GuidanceFailure
 
     options = dict(ctx.params)
@@ -168,11 +169,12 @@ def train(
                 raise ValueError(f"--{misplaced[0].replace('_', '-')} applies to new runs, not to --resume")
             overrides = _train_overrides({**options, "timesteps": None}, given)
             cfg, changes = training.resume_config(resume, timesteps, overrides, set_, override)
-            done = training.steps_done(resume)
-            console.print(f"resuming {resume} at step {done:,} of {cfg.run.timesteps:,}")
-            for change in changes:
-                console.print(f"changed: {change}")
-            run_dir = training.resume(resume, True, timesteps, overrides, set_, override)
+            with run_lock(resume):  # a run another process trains is refused before "resuming" is said
+                done = training.steps_done(resume)
+                console.print(f"resuming {resume} at step {done:,} of {cfg.run.timesteps:,}")
+                for change in changes:
+                    console.print(f"changed: {change}")
+                run_dir = training.resume(resume, True, timesteps, overrides, set_, override)
         else:
             if override:
                 raise ValueError("--override applies with --resume only")

@@ -194,6 +194,48 @@ CLI_CASES = [
     ("train-set-typo", ["train", "--set", "ppo.nsteps=5"], "nsteps"),
     ("train-set-type", ["train", "--set", "ppo.n_steps=many"], "many"),
     ("train-set-syntax", ["train", "--set", "ppo.n_steps"], "ppo.n_steps"),
+    (
+        "train-lambda-nan",
+        ["train", "--lambda", "nan"],
+        "consistency.coef (--lambda) must be a finite number >= 0, got nan",
+    ),
+    (
+        "train-lambda-inf",
+        ["train", "--lambda", "inf"],
+        "consistency.coef (--lambda) must be a finite number >= 0, got inf",
+    ),
+    ("train-lambda-neg-inf", ["train", "--lambda", "-inf"], "must be a finite number >= 0, got -inf"),
+    ("train-lambda-negative", ["train", "--lambda", "-0.5"], "must be a finite number >= 0, got -0.5"),
+    (
+        "train-set-lambda-nan",
+        ["train", "--set", "consistency.coef=.nan"],
+        "consistency.coef (--lambda) must be a finite number >= 0, got nan",
+    ),
+    (
+        "train-set-clip-nan",
+        ["train", "--set", "ppo.clip_range=.nan"],
+        "ppo.clip_range must be a finite number, got nan",
+    ),
+    (
+        "train-set-lr-inf",
+        ["train", "--set", "ppo.learning_rate=.inf"],
+        "ppo.learning_rate must be a finite number, got inf",
+    ),
+    (
+        "train-set-grad-nan",
+        ["train", "--set", "ppo.max_grad_norm=.nan"],
+        "ppo.max_grad_norm must be a finite number, got nan",
+    ),
+    (
+        "train-set-temperature",
+        ["train", "--set", "consistency.temperature=0"],
+        "consistency.temperature must be > 0, got 0",
+    ),
+    (
+        "resume-lambda-nan",
+        ["train", "--resume", "RUN", "--lambda", "nan"],
+        "must be a finite number >= 0, got nan",
+    ),
     ("train-resume-missing", ["train", "--resume", "nowhere"], "nowhere"),
     ("train-preset-yaml", ["train", "--preset", "BADYAML"], "not valid YAML"),
     ("eval-model", ["eval", "--model", "nowhere"], "nowhere"),
@@ -225,12 +267,36 @@ CLI_CASES = [
         "0 is too small (the minimum is 1) (see covlm vlm dataset --help)",
     ),  # fmt: skip
     ("vlm-train-aux-head", ["vlm", "train", "--data", "d", "--out", "m", "--aux-head", "size"], "'size'"),
+    (
+        "vlm-train-no-data",
+        ["vlm", "train", "--data", "nowhere", "--out", "m"],
+        "nowhere: no such dataset folder; make one with covlm vlm dataset --out nowhere",
+    ),
+    (
+        "vlm-train-not-a-dataset",
+        ["vlm", "train", "--data", "EMPTYDIR", "--out", "m"],
+        "(no manifest.json, which every dataset has); make one with covlm vlm dataset --out",
+    ),
+    (
+        "vlm-train-data-file",
+        ["vlm", "train", "--data", "BADYAML", "--out", "m"],
+        "a file, not a dataset folder",
+    ),
+    (
+        "vlm-evaluate-no-data",
+        ["vlm", "evaluate", "--model", "seg", "--data", "nowhere"],
+        "no such dataset folder",
+    ),
     ("plot-curves", ["plot-curves", "nowhere", "--out", "c.png"], "nowhere"),
     ("sweep-method", ["sweep", "--methods", "sac", "--out", "sw"], "sac"),
     ("sweep-seeds", ["sweep", "--seeds", "x-y", "--out", "sw"], "x-y"),
     ("bench-section", ["bench", "--section", "gpu", "--out", "b.json"], "gpu"),
     ("unknown-option", ["train", "--colour", "red"], "--colour (see covlm train --help)"),
 ]
+
+
+#: Cases that give their one line but exit 1, not 2 (ffmpeg fails to open the file after the path check).
+NOT_YET_EXIT_2 = {"render-unwritable"}
 
 
 @pytest.mark.parametrize(("case", "args", "expected"), CLI_CASES, ids=[c[0] for c in CLI_CASES])
@@ -240,6 +306,9 @@ def test_cli_bad_input_is_one_line(case, args, expected, tiny_run, tmp_path, cap
         broken = tmp_path / "preset.yaml"
         broken.write_text("ppo: {n_steps: [1\n")
         args = [str(broken) if a == "BADYAML" else a for a in args]
+    if "EMPTYDIR" in args:  # a folder, but no dataset in it
+        (tmp_path / "empty").mkdir()
+        args = [str(tmp_path / "empty") if a == "EMPTYDIR" else a for a in args]
     for k, a in enumerate(args):
         if a.startswith("BROKEN:"):
             name = a.split(":", 1)[1]
@@ -249,6 +318,7 @@ def test_cli_bad_input_is_one_line(case, args, expected, tiny_run, tmp_path, cap
     run_state = sorted((p.name, p.stat().st_mtime_ns) for p in tiny_run.iterdir())
     code, out, err = run_cli(args, work, capsys)
     assert_one_line(code, err, expected)
+    assert code == 2 or case in NOT_YET_EXIT_2, (case, code)
     assert not list(work.iterdir()), list(work.iterdir())  # nothing left behind
     assert sorted((p.name, p.stat().st_mtime_ns) for p in tiny_run.iterdir()) == run_state
 

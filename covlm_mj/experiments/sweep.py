@@ -13,7 +13,8 @@ Restarting the same command skips jobs whose done.json matches the current train
 settings; a job with a final model.zip is only re-evaluated; a job with a checkpoint resumes from it
 (`train.resume`); any other partial run directory is trained again from scratch. A run directory trained
 with a different config is refused (use another OUT). A failed job (an exception, or its process or Ray
-worker dying) is retried once, resuming from what the first attempt left.
+worker dying) is retried once, resuming from what the first attempt left (a dead worker's run lock died
+with it); a run directory that a live process trains (another sweep on the same OUT) is refused.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from covlm_mj.towns.registry import load_town
 from covlm_mj.training import train as training
 from covlm_mj.training.callbacks import CHECKPOINT
 from covlm_mj.training.config import METHODS, ConfigError, TrainConfig, load_run_config, resolve_config
+from covlm_mj.training.rundir import run_lock
 from covlm_mj.training.train import CONFIG, MODEL
 
 DONE = "done.json"
@@ -256,7 +258,8 @@ def _train_phase(job: Job) -> str:
         training.resume(job.run_dir, progress=False)
         return "resumed"
     if job.run_dir.exists():
-        shutil.rmtree(job.run_dir)  # a run that stopped before its first checkpoint: nothing to keep
+        with run_lock(job.run_dir):  # not a run that a live process (another sweep) is training
+            shutil.rmtree(job.run_dir)  # a run that stopped before its first checkpoint: nothing to keep
     training.train(job.cfg, run_dir=job.run_dir, progress=False)
     return "trained"
 

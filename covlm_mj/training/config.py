@@ -10,6 +10,7 @@ saved with every run.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -68,6 +69,7 @@ class PPOConfig:
     normalize_observations: bool = True  # VecNormalize on the vector keys (not on images)
 
     def __post_init__(self) -> None:
+        _finite(self)
         _at_least(self, 1, "n_steps", "batch_size", "n_epochs", "features_dim")
         _at_least(self, 0.0, "learning_rate", "learning_rate_end", "ent_coef", "vf_coef", "max_grad_norm")
         for name in ("gamma", "gae_lambda"):
@@ -80,12 +82,24 @@ class PPOConfig:
             raise ValueError(f"ppo.net_arch must be a non-empty list of sizes >= 1, got {arch}")
 
 
+SECTIONS = {"PPOConfig": "ppo", "RunConfig": "run", "ConsistencyConfig": "consistency"}
+
+
 def _at_least(cfg: Any, low: float, *names: str) -> None:
     """Reject fields below `low`, naming the key (`ppo.n_steps must be >= 1, got 0`)."""
-    section = {"PPOConfig": "ppo", "RunConfig": "run"}.get(type(cfg).__name__, type(cfg).__name__)
+    section = SECTIONS.get(type(cfg).__name__, type(cfg).__name__)
     for name in names:
         if getattr(cfg, name) < low:
             raise ValueError(f"{section}.{name} must be >= {low}, got {getattr(cfg, name)}")
+
+
+def _finite(cfg: Any) -> None:
+    """Reject nan and +-inf in any number field (`nan < 0` is False: range checks let nan through)."""
+    section = SECTIONS.get(type(cfg).__name__, type(cfg).__name__)
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"{section}.{f.name} must be a finite number, got {value}")
 
 
 @dataclass(frozen=True)
@@ -95,6 +109,13 @@ class ConsistencyConfig:
     coef: float = 0.1
     prototypes: str = "relative"  # relative (state-relative regions), action or text (the paper's softmax)
     temperature: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.coef) or self.coef < 0:
+            raise ValueError(f"consistency.coef (--lambda) must be a finite number >= 0, got {self.coef}")
+        _finite(self)
+        if self.temperature <= 0:
+            raise ValueError(f"consistency.temperature must be > 0, got {self.temperature}")
 
 
 @dataclass(frozen=True)
@@ -114,6 +135,7 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         positive = ("timesteps", "n_envs", "checkpoint_every", "dialogue_sample_every", "rollout_threads")
+        _finite(self)
         _at_least(self, 1, *positive)
         _at_least(self, 0, "checkpoint_minutes", "update_threads")
 

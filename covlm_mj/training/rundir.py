@@ -1,13 +1,20 @@
-"""A run directory on disk: its file names, making it (and removing it again when set-up fails), and
-reading what a checkpoint left there, with one-line errors that name the broken file."""
+"""A run directory on disk: its file names, making it (and removing it again when set-up fails), its
+trainer's lock, and reading what a checkpoint left there, with one-line errors that name the broken file."""
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import json
+import os
 import pickle
+import shlex
 import shutil
+import socket
+import sys
 import time
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -23,6 +30,7 @@ MODEL = "model.zip"
 CONFIG = "config.yaml"
 GUIDANCE_RECORD = "guidance.json"  # the backend and embedder that actually ran (not just the config)
 PROVENANCE = "provenance.json"  # commit, versions and command of each training session (start, resumes)
+LOCK = ".lock"  # held (flock) by the process training in the run; it names that process
 
 
 def record_session(run_dir: Path) -> None:
@@ -58,19 +66,129 @@ def new_run_dir(cfg: TrainConfig) -> Path:
     return path
 
 
+#: The locks this process holds: lock file -> [descriptor, depth] (a nested `run_lock` of one run passes).
+_HELD: dict[str, list[int]] = {}
+
+
+def _owner_record() -> str:
+    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else ""
+    if len(command) > 120:
+        command = command[:117] + "..."
+    started = time.strftime("%Y-%m-%d %H:%M:%S %z")
+    return json.dumps(
+        {"pid": os.getpid(), "host": socket.gethostname(), "started": started, "command": command}
+    )
+
+
+def _owned_by(run_dir: Path, fd: int) -> str:
+    """The refusal when another process holds the lock, naming it from what it wrote into the file."""
+    try:
+        owner = json.loads(os.pread(fd, 4096, 0).decode("utf-8", "replace"))
+        pid, host = int(owner["pid"]), str(owner["host"])
+        started, command = str(owner.get("started", "?")), str(owner.get("command", ""))
+    except (OSError, ValueError, KeyError, TypeError):  # it has the lock but has not written its name yet
+        return f"{run_dir} is being trained by another process (starting up, not named yet): wait, then retry"
+    ran = f", running: {command}" if command else ""
+    return (
+        f"{run_dir} is being trained by another process: pid {pid} on host {host}, since {started}{ran}; "
+        f"wait for it to finish, or stop it (kill -TERM {pid} on {host} saves a checkpoint) and then "
+        f"continue with covlm train --resume {run_dir}"
+    )
+
+
+def _acquire(run_dir: Path, lock: Path) -> int:
+    """Open and flock `lock` (LOCK_EX, without waiting), write this process's name into it; the descriptor."""
+    for _ in range(20):
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except FileNotFoundError:
+            raise ConfigError(f"{run_dir}: no such run directory") from None
+        except OSError as err:
+            raise ConfigError(f"{lock}: cannot open the run's lock file ({err.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            message = _owned_by(run_dir, fd)
+            os.close(fd)
+            raise ConfigError(message) from None
+        except OSError as err:  # a file system without locks (some network mounts): train unguarded
+            if err.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+                os.close(fd)
+                raise
+            warnings.warn(f"{lock}: the file system cannot lock files ({err.strerror}); nothing stops a "
+                          "second trainer in this run directory", stacklevel=3)  # fmt: skip
+            return fd
+        try:  # the previous owner unlinks the file as it lets go: a lock on that old file guards nothing
+            current = os.stat(lock)
+            same = (current.st_dev, current.st_ino) == (os.fstat(fd).st_dev, os.fstat(fd).st_ino)
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, _owner_record().encode(), 0)
+            return fd
+        os.close(fd)
+    raise ConfigError(f"{lock}: could not lock the run directory (its lock file keeps being replaced)")
+
+
+def _release(lock: Path, fd: int) -> None:
+    try:  # unlinked while still held, so that a waiting process cannot lock the old file after us
+        current, mine = os.stat(lock), os.fstat(fd)
+        if (current.st_dev, current.st_ino) == (mine.st_dev, mine.st_ino):
+            os.unlink(lock)
+    except OSError:  # gone already: the run directory was removed (a failed set-up)
+        pass
+    os.close(fd)
+
+
 @contextlib.contextmanager
-def fresh_run_dir(path: Path) -> Iterator[Path]:
+def run_lock(run_dir: Path | str) -> Iterator[Path]:
+    """Hold `run_dir`'s lock for the `with` block: the one process that trains in a run directory (a new
+    run or --resume). Another process's attempt raises ConfigError naming this one (pid, host, start,
+    command). It is an OS advisory lock (flock) on RUN/.lock: the kernel drops it when the process dies,
+    however it dies (SIGKILL, out of memory; a lost NFS client when its lease runs out), so a stale file
+    never blocks a later --resume. Re-entrant within a process. Readers (eval, export, report) take none."""
+    run_dir = Path(run_dir)
+    lock = Path(os.path.abspath(run_dir / LOCK))
+    key = str(lock)
+    if key in _HELD:
+        _HELD[key][1] += 1
+        try:
+            yield run_dir
+        finally:
+            _HELD[key][1] -= 1
+        return
+    fd = _acquire(run_dir, lock)
+    _HELD[key] = [fd, 1]
+    try:
+        yield run_dir
+    finally:
+        del _HELD[key]
+        _release(lock, fd)
+
+
+@contextlib.contextmanager
+def fresh_run_dir(path: Path, session: contextlib.ExitStack | None = None) -> Iterator[Path]:
     """Create `path` for a new run; if set-up fails inside the block, remove what it made, so that the
-    corrected command can use the same directory."""
+    corrected command can use the same directory. With a `session`, the run's lock (`run_lock`) is taken
+    before anything is written and held until the session closes (the whole training, past this block)."""
     if path.exists() and not path.is_dir():
         raise ConfigError(f"--run-dir {path}: exists and is not a directory")
+    taken = f"{path} already holds a run: continue it with --resume, or pick a new directory"
     if (path / CONFIG).exists():
-        raise ConfigError(f"{path} already holds a run: continue it with --resume, or pick a new directory")
+        if (path / LOCK).exists():  # a run that another process is training now: say which process
+            with run_lock(path):
+                pass
+        raise ConfigError(taken)
     missing = [p for p in (path, *path.parents) if not p.exists()]  # what this call creates
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise ConfigError(f"--run-dir {path}: cannot create it ({err.strerror})") from None
+    if session is not None:  # refused: the directory is another process's, and nothing here is removed
+        session.enter_context(run_lock(path))
+        if (path / CONFIG).exists():  # a run started there between the check above and the lock
+            raise ConfigError(taken)
     before = set(path.iterdir())
     try:
         yield path

@@ -3,12 +3,14 @@
 A run directory `runs/<method>-<town>-<seed>-<time>/` holds config.yaml (the resolved config),
 episodes.csv, tb/ (TensorBoard), checkpoint.zip + vecnormalize.pkl + state.json (atomic, every M steps
 and on Ctrl-C), model.zip (final), dialogues.jsonl (sampled VLM decisions), guidance.json (the VLM
-backend and plan embedder that actually ran) and curves.png (Fig. 4). PPO trains in whole rollouts
+backend and plan embedder that actually ran), curves.png (Fig. 4), and .lock while a process trains in
+it (`rundir.run_lock`: one trainer per run directory). PPO trains in whole rollouts
 (n_steps x n_envs), so a request is rounded up to the next whole rollout (`planned_timesteps`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -57,6 +59,7 @@ from covlm_mj.training.rundir import (
     new_run_dir,
     record_session,
     run_config,
+    run_lock,
     steps_done,
 )
 from covlm_mj.viz.curves import plot_training_curves
@@ -175,17 +178,18 @@ def _write_config(cfg: TrainConfig, run_dir: Path) -> None:
 def train(cfg: TrainConfig, run_dir: Path | None = None, progress: bool = True) -> Path:
     """Train from scratch into a new run directory; returns it. If set-up fails, no directory is left."""
     th.set_num_threads(cfg.run.rollout_threads)
-    with fresh_run_dir(Path(run_dir) if run_dir is not None else new_run_dir(cfg)) as path:
-        _write_config(cfg, path)
-        record_session(path)
-        venv = make_vec_env(cfg, dialogue_log=path / "dialogues.jsonl")
-        try:
-            record_guidance(venv, path)
-            model = build_model(cfg, venv, tensorboard_log=str(path / "tb"))
-        except BaseException:
-            venv.close()
-            raise
-    return _learn(model, cfg, path, cfg.run.timesteps, progress, reset=True)
+    with contextlib.ExitStack() as session:  # holds the run directory's lock until training ends
+        with fresh_run_dir(Path(run_dir) if run_dir is not None else new_run_dir(cfg), session) as path:
+            _write_config(cfg, path)
+            record_session(path)
+            venv = make_vec_env(cfg, dialogue_log=path / "dialogues.jsonl")
+            try:
+                record_guidance(venv, path)
+                model = build_model(cfg, venv, tensorboard_log=str(path / "tb"))
+            except BaseException:
+                venv.close()
+                raise
+        return _learn(model, cfg, path, cfg.run.timesteps, progress, reset=True)
 
 
 def record_guidance(venv: VecEnv, run_dir: Path) -> None:
@@ -229,8 +233,21 @@ def resume(
     override: bool = False,
 ) -> Path:
     """Continue a run from its last checkpoint up to its total timesteps (a new total if given). A total
-    already reached stops at once and writes the final model from the checkpoint."""
+    already reached stops at once and writes the final model from the checkpoint. Holds the run's lock
+    (`run_lock`) throughout: a run that another process trains is refused, naming that process."""
     run_dir = Path(run_dir)
+    with run_lock(run_dir):
+        return _resume(run_dir, progress, timesteps, overrides, sets, override)
+
+
+def _resume(
+    run_dir: Path,
+    progress: bool,
+    timesteps: int | None,
+    overrides: dict[str, Any] | None,
+    sets: list[str] | None,
+    override: bool,
+) -> Path:
     cfg, changes = resume_config(run_dir, timesteps, overrides, sets, override)
     ckpt = run_dir / CHECKPOINT
     if not ckpt.is_file():

@@ -42,6 +42,7 @@ from covlm_mj.vlm.prompts import DrivingContext, Prompts
 from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, narrate, reasoner_rules
 
 SPLITS = ("train", "val", "test", "unseen")
+MANIFEST = "manifest.json"
 #: What `--scenario all` cycles through, episode by episode (None: plain traffic).
 ALL_SCENARIOS: tuple[str | None, ...] = (
     None, "cut_in", "pedestrian_stepping_out", "stopped_vehicle", "oncoming_turn", "construction",
@@ -285,6 +286,27 @@ class Sample:
     def answers(self) -> list[str]:
         """The three assistant answers."""
         return [m["content"] for m in self.messages if m["role"] == "assistant"]
+
+
+def read_manifest(root: Path | str) -> dict[str, Any]:
+    """A dataset folder's manifest.json; a folder without one (or no folder) says what is missing and which
+    command makes a dataset, before anything is read or written."""
+    root = Path(root)
+    make = f"make one with covlm vlm dataset --out {root} (options: covlm vlm dataset --help)"
+    if not root.exists():
+        raise ValueError(f"{root}: no such dataset folder; {make}")
+    if not root.is_dir():
+        raise ValueError(f"{root}: a file, not a dataset folder (the folder covlm vlm dataset --out wrote)")
+    path = root / MANIFEST
+    if not path.is_file():
+        raise ValueError(f"{root}: not a dataset folder (no {MANIFEST}, which every dataset has); {make}")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise ValueError(f"{path}: not a readable dataset manifest ({type(err).__name__}: {err})") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("system"), str):
+        raise ValueError(f"{path}: not a dataset manifest (no system prompt); {make}")
+    return manifest
 
 
 def read_records(root: Path | str, splits: tuple[str, ...] | None = None) -> list[dict[str, Any]]:

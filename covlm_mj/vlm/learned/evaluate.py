@@ -22,7 +22,7 @@ import numpy as np
 from covlm_mj.sensors.cameras import CameraRigConfig
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue
-from covlm_mj.vlm.learned.dataset import Sample, load_samples
+from covlm_mj.vlm.learned.dataset import Sample, load_samples, read_manifest
 from covlm_mj.vlm.meta_actions import MetaAction
 
 IDENT = re.compile(
@@ -162,6 +162,7 @@ def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> di
     """The report of `model` (seg or an hf model) on one split of a dataset."""
     import torch
 
+    read_manifest(data)  # not a dataset folder: say what is missing
     samples = load_samples(data, cfg.split)
     if cfg.max_samples:
         samples = samples[: cfg.max_samples]

@@ -30,7 +30,7 @@ import torch
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.vlm.learned.aux_target import DEFAULT_HEADS, AuxTarget, check_heads
-from covlm_mj.vlm.learned.dataset import read_records
+from covlm_mj.vlm.learned.dataset import read_manifest, read_records
 from covlm_mj.vlm.learned.encoded import Encoded
 from covlm_mj.vlm.learned.model import (
     TinyConfig,
@@ -139,7 +139,7 @@ def build(cfg: TrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, A
     if resume:
         return load_base(str(out))
     if cfg.base == "tiny":
-        manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
+        manifest = read_manifest(root)
         tokenizer = train_tokenizer(
             corpus(read_records(root, ("train",)), manifest["system"]), cfg.vocab_size
         )
@@ -197,6 +197,7 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     from tqdm import tqdm
 
     root, out = Path(data), Path(out)
+    manifest = read_manifest(root)  # not a dataset folder: say so before `out` is made
     out.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
@@ -204,7 +205,6 @@ def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = Fa
     resume = resume and (out / STATE_FILE).is_file()
     random.seed(cfg.seed)
     torch.manual_seed(cfg.seed)
-    manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
     records = read_records(root, ("train",))
     if cfg.max_samples:
         records = random.Random(cfg.seed).sample(records, min(cfg.max_samples, len(records)))
