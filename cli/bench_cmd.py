@@ -15,7 +15,9 @@ def bench(
     out: Path = typer.Option(Path("bench.json"), "--out", "-o", help="JSON file to write (atomically)."),
     towns: list[str] = typer.Option([], "--town", help="Towns to measure (repeatable; default per budget)."),
     sections: list[str] = typer.Option(
-        [], "--section", help="Only these: physics, env, render, vlm, train, memory, peers (repeatable)."
+        [],
+        "--section",
+        help="Only these: physics, env, render, vlm, train, memory, peers, batched (repeatable).",
     ),
     repeats: int | None = typer.Option(
         None, callback=at_least(1), help="Repeats per figure (median and spread)."

@@ -6,11 +6,13 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import covlm_mj.env  # noqa: F401  (registers the ids)
 from covlm_mj.env.batched_env import BatchedDrivingEnv, DrivingWorlds
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.env.process_batch import ProcessBatchVecEnv
 from covlm_mj.env.registration import ENV_IDS, VECTOR_ENTRY_POINT
 from covlm_mj.env.vec_env import BatchedVecEnv
 from covlm_mj.sim.batch import PhysicsBatch
@@ -209,3 +211,59 @@ def test_physics_batch_threads_give_the_inline_result():
         PhysicsBatch(threads=-1)
     with pytest.raises(ValueError, match="at least one world"):
         DrivingWorlds([])
+
+
+def test_p_processes_of_k_worlds_match_one_process_of_all():
+    n, rng = 4, np.random.default_rng(3)
+    ours = ProcessBatchVecEnv([EnvConfig(**SHORT)] * n, processes=2)
+    dummy = DummyVecEnv([lambda: DrivingEnv(**SHORT) for _ in range(n)])
+    try:
+        ours.seed(8)
+        dummy.seed(8)
+        np.testing.assert_equal(ours.reset(), dummy.reset())
+        dones = 0
+        for _ in range(100):
+            act = actions(rng, n)
+            a, b = ours.step(act), dummy.step(act)
+            for x, y in zip(a, b, strict=True):
+                np.testing.assert_equal(x, y)
+            dones += int(a[2].sum())
+        assert dones >= 6
+        assert ours.env_method("step_info", indices=[3, 0]) == dummy.env_method("step_info", indices=[3, 0])
+        assert ours.get_attr("steps") == dummy.get_attr("steps")
+        ours.set_attr("distance", -1.0, indices=[2])
+        assert ours.get_attr("distance", indices=[2]) == [-1.0]
+    finally:
+        ours.close()
+    with pytest.raises(ValueError, match="evenly"):
+        ProcessBatchVecEnv([EnvConfig(**SHORT)] * 3, processes=2)
+
+
+def test_training_batched_learns_exactly_what_subprocess_learns(tmp_path):
+    """Same seed, same worlds: the batched VecEnv hands PPO the rollouts the subprocess one does, so the
+    trained weights are equal, bit for bit."""
+    from covlm_mj.training.config import resolve_config
+    from covlm_mj.training.train import load_model, train
+
+    tiny = ["run.n_envs=2", "ppo.n_steps=64", "ppo.batch_size=64", "ppo.n_epochs=2", "ppo.net_arch=[32, 32]"]
+    tiny += ["env.traffic.density=regular", "env.max_episode_steps=50", "guidance.embedding=hashing"]
+    tiny += ["run.timesteps=256", "run.checkpoint_every=128"]
+    models = []
+    for mode in ("subprocess", "batched"):
+        sets = [*tiny, f"run.vectorize={mode}", f"run.out_dir={tmp_path / mode}"]
+        cfg = resolve_config("covlm", "fast", sets=sets)
+        run = train(cfg, progress=False)
+        models.append(load_model(run / "model.zip", cfg).policy.state_dict())
+    for key, value in models[0].items():
+        assert torch.equal(value, models[1][key]), key
+
+
+def test_vectorize_settings_are_checked():
+    from covlm_mj.training.config import ConfigError, resolve_config
+
+    with pytest.raises((ConfigError, ValueError), match="run.vectorize must be one of subprocess, batched"):
+        resolve_config("covlm", "fast", sets=["run.vectorize=threads"])
+    with pytest.raises((ConfigError, ValueError), match="multiple of run.worlds_per_process"):
+        resolve_config(
+            "covlm", "fast", sets=["run.n_envs=4", "run.vectorize=batched", "run.worlds_per_process=3"]
+        )

@@ -17,6 +17,7 @@ from typing import Any
 import torch
 
 from covlm_mj.atomic import atomic_write
+from covlm_mj.bench import batched as batched_bench
 from covlm_mj.bench import env as env_bench
 from covlm_mj.bench.peers import peer_rates
 from covlm_mj.bench.render import GL_RENDERER, panorama_rates
@@ -25,7 +26,7 @@ from covlm_mj.bench.train import training_rate
 from covlm_mj.bench.vlm import dialogue_rates
 from covlm_mj.towns.registry import resolve_town
 
-SECTIONS = ("physics", "env", "render", "vlm", "train", "memory", "peers")
+SECTIONS = ("physics", "env", "render", "vlm", "train", "memory", "peers", "batched")
 METHODS = ("rl", "mrl", "covlm")
 
 
@@ -45,6 +46,9 @@ class BenchConfig:
     train_n_envs: tuple[int, ...] = (1, 4)  # the fast preset's 4, and 1
     resets: int = 1000
     peer_steps: int = 300
+    batched_ks: tuple[int, ...] = (1, 4, 16, 64)  # worlds per process
+    batched_world_steps: int = 2000
+    batched_pk: tuple[tuple[int, int], ...] = ((1, 8), (2, 4))  # processes x worlds each
 
     def __post_init__(self) -> None:
         bad = [s for s in self.sections if s not in SECTIONS]
@@ -61,6 +65,7 @@ class BenchConfig:
         small = dict(
             towns=("seen",), repeats=2, env_steps=150, physics_substeps=2000, render_frames=6,
             render_poses=2, vlm_queries=20, train_n_steps=64, train_n_envs=(1,), resets=20, peer_steps=20,
+            batched_ks=(1, 4), batched_world_steps=120, batched_pk=((2, 2),),
         )  # fmt: skip
         return cls(**{**small, **overrides})
 
@@ -152,6 +157,20 @@ def bench_peers(cfg: BenchConfig, env: dict) -> dict:
     return {"ours_sim_s_per_wall_s": round(ours_sim, 1), **peer_rates(cfg.peer_steps, cfg.repeats, ours_sim)}
 
 
+def bench_batched(cfg: BenchConfig, physics: dict) -> dict:
+    """The batched simulator against the single env (first town), and training subprocess vs batched."""
+    town = cfg.towns[0]
+    floor = physics.get(town, {}).get("mj_substeps_per_s", {}).get("median")
+    if floor is None:
+        floor = repeat(lambda: env_bench.physics_rate(env_bench.make_env(town, "regular"), 2000), 1).median
+    envs = batched_bench.batched_rates(
+        town, cfg.batched_ks, cfg.batched_world_steps, cfg.repeats, floor, cfg.batched_pk
+    )
+    n_envs = max(cfg.train_n_envs)
+    train = batched_bench.training_rates(METHODS, n_envs, cfg.train_n_steps, cfg.repeats)
+    return {"town": town, "floor_substeps_per_s": floor, **envs, "train": {"n_envs": n_envs, **train}}
+
+
 #: section -> runner(cfg, results so far): env uses the physics floor, peers our env figure
 SECTION_RUNNERS = {
     "physics": lambda cfg, _: bench_physics(cfg),
@@ -161,6 +180,7 @@ SECTION_RUNNERS = {
     "train": lambda cfg, _: bench_train(cfg),
     "memory": lambda cfg, _: bench_memory(cfg),
     "peers": lambda cfg, r: bench_peers(cfg, r.get("env", {})),
+    "batched": lambda cfg, r: bench_batched(cfg, r.get("physics", {})),
 }
 
 
@@ -238,6 +258,26 @@ def table_rows(result: dict) -> list[tuple[str, str, str]]:
             rows.append(("peers", f"highway-env {env_id}", f"{what}; ours/peer {v['ours_over_peer_sim_s']}x"))
     if "skipped" in peers:
         rows.append(("peers", "highway-env", peers["skipped"]))
+    rows += _batched_rows(result.get("batched", {}))
+    return rows
+
+
+def _batched_rows(b: dict) -> list[tuple[str, str, str]]:
+    rows = []
+    labels = (("x_single", "x single"), ("overhead_ratio", "overhead"))
+    for mode in batched_bench.MODES:
+        for what, r in b.get(mode, {}).items():
+            extra = "".join(f", {label} {r[key]}" for key, label in labels if key in r)
+            figure = _fig(r["world_steps_per_s"], "steps/s") + extra
+            rows.append(("batched", f"{b['town']} {mode}, {what}", figure))
+    for what, r in b.get("processes", {}).items():
+        rows.append(("batched", f"{b['town']} regular, {what}", _fig(r["world_steps_per_s"], "steps/s")))
+    train = b.get("train", {})
+    for method, by_mode in train.items():
+        if isinstance(by_mode, dict):
+            for mode, v in by_mode.items():
+                label = f"train {method}, {train['n_envs']} envs, {mode}"
+                rows.append(("batched", label, _fig(v["train_steps_per_s"], "steps/s")))
     return rows
 
 

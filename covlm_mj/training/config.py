@@ -118,6 +118,9 @@ class ConsistencyConfig:
             raise ValueError(f"consistency.temperature must be > 0, got {self.temperature}")
 
 
+VECTORIZE_MODES = ("subprocess", "batched")  # run.vectorize: one world per process, or K per process
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """What to train, where, for how long, and how often to write checkpoints and dialogues."""
@@ -132,12 +135,24 @@ class RunConfig:
     device: str = "cpu"
     rollout_threads: int = 1  # torch threads while collecting: more mostly contend with the simulator
     update_threads: int = 0  # torch threads in the PPO update (0 = all cores)
+    vectorize: str = "subprocess"  # "batched": worlds_per_process worlds per process, physics batched
+    worlds_per_process: int = 0  # batched: K worlds in each of n_envs / K processes (0: all in this one)
+    physics_threads: int = 0  # batched: threads for each process's physics (0: the cores / processes)
 
     def __post_init__(self) -> None:
         positive = ("timesteps", "n_envs", "checkpoint_every", "dialogue_sample_every", "rollout_threads")
         _finite(self)
         _at_least(self, 1, *positive)
-        _at_least(self, 0, "checkpoint_minutes", "update_threads")
+        _at_least(self, 0, "checkpoint_minutes", "update_threads", "worlds_per_process", "physics_threads")
+        if self.vectorize not in VECTORIZE_MODES:
+            allowed = ", ".join(VECTORIZE_MODES)
+            raise ValueError(f"run.vectorize must be one of {allowed}, got {self.vectorize!r}")
+        k = self.worlds_per_process
+        if k and self.n_envs % k:
+            raise ValueError(
+                f"run.n_envs ({self.n_envs}) must be a multiple of run.worlds_per_process ({k}): "
+                "every process holds the same number of worlds"
+            )
 
 
 @dataclass(frozen=True)

@@ -26,12 +26,15 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import LinearSchedule
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.env.process_batch import ProcessBatchVecEnv
+from covlm_mj.env.vec_env import BatchedVecEnv
 from covlm_mj.rl.extractors import IMAGE_KEYS, DrivingExtractor
 from covlm_mj.rl.ppo import ConsistencyPolicy, ConsistencyPPO
+from covlm_mj.sim.batch import default_threads
 from covlm_mj.towns.registry import resolve_town
 from covlm_mj.training.callbacks import (
     CHECKPOINT,
@@ -100,13 +103,30 @@ def guided_vec_env(
     n_envs: int = 1,
     dialogue_log: Path | None = None,
     sample_every: int = 50,
+    vectorize: str = "subprocess",
+    worlds_per_process: int = 0,
+    physics_threads: int = 0,
 ) -> VecEnv:
-    """K DrivingEnvs (subprocesses when K > 1) with VLM guidance when a GuidanceConfig is given: the one
-    builder of guided envs, for training, evaluation, videos and scripted episodes alike."""
-    if n_envs > 1:
-        DrivingEnv.check_config(env_cfg)  # a bad town or scenario fails here, not in a dead subprocess
-    thunks = [partial(_make_env, env_cfg, n_envs > 1) for _ in range(n_envs)]
-    venv: VecEnv = SubprocVecEnv(thunks, start_method="forkserver") if n_envs > 1 else DummyVecEnv(thunks)
+    """K DrivingEnvs with VLM guidance when a GuidanceConfig is given: the one builder of guided envs, for
+    training, evaluation, videos and scripted episodes alike. `vectorize`: "subprocess" (a process per
+    world when K > 1) or "batched" (`worlds_per_process` worlds per process, all in this one when 0 or
+    K, their physics stepped together)."""
+    venv: VecEnv
+    if vectorize == "batched":
+        DrivingEnv.check_config(env_cfg)  # a bad town or scenario fails here, not in a worker
+        per_process = worlds_per_process or n_envs
+        processes = n_envs // per_process
+        threads = physics_threads or max(default_threads() // processes, 1)
+        if processes == 1:
+            venv = BatchedVecEnv([DrivingEnv(env_cfg) for _ in range(n_envs)], threads)
+        else:
+            venv = ProcessBatchVecEnv([env_cfg] * n_envs, processes, threads)
+        venv = VecMonitor(venv)
+    else:
+        if n_envs > 1:
+            DrivingEnv.check_config(env_cfg)  # a bad town or scenario fails here, not in a dead subprocess
+        thunks = [partial(_make_env, env_cfg, n_envs > 1) for _ in range(n_envs)]
+        venv = SubprocVecEnv(thunks, start_method="forkserver") if n_envs > 1 else DummyVecEnv(thunks)
     if guidance is not None:
         venv = GuidanceVecEnv(venv, make_guidance(guidance), dialogue_log, sample_every)
     return venv
@@ -118,7 +138,17 @@ def make_vec_env(
     """The method's envs: K copies (subprocesses when K > 1), VLM guidance for covlm, VecNormalize."""
     env_cfg = cfg.env if town is None else dataclasses.replace(cfg.env, town=town)
     n, every = n_envs or cfg.run.n_envs, cfg.run.dialogue_sample_every
-    venv = guided_vec_env(env_cfg, cfg.guidance, n, dialogue_log, every)
+    run = cfg.run
+    venv = guided_vec_env(
+        env_cfg,
+        cfg.guidance,
+        n,
+        dialogue_log,
+        every,
+        run.vectorize,
+        run.worlds_per_process,
+        run.physics_threads,
+    )
     if cfg.ppo.normalize_observations:
         keys = [k for k in venv.observation_space.spaces if k not in IMAGE_KEYS and k not in GUIDANCE_KEYS]
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, norm_obs_keys=keys)
