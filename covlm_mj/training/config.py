@@ -135,7 +135,9 @@ class RunConfig:
     device: str = "cpu"
     rollout_threads: int = 1  # torch threads while collecting: more mostly contend with the simulator
     update_threads: int = 0  # torch threads in the PPO update (0 = all cores)
-    vectorize: str = "subprocess"  # "batched": worlds_per_process worlds per process, physics batched
+    # "batched": worlds_per_process worlds per process, their physics stepped together (the default: faster
+    # for every method on 2 cores, results/performance.md); "subprocess": one world per process (SB3's)
+    vectorize: str = "batched"
     worlds_per_process: int = 0  # batched: K worlds in each of n_envs / K processes (0: all in this one)
     physics_threads: int = 0  # batched: threads for each process's physics (0: the cores / processes)
 
