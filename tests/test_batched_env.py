@@ -10,7 +10,7 @@ import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import covlm_mj.env  # noqa: F401  (registers the ids)
-from covlm_mj.env.batched_env import BatchedDrivingEnv, DrivingWorlds
+from covlm_mj.env.batched_env import BatchedDrivingEnv, DrivingWorlds, merge_infos
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.env.process_batch import ProcessBatchVecEnv
 from covlm_mj.env.registration import ENV_IDS, VECTOR_ENTRY_POINT
@@ -267,3 +267,23 @@ def test_vectorize_settings_are_checked():
         resolve_config(
             "covlm", "fast", sets=["run.n_envs=4", "run.vectorize=batched", "run.worlds_per_process=3"]
         )
+
+
+def test_merge_infos_is_gymnasiums_add_info():
+    infos = [
+        (0, {"a": 1.5, "n": 3, "ok": True, "s": "x", "d": {"u": 1.0, "v": None}, "l": [1, 2]}),
+        (2, {"a": 2.5, "n": 4, "ok": False, "s": "", "d": {"u": 2.0}, "l": [], "arr": np.ones(2)}),
+        (3, {"n": 5, "end": {"steps": 7}, "arr": np.zeros(2), "s": "y"}),
+    ]
+
+    class Folder(gym.vector.VectorEnv):
+        num_envs = 4
+
+    expected: dict = {}
+    for k, info in infos:
+        expected = Folder()._add_info(expected, info, k)
+    merged = merge_infos(infos, 4)
+    assert list(merged) == list(expected)
+    np.testing.assert_equal(merged, expected)
+    for key in ("a", "n", "ok", "arr"):
+        assert merged[key].dtype == expected[key].dtype

@@ -132,14 +132,14 @@ class BatchedDrivingEnv(VectorEnv):
         seeds = _seeds(seed, self.num_envs)
         options = dict(options or {})
         mask = _reset_mask(options.pop("reset_mask", None), self.num_envs)
-        infos: dict[str, Any] = {}
-        for k in np.flatnonzero(mask):
+        infos: list[tuple[int, dict[str, Any]]] = []
+        for k in np.flatnonzero(mask).tolist():
             obs, info = self.envs[k].reset(seed=seeds[k], options=options or None)
             self._single_obs[k] = obs
-            infos = self._add_info(infos, info, int(k))
+            infos.append((k, info))
             self._rewards[k], self._terminations[k], self._truncations[k] = 0.0, False, False
         self._autoreset[mask] = False
-        return self._batched_obs(), infos
+        return self._batched_obs(), merge_infos(infos, self.num_envs)
 
     def step(self, actions):
         """One control step of every world (a world whose episode ended last step is reset instead)."""
@@ -149,20 +149,18 @@ class BatchedDrivingEnv(VectorEnv):
                 f"actions must have shape ({self.num_envs}, 2) = [throttle, steer] per world, "
                 f"got shape {actions.shape}"
             )
-        infos: dict[str, Any] = {}
-        resets = np.flatnonzero(self._autoreset)
-        for k in resets:
-            self._single_obs[k], info = self.envs[k].reset()
+        infos: dict[int, dict[str, Any]] = {}
+        for k in np.flatnonzero(self._autoreset).tolist():
+            self._single_obs[k], infos[k] = self.envs[k].reset()
             self._rewards[k], self._terminations[k], self._truncations[k] = 0.0, False, False
-            infos = self._add_info(infos, info, int(k))
         stepping = np.flatnonzero(~self._autoreset).tolist()
         for k, (obs, reward, terminated, truncated, info) in self.worlds.step(actions, stepping).items():
-            self._single_obs[k] = obs
+            self._single_obs[k], infos[k] = obs, info
             self._rewards[k], self._terminations[k], self._truncations[k] = reward, terminated, truncated
-            infos = self._add_info(infos, info, k)
         self._autoreset = self._terminations | self._truncations
         rewards, terms, truncs = self._rewards.copy(), self._terminations.copy(), self._truncations.copy()
-        return self._batched_obs(), rewards, terms, truncs, infos
+        merged = merge_infos(sorted(infos.items()), self.num_envs)
+        return self._batched_obs(), rewards, terms, truncs, merged
 
     def render(self) -> tuple[np.ndarray | None, ...]:
         """Each world's composite frame (see `DrivingEnv.render`)."""
@@ -195,6 +193,36 @@ class BatchedDrivingEnv(VectorEnv):
     def _batched_obs(self) -> dict[str, np.ndarray]:
         self._obs = concatenate(self.single_observation_space, self._single_obs, self._obs)
         return {key: value.copy() for key, value in self._obs.items()}
+
+
+def merge_infos(items: Sequence[tuple[int, dict[str, Any]]], n: int) -> dict[str, Any]:
+    """The worlds' infos as Gymnasium's vector info (a key's values in one array, `_key` its mask): what
+    `VectorEnv._add_info` builds one world at a time, built a key at a time (~10x fewer numpy calls)."""
+    by_key: dict[str, list[tuple[int, Any]]] = {}
+    for k, info in items:
+        for key, value in info.items():
+            by_key.setdefault(key, []).append((k, value))
+    out: dict[str, Any] = {}
+    for key, values in by_key.items():
+        first = values[0][1]
+        if isinstance(first, dict):
+            array: Any = merge_infos([(k, v) for k, v in values if isinstance(v, dict)], n)
+        else:
+            if type(first) in (int, float, bool) or isinstance(first, np.number):
+                array = np.zeros(n, dtype=type(first))
+            elif isinstance(first, np.ndarray):
+                array = np.zeros((n, *first.shape), dtype=first.dtype)
+            else:
+                array = np.full(n, None, dtype=object)
+            if array.dtype == object:
+                for k, value in values:
+                    array[k] = value
+            else:
+                array[[k for k, _ in values]] = [value for _, value in values]
+        mask = np.zeros(n, dtype=np.bool_)
+        mask[[k for k, _ in values]] = True
+        out[key], out[f"_{key}"] = array, mask
+    return out
 
 
 def _seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
