@@ -67,3 +67,23 @@ def test_grid_extractor_sees_class_fractions():
     base = net(obs)
     assert not th.allclose(net(dict(obs, seg_grid=car))[:, :32], base[:, :32])
     assert th.allclose(net(dict(obs, seg_grid=car))[:, 32:], base[:, 32:])
+
+
+def test_cnn_runs_channels_last_with_the_contiguous_values():
+    space = gym.spaces.Dict(
+        {
+            "seg_grid": gym.spaces.Box(0, 16, (NUM_CLASSES, 16, 32), np.uint8),
+            "vehicle_measures": gym.spaces.Box(-1, 1, (3,), np.float32),
+        }
+    )
+    th.manual_seed(1)
+    net = DrivingExtractor(space, features_dim=64, cnn_dim=32)
+    obs = {"seg_grid": th.randint(0, 17, (4, NUM_CLASSES, 16, 32)), "vehicle_measures": th.rand(4, 3)}
+    fast = net(obs)
+    assert net.cnn[0].weight.is_contiguous(memory_format=th.channels_last)
+    net.memory_format = th.contiguous_format
+    slow = net(obs)
+    assert net.cnn[0].weight.is_contiguous()
+    assert th.allclose(fast, slow, atol=1e-6)
+    fast.sum().backward()  # and the gradient flows in either layout
+    assert net.cnn[0].weight.grad is not None

@@ -31,6 +31,10 @@ class DrivingExtractor(BaseFeaturesExtractor):
     scaled to fractions. Vector keys are flattened in sorted key order.
     """
 
+    #: the CNN's weights (from the first forward on) and inputs are laid out channels-last: CPU convolutions,
+    #: their backward most, run faster so (benchmarks/cnn_layout.py), with the same values to float rounding
+    memory_format = th.channels_last
+
     def __init__(self, observation_space: gym.spaces.Dict, features_dim: int = 256, cnn_dim: int = 128):
         super().__init__(observation_space, features_dim)
         spaces_ = observation_space.spaces
@@ -53,9 +57,13 @@ class DrivingExtractor(BaseFeaturesExtractor):
         if self.image_key is None:
             return out
         image = observations[self.image_key]
+        if not self.cnn[0].weight.is_contiguous(memory_format=self.memory_format):
+            self.cnn.to(memory_format=self.memory_format)  # here, not at build: SB3's init wants contiguous
         if self.image_key == GRID_KEY:
-            return th.cat([self.cnn(image.float() / self.cell_pixels), out], dim=1)
-        return th.cat([self.cnn(class_onehot(image)), out], dim=1)
+            image = image.float() / self.cell_pixels
+        else:
+            image = class_onehot(image)
+        return th.cat([self.cnn(image.contiguous(memory_format=self.memory_format)), out], dim=1)
 
 
 def nature_cnn(in_channels: int, out_dim: int) -> nn.Sequential:
