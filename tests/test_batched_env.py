@@ -287,3 +287,21 @@ def test_merge_infos_is_gymnasiums_add_info():
     np.testing.assert_equal(merged, expected)
     for key in ("a", "n", "ok", "arr"):
         assert merged[key].dtype == expected[key].dtype
+
+
+def test_vector_env_checks_seeding_spaces_and_fresh_arrays():
+    """What Gymnasium's env checker asks of a single env, asked of the vector env."""
+    envs = gym.make_vec("covlm/town02-v0", num_envs=2, config=EnvConfig(**SHORT))
+    first, _ = envs.reset(seed=21)
+    assert envs.observation_space.contains(first)
+    again, _ = envs.reset(seed=21)
+    np.testing.assert_equal(first, again)  # the same seed, the same worlds
+    other, _ = envs.reset(seed=22)
+    assert not np.array_equal(other["waypoints"][0], first["waypoints"][0])
+    np.testing.assert_equal(other["waypoints"][0], first["waypoints"][1])  # world 0 at 22 = world 1 at 21
+    a, *_ = envs.step(np.zeros((2, 2)))
+    b, rewards, terms, truncs, _ = envs.step(np.zeros((2, 2)))
+    assert envs.observation_space.contains(b)
+    assert rewards.dtype == np.float64 and terms.dtype == np.bool_ and truncs.dtype == np.bool_
+    assert all(not np.shares_memory(a[key], b[key]) for key in a)  # returned data is never reused
+    envs.close()
