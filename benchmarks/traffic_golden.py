@@ -1,6 +1,7 @@
 """Golden traces of the NPC vehicle traffic, to check that a rewrite of the traffic step is bit-identical.
 
     python benchmarks/traffic_golden.py [--out /tmp/traffic_golden_before.npz] [--steps 600] [--seeds 0 1]
+                                        [--variants default delta3 interval1 dead_ends] [--reference COMMIT]
     python benchmarks/traffic_golden.py --check /tmp/traffic_golden_before.npz
 
 For every town x density x scenario (none and a few critical-object scenarios) x seed, a camera-free
@@ -9,23 +10,38 @@ one ends and every `--episode` steps). Each step records the NPC vehicle arrays 
 heading, speed, lane, s, committed, active, and a few more) and the ego observation. Without --check the
 traces are written to --out; with --check they are recomputed and compared with np.array_equal (NaN equal
 to NaN), and the first mismatch (case, array, step, slot) is printed. Exit status 1 on any mismatch.
+
+Variants beyond the default traffic (each on scenarios none / cut_in, seed 0): `delta3` (IDM delta = 3:
+the power the default skips), `interval1` (a plan every control step) and `dead_ends` (a third of the cars
+get a path that ends two lanes ahead: the towns have no dead ends). `--reference COMMIT` runs the traffic
+step of that commit (covlm_mj/sim/traffic_step.py from git, swapped into covlm_mj.sim.traffic) instead of
+the checkout's, to record traces of the old code for cases recorded after it changed.
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import time
+import types
+from pathlib import Path
 
 import numpy as np
 
+import covlm_mj.sim.traffic as traffic
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
+from covlm_mj.sim.idm import IDMParams
 from covlm_mj.sim.traffic_config import TrafficConfig
+
+REPO = Path(__file__).resolve().parents[1]
 
 TOWNS = ("carla_town02", "carla_town03", "town02")  # seen, unseen, procedural
 DENSITIES = ("regular", "dense")
 SCENARIOS = (None, "cut_in", "stopped_vehicle", "pedestrian_stepping_out", "oncoming_turn", "construction")
+VARIANTS = ("default", "delta3", "interval1", "dead_ends")
+VARIANT_SCENARIOS, VARIANT_SEEDS = (None, "cut_in"), (0,)
 FIELDS = (
     "xy",
     "heading_rad",
@@ -41,12 +57,56 @@ FIELDS = (
 )
 
 
-def trace(town: str, density: str, scenario: str | None, seed: int, steps: int, episode: int) -> dict:
+def reference_step_module(commit: str) -> types.ModuleType:
+    """covlm_mj/sim/traffic_step.py as of `commit`, as a module of its own (not in sys.modules)."""
+    src = subprocess.run(
+        ["git", "show", f"{commit}:covlm_mj/sim/traffic_step.py"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    mod = types.ModuleType(f"traffic_step_{commit}")
+    exec(compile(src, f"{commit}:covlm_mj/sim/traffic_step.py", "exec"), mod.__dict__)
+    return mod
+
+
+def use_step_module(mod: types.ModuleType) -> None:
+    """Makes every TrafficManager step and set poses with `mod`'s step_vehicles / update_poses."""
+    traffic.step_vehicles, traffic.update_poses = mod.step_vehicles, mod.update_poses
+
+
+def traffic_config(density: str, variant: str) -> TrafficConfig:
+    if variant == "delta3":
+        return TrafficConfig(density=density, idm=IDMParams(delta=3.0))
+    if variant == "interval1":
+        return TrafficConfig(density=density, update_interval=1)
+    return TrafficConfig(density=density)
+
+
+def add_dead_ends(env: DrivingEnv) -> None:
+    """Every third active car's path ends two lanes ahead (its next lane, then the dummy lane)."""
+    tm = env.road_users.vehicles
+    for i in np.flatnonzero(tm.active)[::3].tolist():
+        tm.set_path(i, [int(tm.state.path[i, 1]), tm.lane_table.n])
+
+
+def trace(
+    town: str,
+    density: str,
+    scenario: str | None,
+    seed: int,
+    steps: int,
+    episode: int,
+    variant: str = "default",
+) -> dict:
     """The per-step arrays of one case (each stacked over steps)."""
-    env = DrivingEnv(town=town, traffic=TrafficConfig(density=density), scenario=scenario)
+    env = DrivingEnv(town=town, traffic=traffic_config(density, variant), scenario=scenario)
     agent = PurePursuitAgent()
     k = 0
     obs, _ = env.reset(seed=seed * 1000 + k)
+    if variant == "dead_ends":
+        add_dead_ends(env)
     rows: dict[str, list] = {}
     t = 0
     for step in range(steps):
@@ -62,6 +122,8 @@ def trace(town: str, density: str, scenario: str | None, seed: int, steps: int, 
         if terminated or truncated or (t >= episode and step + 1 < steps):
             k, t = k + 1, 0
             obs, _ = env.reset(seed=seed * 1000 + k)
+            if variant == "dead_ends":
+                add_dead_ends(env)
             for key, v in obs.items():  # the reset's observation belongs to the trace too
                 rows.setdefault(f"reset_obs_{key}", []).append(np.array(v))
             st = env.road_users.vehicles.state
@@ -70,8 +132,14 @@ def trace(town: str, density: str, scenario: str | None, seed: int, steps: int, 
     return {f: np.stack(v) for f, v in rows.items()}
 
 
-def case_name(town: str, density: str, scenario: str | None, seed: int) -> str:
-    return f"{town}|{density}|{scenario or 'none'}|{seed}"
+def case_name(town: str, density: str, scenario: str | None, seed: int, variant: str) -> str:
+    name = f"{town}|{density}|{scenario or 'none'}|{seed}"
+    return name if variant == "default" else f"{name}|{variant}"
+
+
+def parse_case(name: str) -> tuple:
+    town, density, scenario, seed, *variant = name.split("|")
+    return town, density, None if scenario == "none" else scenario, int(seed), (variant or ["default"])[0]
 
 
 def first_mismatch(a: np.ndarray, b: np.ndarray) -> str:
@@ -95,23 +163,37 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--towns", nargs="+", default=list(TOWNS))
     parser.add_argument("--densities", nargs="+", default=list(DENSITIES))
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    parser.add_argument("--reference", metavar="COMMIT", help="run the traffic step of this git commit")
     args = parser.parse_args()
+    if args.reference:
+        use_step_module(reference_step_module(args.reference))
     golden = np.load(args.check) if args.check else None
     if golden is not None:  # the cases of the golden file, whatever the command line says
         meta = golden["__meta__"].tolist()
         args.steps, args.episode = int(meta[0]), int(meta[1])
-        cases = sorted({k.rsplit("/", 1)[0] for k in golden.files if k != "__meta__"})
-        cases = [(t, d, None if s == "none" else s, int(seed)) for t, d, s, seed in (c.split("|") for c in cases)]
-    else:
         cases = [
-            (t, d, s, seed) for t in args.towns for d in args.densities for s in SCENARIOS for seed in args.seeds
+            parse_case(c) for c in sorted({k.rsplit("/", 1)[0] for k in golden.files if k != "__meta__"})
         ]
+    else:
+        cases = []
+        for v in args.variants:
+            scenarios, seeds = (
+                (SCENARIOS, args.seeds) if v == "default" else (VARIANT_SCENARIOS, VARIANT_SEEDS)
+            )
+            cases += [
+                (t, d, s, seed, v)
+                for t in args.towns
+                for d in args.densities
+                for s in scenarios
+                for seed in seeds
+            ]
     out: dict[str, np.ndarray] = {"__meta__": np.array([args.steps, args.episode])}
     bad = 0
     t0 = time.perf_counter()
-    for town, density, scenario, seed in cases:
-        name = case_name(town, density, scenario, seed)
-        tr = trace(town, density, scenario, seed, args.steps, args.episode)
+    for town, density, scenario, seed, variant in cases:
+        name = case_name(town, density, scenario, seed, variant)
+        tr = trace(town, density, scenario, seed, args.steps, args.episode, variant)
         if golden is None:
             out.update({f"{name}/{f}": v for f, v in tr.items()})
             print(f"{name}: {len(tr)} arrays", flush=True)
