@@ -32,7 +32,11 @@ def sweep(
     address: str | None = typer.Option(
         None, help="Join this Ray cluster (e.g. auto or ray://host:10001) instead of a local Ray."
     ),
-    cpus_per_job: int = typer.Option(1, help="CPUs (and torch threads) per job."),
+    cpus_per_job: int | None = typer.Option(
+        None,
+        help="CPUs per job, and its PPO update and physics threads (default: the processes its training "
+        "runs: 1, or run.n_envs / run.worlds_per_process; run.n_envs with run.vectorize=subprocess).",
+    ),
     parallel: int | None = typer.Option(
         None, help="Jobs at once on this machine (default: cores // cpus-per-job)."
     ),
@@ -40,7 +44,9 @@ def sweep(
 ) -> None:
     """Train every method x seed and evaluate each run, as parallel jobs; then the `eval` tables of all
     finished runs (runs of one method pool their seeds). Failed jobs are retried once; finished ones are
-    skipped when the sweep is run again."""
+    skipped when the sweep is run again. On Ray each job runs in a scratch folder on its node
+    ($COVLM_SCRATCH, else the node's temp dir) and its run directory comes back to OUT at every
+    checkpoint and at the end: a cluster needs no shared file system."""
     from covlm_mj.experiments.sweep import SweepConfig, parse_seeds, run_sweep, split_list
 
     try:

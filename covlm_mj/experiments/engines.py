@@ -3,22 +3,30 @@
 Both engines have the same small interface: `submit(job)` while `has_slot()`, then `wait()` for the next
 job to finish, as it happens, with its result or the exception that ended it (a crashed worker included).
 `drive` keeps an engine busy, records each job and retries failures the same way for both engines.
+
+Local jobs run in the sweep's OUT/runs; Ray jobs run in a scratch folder on their node and send their run
+directories back through Ray (`transfer`), so a cluster needs no shared file system.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import socket
 import time
+import uuid
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 ENGINES = ("auto", "ray", "local")
 RAY_HINT = "install it with pip install 'covlm-mj[ray]'"
+HEAD = "node:__internal_head__"  # the resource that Ray gives the head node only
 CANCEL_WAIT_S = 120.0  # how long an interrupted Ray sweep waits for its tasks to save their checkpoints
 
 JobFn = Callable[[Any], dict[str, Any]]
@@ -97,6 +105,8 @@ class LocalEngine:
         except BaseException as err:  # noqa: BLE001 - a job's failure is data here, KeyboardInterrupt too
             outcome = err
         executor.shutdown(wait=True)
+        if isinstance(outcome, dict):
+            outcome = {**outcome, "node": socket.gethostname()}
         return job, outcome, time.monotonic() - started
 
     def close(self) -> None:
@@ -107,16 +117,30 @@ class LocalEngine:
 
 
 class RayEngine:
-    """Jobs as Ray tasks of `cpus_per_job` CPUs each: a local Ray of `num_cpus` CPUs, or the cluster at
-    `address`. Ray's own retries are off (the sweep retries once, the same way for both engines)."""
+    """Jobs as Ray tasks of `job.cpus` CPUs each (`cpus_per_job` for a job without its own): a local Ray of
+    `num_cpus` CPUs, or the cluster at `address`. Ray's own retries are off (the sweep retries once, the
+    same way for both engines). Each task runs `transfer.remote_job`: the job in a scratch folder on its
+    node, whose run directory comes back to the driver's `job.run_dir` at each checkpoint (through a
+    `transfer.Mailbox` actor on the head node) and when the task ends."""
 
     name = "ray"
 
-    def __init__(self, job_fn: JobFn, cpus_per_job: int, num_cpus: int, address: str | None = None):
-        """Start (or join) Ray unless this process already did."""
+    def __init__(
+        self,
+        job_fn: JobFn,
+        cpus_per_job: int,
+        num_cpus: int,
+        address: str | None = None,
+        inputs: dict[str, str] | None = None,
+    ):
+        """Start (or join) Ray unless this process already did. `inputs`: the files given by path (towns,
+        routes) with their sha256, which every node must have at the same path."""
         import ray
 
-        self.ray = ray
+        from covlm_mj.experiments import transfer
+        from covlm_mj.provenance import package_versions
+
+        self.ray, self.transfer, self.job_fn = ray, transfer, job_fn
         self.started = not ray.is_initialized()
         if self.started:
             local_cpus = None if address else num_cpus
@@ -127,9 +151,27 @@ class RayEngine:
             except (ConnectionError, RuntimeError) as err:
                 where = f"join the Ray cluster at {address!r}" if address else "start a local Ray"
                 raise ValueError(f"cannot {where}: {error_line(err)}") from None
+        self.expected = {"versions": package_versions(), "inputs": dict(inputs or {})}
         # a fresh worker process per job (max_calls=1), as with the local engine
-        self.remote = ray.remote(num_cpus=cpus_per_job, max_retries=0, max_calls=1)(job_fn)
+        self.remote = ray.remote(num_cpus=cpus_per_job, max_retries=0, max_calls=1)(transfer.remote_job)
+        self.mailbox = self._mailbox()
         self.running: dict[Any, tuple[Any, float]] = {}
+        self.tokens: dict[str, tuple[str, int]] = {}  # job -> (its current attempt, last snapshot applied)
+
+    def _mailbox(self) -> Any:
+        """The snapshot mailbox, on the head node (which a cluster cannot lose and go on), else this one."""
+        options: dict[str, Any] = {"num_cpus": 0, "max_restarts": 0}
+        try:
+            from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+            heads = [
+                n["NodeID"] for n in self.ray.nodes() if n.get("Alive") and HEAD in n.get("Resources", {})
+            ]
+            node = heads[0] if heads else self.ray.get_runtime_context().get_node_id()
+            options["scheduling_strategy"] = NodeAffinitySchedulingStrategy(node, soft=True)
+        except Exception:  # noqa: BLE001 - Ray Client, or an older Ray: wherever Ray puts it
+            pass
+        return self.ray.remote(self.transfer.Mailbox).options(**options).remote()
 
     def has_slot(self) -> bool:
         """Always: Ray queues the tasks until CPUs are free."""
@@ -140,29 +182,82 @@ class RayEngine:
         return bool(self.running)
 
     def submit(self, job: Any) -> None:
-        """Queue `job` as a Ray task."""
-        self.running[self.remote.remote(job)] = (job, time.monotonic())
+        """Queue `job` as a Ray task, with what the driver has of its run directory (to resume from)."""
+        run_dir = Path(job.run_dir)
+        blob = self.transfer.pack(run_dir) if run_dir.is_dir() and any(run_dir.iterdir()) else None
+        token = uuid.uuid4().hex
+        self.tokens[job.name] = (token, 0)
+        cpus = getattr(job, "cpus", None)
+        remote = self.remote.options(num_cpus=cpus) if cpus else self.remote
+        ref = remote.remote(self.job_fn, job, blob, self.mailbox, token, self.expected)
+        self.running[ref] = (job, time.monotonic())
+
+    def collect(self) -> int:
+        """Write the snapshots waiting in the mailbox into their jobs' run directories (those of a
+        current attempt, newer than the last written); how many were written."""
+        names = {job.name: job for job, _ in self.running.values()}
+        written = 0
+        try:
+            waiting = self.ray.get(self.mailbox.take.remote())
+        except self.ray.exceptions.RayActorError:  # its node was lost: jobs from now on use a new one
+            self.mailbox = self._mailbox()
+            return 0
+        for name, token, seq, blob in waiting:
+            current, last = self.tokens.get(name, ("", 0))
+            if name in names and token == current and seq > last:
+                self.transfer.unpack(blob, Path(names[name].run_dir))
+                self.tokens[name] = (token, seq)
+                written += 1
+        return written
 
     def wait(self) -> Finished:
-        """Block until a task finishes; its record, or the task's error (a worker crash included)."""
+        """Block until a task finishes; its record, or the task's error (a worker crash included). The
+        job's snapshots and final run directory are in its `run_dir` by then."""
         ready: list = []
         while not ready:  # short waits, so that a Ctrl-C reaches this process between them
             ready, _ = self.ray.wait(list(self.running), num_returns=1, timeout=1.0)
-        job, started = self.running.pop(ready[0])
+            self.collect()
+        job, started = self.running[ready[0]]
         try:
-            outcome: dict[str, Any] | BaseException = self.ray.get(ready[0])
+            record, blob = self.ray.get(ready[0])
+            self.transfer.unpack(blob, Path(job.run_dir))
+            outcome: dict[str, Any] | BaseException = record
         except Exception as err:  # RayTaskError (wraps the job's exception), WorkerCrashedError, ...
             outcome = err
+        del self.running[ready[0]]
+        self.tokens.pop(job.name, None)
         return job, outcome, time.monotonic() - started
+
+    def _clean_nodes(self, timeout: float = 30.0) -> None:
+        """Remove the scratch folders that dead jobs (a worker killed, out of memory) left on the live
+        nodes; a job that ends in any other way removes its own."""
+        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+        clean = self.ray.remote(num_cpus=0, max_retries=0)(self.transfer.clean_node)
+        refs = [
+            clean.options(
+                scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False)
+            ).remote()
+            for n in self.ray.nodes()
+            if n.get("Alive")
+        ]
+        self.ray.wait(refs, num_returns=len(refs), timeout=timeout)
 
     def close(self) -> None:
         """Interrupt what still runs (a KeyboardInterrupt in each task, so that training saves its
-        checkpoint), wait for that, then shut Ray down if this engine started it."""
+        checkpoint and sends it here), wait for that, clean the nodes' scratch folders, then shut Ray down
+        if this engine started it."""
         for ref in self.running:
             self.ray.cancel(ref)
         if self.running:
             self.ray.wait(list(self.running), num_returns=len(self.running), timeout=CANCEL_WAIT_S)
+            with contextlib.suppress(Exception):
+                self.collect()
         self.running.clear()
+        with contextlib.suppress(Exception):
+            self.ray.kill(self.mailbox)
+        with contextlib.suppress(Exception):
+            self._clean_nodes()
         if self.started:
             self.ray.shutdown()
 
@@ -182,6 +277,7 @@ class JobRecord:
     train_s: float | None = None
     eval_s: float | None = None
     error: str | None = None
+    node: str | None = None  # where its last attempt ran (a Ray node, or this host)
 
 
 def drive(
@@ -222,6 +318,7 @@ def drive(
                 ended += 1
                 rec.status = "done"  # error, if any, says why it took a second attempt
                 rec.train, rec.train_s, rec.eval_s = outcome["train"], outcome["train_s"], outcome["eval_s"]
+                rec.node = outcome.get("node", rec.node)
                 log(
                     f"[{ended}/{total}] done {job.name} in {wall:.0f} s ({rec.train} {rec.train_s:.0f} s, "
                     f"eval {rec.eval_s:.0f} s)"

@@ -8,26 +8,44 @@ Layout of a sweep folder OUT:
         eval/                      its evaluations (write_results again: episodes.csv, metrics.*)
         done.json                  written atomically once training and evaluation both finished
         error.log                  the traceback of its last failure, if any
+    OUT/.sweep.lock                held (flock) by the sweep running in OUT: a second one is refused
+
+Where jobs run: the local engine runs each in its own process, in OUT/runs/<job> itself; the Ray engine
+runs each in a scratch folder on whichever node Ray picks and sends the run directory back to the driver
+at every checkpoint and at the end (`covlm_mj.experiments.transfer`), so OUT looks the same either way and
+a cluster needs no shared file system.
+
+CPUs: a job asks for `cpus_per_job` CPUs, by default the processes its training runs (`job_processes`:
+1 for the batched default of all worlds in one process, run.n_envs / run.worlds_per_process otherwise,
+run.n_envs with run.vectorize=subprocess); its PPO update and physics threads are set to match (unless
+`--set` says otherwise), so that jobs side by side do not oversubscribe a node.
 
 Restarting the same command skips jobs whose done.json matches the current training config and eval
 settings; a job with a final model.zip is only re-evaluated; a job with a checkpoint resumes from it
 (`train.resume`); any other partial run directory is trained again from scratch. A run directory trained
 with a different config is refused (use another OUT). A failed job (an exception, or its process or Ray
-worker dying) is retried once, resuming from what the first attempt left (a dead worker's run lock died
-with it); a run directory that a live process trains (another sweep on the same OUT) is refused.
+worker dying, its Ray node lost) is retried once, resuming from what the first attempt left (for Ray, what
+reached the driver: its last checkpoint); a second sweep in the same OUT is refused (OUT/.sweep.lock), and
+a run directory that another live process trains (`covlm train --resume` into it) fails its job.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
+import errno
+import fcntl
 import json
 import os
+import shlex
 import shutil
+import socket
+import sys
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,11 +57,19 @@ from covlm_mj.evaluation.evaluate import evaluate_many
 from covlm_mj.evaluation.results import Result, write_results
 from covlm_mj.evaluation.routes import routes_town
 from covlm_mj.experiments.engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
+from covlm_mj.experiments.transfer import file_digest
 from covlm_mj.provenance import provenance
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training import train as training
 from covlm_mj.training.callbacks import CHECKPOINT
-from covlm_mj.training.config import METHODS, ConfigError, TrainConfig, load_run_config, resolve_config
+from covlm_mj.training.config import (
+    METHODS,
+    ConfigError,
+    TrainConfig,
+    load_run_config,
+    parse_set,
+    resolve_config,
+)
 from covlm_mj.training.rundir import run_lock
 from covlm_mj.training.train import CONFIG, MODEL
 
@@ -52,7 +78,8 @@ SWEEP = "sweep.json"
 EVAL_DIR = "eval"
 ERROR_LOG = "error.log"
 #: Config keys that may change between restarts without invalidating a run (where or how fast it runs).
-UNCHECKED_KEYS = ("run.out_dir", "run.rollout_threads", "run.update_threads")
+UNCHECKED_KEYS = ("run.out_dir", "run.rollout_threads", "run.update_threads", "run.physics_threads")
+LOCK = ".sweep.lock"
 
 
 @dataclass(frozen=True)
@@ -72,8 +99,8 @@ class SweepConfig:
     workers: int | None = None  # evaluation processes per job (None: cpus_per_job)
     engine: str = "auto"
     address: str | None = None  # a Ray cluster to join (None: start a local Ray)
-    cpus_per_job: int = 1
-    parallel: int | None = None  # jobs at once (None: cores // cpus_per_job)
+    cpus_per_job: int | None = None  # None: each job's training processes (job_processes)
+    parallel: int | None = None  # jobs at once (None: cores // the jobs' CPUs)
     retries: int = 1
 
     def __post_init__(self) -> None:
@@ -88,7 +115,7 @@ class SweepConfig:
             raise ValueError("--towns: give at least one evaluation town")
         checks = {
             "--episodes": self.episodes,
-            "--cpus-per-job": self.cpus_per_job,
+            "--cpus-per-job": 1 if self.cpus_per_job is None else self.cpus_per_job,
             "--timesteps": 1 if self.timesteps is None else self.timesteps,
             "--parallel": 1 if self.parallel is None else self.parallel,
             "--workers": 1 if self.workers is None else self.workers,
@@ -99,10 +126,9 @@ class SweepConfig:
         if self.retries < 0:
             raise ValueError(f"retries must be >= 0, got {self.retries}")
 
-    @property
-    def jobs_at_once(self) -> int:
-        """How many jobs run at the same time on this machine."""
-        return self.parallel or max((os.cpu_count() or 1) // self.cpus_per_job, 1)
+    def jobs_at_once(self, cpus_per_job: int) -> int:
+        """How many jobs of `cpus_per_job` CPUs run at the same time on this machine."""
+        return self.parallel or max((os.cpu_count() or 1) // cpus_per_job, 1)
 
 
 @dataclass(frozen=True)
@@ -189,6 +215,21 @@ def _absolute(town: str) -> str:
     return str(Path(town).resolve()) if Path(town).is_file() else town
 
 
+def job_processes(cfg: TrainConfig) -> int:
+    """The processes a job's training keeps busy: run.n_envs / run.worlds_per_process with batched worlds
+    (1 when all worlds are in the training process, worlds_per_process 0), run.n_envs subprocesses."""
+    run = cfg.run
+    if run.vectorize == "batched":
+        return run.n_envs // (run.worlds_per_process or run.n_envs)
+    return run.n_envs
+
+
+def path_inputs(cfg: SweepConfig) -> dict[str, str]:
+    """The files given by path that jobs read (towns, eval routes): absolute path -> sha256."""
+    paths = [t for t in (cfg.train_town, *cfg.towns) if Path(t).is_file()] + [r for r in cfg.routes]
+    return {str(Path(p).resolve()): file_digest(p) for p in paths}
+
+
 def plan_jobs(cfg: SweepConfig) -> list[Job]:
     """Every job, its config resolved and checked (towns, routes, an existing run's config) up front."""
     for town in (cfg.train_town, *cfg.towns):
@@ -204,19 +245,24 @@ def plan_jobs(cfg: SweepConfig) -> list[Job]:
     runs = cfg.out.resolve() / "runs"  # absolute: workers (Ray's above all) may run in another folder
     towns = tuple(_absolute(t) for t in cfg.towns)
     jobs = []
+    given = parse_set(list(cfg.sets)).get("run")  # threads set by --set are left as they are
+    given = given if isinstance(given, dict) else {}
     for method in cfg.methods:
         for seed in cfg.seeds:
-            run: dict[str, Any] = {"seed": seed, "out_dir": str(runs), "update_threads": cfg.cpus_per_job}
+            run: dict[str, Any] = {"seed": seed, "out_dir": str(runs)}
             if cfg.timesteps is not None:
                 run["timesteps"] = cfg.timesteps
             overrides = {"env": {"town": _absolute(cfg.train_town)}, "run": run}
             train_cfg = resolve_config(method, cfg.preset, overrides, list(cfg.sets))
+            processes = job_processes(train_cfg)
+            cpus = cfg.cpus_per_job or processes
+            threads = {"update_threads": cpus, "physics_threads": max(cpus // processes, 1)}
+            threads = {k: v for k, v in threads.items() if k not in given}
+            train_cfg = dataclasses.replace(train_cfg, run=dataclasses.replace(train_cfg.run, **threads))
             routes = tuple(str(Path(r).resolve()) for r in cfg.routes)
-            workers = cfg.workers or cfg.cpus_per_job
+            workers = cfg.workers or cpus
             run_dir = runs / f"{method}-seed{seed}"
-            job = Job(
-                method, seed, run_dir, train_cfg, towns, cfg.episodes, routes, workers, cfg.cpus_per_job
-            )
+            job = Job(method, seed, run_dir, train_cfg, towns, cfg.episodes, routes, workers, cpus)
             _check_existing(job)
             jobs.append(job)
     return jobs
@@ -339,10 +385,47 @@ def _write_sweep_json(cfg: SweepConfig, engine: str, why: str, meta: dict, recor
     atomic_write(cfg.out / SWEEP, lambda p: Path(p).write_text(json.dumps(data, indent=2)))
 
 
-def _make_engine(name: str, cfg: SweepConfig, job_fn: Callable[[Job], dict]) -> LocalEngine | RayEngine:
+def _make_engine(
+    name: str, cfg: SweepConfig, job_fn: Callable[[Job], dict], cpus: int
+) -> LocalEngine | RayEngine:
     if name == "ray":
-        return RayEngine(job_fn, cfg.cpus_per_job, cfg.jobs_at_once * cfg.cpus_per_job, cfg.address)
-    return LocalEngine(job_fn, cfg.jobs_at_once)
+        return RayEngine(job_fn, cpus, cfg.jobs_at_once(cpus) * cpus, cfg.address, path_inputs(cfg))
+    return LocalEngine(job_fn, cfg.jobs_at_once(cpus))
+
+
+def _lock_owner() -> str:
+    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else ""
+    started = time.strftime("%Y-%m-%d %H:%M:%S %z")
+    return json.dumps(
+        {"pid": os.getpid(), "host": socket.gethostname(), "started": started, "command": command}
+    )
+
+
+@contextlib.contextmanager
+def sweep_lock(out: Path) -> Iterator[None]:
+    """Hold OUT/.sweep.lock (flock) for the block: one sweep at a time in a folder; a second one is
+    refused with a ValueError naming the first (pid, host, start, command). The kernel drops the lock
+    when the process dies, however it dies."""
+    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                owner = json.loads(os.pread(fd, 4096, 0).decode("utf-8", "replace"))
+                who = f"pid {owner['pid']} on host {owner['host']}, since {owner['started']}"
+                who += f", running: {owner['command']}" if owner.get("command") else ""
+            except (ValueError, KeyError, TypeError):
+                who = "a process that is starting up"
+            raise ValueError(f"{out} is in use by another sweep ({who}); wait for it, or stop it") from None
+        except OSError as err:  # a file system without locks (some network mounts): run unguarded
+            if err.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+                raise
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, _lock_owner().encode(), 0)
+        yield
+    finally:
+        os.close(fd)
 
 
 def run_sweep(
@@ -353,6 +436,18 @@ def run_sweep(
     engine_name, why = resolve_engine(cfg.engine, cfg.address)
     jobs = plan_jobs(cfg)
     cfg.out.mkdir(parents=True, exist_ok=True)
+    with sweep_lock(cfg.out):
+        return _run_sweep(cfg, jobs, engine_name, why, log, job_fn)
+
+
+def _run_sweep(
+    cfg: SweepConfig,
+    jobs: list[Job],
+    engine_name: str,
+    why: str,
+    log: Callable[[str], Any],
+    job_fn: Callable[[Job], dict],
+) -> SweepReport:
     meta = {**provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
     records = {j.name: JobRecord(j.name, j.method, j.seed, str(j.run_dir)) for j in jobs}
     todo: deque[Job] = deque()
@@ -366,12 +461,16 @@ def run_sweep(
         rec.train, rec.train_s, rec.eval_s = done["train"], done["train_s"], done["eval_s"]
     skipped = len(jobs) - len(todo)
     log(f"engine: {engine_name} ({why}); {len(jobs)} jobs: {skipped} skipped (done), {len(todo)} to run")
+    cpus = max(j.cpus for j in jobs)
+    if todo:
+        each = sorted({j.cpus for j in todo})
+        log(f"{'/'.join(map(str, each))} CPU(s) per job (--cpus-per-job; default: its training processes)")
     save = lambda: _write_sweep_json(cfg, engine_name, why, meta, list(records.values()))  # noqa: E731
     save()
     stopped = True
     try:
         if todo:
-            drive(_make_engine(engine_name, cfg, job_fn), todo, records, cfg.retries, log, save)
+            drive(_make_engine(engine_name, cfg, job_fn, cpus), todo, records, cfg.retries, log, save)
         stopped = False
     finally:  # the finished jobs' tables are written even when Ctrl-C (or a crash) stops the sweep
         report = SweepReport(engine_name, list(records.values()))
