@@ -35,8 +35,11 @@ import numpy as np
 from numba.core import types
 from numba.extending import intrinsic
 
-from covlm_mj.sim.traffic_state import INVALID
+from covlm_mj.sim.lanetable import MAX_SIBLINGS
 
+INVALID = -1e9  # lane_offset_table entry of a lane that is not on the vehicle's path
+PATH_LEN = 8  # lanes per vehicle path buffer (>= 64 m: lanes are >= 8 m long)
+STILL_DS_M = 0.005  # m per control step (0.18 km/h at 10 Hz): below this a car stands still
 INF = math.inf
 LEAVING_SHARE = 0.6  # a lane-changing car blocks its old lane until this share of the change is driven
 EGO_HALF_AXIS = 1.5  # the ego's footprint: a capsule of radius 1.1 m around its axis from -1.5 to 1.5 m
@@ -144,171 +147,281 @@ def _cell(x, y, ox, oy, cell, nx, ny):
     return int(fx) * ny + int(fy)
 
 
+# --- packed arrays --------------------------------------------------------------------------------------
+# Each kernel call costs ~0.1-0.3 us per array argument (more when the call follows MuJoCo's step, which
+# evicts the caches), and a numba view (a reshape, a tuple of views) ~50 ns per array and call, so the state
+# and the lane table reach the kernels as three flat buffers each (int, float, bool), which the kernels
+# index directly at the offsets of `state_offsets` / `table_offsets` (a 2-D array's [i, k] at
+# offset + i * row length + k). `state_views` / `table_views` give numpy the same arrays as named views.
+# TrafficState buffers: int [header | entry_lane | occupied_lane | veh_i | path | sibling_lane], float
+#   [entry_f | veh_f | path_offset | lane_offset_table | path_speed_sq | sibling_overlap | gaps | speeds |
+#   xy], bool [veh_b]; the int header is (pool, n_entries, n_lanes + 1, 0).
+STATE_HEADER = 4
+E_S, E_HALF_LENGTH, E_SPEED, E_REAR_SHIFT = 0, 1, 2, 3  # entry_f rows (columns: the entries, vehicles first)
+N_ENTRY_F = 4
+V_FIRST_POINT, V_LAST_SEGMENT, V_LANE_CHANGE_FROM = 0, 1, 2  # veh_i rows (columns: the vehicle slots)
+N_VEH_I = 3
+V_HALF_WIDTH, V_HEADING, V_SPEED_FACTOR, V_OVERRIDE, V_ARRIVAL, V_STILL_SINCE, V_DEAD_END = range(7)
+V_LANE_LENGTH, V_INV_STEP, V_LC_SHIFT, V_LC_OFFSET, V_LC_PROGRESS, V_LC_LENGTH = range(7, 13)
+N_VEH_F = 13  # veh_f rows
+V_ACTIVE, V_STOPPED, V_FROZEN, V_COMMITTED, V_NEEDS_RULE, V_MERGES_NEXT, V_LANE_CHANGING = range(7)
+N_VEH_B = 7  # veh_b rows
+# LaneTable buffers: int [header | lane_i | siblings | succ_start | succ_index | grid_start | grid_index |
+#   pt_lane], float [header | lane_f | sibling_overlap | pt | clear_s], bool [lane_b]; int header:
+#   (n_lanes + 1, points, successor entries, grid cells, grid entries, grid rows (ny), dot2 mode of 1 row,
+#   of n rows), float header: (grid origin x, y, cell, 2.0 = the exponent of refresh's pow, read at run time).
+TABLE_HEADER_I, TABLE_HEADER_F = 8, 4
+L_FIRST_POINT, L_LAST_SEGMENT = 0, 1  # lane_i rows (columns: the lanes, the dummy lane last)
+N_LANE_I = 2
+L_LENGTH, L_INV_STEP, L_SPEED_LIMIT = 0, 1, 2  # lane_f rows
+N_LANE_F = 3
+L_IS_ROAD, L_IN_JUNCTION, L_HAS_CONFLICT, L_MERGE_TARGET = 0, 1, 2, 3  # lane_b rows
+N_LANE_B = 4
+PT_COLUMNS = 7  # pt: x, y, heading of each lane point, its difference to the next point (3), its s
+PO_COLUMNS = PATH_LEN + 1  # path_offset columns
+
+
+@_jit
+def state_offsets(n, e, nl):
+    """Where a TrafficState's arrays start in its buffers (pool n, e entries, nl lanes with the dummy):
+    int (entry_lane, occupied_lane, veh_i, path, sibling_lane, length), float (entry_f, veh_f, path_offset,
+    lane_offset_table, path_speed_sq, sibling_overlap, gaps, speeds, xy, length)."""
+    el = STATE_HEADER
+    eo = el + e
+    vi = eo + e
+    pa = vi + N_VEH_I * n
+    sl = pa + n * PATH_LEN
+    ni = sl + n * MAX_SIBLINGS
+    ef = 0
+    vf = ef + N_ENTRY_F * e
+    po = vf + N_VEH_F * n
+    lot = po + n * PO_COLUMNS
+    pss = lot + n * nl
+    so = pss + 3 * n
+    gp = so + n * MAX_SIBLINGS
+    sp = gp + 3 * n
+    xy = sp + 3 * n
+    nf = xy + 2 * n
+    return el, eo, vi, pa, sl, ni, ef, vf, po, lot, pss, so, gp, sp, xy, nf
+
+
+def state_buffers(n: int, e: int, nl: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zeroed int, float and bool buffers of a TrafficState, the int header set."""
+    o = state_offsets.py_func(n, e, nl)
+    ibuf = np.zeros(o[5], np.intp)
+    ibuf[:STATE_HEADER] = (n, e, nl, 0)
+    return ibuf, np.zeros(o[15]), np.zeros(N_VEH_B * n, bool)
+
+
+def state_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[str, np.ndarray]:
+    """The named arrays of a TrafficState as numpy views of its buffers."""
+    n, e, nl = (int(x) for x in ibuf[:3])
+    el, _, vi, pa, sl, _, ef, vf, po, lot, pss, so, gp, sp, xy, _ = state_offsets.py_func(n, e, nl)
+    return {
+        "entry_i": ibuf[el : el + 2 * e].reshape(2, e),
+        "veh_i": ibuf[vi : vi + N_VEH_I * n].reshape(N_VEH_I, n),
+        "path": ibuf[pa : pa + n * PATH_LEN].reshape(n, PATH_LEN),
+        "sibling_lane": ibuf[sl : sl + n * MAX_SIBLINGS].reshape(n, MAX_SIBLINGS),
+        "entry_f": fbuf[ef : ef + N_ENTRY_F * e].reshape(N_ENTRY_F, e),
+        "veh_f": fbuf[vf : vf + N_VEH_F * n].reshape(N_VEH_F, n),
+        "path_offset": fbuf[po : po + n * PO_COLUMNS].reshape(n, PO_COLUMNS),
+        "lane_offset_table": fbuf[lot : lot + n * nl].reshape(n, nl),
+        "path_speed_sq": fbuf[pss : pss + 3 * n].reshape(n, 3),
+        "sibling_overlap": fbuf[so : so + n * MAX_SIBLINGS].reshape(n, MAX_SIBLINGS),
+        "gaps": fbuf[gp : gp + 3 * n].reshape(n, 3),
+        "speeds": fbuf[sp : sp + 3 * n].reshape(n, 3),
+        "xy": fbuf[xy : xy + 2 * n].reshape(n, 2),
+        "veh_b": bbuf.reshape(N_VEH_B, n),
+    }
+
+
+@_jit
+def table_offsets(nl, t, n_succ, cells, n_grid):
+    """Where a LaneTable's arrays start in its buffers (nl lanes with the dummy, t points): int (lane_i,
+    siblings, succ_start, succ_index, grid_start, grid_index, pt_lane, length), float (lane_f,
+    sibling_overlap, pt, clear_s, length)."""
+    li = TABLE_HEADER_I
+    sib = li + N_LANE_I * nl
+    ss = sib + nl * MAX_SIBLINGS
+    si = ss + nl + 1
+    gs = si + n_succ
+    gi = gs + cells + 1
+    pl = gi + n_grid
+    ni = pl + t
+    lf = TABLE_HEADER_F
+    lso = lf + N_LANE_F * nl
+    pt = lso + nl * MAX_SIBLINGS
+    cs = pt + t * PT_COLUMNS
+    nf = cs + nl * nl
+    return li, sib, ss, si, gs, gi, pl, ni, lf, lso, pt, cs, nf
+
+
+def table_buffers(nl: int, t: int, n_succ: int, cells: int, n_grid: int):
+    """Zeroed int, float and bool buffers of a LaneTable, the int header's sizes set."""
+    o = table_offsets.py_func(nl, t, n_succ, cells, n_grid)
+    ibuf = np.zeros(o[7], np.intp)
+    ibuf[:5] = (nl, t, n_succ, cells, n_grid)
+    return ibuf, np.zeros(o[12]), np.zeros(N_LANE_B * nl, bool)
+
+
+def table_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[str, np.ndarray]:
+    """The arrays of a LaneTable's buffers as numpy views."""
+    nl, t, n_succ, cells, n_grid = (int(x) for x in ibuf[:5])
+    li, sib, ss, si, gs, gi, pl, _, lf, lso, pt, cs, _ = table_offsets.py_func(nl, t, n_succ, cells, n_grid)
+    return {
+        "lane_i": ibuf[li : li + N_LANE_I * nl].reshape(N_LANE_I, nl),
+        "siblings": ibuf[sib : sib + nl * MAX_SIBLINGS].reshape(nl, MAX_SIBLINGS),
+        "succ_start": ibuf[ss : ss + nl + 1],
+        "succ_index": ibuf[si : si + n_succ],
+        "grid_start": ibuf[gs : gs + cells + 1],
+        "grid_index": ibuf[gi : gi + n_grid],
+        "pt_lane": ibuf[pl : pl + t],
+        "lane_f": fbuf[lf : lf + N_LANE_F * nl].reshape(N_LANE_F, nl),
+        "sibling_overlap": fbuf[lso : lso + nl * MAX_SIBLINGS].reshape(nl, MAX_SIBLINGS),
+        "pt": fbuf[pt : pt + t * PT_COLUMNS].reshape(t, PT_COLUMNS),
+        "clear_s": fbuf[cs : cs + nl * nl].reshape(nl, nl),
+        "lane_b": bbuf.reshape(N_LANE_B, nl),
+    }
+
+
+@_jit
+def _table(tib):
+    """table_offsets of a table's int buffer."""
+    return table_offsets(tib[0], tib[1], tib[2], tib[3], tib[4])
+
+
 @_jit
 def plan_leaders(
-    m,
-    pool,
-    dummy,
-    entry_lane,
-    entry_s,
-    entry_hl,
-    entry_v,
-    occupied_lane,
-    rear_shift,
-    sibling_lane,
-    sibling_overlap,
-    n_lane_changes,
-    lane_changing,
-    lane_change_from,
-    lane_change_progress,
-    lane_change_length,
-    lane_change_s_shift,
-    lane_offset_table,
-    merges_next,
-    path,
-    needs_junction_rule,
-    arrival_time,
-    committed,
-    lane_length,
-    n_dead_ends,
-    dead_end_s,
-    path_offset,
-    path_speed_sq,
-    any_override,
-    override,
-    time_s,
-    grid_ox,
-    grid_oy,
-    grid_cell,
-    grid_nx,
-    grid_ny,
-    grid_start,
-    grid_index,
-    pts,
-    hdg,
-    pt_lane,
-    pt_s,
-    clear_s,
-    has_ego,
-    ego_x,
-    ego_y,
-    ego_yaw,
-    ego_speed,
-    peds,
-    dot_mode_1,
-    dot_mode_n,
-    comfort_decel,
-    min_gap,
-    gaps,
-    speeds,
-):
-    """Leaders, junction rule and desired speeds of vehicles 0..m-1 (traffic_step._plan up to the IDM).
+    ib, fb, bb, tib, tfb, tbb, m, n_lane_changes, n_dead_ends, any_override, time_s,
+    has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, comfort_decel, min_gap,
+):  # fmt: skip
+    """Leaders, junction rule and desired speeds of vehicles 0..m-1 (the plan up to the IDM).
 
     Appends this plan's pseudo-entries to the entry buffers, commits the cars the junction rule lets go,
     writes the IDM's candidate leaders (bumper gaps, speeds) into columns 0..k-1 of `gaps` / `speeds`.
     Returns (k, v0, cap): the column count, desired speeds and displacement caps (leaders, stop lines)."""
-    cap_entries = len(entry_lane)
-    ne = pool
+    n, e, nl = ib[0], ib[1], ib[2]
+    el, eo, vi, pa, sl, _, _, vf, po, lot, pss, so, gp, sp, _, _ = state_offsets(n, e, nl)
+    _, _, _, _, gs, gi, pl, _, _, _, pt, cs, _ = _table(tib)
+    dummy = nl - 1
+    grid_ny, dot_mode_1, dot_mode_n = tib[5], tib[6], tib[7]
+    grid_nx = tib[3] // grid_ny
+    grid_ox, grid_oy, grid_cell = tfb[0], tfb[1], tfb[2]
+    entry_lane, occupied_lane = ib[el : el + e], ib[eo : eo + e]
+    entry_s, entry_hl = fb[E_S * e : (E_S + 1) * e], fb[E_HALF_LENGTH * e : (E_HALF_LENGTH + 1) * e]
+    entry_v, rear_shift = fb[E_SPEED * e : (E_SPEED + 1) * e], fb[E_REAR_SHIFT * e : (E_REAR_SHIFT + 1) * e]
+    ne = n
     # --- pseudo-entries: sibling connectors, old lanes of lane-changing cars, ego, pedestrians ----------
     for i in range(m):
         rear = entry_s[i] - entry_hl[i]
-        for c in range(sibling_lane.shape[1]):
-            if rear < sibling_overlap[i, c] and ne < cap_entries:
-                entry_lane[ne], entry_s[ne], entry_hl[ne] = sibling_lane[i, c], entry_s[i], entry_hl[i]
-                entry_v[ne], occupied_lane[ne], rear_shift[ne] = entry_v[i], sibling_lane[i, c], entry_hl[i]
+        for c in range(MAX_SIBLINGS):
+            if rear < fb[so + i * MAX_SIBLINGS + c] and ne < e:
+                sib = ib[sl + i * MAX_SIBLINGS + c]
+                entry_lane[ne], entry_s[ne], entry_hl[ne] = sib, entry_s[i], entry_hl[i]
+                entry_v[ne], occupied_lane[ne], rear_shift[ne] = entry_v[i], sib, entry_hl[i]
                 ne += 1
     if n_lane_changes:
         for i in range(m):
-            old = lane_change_from[i]
-            leaving = lane_change_progress[i] < LEAVING_SHARE * lane_change_length[i]
-            if lane_changing[i] and leaving and old != dummy and ne < cap_entries:
-                entry_lane[ne], entry_s[ne] = old, entry_s[i] + lane_change_s_shift[i]
+            old = ib[vi + V_LANE_CHANGE_FROM * n + i]
+            leaving = fb[vf + V_LC_PROGRESS * n + i] < LEAVING_SHARE * fb[vf + V_LC_LENGTH * n + i]
+            if bb[V_LANE_CHANGING * n + i] and leaving and old != dummy and ne < e:
+                entry_lane[ne], entry_s[ne] = old, entry_s[i] + fb[vf + V_LC_SHIFT * n + i]
                 entry_hl[ne], entry_v[ne], occupied_lane[ne] = entry_hl[i], entry_v[i], old
                 rear_shift[ne] = entry_hl[i]
                 ne += 1
     if has_ego:
         k = _cell(ego_x, ego_y, grid_ox, grid_oy, grid_cell, grid_nx, grid_ny)
         if k >= 0:
-            lo, hi = grid_start[k], grid_start[k + 1]
+            lo, hi = tib[gs + k], tib[gs + k + 1]
             mode = dot_mode_1 if hi - lo == 1 else dot_mode_n
             c, sn = math.cos(ego_yaw), math.sin(ego_yaw)
             for q in range(lo, hi):
-                p = grid_index[q]
-                r0, r1 = pts[p, 0] - ego_x, pts[p, 1] - ego_y
+                p = tib[gi + q]
+                r0, r1 = tfb[pt + p * PT_COLUMNS] - ego_x, tfb[pt + p * PT_COLUMNS + 1] - ego_y
                 along = _dot2(r0, r1, c, sn, mode)
                 lat = _dot2(r0, r1, -sn, c, mode)
                 along -= _min(_max(along, -EGO_HALF_AXIS), EGO_HALF_AXIS)
                 along *= along
                 lat *= lat
                 along += lat
-                if along < EGO_REACH_SQ and ne < cap_entries:
-                    v = math.cos(hdg[p] - ego_yaw)
+                if along < EGO_REACH_SQ and ne < e:
+                    v = math.cos(tfb[pt + p * PT_COLUMNS + 2] - ego_yaw)
                     v *= ego_speed
-                    entry_lane[ne], entry_s[ne], entry_hl[ne] = pt_lane[p], pt_s[p], EGO_ENTRY_HL
-                    entry_v[ne], occupied_lane[ne], rear_shift[ne] = _max(v, 0.0), pt_lane[p], EGO_ENTRY_HL
+                    lane = tib[pl + p]
+                    entry_lane[ne], entry_s[ne], entry_hl[ne] = (
+                        lane,
+                        tfb[pt + p * PT_COLUMNS + 6],
+                        EGO_ENTRY_HL,
+                    )
+                    entry_v[ne], occupied_lane[ne], rear_shift[ne] = _max(v, 0.0), lane, EGO_ENTRY_HL
                     ne += 1
     for b in range(peds.shape[0]):
         x, y = peds[b, 0], peds[b, 1]
         k = _cell(x, y, grid_ox, grid_oy, grid_cell, grid_nx, grid_ny)
         if k < 0:
             continue
-        for q in range(grid_start[k], grid_start[k + 1]):
-            p = grid_index[q]
-            r0, r1 = pts[p, 0] - x, pts[p, 1] - y
-            if r0 * r0 + r1 * r1 < PED_REACH_SQ and ne < cap_entries:
-                entry_lane[ne], entry_s[ne], entry_hl[ne] = pt_lane[p], pt_s[p], PED_ENTRY_HL
-                entry_v[ne], occupied_lane[ne], rear_shift[ne] = 0.0, pt_lane[p], PED_ENTRY_HL
+        for q in range(tib[gs + k], tib[gs + k + 1]):
+            p = tib[gi + q]
+            r0, r1 = tfb[pt + p * PT_COLUMNS] - x, tfb[pt + p * PT_COLUMNS + 1] - y
+            if r0 * r0 + r1 * r1 < PED_REACH_SQ and ne < e:
+                lane = tib[pl + p]
+                entry_lane[ne], entry_s[ne], entry_hl[ne] = lane, tfb[pt + p * PT_COLUMNS + 6], PED_ENTRY_HL
+                entry_v[ne], occupied_lane[ne], rear_shift[ne] = 0.0, lane, PED_ENTRY_HL
                 ne += 1
 
-    # --- path leader: the nearest entry ahead on the lanes of the path ----------------------------------
+    # --- path leader: the nearest entry ahead on the lanes of the path (np.argmin: the first minimum) -----
     lead_gap, lead_v = np.empty(m), np.empty(m)
     for i in range(m):
-        s, hl = entry_s[i], entry_hl[i]
+        s, hl, row = entry_s[i], entry_hl[i], lot + i * nl
         j, best = 0, INF
-        for e in range(ne):
-            dist = lane_offset_table[i, entry_lane[e]] + entry_s[e]
+        for q in range(ne):
+            dist = fb[row + entry_lane[q]] + entry_s[q]
             dist -= s
-            g = dist - entry_hl[e]
+            if dist <= 1e-3:  # behind (or not on the path: INVALID): gap inf, never a new minimum
+                continue
+            g = dist - entry_hl[q]
             g -= hl
-            if dist <= 1e-3:
-                g = INF
-            if e == 0:
-                best = g
-            else:
-                j, best = _argmin_update(j, best, e, g)
+            if g < best or g != g:
+                j, best = q, g
+                if g != g:  # numpy's argmin stops at the first NaN
+                    break
         lead_gap[i], lead_v[i] = best, entry_v[j]
 
     # --- merge leader: a car about to enter a lane of the path, nearer that merge point ------------------
+    lane_length = fb[vf + V_LANE_LENGTH * n : vf + (V_LANE_LENGTH + 1) * n]
     mergers, n_mergers = np.empty(m, np.intp), 0
     for i in range(m):
-        if merges_next[i]:
+        if bb[V_MERGES_NEXT * n + i]:
             mergers[n_mergers] = i
             n_mergers += 1
     has_merge = False
     merge_gap, merge_v = np.empty(m), np.empty(m)
     if n_mergers:
         for i in range(m):
-            s, hl = entry_s[i], entry_hl[i]
+            s, hl, row = entry_s[i], entry_hl[i], lot + i * nl
             j, best = 0, INF
             for jj in range(n_mergers):
                 mj = mergers[jj]
-                dist = lane_offset_table[i, path[mj, 1]] - s
+                dist = fb[row + ib[pa + mj * PATH_LEN + 1]] - s
                 rem_j = lane_length[mj] - entry_s[mj]
-                ok = dist > rem_j and lane_offset_table[i, entry_lane[mj]] < HALF_INVALID
-                if ok:
-                    has_merge = True
-                    dist -= rem_j
-                    dist -= entry_hl[mj]
-                    dist -= hl
-                else:
-                    dist = INF
-                if jj == 0:
-                    best = dist
-                else:
-                    j, best = _argmin_update(j, best, jj, dist)
+                if not (dist > rem_j and fb[row + entry_lane[mj]] < HALF_INVALID):
+                    continue  # not ahead of i's merge point, or the merger's own lane is on i's path: inf
+                has_merge = True
+                dist -= rem_j
+                dist -= entry_hl[mj]
+                dist -= hl
+                if dist < best or dist != dist:
+                    j, best = jj, dist
+                    if dist != dist:
+                        break
             merge_gap[i], merge_v[i] = best, entry_v[mergers[j]]
 
     # --- junction rule: stop lines of the cars that must wait --------------------------------------------
+    arrival_time = fb[vf + V_ARRIVAL * n : vf + (V_ARRIVAL + 1) * n]
+    needs_rule, committed = (
+        bb[V_NEEDS_RULE * n : (V_NEEDS_RULE + 1) * n],
+        bb[V_COMMITTED * n : (V_COMMITTED + 1) * n],
+    )
     d_front = np.empty(m)
     for i in range(m):
         d_front[i] = (lane_length[i] - entry_s[i]) - entry_hl[i]
@@ -316,22 +429,22 @@ def plan_leaders(
     stop = np.empty(m)
     approaching, na = np.empty(m, np.intp), 0
     for i in range(m):
-        if needs_junction_rule[i]:
+        if needs_rule[i]:
             approaching[na] = i
             na += 1
     if na:
         occupant_rear = np.empty(ne)
-        for e in range(ne):
-            occupant_rear[e] = entry_s[e] - rear_shift[e]
+        for q in range(ne):
+            occupant_rear[q] = entry_s[q] - rear_shift[q]
         blocked, wait = np.empty(na, np.bool_), np.empty(na, np.bool_)
         at_line, n_at = np.empty(na, np.intp), 0  # indices into approaching of the cars at their stop line
         brake = 0.5 / comfort_decel
         for a in range(na):
             i = approaching[a]
-            nxt = path[i, 1]
+            nxt = ib[pa + i * PATH_LEN + 1]
             blocked[a] = False
-            for e in range(ne):
-                if clear_s[occupied_lane[e], nxt] > occupant_rear[e]:
+            for q in range(ne):
+                if tfb[cs + occupied_lane[q] * nl + nxt] > occupant_rear[q]:
                     blocked[a] = True
                     break
             wait[a] = blocked[a]
@@ -349,17 +462,18 @@ def plan_leaders(
                 i = approaching[at_line[b]]
                 key[b] = arrival_time[i] + i * 1e-6  # first come, first served; ties by slot
             for a in range(n_at):
-                cn = path[approaching[at_line[a]], 1]
+                cn = ib[pa + approaching[at_line[a]] * PATH_LEN + 1]
                 lose[a] = False
                 for b in range(n_at):
-                    if math.isfinite(clear_s[cn, path[approaching[at_line[b]], 1]]) and key[b] < key[a]:
+                    other = ib[pa + approaching[at_line[b]] * PATH_LEN + 1]
+                    if math.isfinite(tfb[cs + cn * nl + other]) and key[b] < key[a]:
                         lose[a] = True
                         break
             for a in range(n_at):
                 if not lose[a] and not blocked[at_line[a]]:
                     g = approaching[at_line[a]]
-                    committed[g], arrival_time[g], needs_junction_rule[g] = True, INF, False
-                    occupied_lane[g] = path[g, 1]
+                    committed[g], arrival_time[g], needs_rule[g] = True, INF, False
+                    occupied_lane[g] = ib[pa + g * PATH_LEN + 1]
                     rear_shift[g] = lane_length[g] + entry_hl[g]
             for a in range(n_at):
                 wait[at_line[a]] |= lose[a]
@@ -372,7 +486,7 @@ def plan_leaders(
                 has_stop = True
     if n_dead_ends:  # dead end within two lanes: stop before it
         for i in range(m):
-            end = dead_end_s[i] - (entry_s[i] + entry_hl[i]) + (min_gap - STOP_LINE_OFFSET)
+            end = fb[vf + V_DEAD_END * n + i] - (entry_s[i] + entry_hl[i]) + (min_gap - STOP_LINE_OFFSET)
             stop[i] = _min(stop[i], end) if has_stop else end
         has_stop = True
 
@@ -383,26 +497,27 @@ def plan_leaders(
         front = entry_s[i] + entry_hl[i]
         lo = INF
         for q in range(3):
-            dk = _max(path_offset[i, q] - front, 0.0)
+            dk = _max(fb[po + i * PO_COLUMNS + q] - front, 0.0)
             dk *= brake2
-            dk += path_speed_sq[i, q]
+            dk += fb[pss + i * 3 + q]
             lo = dk if q == 0 else _min(lo, dk)
         v0[i] = math.sqrt(lo)
-        if any_override and not math.isnan(override[i]):
-            v0[i] = override[i]
+        override = fb[vf + V_OVERRIDE * n + i]
+        if any_override and not math.isnan(override):
+            v0[i] = override
 
     # --- the IDM's candidate leaders and the displacement cap ---------------------------------------------
     k = 1 + has_merge + has_stop
     cap = np.empty(m)
     for i in range(m):
-        gaps[i, 0], speeds[i, 0] = lead_gap[i], lead_v[i]
+        fb[gp + i * 3], fb[sp + i * 3] = lead_gap[i], lead_v[i]
         c = lead_gap[i]
         if has_merge:
-            gaps[i, 1], speeds[i, 1] = merge_gap[i], merge_v[i]
+            fb[gp + i * 3 + 1], fb[sp + i * 3 + 1] = merge_gap[i], merge_v[i]
             c = _min(c, merge_gap[i])
         c = c - CAP_MARGIN_M
         if has_stop:
-            gaps[i, k - 1], speeds[i, k - 1] = stop[i], 0.0
+            fb[gp + i * 3 + k - 1], fb[sp + i * 3 + k - 1] = stop[i], 0.0
             c = _min(c, d_front[i] if stop[i] < INF else INF)
         cap[i] = c
     return k, v0, cap
@@ -410,20 +525,21 @@ def plan_leaders(
 
 @_jit
 def idm4(m, v, v0, gaps, speeds, k, max_accel, comfort_decel, time_headway, min_gap, max_decel):
-    """idm.idm_acceleration for delta = 4 (the same operations in the same order)."""
+    """idm.idm_acceleration for delta = 4 (the same operations in the same order); gaps / speeds: the
+    candidates of vehicle i at [3 i + q] (flat)."""
     acc = np.empty(m)
     c1 = 0.5 / math.sqrt(max_accel * comfort_decel)
     for i in range(m):
         vi = v[i]
         inter = 0.0
         for q in range(k):
-            s_star = vi - speeds[i, q]
+            s_star = vi - speeds[3 * i + q]
             s_star *= c1
             s_star += time_headway
             s_star *= vi
             s_star = _max(s_star, 0.0)
             s_star += min_gap
-            s_star /= _max(gaps[i, q], GAP_FLOOR_M)
+            s_star /= _max(gaps[3 * i + q], GAP_FLOOR_M)
             inter = s_star if q == 0 else _max(inter, s_star)
         free = vi / _max(v0[i], V0_FLOOR_MPS)
         free *= free
@@ -456,62 +572,171 @@ def plan_finish(m, v, acc, cap, dt, interval, any_frozen, frozen):
 
 
 @_jit
-def plan_idm4(
-    m, v, v0, gaps, speeds, k, cap, max_accel, comfort_decel, time_headway, min_gap, max_decel, dt, interval,
-    any_frozen, frozen,
-):  # fmt: skip
-    """idm4 then plan_finish: the rest of the plan after plan_leaders with the default delta = 4 IDM."""
-    acc = idm4(m, v, v0, gaps, speeds, k, max_accel, comfort_decel, time_headway, min_gap, max_decel)
-    return plan_finish(m, v, acc, cap, dt, interval, any_frozen, frozen)
+def refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed):
+    """traffic_state.refresh_vehicle: vehicle i's cached path and lane attributes from its path, lane change
+    and commitment; returns the change of n_dead_ends. The squares of the desired speeds use pow(x, y) with
+    y = 2.0 read from the table's float header at run time: Python's x ** 2 is libm's pow(x, 2.0), which is
+    not always x * x, and a literal exponent would let LLVM fold pow into x * x."""
+    n, e, nl = ib[0], ib[1], ib[2]
+    el, eo, vi, pa, sl, _, _, vf, po, lot, pss, so, _, _, _, _ = state_offsets(n, e, nl)
+    li, sib, _, _, _, _, _, _, lf, lso, _, _, _ = _table(tib)
+    dummy, square = nl - 1, tfb[3]
+    path, offsets, row = pa + i * PATH_LEN, po + i * PO_COLUMNS, lot + i * nl
+    lane, nxt = ib[path], ib[path + 1]
+    c = 0.0
+    fb[offsets] = c
+    for k in range(PATH_LEN):
+        c += tfb[lf + L_LENGTH * nl + ib[path + k]]
+        fb[offsets + k + 1] = c
+    for q in range(nl):
+        fb[row + q] = INVALID
+    for k in range(PATH_LEN - 1, -1, -1):  # a lane twice on the path: its first occurrence wins
+        fb[row + ib[path + k]] = fb[offsets + k]
+    old = ib[vi + V_LANE_CHANGE_FROM * n + i]
+    if bb[V_LANE_CHANGING * n + i] and old != dummy:
+        fb[row + old] = -fb[vf + V_LC_SHIFT * n + i]
+    fb[row + dummy] = INVALID
+    length = tfb[lf + L_LENGTH * nl + lane]
+    fb[vf + V_LANE_LENGTH * n + i], fb[vf + V_INV_STEP * n + i] = length, tfb[lf + L_INV_STEP * nl + lane]
+    ib[vi + V_FIRST_POINT * n + i] = tib[li + L_FIRST_POINT * nl + lane]
+    ib[vi + V_LAST_SEGMENT * n + i] = tib[li + L_LAST_SEGMENT * nl + lane]
+    active, committed, hl = bb[V_ACTIVE * n + i], bb[V_COMMITTED * n + i], fb[E_HALF_LENGTH * e + i]
+    road, conflict = tbb[L_IS_ROAD * nl + lane], tbb[L_HAS_CONFLICT * nl + nxt]
+    bb[V_NEEDS_RULE * n + i] = active and road and conflict and not committed
+    bb[V_MERGES_NEXT * n + i] = active and tbb[L_MERGE_TARGET * nl + nxt]
+    if tbb[L_IN_JUNCTION * nl + lane]:
+        ib[eo + i], fb[E_REAR_SHIFT * e + i] = lane, hl
+    elif committed:
+        ib[eo + i], fb[E_REAR_SHIFT * e + i] = nxt, length + hl
+    else:
+        ib[eo + i], fb[E_REAR_SHIFT * e + i] = dummy, 0.0
+    for q in range(MAX_SIBLINGS):
+        ib[sl + i * MAX_SIBLINGS + q] = tib[sib + lane * MAX_SIBLINGS + q]
+        fb[so + i * MAX_SIBLINGS + q] = tfb[lso + lane * MAX_SIBLINGS + q]
+    f = fb[vf + V_SPEED_FACTOR * n + i]
+    for k in range(3):
+        x = ib[path + k]
+        a, b = f * tfb[lf + L_SPEED_LIMIT * nl + x], curve_speed[x]
+        fb[pss + i * 3 + k] = math.pow(b if b < a else a, square)  # Python's min(a, b) ** 2
+    was_dead = fb[vf + V_DEAD_END * n + i] < INF
+    end = INF
+    if active:
+        if ib[path + 1] == dummy:
+            end = fb[offsets + 1]
+        elif ib[path + 2] == dummy:
+            end = fb[offsets + 2]
+    fb[vf + V_DEAD_END * n + i] = end
+    return int(end < INF) - int(was_dead)
 
 
 @_jit
-def poses(m, s, inv_step, first_point, last_segment, xyh, dxyh, xy, heading):
+def poses(m, ib, fb, bb, tib, tfb, tbb):
     """xy and heading of vehicles 0..m-1 on their lane centrelines (linear interpolation)."""
+    n, e, nl = ib[0], ib[1], ib[2]
+    _, _, vi, _, _, _, _, vf, _, _, _, _, _, _, xy, _ = state_offsets(n, e, nl)
+    pt = _table(tib)[10]
     for i in range(m):
-        u = s[i] * inv_step[i]
-        k = min(int(u), last_segment[i])
-        idx = first_point[i] + k
+        u = fb[E_S * e + i] * fb[vf + V_INV_STEP * n + i]
+        k = min(int(u), ib[vi + V_LAST_SEGMENT * n + i])
+        idx = pt + (ib[vi + V_FIRST_POINT * n + i] + k) * PT_COLUMNS
         f = u - k
-        xy[i, 0] = xyh[idx, 0] + dxyh[idx, 0] * f
-        xy[i, 1] = xyh[idx, 1] + dxyh[idx, 1] * f
-        heading[i] = xyh[idx, 2] + dxyh[idx, 2] * f
+        fb[xy + 2 * i] = tfb[idx] + tfb[idx + 3] * f
+        fb[xy + 2 * i + 1] = tfb[idx + 1] + tfb[idx + 4] * f
+        fb[vf + V_HEADING * n + i] = tfb[idx + 2] + tfb[idx + 5] * f
 
 
 @_jit
-def move(
-    m,
-    ds,
-    s,
-    lane_length,
-    n_lane_changes,
-    lane_changing,
-    lane_change_progress,
-    lane_change_length,
-    still_since,
-    time_s,
-    still_ds,
-    inv_step,
-    first_point,
-    last_segment,
-    xyh,
-    dxyh,
-    xy,
-    heading,
-):
-    """Moves vehicles 0..m-1 by ds along their lanes. Returns how many need the scalar bookkeeping (a lane
-    change completed, the lane's end passed); when none, it also sets the centreline poses."""
-    need = 0
+def _next_lane(i, pick, ib, fb, bb, tib, tfb, tbb, curve_speed):
+    """One turn of advance_lane's loop: vehicle i leaves its lane for path[i, 1], `pick` becomes the path's
+    last lane. Returns the change of n_dead_ends."""
+    n, e, nl = ib[0], ib[1], ib[2]
+    el, _, vi, pa, _, _, _, vf, _, _, _, _, _, _, _, _ = state_offsets(n, e, nl)
+    fb[E_S * e + i] -= fb[vf + V_LANE_LENGTH * n + i]
+    path = pa + i * PATH_LEN
+    for q in range(PATH_LEN - 1):
+        ib[path + q] = ib[path + q + 1]
+    ib[path + PATH_LEN - 1] = pick
+    ib[el + i], bb[V_COMMITTED * n + i], fb[vf + V_ARRIVAL * n + i] = ib[path], False, INF
+    ib[vi + V_LANE_CHANGE_FROM * n + i] = nl - 1
+    return refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed)
+
+
+@_jit
+def step(
+    ib, fb, bb, tib, tfb, tbb, curve_speed,
+    m, n_lane_changes, n_dead_ends, any_override, any_frozen, time_s, plan_now, ds,
+    has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds,
+    max_accel, comfort_decel, time_headway, min_gap, max_decel, dt, interval,
+):  # fmt: skip
+    """One control step of vehicles 0..m-1 (traffic_step.step_vehicles): the plan when `plan_now` (delta = 4
+    IDM; else `ds` is the plan's displacement per step), the move, lane-change completions, lane ends
+    passed (advance_lane), the centreline poses. advance_lane's random picks come from the state's numpy
+    Generator: a car that needs one stays at its lane's end and is counted.
+
+    Returns (ds, completed lane changes, change of n_dead_ends, cars waiting for a pick, whether each of them
+    needs exactly one pick: then `take_picks` finishes them, else the Python advance_lane)."""
+    n, e, nl = ib[0], ib[1], ib[2]
+    _, _, _, pa, _, _, _, vf, _, _, _, _, gp, sp, _, _ = state_offsets(n, e, nl)
+    if plan_now:
+        k, v0, cap = plan_leaders(
+            ib, fb, bb, tib, tfb, tbb, m, n_lane_changes, n_dead_ends, any_override, time_s,
+            has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, comfort_decel, min_gap,
+        )  # fmt: skip
+        v = fb[E_SPEED * e : E_SPEED * e + m]
+        gaps, speeds = fb[gp : gp + 3 * m], fb[sp : sp + 3 * m]
+        acc = idm4(m, v, v0, gaps, speeds, k, max_accel, comfort_decel, time_headway, min_gap, max_decel)
+        ds = plan_finish(m, v, acc, cap, dt, interval, any_frozen, bb[V_FROZEN * n : V_FROZEN * n + m])
+    _, _, ss, si, _, _, _, _, lf, _, _, _, _ = _table(tib)
+    dummy = nl - 1
+    s, lane_length = fb[E_S * e : E_S * e + m], fb[vf + V_LANE_LENGTH * n : vf + V_LANE_LENGTH * n + m]
+    progress = fb[vf + V_LC_PROGRESS * n : vf + V_LC_PROGRESS * n + m]
+    still_since = fb[vf + V_STILL_SINCE * n : vf + V_STILL_SINCE * n + m]
+    completed, dead, waiting, single = 0, 0, 0, True
     for i in range(m):
         s[i] += ds[i]
         if n_lane_changes:
-            lane_change_progress[i] += ds[i]
-            if lane_changing[i] and lane_change_progress[i] >= lane_change_length[i]:
-                need += 1
-        if s[i] >= lane_length[i]:
-            need += 1
-        if ds[i] > still_ds:
+            progress[i] += ds[i]
+        if ds[i] > STILL_DS_M:
             still_since[i] = time_s
-    if need == 0:
-        poses(m, s, inv_step, first_point, last_segment, xyh, dxyh, xy, heading)
-    return need
+    if n_lane_changes:
+        for i in range(m):
+            if bb[V_LANE_CHANGING * n + i] and progress[i] >= fb[vf + V_LC_LENGTH * n + i]:
+                bb[V_LANE_CHANGING * n + i] = False
+                completed += 1
+                dead += refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed)
+    for i in range(m):  # advance_lane; choose_successor picks at random among two or more
+        while s[i] >= lane_length[i]:
+            path = pa + i * PATH_LEN
+            if ib[path + 1] == dummy:  # dead end
+                s[i], fb[E_SPEED * e + i] = lane_length[i] - 1e-3, 0.0
+                break
+            last = ib[path + PATH_LEN - 1]
+            n_succ = tib[ss + last + 1] - tib[ss + last]
+            if n_succ >= 2:
+                waiting += 1
+                single &= s[i] - lane_length[i] < tfb[lf + L_LENGTH * nl + ib[path + 1]]  # no second lane end
+                break
+            pick = tib[si + tib[ss + last]] if n_succ == 1 else dummy
+            dead += _next_lane(i, pick, ib, fb, bb, tib, tfb, tbb, curve_speed)
+    poses(m, ib, fb, bb, tib, tfb, tbb)
+    return ds, completed, dead, waiting, single
+
+
+@_jit
+def take_picks(m, draws, ib, fb, bb, tib, tfb, tbb, curve_speed):
+    """Finishes the cars `step` left at a lane end with one random pick each: draws[k] (Generator.random(),
+    in slot order) picks the k-th one's new last lane as choose_successor does. Returns the change of
+    n_dead_ends; sets the poses."""
+    n, e, nl = ib[0], ib[1], ib[2]
+    pa, vf = state_offsets(n, e, nl)[3], state_offsets(n, e, nl)[7]
+    _, _, ss, si, _, _, _, _, _, _, _, _, _ = _table(tib)
+    dead, k = 0, 0
+    for i in range(m):
+        if fb[E_S * e + i] >= fb[vf + V_LANE_LENGTH * n + i]:
+            last = ib[pa + i * PATH_LEN + PATH_LEN - 1]
+            lo, n_succ = tib[ss + last], tib[ss + last + 1] - tib[ss + last]
+            pick = tib[si + lo + int(draws[k] * n_succ)]
+            k += 1
+            dead += _next_lane(i, pick, ib, fb, bb, tib, tfb, tbb, curve_speed)
+    poses(m, ib, fb, bb, tib, tfb, tbb)
+    return dead

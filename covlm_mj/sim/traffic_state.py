@@ -3,10 +3,11 @@
 :class:`TrafficState` holds everything that changes while traffic runs: per-vehicle arrays (length `pool`,
 one row per mocap slot, active or parked), the leader-entry buffers the vectorised step scans, and a few
 scalars. :class:`LaneLookup` holds the lane attributes that the scalar per-vehicle bookkeeping reads, as
-Python lists (indexing a list with an int is much cheaper than indexing an array). The functions here keep
-a vehicle's cached lane attributes consistent with its path; they run only when a vehicle is spawned, is
-given a new path, changes lane or enters the next lane. The per-step update is
-:mod:`covlm_mj.sim.traffic_step`; the scenario-facing API is :class:`covlm_mj.sim.traffic.TrafficManager`.
+Python lists (indexing a list with an int is much cheaper than indexing an array), and the kernels' packed
+copy. The functions here keep a vehicle's cached lane attributes consistent with its path; they run only
+when a vehicle is spawned, is given a new path, changes lane or enters the next lane (the step's kernel
+does the same in compiled code). The per-step update is :mod:`covlm_mj.sim.traffic_step`; the
+scenario-facing API is :class:`covlm_mj.sim.traffic.TrafficManager`.
 
 Conventions: lanes are indices into the :class:`~covlm_mj.sim.lanetable.LaneTable`; index ``n_lanes`` is
 the dummy lane (parked slots, "no lane"). `s` is arc length along a lane from its start, in metres.
@@ -18,6 +19,12 @@ junction lane the entry occupies). Its first `pool` entries ARE the vehicles: ``
 the buffer (writing its speed writes its entry). The rest of the buffer is refilled every plan with
 pseudo-entries: cars on a sibling lane, lane-changing cars on their old lane, the ego and pedestrians.
 Keep those arrays views: rebinding one of them (``state.s_m = ...``) silently breaks the leader search.
+
+Packed buffers: the numba kernels of :mod:`covlm_mj.sim.traffic_kernels` take three flat buffers (int,
+float, bool) rather than dozens of arrays (each argument costs a call ~0.1-0.3 us). Every named array of a
+TrafficState, the entry buffers included, is a view of a slice of one of `buffers`
+(``traffic_kernels.state_offsets`` lays them out): the same rule holds, never rebind one. Likewise the
+:class:`~covlm_mj.sim.lanetable.LaneTable` gets packed copies of its arrays (:func:`table_arrays`).
 """
 
 from __future__ import annotations
@@ -26,12 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from covlm_mj.sim import traffic_kernels as kn
 from covlm_mj.sim.idm import IDMParams
 from covlm_mj.sim.lanetable import MAX_SIBLINGS, LaneTable
+from covlm_mj.sim.traffic_kernels import INVALID, PATH_LEN  # noqa: F401  (INVALID: lane not on the path)
 
-INVALID = -1e9  # lane_offset_table entry of a lane that is not on the vehicle's path
 MAX_OBSTACLE_ENTRIES = 256  # leader entries per plan for lane points near the ego and pedestrians
-PATH_LEN = 8  # lanes per vehicle path buffer (>= 64 m: lanes are >= 8 m long)
 
 
 @dataclass(eq=False, repr=False, slots=True)
@@ -93,6 +100,9 @@ class TrafficState:
     leader_speed_buffer_mps: np.ndarray  # (pool, 3) IDM leader candidates: their speeds (m/s)
     slot_index: np.ndarray  # (pool,) int: arange(pool), for row-wise fancy indexing
 
+    # --- the flat buffers every array above is a view of (see the module docstring) ------------------------
+    buffers: tuple[np.ndarray, np.ndarray, np.ndarray]  # int, float, bool (traffic_kernels.state_offsets)
+
     # --- scalars --------------------------------------------------------------------------------------------
     pool: int  # vehicle slots (mocap bodies)
     rng: np.random.Generator  # speed factors and random route choices
@@ -112,52 +122,67 @@ class TrafficState:
         """An empty state: every slot parked on the dummy lane (call refresh_vehicle for each slot)."""
         n, dummy = pool, n_lanes
         size = n + n * (MAX_SIBLINGS + 1) + MAX_OBSTACLE_ENTRIES  # vehicles, then pseudo-entries
-        entry_lane, (entry_s, entry_hl, entry_v) = np.full(size, dummy, np.intp), np.zeros((3, size))
-        entry_hl[:n] = half_length_m
+        buffers = kn.state_buffers(n, size, n_lanes + 1)
+        v = kn.state_views(*buffers)
+        entry_i, veh_i, path, sibling_lane, entry_f, veh_f = (
+            v[k] for k in ("entry_i", "veh_i", "path", "sibling_lane", "entry_f", "veh_f")
+        )
+        path_offset, lot, path_speed_sq = v["path_offset"], v["lane_offset_table"], v["path_speed_sq"]
+        sibling_overlap, gaps, speeds, xy, veh_b = (
+            v[k] for k in ("sibling_overlap", "gaps", "speeds", "xy", "veh_b")
+        )
+        entry_i[:], path[:], sibling_lane[:], lot[:] = dummy, dummy, dummy, INVALID
+        entry_f[kn.E_HALF_LENGTH, :n] = half_length_m
+        veh_i[kn.V_LANE_CHANGE_FROM] = dummy
+        veh_f[kn.V_HALF_WIDTH], veh_f[kn.V_SPEED_FACTOR], veh_f[kn.V_OVERRIDE] = half_width_m, 1.0, np.nan
+        veh_f[kn.V_ARRIVAL], veh_f[kn.V_DEAD_END] = np.inf, np.inf
+        veh_f[kn.V_INV_STEP], veh_f[kn.V_LC_LENGTH] = 1.0, 1.0
+        veh_b[kn.V_FROZEN] = True
         return cls(
-            entry_lane=entry_lane,
-            entry_s_m=entry_s,
-            entry_half_length_m=entry_hl,
-            entry_speed_mps=entry_v,
-            occupied_lane=np.full(size, dummy, np.intp),
-            occupied_rear_shift_m=np.zeros(size),
-            lane=entry_lane[:n],
-            s_m=entry_s[:n],
-            half_length_m=entry_hl[:n],
-            speed_mps=entry_v[:n],
-            half_width_m=np.full(n, half_width_m),
-            xy=np.zeros((n, 2)),
-            heading_rad=np.zeros(n),
-            active=np.zeros(n, bool),
-            stopped=np.zeros(n, bool),
-            frozen=np.ones(n, bool),
-            committed=np.zeros(n, bool),
-            speed_factor=np.ones(n),
-            desired_speed_override_mps=np.full(n, np.nan),
-            arrival_time_s=np.full(n, np.inf),
-            still_since_s=np.zeros(n),
-            path=np.full((n, PATH_LEN), dummy, np.intp),
-            path_offset_m=np.zeros((n, PATH_LEN + 1)),
-            lane_offset_table=np.full((n, n_lanes + 1), INVALID),
-            path_speed_sq=np.zeros((n, 3)),
-            dead_end_s_m=np.full(n, np.inf),
-            needs_junction_rule=np.zeros(n, bool),
-            merges_next=np.zeros(n, bool),
-            lane_length_m=np.zeros(n),
-            lane_inv_step_per_m=np.ones(n),
-            lane_first_point=np.zeros(n, np.intp),
-            lane_last_segment=np.zeros(n, np.intp),
-            sibling_lane=np.full((n, MAX_SIBLINGS), dummy, np.intp),
-            sibling_overlap_m=np.zeros((n, MAX_SIBLINGS)),
-            lane_changing=np.zeros(n, bool),
-            lane_change_from=np.full(n, dummy, np.intp),
-            lane_change_s_shift_m=np.zeros(n),
-            lane_change_offset_m=np.zeros(n),
-            lane_change_progress_m=np.zeros(n),
-            lane_change_length_m=np.ones(n),
-            gap_buffer_m=np.zeros((n, 3)),
-            leader_speed_buffer_mps=np.zeros((n, 3)),
+            entry_lane=entry_i[0],
+            entry_s_m=entry_f[kn.E_S],
+            entry_half_length_m=entry_f[kn.E_HALF_LENGTH],
+            entry_speed_mps=entry_f[kn.E_SPEED],
+            occupied_lane=entry_i[1],
+            occupied_rear_shift_m=entry_f[kn.E_REAR_SHIFT],
+            lane=entry_i[0, :n],
+            s_m=entry_f[kn.E_S, :n],
+            half_length_m=entry_f[kn.E_HALF_LENGTH, :n],
+            speed_mps=entry_f[kn.E_SPEED, :n],
+            half_width_m=veh_f[kn.V_HALF_WIDTH],
+            xy=xy,
+            heading_rad=veh_f[kn.V_HEADING],
+            active=veh_b[kn.V_ACTIVE],
+            stopped=veh_b[kn.V_STOPPED],
+            frozen=veh_b[kn.V_FROZEN],
+            committed=veh_b[kn.V_COMMITTED],
+            speed_factor=veh_f[kn.V_SPEED_FACTOR],
+            desired_speed_override_mps=veh_f[kn.V_OVERRIDE],
+            arrival_time_s=veh_f[kn.V_ARRIVAL],
+            still_since_s=veh_f[kn.V_STILL_SINCE],
+            path=path,
+            path_offset_m=path_offset,
+            lane_offset_table=lot,
+            path_speed_sq=path_speed_sq,
+            dead_end_s_m=veh_f[kn.V_DEAD_END],
+            needs_junction_rule=veh_b[kn.V_NEEDS_RULE],
+            merges_next=veh_b[kn.V_MERGES_NEXT],
+            lane_length_m=veh_f[kn.V_LANE_LENGTH],
+            lane_inv_step_per_m=veh_f[kn.V_INV_STEP],
+            lane_first_point=veh_i[kn.V_FIRST_POINT],
+            lane_last_segment=veh_i[kn.V_LAST_SEGMENT],
+            sibling_lane=sibling_lane,
+            sibling_overlap_m=sibling_overlap,
+            lane_changing=veh_b[kn.V_LANE_CHANGING],
+            lane_change_from=veh_i[kn.V_LANE_CHANGE_FROM],
+            lane_change_s_shift_m=veh_f[kn.V_LC_SHIFT],
+            lane_change_offset_m=veh_f[kn.V_LC_OFFSET],
+            lane_change_progress_m=veh_f[kn.V_LC_PROGRESS],
+            lane_change_length_m=veh_f[kn.V_LC_LENGTH],
+            gap_buffer_m=gaps,
+            leader_speed_buffer_mps=speeds,
             slot_index=np.arange(n),
+            buffers=buffers,
             pool=n,
             rng=rng,
         )
@@ -181,10 +206,11 @@ class LaneLookup:
     successors: list[list[int]]  # lanes a car may take next (construction zones avoided where possible)
     siblings: np.ndarray  # (n_lanes + 1, MAX_SIBLINGS) int: lanes sharing the lane's start (pad: dummy)
     sibling_overlap_m: np.ndarray  # (n_lanes + 1, MAX_SIBLINGS) s up to which each sibling overlaps (m)
+    kernel_arrays: tuple  # the LaneTable's buffers (table_arrays) and the curve speeds, for the kernels
 
     @classmethod
     def build(cls, table: LaneTable, idm: IDMParams) -> LaneLookup:
-        good = [[int(x) for x in succ if not table.avoid[x]] for succ in table.successors]
+        curve = np.sqrt(idm.lateral_accel * table.min_radius)
         return cls(
             dummy=table.n,
             length_m=table.length.tolist(),
@@ -196,11 +222,52 @@ class LaneLookup:
             has_conflict=table.has_conflict.tolist(),
             merge_target=table.merge_target.tolist(),
             speed_limit_mps=table.speed_limit.tolist(),
-            curve_speed_mps=np.sqrt(idm.lateral_accel * table.min_radius).tolist(),
-            successors=[g or succ.tolist() for g, succ in zip(good, table.successors, strict=True)],
+            curve_speed_mps=curve.tolist(),
+            successors=successors(table),
             siblings=table.siblings,
             sibling_overlap_m=table.sibling_overlap,
+            kernel_arrays=(*table_arrays(table), np.ascontiguousarray(curve, np.float64)),
         )
+
+
+def successors(table: LaneTable) -> list[list[int]]:
+    """The lanes a car may take after each lane: construction zones avoided where possible."""
+    good = [[int(x) for x in succ if not table.avoid[x]] for succ in table.successors]
+    return [g or succ.tolist() for g, succ in zip(good, table.successors, strict=True)]
+
+
+def table_arrays(table: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The LaneTable's packed buffers for the kernels (laid out by traffic_kernels.table_offsets), built
+    once per table and kept on it."""
+    if table.kernel_arrays is not None:
+        return table.kernel_arrays
+    succ, grid = successors(table), table.grid
+    nl, points = table.n + 1, len(table.xyh)
+    cells, n_grid = grid.shape[0] * grid.shape[1], len(grid.index)
+    n_succ = sum(len(s) for s in succ)
+    buffers = ibuf, fbuf, _ = kn.table_buffers(nl, points, n_succ, cells, n_grid)
+    ibuf[5:8] = (grid.shape[1], *kn.dot2_modes())
+    fbuf[: kn.TABLE_HEADER_F] = (grid.origin[0], grid.origin[1], grid.cell, 2.0)
+    v = kn.table_views(*buffers)
+    lane_i, siblings, succ_start, succ_index = v["lane_i"], v["siblings"], v["succ_start"], v["succ_index"]
+    grid_start, grid_index, pt_lane, lane_f = v["grid_start"], v["grid_index"], v["pt_lane"], v["lane_f"]
+    sibling_overlap, pt, clear_s, lane_b = v["sibling_overlap"], v["pt"], v["clear_s"], v["lane_b"]
+    lane_i[kn.L_FIRST_POINT], lane_i[kn.L_LAST_SEGMENT] = table.off, table.nseg - 1
+    siblings[:], sibling_overlap[:] = table.siblings, table.sibling_overlap
+    succ_start[:] = np.cumsum([0] + [len(s) for s in succ])
+    succ_index[:] = [x for s in succ for x in s]
+    grid_start[:], grid_index[:], pt_lane[:] = grid.start, grid.index, table.pt_lane
+    lane_f[kn.L_LENGTH], lane_f[kn.L_INV_STEP], lane_f[kn.L_SPEED_LIMIT] = (
+        table.length,
+        table.inv_ds,
+        table.speed_limit,
+    )
+    pt[:, :3], pt[:, 3:6], pt[:, 6] = table.xyh, table.dxyh, table.pt_s
+    clear_s[:] = table.clear_s
+    lane_b[kn.L_IS_ROAD], lane_b[kn.L_IN_JUNCTION] = table.is_road, table.in_junction
+    lane_b[kn.L_HAS_CONFLICT], lane_b[kn.L_MERGE_TARGET] = table.has_conflict, table.merge_target
+    table.kernel_arrays = buffers
+    return buffers
 
 
 def choose_successor(state: TrafficState, lanes: LaneLookup, lane: int) -> int:
@@ -214,39 +281,6 @@ def choose_successor(state: TrafficState, lanes: LaneLookup, lane: int) -> int:
 def refresh_vehicle(state: TrafficState, lanes: LaneLookup, i: int) -> None:
     """Recomputes vehicle i's path offsets (path_offset_m, its lane_offset_table row), its junction and
     merge flags, its junction occupancy entry, its copies of its lane's attributes and its desired speeds
-    on the path, from its `path`, `lane_changing` and `committed` (scalar code: it runs only when a vehicle
-    gets a new path or lane)."""
-    row, lens, dummy = state.lane_offset_table[i], lanes.length_m, lanes.dummy
-    path = state.path[i].tolist()
-    lane, nxt = path[0], path[1]
-    offsets, c = [0.0], 0.0
-    for ln in path:
-        c += lens[ln]
-        offsets.append(c)
-    state.path_offset_m[i] = offsets
-    row[:] = INVALID
-    for k in range(PATH_LEN - 1, -1, -1):  # a lane twice on the path: its first occurrence wins
-        row[path[k]] = offsets[k]
-    if state.lane_changing[i] and state.lane_change_from[i] != dummy:
-        row[state.lane_change_from[i]] = -state.lane_change_s_shift_m[i]
-    row[dummy] = INVALID
-    state.lane_length_m[i], state.lane_inv_step_per_m[i] = lens[lane], lanes.inv_step_per_m[lane]
-    state.lane_first_point[i], state.lane_last_segment[i] = lanes.first_point[lane], lanes.last_segment[lane]
-    active, committed, hl = bool(state.active[i]), bool(state.committed[i]), float(state.half_length_m[i])
-    state.needs_junction_rule[i] = (
-        active and lanes.is_road[lane] and lanes.has_conflict[nxt] and not committed
-    )
-    state.merges_next[i] = active and lanes.merge_target[nxt]
-    if lanes.in_junction[lane]:
-        state.occupied_lane[i], state.occupied_rear_shift_m[i] = lane, hl
-    elif committed:
-        state.occupied_lane[i], state.occupied_rear_shift_m[i] = nxt, lens[lane] + hl
-    else:
-        state.occupied_lane[i], state.occupied_rear_shift_m[i] = dummy, 0.0
-    state.sibling_lane[i], state.sibling_overlap_m[i] = lanes.siblings[lane], lanes.sibling_overlap_m[lane]
-    f, limit, curve = float(state.speed_factor[i]), lanes.speed_limit_mps, lanes.curve_speed_mps
-    state.path_speed_sq[i] = [min(f * limit[x], curve[x]) ** 2 for x in path[:3]]
-    was_dead = state.dead_end_s_m[i] < np.inf
-    end = next((offsets[k] for k in (1, 2) if path[k] == dummy), np.inf) if active else np.inf
-    state.dead_end_s_m[i] = end
-    state.n_dead_ends += int(end < np.inf) - int(was_dead)
+    on the path, from its `path`, `lane_changing` and `committed` (a kernel: traffic_kernels.refresh; it
+    runs when a vehicle gets a new path or lane)."""
+    state.n_dead_ends += kn.refresh(int(i), *state.buffers, *lanes.kernel_arrays)

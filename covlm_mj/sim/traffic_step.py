@@ -10,10 +10,12 @@ Candidate leaders per vehicle (each a bumper gap and a speed; the IDM takes the 
    that merge point (a virtual car at the same distance before it);
 3. stop line: a junction that must be yielded to (see the docstring of :mod:`covlm_mj.sim.traffic`) or a
    dead end.
-At these array sizes numpy's fixed cost per call dominated, so the plan (leaders, junction rule, IDM) and
-the per-step move are numba kernels (:mod:`covlm_mj.sim.traffic_kernels`, bit for bit the numpy code they
-replaced) over the state's arrays; the scalar bookkeeping that runs when a car enters its next lane or
-finishes a lane change stays Python. The plan runs every `TrafficConfig.update_interval` control steps. The
+At these array sizes numpy's fixed cost per call dominated, so a step is one call of a numba kernel
+(:mod:`covlm_mj.sim.traffic_kernels`, bit for bit the numpy code it replaced) over the state's packed
+buffers: the plan (leaders, junction rule, IDM; every `TrafficConfig.update_interval` control steps), the
+move, lane-change completions, lanes ends passed and the poses. Python keeps the random picks of a car's
+next lanes (the state's numpy Generator: one `random(k)` call for the k cars that need one), the
+lane-change S-curve of the poses and, for an IDM delta other than 4, the IDM itself (numpy's power). The
 functions take the state, the static lane table and parameters, never the manager.
 """
 
@@ -25,10 +27,15 @@ from covlm_mj.sim import traffic_kernels as kernels
 from covlm_mj.sim.idm import IDMParams, idm_acceleration
 from covlm_mj.sim.lanetable import LaneTable
 from covlm_mj.sim.traffic_config import TrafficConfig
-from covlm_mj.sim.traffic_state import LaneLookup, TrafficState, choose_successor, refresh_vehicle
+from covlm_mj.sim.traffic_state import (
+    LaneLookup,
+    TrafficState,
+    choose_successor,
+    refresh_vehicle,
+    table_arrays,
+)
 
-STILL_DS_M = 0.005  # m per control step (0.18 km/h at 10 Hz): below this a car stands still
-_NO_PEDS = np.zeros((0, 2))
+_NO_PEDS, _NO_DS = np.zeros((0, 2)), np.zeros(0)
 
 
 def step_vehicles(
@@ -49,45 +56,58 @@ def step_vehicles(
     state.time_s += dt
     if m == 0:
         return
-    interval = cfg.update_interval
+    interval, p = cfg.update_interval, cfg.idm
     state.plan_phase = (state.plan_phase + 1) % interval
     ds = state.planned_ds_m
-    if state.plan_phase == 0 or ds is None or len(ds) != m:
+    plan = state.plan_phase == 0 or ds is None or len(ds) != m
+    has_ego = ego_xy is not None
+    ex, ey = (float(ego_xy[0]), float(ego_xy[1])) if has_ego else (0.0, 0.0)
+    peds = _NO_PEDS if peds is None else np.ascontiguousarray(np.asarray(peds, np.float64).reshape(-1, 2))
+    if plan:
         state.plan_phase = 0
-        ds = _plan(state, table, cfg.idm, m, dt * interval, interval, ego_xy, ego_yaw, ego_speed, peds)
-        state.planned_ds_m = ds
-    need = kernels.move(
+        if p.delta != 4.0:  # the IDM's power stays numpy's: plan apart, then only move in the kernel
+            ds = _plan(
+                state, lanes, p, m, float(dt * interval), interval, has_ego, ex, ey, ego_yaw, ego_speed, peds
+            )
+            plan = False
+    ds, completed, dead, waiting, single = kernels.step(
+        *state.buffers,
+        *lanes.kernel_arrays,
         m,
-        ds,
-        state.s_m,
-        state.lane_length_m,
         state.n_lane_changes,
-        state.lane_changing,
-        state.lane_change_progress_m,
-        state.lane_change_length_m,
-        state.still_since_s,
-        state.time_s,
-        STILL_DS_M,
-        state.lane_inv_step_per_m,
-        state.lane_first_point,
-        state.lane_last_segment,
-        table.xyh,
-        table.dxyh,
-        state.xy,
-        state.heading_rad,
-    )  # s += ds (and the lane-change progress), still_since_s; the poses too when need == 0
-    if need:
-        if state.n_lane_changes:
-            progress = state.lane_change_progress_m
-            done = state.lane_changing[:m] & (progress[:m] >= state.lane_change_length_m[:m])
-            for i in done.nonzero()[0].tolist():
-                state.lane_changing[i] = False
-                state.n_lane_changes -= 1
-                refresh_vehicle(state, lanes, i)
+        state.n_dead_ends,
+        state.any_override,
+        state.any_frozen,
+        float(state.time_s),
+        plan,
+        _NO_DS if ds is None else ds,
+        has_ego,
+        ex,
+        ey,
+        float(ego_yaw),
+        float(ego_speed),
+        peds,
+        float(p.max_accel),
+        float(p.comfort_decel),
+        float(p.time_headway),
+        float(p.min_gap),
+        float(p.max_decel),
+        float(dt * interval),
+        interval,
+    )
+    state.planned_ds_m = ds
+    state.n_lane_changes -= completed
+    state.n_dead_ends += dead
+    if waiting and single:  # cars at a lane end whose path gets a random lane: one pick each, in slot order
+        state.n_dead_ends += kernels.take_picks(
+            m, state.rng.random(waiting), *state.buffers, *lanes.kernel_arrays
+        )
+    elif waiting:  # (a car that would pass two lane ends in one step) the Python bookkeeping
         for i in (state.s_m[:m] >= state.lane_length_m[:m]).nonzero()[0].tolist():
             advance_lane(state, lanes, i)
         update_poses(state, table)
-    elif state.n_lane_changes:
+        return
+    if state.n_lane_changes:
         _lane_change_poses(state)
 
 
@@ -109,18 +129,7 @@ def advance_lane(state: TrafficState, lanes: LaneLookup, i: int) -> None:
 
 def update_poses(state: TrafficState, table: LaneTable) -> None:
     """Sets xy and heading_rad of slots below n_used from lane and s (plus the lane-change S-curve)."""
-    m = state.n_used
-    kernels.poses(
-        m,
-        state.s_m,
-        state.lane_inv_step_per_m,
-        state.lane_first_point,
-        state.lane_last_segment,
-        table.xyh,
-        table.dxyh,
-        state.xy,
-        state.heading_rad,
-    )
+    kernels.poses(state.n_used, *state.buffers, *table_arrays(table))
     if state.n_lane_changes:
         _lane_change_poses(state)
 
@@ -141,86 +150,38 @@ def _lane_change_poses(state: TrafficState) -> None:
 
 def _plan(
     state: TrafficState,
-    table: LaneTable,
-    params: IDMParams,
+    lanes: LaneLookup,
+    p: IDMParams,
     m: int,
     dt: float,
     interval: int,
-    ego_xy,
+    has_ego: bool,
+    ex: float,
+    ey: float,
     ego_yaw: float,
     ego_speed: float,
-    peds,
+    peds: np.ndarray,
 ) -> np.ndarray:
-    """Leaders, junction rule and IDM over the next dt: sets the speeds, returns the displacement per
-    control step (the interval's displacement / `interval`)."""
-    p, st, grid = params, state, table.grid
-    has_ego = ego_xy is not None
-    ex, ey = (float(ego_xy[0]), float(ego_xy[1])) if has_ego else (0.0, 0.0)
-    peds = _NO_PEDS if peds is None else np.ascontiguousarray(np.asarray(peds, np.float64).reshape(-1, 2))
-    dot_1, dot_n = kernels.dot2_modes()
-    args = (
+    """The plan for an IDM delta other than 4 (kernels, with numpy's idm_acceleration between): leaders,
+    junction rule and IDM over the next dt; sets the speeds, returns the displacement per control step."""
+    st = state
+    k, v0, cap = kernels.plan_leaders(
+        *st.buffers,
+        *lanes.kernel_arrays[:3],
         m,
-        st.pool,
-        table.n,
-        st.entry_lane,
-        st.entry_s_m,
-        st.entry_half_length_m,
-        st.entry_speed_mps,
-        st.occupied_lane,
-        st.occupied_rear_shift_m,
-        st.sibling_lane,
-        st.sibling_overlap_m,
         st.n_lane_changes,
-        st.lane_changing,
-        st.lane_change_from,
-        st.lane_change_progress_m,
-        st.lane_change_length_m,
-        st.lane_change_s_shift_m,
-        st.lane_offset_table,
-        st.merges_next,
-        st.path,
-        st.needs_junction_rule,
-        st.arrival_time_s,
-        st.committed,
-        st.lane_length_m,
         st.n_dead_ends,
-        st.dead_end_s_m,
-        st.path_offset_m,
-        st.path_speed_sq,
         st.any_override,
-        st.desired_speed_override_mps,
         float(st.time_s),
-        grid.origin[0],
-        grid.origin[1],
-        float(grid.cell),
-        grid.shape[0],
-        grid.shape[1],
-        grid.start,
-        grid.index,
-        table.pts,
-        table.hdg,
-        table.pt_lane,
-        table.pt_s,
-        table.clear_s,
         has_ego,
         ex,
         ey,
         float(ego_yaw),
         float(ego_speed),
         peds,
-        dot_1,
-        dot_n,
         float(p.comfort_decel),
         float(p.min_gap),
-        st.gap_buffer_m,
-        st.leader_speed_buffer_mps,
     )
-    k, v0, cap = kernels.plan_leaders(*args)
-    v, gaps, speeds = st.speed_mps[:m], st.gap_buffer_m, st.leader_speed_buffer_mps
-    if p.delta == 4.0:
-        idm = (float(p.max_accel), float(p.comfort_decel), float(p.time_headway), float(p.min_gap))
-        return kernels.plan_idm4(
-            m, v, v0, gaps, speeds, k, cap, *idm, float(p.max_decel), dt, interval, st.any_frozen, st.frozen
-        )
-    acc = idm_acceleration(p, v, v0, gaps[:m, :k], speeds[:m, :k])  # its power: SVML on AVX512 builds
+    v = st.speed_mps[:m]
+    acc = idm_acceleration(p, v, v0, st.gap_buffer_m[:m, :k], st.leader_speed_buffer_mps[:m, :k])
     return kernels.plan_finish(m, v, acc, cap, dt, interval, st.any_frozen, st.frozen)
