@@ -35,8 +35,6 @@ import numpy as np
 from numba.core import types
 from numba.extending import intrinsic
 
-from covlm_mj.sim.lanetable import MAX_SIBLINGS
-
 INVALID = -1e9  # lane_offset_table entry of a lane that is not on the vehicle's path
 PATH_LEN = 8  # lanes per vehicle path buffer (>= 64 m: lanes are >= 8 m long)
 STILL_DS_M = 0.005  # m per control step (0.18 km/h at 10 Hz): below this a car stands still
@@ -155,7 +153,7 @@ def _cell(x, y, ox, oy, cell, nx, ny):
 # offset + i * row length + k). `state_views` / `table_views` give numpy the same arrays as named views.
 # TrafficState buffers: int [header | entry_lane | occupied_lane | veh_i | path | sibling_lane], float
 #   [entry_f | veh_f | path_offset | lane_offset_table | path_speed_sq | sibling_overlap | gaps | speeds |
-#   xy], bool [veh_b]; the int header is (pool, n_entries, n_lanes + 1, 0).
+#   xy], bool [veh_b]; the int header is (pool, n_entries, n_lanes + 1, siblings per lane).
 STATE_HEADER = 4
 E_S, E_HALF_LENGTH, E_SPEED, E_REAR_SHIFT = 0, 1, 2, 3  # entry_f rows (columns: the entries, vehicles first)
 N_ENTRY_F = 4
@@ -169,8 +167,10 @@ N_VEH_B = 7  # veh_b rows
 # LaneTable buffers: int [header | lane_i | siblings | succ_start | succ_index | grid_start | grid_index |
 #   pt_lane], float [header | lane_f | sibling_overlap | pt | clear_s], bool [lane_b]; int header:
 #   (n_lanes + 1, points, successor entries, grid cells, grid entries, grid rows (ny), dot2 mode of 1 row,
-#   of n rows), float header: (grid origin x, y, cell, 2.0 = the exponent of refresh's pow, read at run time).
-TABLE_HEADER_I, TABLE_HEADER_F = 8, 4
+#   of n rows, siblings per lane), float header: (grid origin x, y, cell, 2.0 = the exponent of refresh's
+#   pow, read at run time). The sizes travel in the headers, not as constants: numba's disk cache is keyed
+#   on this file alone, so a constant imported from another module would go stale in it.
+TABLE_HEADER_I, TABLE_HEADER_F = 9, 4
 L_FIRST_POINT, L_LAST_SEGMENT = 0, 1  # lane_i rows (columns: the lanes, the dummy lane last)
 N_LANE_I = 2
 L_LENGTH, L_INV_STEP, L_SPEED_LIMIT = 0, 1, 2  # lane_f rows
@@ -182,8 +182,9 @@ PO_COLUMNS = PATH_LEN + 1  # path_offset columns
 
 
 @_jit
-def state_offsets(n, e, nl):
-    """Where a TrafficState's arrays start in its buffers (pool n, e entries, nl lanes with the dummy):
+def state_offsets(n, e, nl, ns):
+    """Where a TrafficState's arrays start in its buffers (pool n, e entries, nl lanes with the dummy, ns
+    siblings per lane):
     int (entry_lane, occupied_lane, veh_i, path, sibling_lane, length), float (entry_f, veh_f, path_offset,
     lane_offset_table, path_speed_sq, sibling_overlap, gaps, speeds, xy, length)."""
     el = STATE_HEADER
@@ -191,43 +192,43 @@ def state_offsets(n, e, nl):
     vi = eo + e
     pa = vi + N_VEH_I * n
     sl = pa + n * PATH_LEN
-    ni = sl + n * MAX_SIBLINGS
+    ni = sl + n * ns
     ef = 0
     vf = ef + N_ENTRY_F * e
     po = vf + N_VEH_F * n
     lot = po + n * PO_COLUMNS
     pss = lot + n * nl
     so = pss + 3 * n
-    gp = so + n * MAX_SIBLINGS
+    gp = so + n * ns
     sp = gp + 3 * n
     xy = sp + 3 * n
     nf = xy + 2 * n
     return el, eo, vi, pa, sl, ni, ef, vf, po, lot, pss, so, gp, sp, xy, nf
 
 
-def state_buffers(n: int, e: int, nl: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def state_buffers(n: int, e: int, nl: int, ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Zeroed int, float and bool buffers of a TrafficState, the int header set."""
-    o = state_offsets.py_func(n, e, nl)
+    o = state_offsets.py_func(n, e, nl, ns)
     ibuf = np.zeros(o[5], np.intp)
-    ibuf[:STATE_HEADER] = (n, e, nl, 0)
+    ibuf[:STATE_HEADER] = (n, e, nl, ns)
     return ibuf, np.zeros(o[15]), np.zeros(N_VEH_B * n, bool)
 
 
 def state_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[str, np.ndarray]:
     """The named arrays of a TrafficState as numpy views of its buffers."""
-    n, e, nl = (int(x) for x in ibuf[:3])
-    el, _, vi, pa, sl, _, ef, vf, po, lot, pss, so, gp, sp, xy, _ = state_offsets.py_func(n, e, nl)
+    n, e, nl, ns = (int(x) for x in ibuf[:4])
+    el, _, vi, pa, sl, _, ef, vf, po, lot, pss, so, gp, sp, xy, _ = state_offsets.py_func(n, e, nl, ns)
     return {
         "entry_i": ibuf[el : el + 2 * e].reshape(2, e),
         "veh_i": ibuf[vi : vi + N_VEH_I * n].reshape(N_VEH_I, n),
         "path": ibuf[pa : pa + n * PATH_LEN].reshape(n, PATH_LEN),
-        "sibling_lane": ibuf[sl : sl + n * MAX_SIBLINGS].reshape(n, MAX_SIBLINGS),
+        "sibling_lane": ibuf[sl : sl + n * ns].reshape(n, ns),
         "entry_f": fbuf[ef : ef + N_ENTRY_F * e].reshape(N_ENTRY_F, e),
         "veh_f": fbuf[vf : vf + N_VEH_F * n].reshape(N_VEH_F, n),
         "path_offset": fbuf[po : po + n * PO_COLUMNS].reshape(n, PO_COLUMNS),
         "lane_offset_table": fbuf[lot : lot + n * nl].reshape(n, nl),
         "path_speed_sq": fbuf[pss : pss + 3 * n].reshape(n, 3),
-        "sibling_overlap": fbuf[so : so + n * MAX_SIBLINGS].reshape(n, MAX_SIBLINGS),
+        "sibling_overlap": fbuf[so : so + n * ns].reshape(n, ns),
         "gaps": fbuf[gp : gp + 3 * n].reshape(n, 3),
         "speeds": fbuf[sp : sp + 3 * n].reshape(n, 3),
         "xy": fbuf[xy : xy + 2 * n].reshape(n, 2),
@@ -236,13 +237,13 @@ def state_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[st
 
 
 @_jit
-def table_offsets(nl, t, n_succ, cells, n_grid):
+def table_offsets(nl, t, n_succ, cells, n_grid, ns):
     """Where a LaneTable's arrays start in its buffers (nl lanes with the dummy, t points): int (lane_i,
     siblings, succ_start, succ_index, grid_start, grid_index, pt_lane, length), float (lane_f,
     sibling_overlap, pt, clear_s, length)."""
     li = TABLE_HEADER_I
     sib = li + N_LANE_I * nl
-    ss = sib + nl * MAX_SIBLINGS
+    ss = sib + nl * ns
     si = ss + nl + 1
     gs = si + n_succ
     gi = gs + cells + 1
@@ -250,34 +251,36 @@ def table_offsets(nl, t, n_succ, cells, n_grid):
     ni = pl + t
     lf = TABLE_HEADER_F
     lso = lf + N_LANE_F * nl
-    pt = lso + nl * MAX_SIBLINGS
+    pt = lso + nl * ns
     cs = pt + t * PT_COLUMNS
     nf = cs + nl * nl
     return li, sib, ss, si, gs, gi, pl, ni, lf, lso, pt, cs, nf
 
 
-def table_buffers(nl: int, t: int, n_succ: int, cells: int, n_grid: int):
+def table_buffers(nl: int, t: int, n_succ: int, cells: int, n_grid: int, ns: int):
     """Zeroed int, float and bool buffers of a LaneTable, the int header's sizes set."""
-    o = table_offsets.py_func(nl, t, n_succ, cells, n_grid)
+    o = table_offsets.py_func(nl, t, n_succ, cells, n_grid, ns)
     ibuf = np.zeros(o[7], np.intp)
-    ibuf[:5] = (nl, t, n_succ, cells, n_grid)
+    ibuf[:5], ibuf[8] = (nl, t, n_succ, cells, n_grid), ns
     return ibuf, np.zeros(o[12]), np.zeros(N_LANE_B * nl, bool)
 
 
 def table_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[str, np.ndarray]:
     """The arrays of a LaneTable's buffers as numpy views."""
-    nl, t, n_succ, cells, n_grid = (int(x) for x in ibuf[:5])
-    li, sib, ss, si, gs, gi, pl, _, lf, lso, pt, cs, _ = table_offsets.py_func(nl, t, n_succ, cells, n_grid)
+    nl, t, n_succ, cells, n_grid, ns = (int(x) for x in (*ibuf[:5], ibuf[8]))
+    li, sib, ss, si, gs, gi, pl, _, lf, lso, pt, cs, _ = table_offsets.py_func(
+        nl, t, n_succ, cells, n_grid, ns
+    )
     return {
         "lane_i": ibuf[li : li + N_LANE_I * nl].reshape(N_LANE_I, nl),
-        "siblings": ibuf[sib : sib + nl * MAX_SIBLINGS].reshape(nl, MAX_SIBLINGS),
+        "siblings": ibuf[sib : sib + nl * ns].reshape(nl, ns),
         "succ_start": ibuf[ss : ss + nl + 1],
         "succ_index": ibuf[si : si + n_succ],
         "grid_start": ibuf[gs : gs + cells + 1],
         "grid_index": ibuf[gi : gi + n_grid],
         "pt_lane": ibuf[pl : pl + t],
         "lane_f": fbuf[lf : lf + N_LANE_F * nl].reshape(N_LANE_F, nl),
-        "sibling_overlap": fbuf[lso : lso + nl * MAX_SIBLINGS].reshape(nl, MAX_SIBLINGS),
+        "sibling_overlap": fbuf[lso : lso + nl * ns].reshape(nl, ns),
         "pt": fbuf[pt : pt + t * PT_COLUMNS].reshape(t, PT_COLUMNS),
         "clear_s": fbuf[cs : cs + nl * nl].reshape(nl, nl),
         "lane_b": bbuf.reshape(N_LANE_B, nl),
@@ -287,7 +290,7 @@ def table_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[st
 @_jit
 def _table(tib):
     """table_offsets of a table's int buffer."""
-    return table_offsets(tib[0], tib[1], tib[2], tib[3], tib[4])
+    return table_offsets(tib[0], tib[1], tib[2], tib[3], tib[4], tib[8])
 
 
 @_jit
@@ -300,8 +303,8 @@ def plan_leaders(
     Appends this plan's pseudo-entries to the entry buffers, commits the cars the junction rule lets go,
     writes the IDM's candidate leaders (bumper gaps, speeds) into columns 0..k-1 of `gaps` / `speeds`.
     Returns (k, v0, cap): the column count, desired speeds and displacement caps (leaders, stop lines)."""
-    n, e, nl = ib[0], ib[1], ib[2]
-    el, eo, vi, pa, sl, _, _, vf, po, lot, pss, so, gp, sp, _, _ = state_offsets(n, e, nl)
+    n, e, nl, ns = ib[0], ib[1], ib[2], ib[3]
+    el, eo, vi, pa, sl, _, _, vf, po, lot, pss, so, gp, sp, _, _ = state_offsets(n, e, nl, ns)
     _, _, _, _, gs, gi, pl, _, _, _, pt, cs, _ = _table(tib)
     dummy = nl - 1
     grid_ny, dot_mode_1, dot_mode_n = tib[5], tib[6], tib[7]
@@ -314,9 +317,9 @@ def plan_leaders(
     # --- pseudo-entries: sibling connectors, old lanes of lane-changing cars, ego, pedestrians ----------
     for i in range(m):
         rear = entry_s[i] - entry_hl[i]
-        for c in range(MAX_SIBLINGS):
-            if rear < fb[so + i * MAX_SIBLINGS + c] and ne < e:
-                sib = ib[sl + i * MAX_SIBLINGS + c]
+        for c in range(ns):
+            if rear < fb[so + i * ns + c] and ne < e:
+                sib = ib[sl + i * ns + c]
                 entry_lane[ne], entry_s[ne], entry_hl[ne] = sib, entry_s[i], entry_hl[i]
                 entry_v[ne], occupied_lane[ne], rear_shift[ne] = entry_v[i], sib, entry_hl[i]
                 ne += 1
@@ -577,8 +580,8 @@ def refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed):
     and commitment; returns the change of n_dead_ends. The squares of the desired speeds use pow(x, y) with
     y = 2.0 read from the table's float header at run time: Python's x ** 2 is libm's pow(x, 2.0), which is
     not always x * x, and a literal exponent would let LLVM fold pow into x * x."""
-    n, e, nl = ib[0], ib[1], ib[2]
-    el, eo, vi, pa, sl, _, _, vf, po, lot, pss, so, _, _, _, _ = state_offsets(n, e, nl)
+    n, e, nl, ns = ib[0], ib[1], ib[2], ib[3]
+    el, eo, vi, pa, sl, _, _, vf, po, lot, pss, so, _, _, _, _ = state_offsets(n, e, nl, ns)
     li, sib, _, _, _, _, _, _, lf, lso, _, _, _ = _table(tib)
     dummy, square = nl - 1, tfb[3]
     path, offsets, row = pa + i * PATH_LEN, po + i * PO_COLUMNS, lot + i * nl
@@ -610,9 +613,9 @@ def refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed):
         ib[eo + i], fb[E_REAR_SHIFT * e + i] = nxt, length + hl
     else:
         ib[eo + i], fb[E_REAR_SHIFT * e + i] = dummy, 0.0
-    for q in range(MAX_SIBLINGS):
-        ib[sl + i * MAX_SIBLINGS + q] = tib[sib + lane * MAX_SIBLINGS + q]
-        fb[so + i * MAX_SIBLINGS + q] = tfb[lso + lane * MAX_SIBLINGS + q]
+    for q in range(ns):
+        ib[sl + i * ns + q] = tib[sib + lane * ns + q]
+        fb[so + i * ns + q] = tfb[lso + lane * ns + q]
     f = fb[vf + V_SPEED_FACTOR * n + i]
     for k in range(3):
         x = ib[path + k]
@@ -632,8 +635,8 @@ def refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed):
 @_jit
 def poses(m, ib, fb, bb, tib, tfb, tbb):
     """xy and heading of vehicles 0..m-1 on their lane centrelines (linear interpolation)."""
-    n, e, nl = ib[0], ib[1], ib[2]
-    _, _, vi, _, _, _, _, vf, _, _, _, _, _, _, xy, _ = state_offsets(n, e, nl)
+    n, e, nl, ns = ib[0], ib[1], ib[2], ib[3]
+    _, _, vi, _, _, _, _, vf, _, _, _, _, _, _, xy, _ = state_offsets(n, e, nl, ns)
     pt = _table(tib)[10]
     for i in range(m):
         u = fb[E_S * e + i] * fb[vf + V_INV_STEP * n + i]
@@ -649,8 +652,8 @@ def poses(m, ib, fb, bb, tib, tfb, tbb):
 def _next_lane(i, pick, ib, fb, bb, tib, tfb, tbb, curve_speed):
     """One turn of advance_lane's loop: vehicle i leaves its lane for path[i, 1], `pick` becomes the path's
     last lane. Returns the change of n_dead_ends."""
-    n, e, nl = ib[0], ib[1], ib[2]
-    el, _, vi, pa, _, _, _, vf, _, _, _, _, _, _, _, _ = state_offsets(n, e, nl)
+    n, e, nl, ns = ib[0], ib[1], ib[2], ib[3]
+    el, _, vi, pa, _, _, _, vf, _, _, _, _, _, _, _, _ = state_offsets(n, e, nl, ns)
     fb[E_S * e + i] -= fb[vf + V_LANE_LENGTH * n + i]
     path = pa + i * PATH_LEN
     for q in range(PATH_LEN - 1):
@@ -675,8 +678,8 @@ def step(
 
     Returns (ds, completed lane changes, change of n_dead_ends, cars waiting for a pick, whether each of them
     needs exactly one pick: then `take_picks` finishes them, else the Python advance_lane)."""
-    n, e, nl = ib[0], ib[1], ib[2]
-    _, _, _, pa, _, _, _, vf, _, _, _, _, gp, sp, _, _ = state_offsets(n, e, nl)
+    n, e, nl, ns = ib[0], ib[1], ib[2], ib[3]
+    _, _, _, pa, _, _, _, vf, _, _, _, _, gp, sp, _, _ = state_offsets(n, e, nl, ns)
     if plan_now:
         k, v0, cap = plan_leaders(
             ib, fb, bb, tib, tfb, tbb, m, n_lane_changes, n_dead_ends, any_override, time_s,
@@ -727,8 +730,8 @@ def take_picks(m, draws, ib, fb, bb, tib, tfb, tbb, curve_speed):
     """Finishes the cars `step` left at a lane end with one random pick each: draws[k] (Generator.random(),
     in slot order) picks the k-th one's new last lane as choose_successor does. Returns the change of
     n_dead_ends; sets the poses."""
-    n, e, nl = ib[0], ib[1], ib[2]
-    pa, vf = state_offsets(n, e, nl)[3], state_offsets(n, e, nl)[7]
+    n, e, nl, ns = ib[0], ib[1], ib[2], ib[3]
+    pa, vf = state_offsets(n, e, nl, ns)[3], state_offsets(n, e, nl, ns)[7]
     _, _, ss, si, _, _, _, _, _, _, _, _, _ = _table(tib)
     dead, k = 0, 0
     for i in range(m):

@@ -122,7 +122,7 @@ class TrafficState:
         """An empty state: every slot parked on the dummy lane (call refresh_vehicle for each slot)."""
         n, dummy = pool, n_lanes
         size = n + n * (MAX_SIBLINGS + 1) + MAX_OBSTACLE_ENTRIES  # vehicles, then pseudo-entries
-        buffers = kn.state_buffers(n, size, n_lanes + 1)
+        buffers = kn.state_buffers(n, size, n_lanes + 1, MAX_SIBLINGS)
         v = kn.state_views(*buffers)
         entry_i, veh_i, path, sibling_lane, entry_f, veh_f = (
             v[k] for k in ("entry_i", "veh_i", "path", "sibling_lane", "entry_f", "veh_f")
@@ -245,7 +245,7 @@ def table_arrays(table: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     nl, points = table.n + 1, len(table.xyh)
     cells, n_grid = grid.shape[0] * grid.shape[1], len(grid.index)
     n_succ = sum(len(s) for s in succ)
-    buffers = ibuf, fbuf, _ = kn.table_buffers(nl, points, n_succ, cells, n_grid)
+    buffers = ibuf, fbuf, _ = kn.table_buffers(nl, points, n_succ, cells, n_grid, MAX_SIBLINGS)
     ibuf[5:8] = (grid.shape[1], *kn.dot2_modes())
     fbuf[: kn.TABLE_HEADER_F] = (grid.origin[0], grid.origin[1], grid.cell, 2.0)
     v = kn.table_views(*buffers)
