@@ -206,3 +206,27 @@ def test_kernels_run_without_a_disk_cache():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.split()[-2:] == ["ok", "4"]
+
+
+def test_random_picks_in_the_kernel_match_python_advance_lane(monkeypatch):
+    """take_picks (one Generator.random(k) for the k cars at a lane end) and the Python advance_lane
+    (choose_successor per car) consume the same random numbers and give the same traffic."""
+
+    def run() -> np.ndarray:
+        tm = manager(20)
+        tm.reset(np.random.default_rng(11))
+        out = []
+        for _ in range(300):
+            tm.step(DT, np.array([0.0, 0.0]), 0.0, 0.0)
+            out.append(np.concatenate([tm.xy, tm.state.path.astype(float)], axis=1))
+        return np.array(out)
+
+    kernel_path = run()
+    step = kn.step
+
+    def python_picks(*args):
+        ds, completed, dead, waiting, _ = step(*args)
+        return ds, completed, dead, waiting, False  # as if a car passed two lane ends: advance_lane does all
+
+    monkeypatch.setattr(kn, "step", python_picks)
+    assert np.array_equal(kernel_path, run())
