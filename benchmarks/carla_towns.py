@@ -24,7 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from covlm_mj.bench.render import measure, poses  # noqa: E402
 from covlm_mj.env.driving_env import DrivingEnv  # noqa: E402
 from covlm_mj.sensors import CameraRigConfig, SegmentationRenderer, add_camera_rig  # noqa: E402
-from covlm_mj.sim.traffic_config import TrafficConfig  # noqa: E402
+from covlm_mj.sim.traffic.config import TrafficConfig  # noqa: E402
 from covlm_mj.sim.world import World  # noqa: E402
 from covlm_mj.towns.registry import load_town  # noqa: E402
 

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.sim.pedestrians import sidewalks
+from covlm_mj.sim.traffic.pedestrians import sidewalks
 
 
 def cpu_ms(fn, n: int) -> float:

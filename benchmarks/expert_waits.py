@@ -15,7 +15,7 @@ import numpy as np
 from covlm_mj.env.drivers.expert import ExpertDriver
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.evaluation.routes import load_eval_routes, routes_path
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.towns.registry import load_town
 
 

@@ -34,7 +34,7 @@ import numpy as np
 from covlm_mj.bench.timing import gl_renderer_string, machine_info
 from covlm_mj.env.drivers.registry import bind, make_driver
 from covlm_mj.env.driving_env import DrivingEnv
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.seg import SegBackend, detect
 

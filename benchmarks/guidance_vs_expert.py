@@ -24,7 +24,7 @@ from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.evaluation.routes import load_eval_routes, routes_path
 from covlm_mj.rl.consistency import relative_agreement
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.towns.registry import load_town
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.oracle import OracleBackend

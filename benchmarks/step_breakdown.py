@@ -12,7 +12,7 @@ import argparse
 import json
 import time
 
-import covlm_mj.sim.traffic_step as traffic_step
+import covlm_mj.sim.traffic.step as traffic_step
 from covlm_mj.bench.env import env_rate, make_env
 
 

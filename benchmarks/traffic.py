@@ -24,7 +24,7 @@ import numpy as np
 
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.sim.world import World
 from covlm_mj.towns.registry import load_town
 

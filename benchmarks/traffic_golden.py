@@ -14,8 +14,8 @@ to NaN), and the first mismatch (case, array, step, slot) is printed. Exit statu
 Variants beyond the default traffic (each on scenarios none / cut_in, seed 0): `delta3` (IDM delta = 3:
 the power the default skips), `interval1` (a plan every control step) and `dead_ends` (a third of the cars
 get a path that ends two lanes ahead: the towns have no dead ends). `--reference COMMIT` runs the traffic
-step of that commit (covlm_mj/sim/traffic_step.py from git, swapped into covlm_mj.sim.traffic) instead of
-the checkout's, to record traces of the old code for cases recorded after it changed.
+step of that commit (covlm_mj/sim/traffic_step.py from git, swapped into covlm_mj.sim.traffic.manager)
+instead of the checkout's, to record traces of the old code for cases recorded after it changed.
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-import covlm_mj.sim.traffic as traffic
+import covlm_mj.sim.traffic.manager as traffic
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
-from covlm_mj.sim.idm import IDMParams
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.sim.traffic.idm import IDMParams
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -57,6 +57,15 @@ FIELDS = (
 )
 
 
+#: modules of the traffic code before it became the package covlm_mj.sim.traffic
+MOVED = {
+    f"covlm_mj.sim.{before} ": f"covlm_mj.sim.traffic.{now} "
+    for before, now in (
+        ("traffic_state", "state"), ("traffic_config", "config"), ("idm", "idm"), ("lanetable", "lanetable"),
+    )
+}  # fmt: skip
+
+
 def reference_step_module(commit: str) -> types.ModuleType:
     """covlm_mj/sim/traffic_step.py as of `commit`, as a module of its own (not in sys.modules)."""
     src = subprocess.run(
@@ -66,6 +75,8 @@ def reference_step_module(commit: str) -> types.ModuleType:
         text=True,
         check=True,
     ).stdout
+    for before, now in MOVED.items():  # that commit's imports, by today's module names
+        src = src.replace(before, now)
     mod = types.ModuleType(f"traffic_step_{commit}")
     exec(compile(src, f"{commit}:covlm_mj/sim/traffic_step.py", "exec"), mod.__dict__)
     return mod

@@ -4,7 +4,7 @@
                                                                     [--steps 3000] [--repeats 5]
 
 "before" is covlm_mj/sim/traffic_step.py of the commit `--before` (the numpy step, loaded from git into a
-module of its own and swapped into covlm_mj.sim.traffic), "after" the checkout's. One camera-free env
+module of its own and swapped into covlm_mj.sim.traffic.manager), "after" the checkout's. One camera-free env
 (`covlm_mj.bench.env.make_env(town, "regular")`) is driven by the pure-pursuit agent through `env_rate`
 (`--steps` steps from seed `--seed`) once per implementation and repeat, the two alternating (the order
 flips every repeat), so drifts of a noisy machine hit both alike. Both replay the same episodes (the
@@ -24,7 +24,7 @@ import time
 import numpy as np
 from traffic_golden import reference_step_module, use_step_module
 
-import covlm_mj.sim.traffic_step as traffic_step
+import covlm_mj.sim.traffic.step as traffic_step
 from covlm_mj.bench.env import env_rate, make_env
 
 

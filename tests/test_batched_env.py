@@ -16,7 +16,7 @@ from covlm_mj.env.process_batch import ProcessBatchVecEnv
 from covlm_mj.env.registration import ENV_IDS, VECTOR_ENTRY_POINT
 from covlm_mj.env.vec_env import BatchedVecEnv
 from covlm_mj.sim.batch import PhysicsBatch
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 
 # Short episodes in regular traffic: stuck after 1 s standing, a step limit, routes of 40-80 m.
 SHORT = dict(

@@ -12,7 +12,7 @@ import covlm_mj  # noqa: F401  (registers the ids)
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.drivers.rollout import rollout
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.towns.registry import UnknownTownError
 
 TOWNS = ["town02", "town03"]

@@ -6,7 +6,7 @@ import numpy as np
 
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.oracle import OracleBackend
 from covlm_mj.vlm.meta_actions import MetaAction

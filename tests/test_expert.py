@@ -11,7 +11,7 @@ from covlm_mj.env.drivers.rollout import rollout
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.env.surroundings import project_points, stuck_cause, surroundings
 from covlm_mj.evaluation.routes import load_eval_routes
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.towns.registry import load_town
 
 

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from covlm_mj.cli.main import app
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.vlm.backends.base import VLMBackend
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import converse

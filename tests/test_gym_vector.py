@@ -15,7 +15,7 @@ from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.env.reward import RewardTerms
 from covlm_mj.sim.scenarios.base import CriticalObject
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 
 # Short episodes that end every way cheaply: braking gets stuck after 0.5 s, steering hard leaves the route,
 # pure pursuit drives into the scenario's stopped car, reaches the goal or runs out of steps.

@@ -206,7 +206,7 @@ def test_shipped_carla_towns_route(name):
 def test_pedestrians_walk_on_the_imported_sidewalks(name):
     """Walkers use the towns' own sidewalk strips: 30 % of carla_town03's walking points lay on a driving
     lane when they were placed beside the road's reference line (pedestrians walked into stopped cars)."""
-    from covlm_mj.sim.pedestrians import sidewalks
+    from covlm_mj.sim.traffic.pedestrians import sidewalks
 
     net = load_town(name).network
     walks = sidewalks(net)

@@ -84,7 +84,7 @@ def test_family_names():
 
 def test_reset_on_a_procedural_pool_changes_town_and_a_seed_repeats_its_episode():
     from covlm_mj.env.driving_env import DrivingEnv
-    from covlm_mj.sim.traffic_config import TrafficConfig
+    from covlm_mj.sim.traffic.config import TrafficConfig
 
     env = DrivingEnv(town="procedural:grid:3", traffic=TrafficConfig(density="empty"))
     seen = {}

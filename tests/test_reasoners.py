@@ -7,7 +7,7 @@ import pytest
 
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.oracle import OracleBackend
 from covlm_mj.vlm.backends.seg import SegBackend, detect

@@ -240,7 +240,7 @@ def test_standing_still_scores_less_than_following_the_lane() -> None:
 
     import covlm_mj  # noqa: F401 - registers the ids
     from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
-    from covlm_mj.sim.traffic_config import TrafficConfig
+    from covlm_mj.sim.traffic.config import TrafficConfig
 
     def episode_return(act, seed: int) -> float:
         env = gym.make("covlm/town02-v0", traffic=TrafficConfig(density="empty"))

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.sim.pedestrians import WALK
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
 from covlm_mj.sim.scenarios import (
     EXTRA_SLOTS,
@@ -20,7 +19,8 @@ from covlm_mj.sim.scenarios import (
     register_scenario,
     scenario_extension,
 )
-from covlm_mj.sim.traffic import PARK_Z, TrafficConfig
+from covlm_mj.sim.traffic.manager import PARK_Z, TrafficConfig
+from covlm_mj.sim.traffic.pedestrians import WALK
 from covlm_mj.sim.world import World
 from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.network import RoadOption

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.sim.pedestrians import WALK, PedestrianManager
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
-from covlm_mj.sim.traffic import PARK_Z, TrafficConfig, TrafficManager, add_traffic_bodies
-from covlm_mj.sim.traffic_config import DENSITIES
+from covlm_mj.sim.traffic.config import DENSITIES
+from covlm_mj.sim.traffic.manager import PARK_Z, TrafficConfig, TrafficManager, add_traffic_bodies
+from covlm_mj.sim.traffic.pedestrians import WALK, PedestrianManager
 from covlm_mj.sim.world import World
 from covlm_mj.towns.registry import load_town
 

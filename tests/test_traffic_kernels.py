@@ -14,10 +14,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from covlm_mj.sim import traffic_kernels as kn
-from covlm_mj.sim.idm import idm_acceleration
-from covlm_mj.sim.traffic import TrafficConfig, TrafficManager, add_traffic_bodies
-from covlm_mj.sim.traffic_state import TrafficState
+from covlm_mj.sim.traffic import kernels as kn
+from covlm_mj.sim.traffic.idm import idm_acceleration
+from covlm_mj.sim.traffic.manager import TrafficConfig, TrafficManager, add_traffic_bodies
+from covlm_mj.sim.traffic.state import TrafficState
 from covlm_mj.towns.registry import load_town
 
 DT = 0.1
@@ -189,11 +189,11 @@ def test_kernels_run_without_a_disk_cache():
         impl._locator_classes = []  # no location is writable
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            from covlm_mj.sim import traffic_kernels as kn
+            from covlm_mj.sim.traffic import kernels as kn
         assert any("without a disk cache" in str(w.message) for w in caught), [str(w.message) for w in caught]
         assert kn.step._cache.__class__.__name__ == "NullCache"
         import numpy as np, mujoco
-        from covlm_mj.sim.traffic import TrafficManager, add_traffic_bodies
+        from covlm_mj.sim.traffic.manager import TrafficManager, add_traffic_bodies
         from covlm_mj.towns.registry import load_town
         spec = mujoco.MjSpec()
         add_traffic_bodies(4, 0)(spec)

@@ -16,7 +16,7 @@ import numpy as np
 from covlm_mj.bench.timing import peak_rss_mb, rss_mb
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.driving_env import DrivingEnv
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 
 ENV_MODES = ("empty", "regular", "front", "all", "covlm")
 CAMERA_VIEWS = {"front": (1,), "all": None}

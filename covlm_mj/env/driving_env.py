@@ -35,7 +35,7 @@ from covlm_mj.env.tracking import RouteTracker
 from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
 from covlm_mj.sim.scenarios import EXTRA_SLOTS, Scenario, make_scenario, scenario_extension
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.sim.world import World, WorldConfig
 from covlm_mj.towns.registry import Town, load_town, town_family
 from covlm_mj.towns.routing import Route

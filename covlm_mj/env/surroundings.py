@@ -16,7 +16,7 @@ import numpy as np
 
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sim.scenarios.base import PARKED_PREFIX, VEHICLE_SIZE
-from covlm_mj.sim.traffic import PARK_Z, mocap_ids
+from covlm_mj.sim.traffic.manager import PARK_Z, mocap_ids
 
 #: The functions take a `covlm_mj.env.driving_env.DrivingEnv` (typed loosely: that module imports this one).
 DrivingEnv = Any

@@ -11,7 +11,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.drivers.rollout import Policy
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.training.train import guided_vec_env, load_run
 from covlm_mj.vlm.config import GuidanceConfig
 

@@ -23,7 +23,7 @@ import yaml
 
 from covlm_mj.env.driving_env import EnvConfig
 from covlm_mj.resources import assets_dir
-from covlm_mj.sim.traffic_config import DENSITIES
+from covlm_mj.sim.traffic.config import DENSITIES
 from covlm_mj.towns.network import RoadOption
 from covlm_mj.towns.registry import Town, load_town
 from covlm_mj.towns.routing import Route, junctions_crossed

@@ -41,7 +41,7 @@ from covlm_mj.evaluation.routes import (
 from covlm_mj.evaluation.routes import routes_path as shipped_routes
 from covlm_mj.rl.consistency import REFERENCE_KEY, action_meta_action, relative_agreement
 from covlm_mj.sim.scenarios import available_scenarios
-from covlm_mj.sim.traffic_config import DENSITIES
+from covlm_mj.sim.traffic.config import DENSITIES
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.config import TrainConfig, resolve_config
 from covlm_mj.training.train import load_run, run_config

@@ -15,9 +15,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from covlm_mj.sim.pedestrians import PedestrianManager
-from covlm_mj.sim.traffic import TrafficManager, add_traffic_bodies
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.sim.traffic.manager import TrafficManager, add_traffic_bodies
+from covlm_mj.sim.traffic.pedestrians import PedestrianManager
 from covlm_mj.sim.world import SpecExtension, World
 from covlm_mj.towns.routing import Route
 

@@ -21,7 +21,7 @@ import numpy as np
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent, PurePursuitConfig
 from covlm_mj.env.surroundings import EGO_HALF_LENGTH, EGO_HALF_WIDTH, project_points, surroundings
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.sim.idm import IDMParams, idm_acceleration
+from covlm_mj.sim.traffic.idm import IDMParams, idm_acceleration
 
 if TYPE_CHECKING:
     from covlm_mj.env.driving_env import DrivingEnv

@@ -11,7 +11,7 @@ from rich.progress import track
 from covlm_mj.env.drivers.registry import bind, make_driver
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 
 #: Observation (dict of arrays, batched for VecEnvs) -> action.
 Policy = Callable[[dict[str, np.ndarray]], np.ndarray]

@@ -30,7 +30,7 @@ import yaml
 from covlm_mj.resources import assets_dir
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sim.road_users import RoadUsers
-from covlm_mj.sim.traffic import PARK_Z, PATH_LEN, TRAFFIC_GROUP
+from covlm_mj.sim.traffic.manager import PARK_Z, PATH_LEN, TRAFFIC_GROUP
 from covlm_mj.sim.world import SpecExtension, World
 from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.registry import Town

@@ -7,8 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from covlm_mj.sim.lanetable import lane_table
-from covlm_mj.sim.pedestrians import WALK
 from covlm_mj.sim.scenarios.base import (
     PARKED_PREFIX,
     VEHICLE_SIZE,
@@ -19,7 +17,9 @@ from covlm_mj.sim.scenarios.base import (
     goal_after,
     register_scenario,
 )
-from covlm_mj.sim.traffic import mocap_ids
+from covlm_mj.sim.traffic.lanetable import lane_table
+from covlm_mj.sim.traffic.manager import mocap_ids
+from covlm_mj.sim.traffic.pedestrians import WALK
 from covlm_mj.towns.registry import Town
 from covlm_mj.towns.routing import Route
 

@@ -36,7 +36,7 @@ from covlm_mj.atomic import atomic_write
 from covlm_mj.env.drivers.registry import bind, driver_name, make_driver
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CAMERA_YAWS_DEG
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.vlm.backends.oracle import privileged_detections
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
 from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, narrate, reasoner_rules

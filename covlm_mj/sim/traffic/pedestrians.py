@@ -18,8 +18,8 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
-from covlm_mj.sim.traffic import PARK_Z, PEDESTRIAN_PREFIX, mocap_ids, mocap_index
-from covlm_mj.sim.traffic_config import TrafficConfig
+from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.sim.traffic.manager import PARK_Z, PEDESTRIAN_PREFIX, mocap_ids, mocap_index
 from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.registry import Town

@@ -1,4 +1,4 @@
-"""One control step of the NPC vehicles, vectorised over a :class:`~covlm_mj.sim.traffic_state.TrafficState`.
+"""One control step of the NPC vehicles, vectorised over a :class:`~covlm_mj.sim.traffic.state.TrafficState`.
 
 Candidate leaders per vehicle (each a bumper gap and a speed; the IDM takes the most restrictive):
 1. path leader: the nearest *entry* ahead on the lanes of the vehicle's path, from the dense vehicle x lane
@@ -11,7 +11,7 @@ Candidate leaders per vehicle (each a bumper gap and a speed; the IDM takes the 
 3. stop line: a junction that must be yielded to (see the docstring of :mod:`covlm_mj.sim.traffic`) or a
    dead end.
 At these array sizes numpy's fixed cost per call dominated, so a step is one call of a numba kernel
-(:mod:`covlm_mj.sim.traffic_kernels`, bit for bit the numpy code it replaced) over the state's packed
+(:mod:`covlm_mj.sim.traffic.kernels`, bit for bit the numpy code it replaced) over the state's packed
 buffers: the plan (leaders, junction rule, IDM; every `TrafficConfig.update_interval` control steps), the
 move, lane-change completions, lanes ends passed and the poses. Python keeps the random picks of a car's
 next lanes (the state's numpy Generator: one `random(k)` call for the k cars that need one), the
@@ -23,11 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from covlm_mj.sim import traffic_kernels as kernels
-from covlm_mj.sim.idm import IDMParams, idm_acceleration
-from covlm_mj.sim.lanetable import LaneTable
-from covlm_mj.sim.traffic_config import TrafficConfig
-from covlm_mj.sim.traffic_state import (
+from covlm_mj.sim.traffic import kernels
+from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.sim.traffic.idm import IDMParams, idm_acceleration
+from covlm_mj.sim.traffic.lanetable import LaneTable
+from covlm_mj.sim.traffic.state import (
     LaneLookup,
     TrafficState,
     choose_successor,

@@ -1,18 +1,18 @@
 """NPC vehicles: a fixed pool of mocap bodies driven along lane paths by the IDM, with a junction rule.
 
 State is kept in arrays over the pool (lane, s, speed, an 8-lane path buffer per vehicle and a dense
-vehicle x lane table of path offsets), so one update is a few dozen numpy operations whatever the number of
+vehicle x lane table of path offsets), so one update is one numba kernel call whatever the number of
 vehicles. Leaders: the nearest vehicle ahead on the vehicle's own lanes (a car that just turned off into a
 sibling connector counts while the two still overlap, a lane-changing car counts on both lanes), a car
 about to merge into the same next lane when it is nearer the merge point, the ego and pedestrians off the
-sidewalk on every lane that passes close to them, and a stop line (see :mod:`.traffic_step`). Junction
+sidewalk on every lane that passes close to them, and a stop line (see :mod:`.step`). Junction
 rule: before entering a junction lane that crosses or merges with others, a car waits while another car,
 the ego or a pedestrian is inside (or a car is committed to) a conflicting lane short of its conflict
 point; among waiting cars the first to arrive goes first, so waiting cars cannot deadlock each other.
 Roundabout ring lanes have priority: only entering cars wait.
 
-Three modules, imported in this order only: :mod:`.traffic_state` (the named arrays of
-:class:`TrafficState` and the scalar per-vehicle bookkeeping), :mod:`.traffic_step` (the vectorised
+Modules of the package, imported in this order only: :mod:`.state` (the named arrays of
+:class:`TrafficState` and the scalar per-vehicle bookkeeping), :mod:`.kernels` and :mod:`.step` (the
 update of a state, given the static lane table and parameters) and this one (the manager: spawning,
 scenario controls, mocap writes).
 """
@@ -27,10 +27,10 @@ import mujoco
 import numpy as np
 
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.sim.lanetable import lane_table as build_lane_table
-from covlm_mj.sim.traffic_config import DENSITIES, IDMParams, PedestrianParams, TrafficConfig
-from covlm_mj.sim.traffic_state import PATH_LEN, LaneLookup, TrafficState, choose_successor, refresh_vehicle
-from covlm_mj.sim.traffic_step import step_vehicles, update_poses
+from covlm_mj.sim.traffic.config import DENSITIES, IDMParams, PedestrianParams, TrafficConfig
+from covlm_mj.sim.traffic.lanetable import lane_table as build_lane_table
+from covlm_mj.sim.traffic.state import PATH_LEN, LaneLookup, TrafficState, choose_successor, refresh_vehicle
+from covlm_mj.sim.traffic.step import step_vehicles, update_poses
 from covlm_mj.sim.world import SpecExtension
 from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.routing import Route

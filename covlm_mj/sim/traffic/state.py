@@ -6,11 +6,12 @@ scalars. :class:`LaneLookup` holds the lane attributes that the scalar per-vehic
 Python lists (indexing a list with an int is much cheaper than indexing an array), and the kernels' packed
 copy. The functions here keep a vehicle's cached lane attributes consistent with its path; they run only
 when a vehicle is spawned, is given a new path, changes lane or enters the next lane (the step's kernel
-does the same in compiled code). The per-step update is :mod:`covlm_mj.sim.traffic_step`; the
+does the same in compiled code). The per-step update is :mod:`covlm_mj.sim.traffic.step`; the
 scenario-facing API is :class:`covlm_mj.sim.traffic.TrafficManager`.
 
-Conventions: lanes are indices into the :class:`~covlm_mj.sim.lanetable.LaneTable`; index ``n_lanes`` is
-the dummy lane (parked slots, "no lane"). `s` is arc length along a lane from its start, in metres.
+Conventions: lanes are indices into the :class:`~covlm_mj.sim.traffic.lanetable.LaneTable`; index
+``n_lanes`` is the dummy lane (parked slots, "no lane"). `s` is arc length along a lane from its start, in
+metres.
 
 Leader entries: the leader search scans one flat buffer of entries (lane, s, half length, speed, and the
 junction lane the entry occupies). Its first `pool` entries ARE the vehicles: ``lane``, ``s_m``,
@@ -20,11 +21,11 @@ the buffer (writing its speed writes its entry). The rest of the buffer is refil
 pseudo-entries: cars on a sibling lane, lane-changing cars on their old lane, the ego and pedestrians.
 Keep those arrays views: rebinding one of them (``state.s_m = ...``) silently breaks the leader search.
 
-Packed buffers: the numba kernels of :mod:`covlm_mj.sim.traffic_kernels` take three flat buffers (int,
+Packed buffers: the numba kernels of :mod:`covlm_mj.sim.traffic.kernels` take three flat buffers (int,
 float, bool) rather than dozens of arrays (each argument costs a call ~0.1-0.3 us). Every named array of a
 TrafficState, the entry buffers included, is a view of a slice of one of `buffers`
-(``traffic_kernels.state_offsets`` lays them out): the same rule holds, never rebind one. Likewise the
-:class:`~covlm_mj.sim.lanetable.LaneTable` gets packed copies of its arrays (:func:`table_arrays`).
+(``kernels.state_offsets`` lays them out): the same rule holds, never rebind one. Likewise the
+:class:`~covlm_mj.sim.traffic.lanetable.LaneTable` gets packed copies of its arrays (:func:`table_arrays`).
 """
 
 from __future__ import annotations
@@ -33,10 +34,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from covlm_mj.sim import traffic_kernels as kn
-from covlm_mj.sim.idm import IDMParams
-from covlm_mj.sim.lanetable import MAX_SIBLINGS, LaneTable
-from covlm_mj.sim.traffic_kernels import INVALID, PATH_LEN  # noqa: F401  (INVALID: lane not on the path)
+from covlm_mj.sim.traffic import kernels as kn
+from covlm_mj.sim.traffic.idm import IDMParams
+from covlm_mj.sim.traffic.kernels import INVALID, PATH_LEN  # noqa: F401  (INVALID: lane not on the path)
+from covlm_mj.sim.traffic.lanetable import MAX_SIBLINGS, LaneTable
 
 MAX_OBSTACLE_ENTRIES = 256  # leader entries per plan for lane points near the ego and pedestrians
 
@@ -101,7 +102,7 @@ class TrafficState:
     slot_index: np.ndarray  # (pool,) int: arange(pool), for row-wise fancy indexing
 
     # --- the flat buffers every array above is a view of (see the module docstring) ------------------------
-    buffers: tuple[np.ndarray, np.ndarray, np.ndarray]  # int, float, bool (traffic_kernels.state_offsets)
+    buffers: tuple[np.ndarray, np.ndarray, np.ndarray]  # int, float, bool (kernels.state_offsets)
 
     # --- scalars --------------------------------------------------------------------------------------------
     pool: int  # vehicle slots (mocap bodies)
@@ -237,7 +238,7 @@ def successors(table: LaneTable) -> list[list[int]]:
 
 
 def table_arrays(table: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The LaneTable's packed buffers for the kernels (laid out by traffic_kernels.table_offsets), built
+    """The LaneTable's packed buffers for the kernels (laid out by kernels.table_offsets), built
     once per table and kept on it."""
     if table.kernel_arrays is not None:
         return table.kernel_arrays
@@ -281,6 +282,6 @@ def choose_successor(state: TrafficState, lanes: LaneLookup, lane: int) -> int:
 def refresh_vehicle(state: TrafficState, lanes: LaneLookup, i: int) -> None:
     """Recomputes vehicle i's path offsets (path_offset_m, its lane_offset_table row), its junction and
     merge flags, its junction occupancy entry, its copies of its lane's attributes and its desired speeds
-    on the path, from its `path`, `lane_changing` and `committed` (a kernel: traffic_kernels.refresh; it
+    on the path, from its `path`, `lane_changing` and `committed` (a kernel: kernels.refresh; it
     runs when a vehicle gets a new path or lane)."""
     state.n_dead_ends += kn.refresh(int(i), *state.buffers, *lanes.kernel_arrays)

@@ -52,7 +52,7 @@ class LaneTable:
     pt_lane: np.ndarray  # (T,) lane of each stored point
     pt_s: np.ndarray  # (T,) arc length of each stored point on its lane
     grid: PointGrid | None = None
-    kernel_arrays: tuple | None = None  # packed copies for the traffic kernels (traffic_state.table_arrays)
+    kernel_arrays: tuple | None = None  # packed copies for the traffic kernels (state.table_arrays)
 
     def locate(self, lane: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(xy (N, 2), heading (N,)) at arc length s of each lane (linear interpolation, clamped)."""

@@ -1,4 +1,4 @@
-"""Numba kernels of the NPC vehicle step (:mod:`covlm_mj.sim.traffic_step` is their only caller).
+"""Numba kernels of the NPC vehicle step (:mod:`covlm_mj.sim.traffic.step` is their only caller).
 
 At ~20-40 vehicles the numpy version of the plan spent its time in numpy's fixed cost per call; these loops
 do the same arithmetic one element at a time. They reproduce the numpy code bit for bit: every IEEE
@@ -16,11 +16,11 @@ numpy calls are not plain IEEE arithmetic and need care:
   term when ``delta != 4`` (:func:`plan_leaders` + numpy + :func:`plan_finish` instead of :func:`plan`).
   ``np.cos`` / ``np.sin`` / ``np.sqrt`` of float64 are libm / IEEE on every numpy build, as ``math.*`` here.
 
-Arrays come from the :class:`~covlm_mj.sim.traffic_state.TrafficState` and the
-:class:`~covlm_mj.sim.lanetable.LaneTable` as they are (the vehicles' lane, s, half length and speed are the
-first `pool` entries of the entry buffers, so the kernels take only the entry buffers). Compiled lazily on
-first use and cached on disk (next to this file, else in numba's user-wide cache or NUMBA_CACHE_DIR); where
-no cache location is writable they are compiled in memory every process.
+Arrays come from the :class:`~covlm_mj.sim.traffic.state.TrafficState` and the
+:class:`~covlm_mj.sim.traffic.lanetable.LaneTable` as they are (the vehicles' lane, s, half length and speed
+are the first `pool` entries of the entry buffers, so the kernels take only the entry buffers). Compiled
+lazily on first use and cached on disk (next to this file, else numba's user-wide cache or NUMBA_CACHE_DIR);
+where no cache location is writable they are compiled in memory every process.
 """
 
 from __future__ import annotations
@@ -576,7 +576,7 @@ def plan_finish(m, v, acc, cap, dt, interval, any_frozen, frozen):
 
 @_jit
 def refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed):
-    """traffic_state.refresh_vehicle: vehicle i's cached path and lane attributes from its path, lane change
+    """state.refresh_vehicle: vehicle i's cached path and lane attributes from its path, lane change
     and commitment; returns the change of n_dead_ends. The squares of the desired speeds use pow(x, y) with
     y = 2.0 read from the table's float header at run time: Python's x ** 2 is libm's pow(x, 2.0), which is
     not always x * x, and a literal exponent would let LLVM fold pow into x * x."""
@@ -671,7 +671,7 @@ def step(
     has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds,
     max_accel, comfort_decel, time_headway, min_gap, max_decel, dt, interval,
 ):  # fmt: skip
-    """One control step of vehicles 0..m-1 (traffic_step.step_vehicles): the plan when `plan_now` (delta = 4
+    """One control step of vehicles 0..m-1 (step.step_vehicles): the plan when `plan_now` (delta = 4
     IDM; else `ds` is the plan's displacement per step), the move, lane-change completions, lane ends
     passed (advance_lane), the centreline poses. advance_lane's random picks come from the state's numpy
     Generator: a car that needs one stays at its lane's end and is counted.

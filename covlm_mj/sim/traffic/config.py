@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from covlm_mj.sim.idm import IDMParams
+from covlm_mj.sim.traffic.idm import IDMParams
 
 #: density -> (vehicles, pedestrians). Vehicles as VLM-RL's eval.py (`tf_num`); pedestrians alike.
 DENSITIES: dict[str, tuple[int, int]] = {"empty": (0, 0), "regular": (20, 20), "dense": (40, 40)}
