@@ -211,7 +211,7 @@ class TownSpec(_Model):
     def _references(self) -> TownSpec:
         if not self.roads and not self.lane_roads:
             raise ValueError("roads: a town needs at least one road")
-        known = ", ".join(sorted(self.nodes))
+        known = _names(self.nodes)
         road_ids: set[str] = set()
         for i, road in enumerate(self.roads):
             for key, node in (("from", road.start), ("to", road.end)):
@@ -227,7 +227,7 @@ class TownSpec(_Model):
             if junction.node not in self.nodes:
                 raise ValueError(f"junctions[{i}].node: unknown node {junction.node!r} (known: {known})")
         road_ids |= self._check_lane_roads()
-        roads = ", ".join(sorted(road_ids))
+        roads = _names(road_ids)
         for group in ("crosswalks", "street_lights", "construction_zones"):
             for i, item in enumerate(getattr(self, group)):
                 if item.road not in road_ids:
@@ -284,6 +284,11 @@ class TownSpec(_Model):
     def road(self, road_id: str) -> RoadSpec:
         """The road with this id."""
         return next(r for r in self.roads if r.id == road_id)
+
+
+def _names(ids) -> str:
+    """Ids for a one-line message: sorted, and quoted where one holds a newline or another control."""
+    return ", ".join(i if i.isprintable() else repr(i) for i in sorted(ids))
 
 
 def _format_error(path: Path, err: ValidationError) -> str:
