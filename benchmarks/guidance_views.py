@@ -31,6 +31,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+from covlm_mj.bench.suite import write_json
 from covlm_mj.bench.timing import gl_renderer_string, machine_info
 from covlm_mj.env.drivers.registry import bind, make_driver
 from covlm_mj.env.driving_env import DrivingEnv
@@ -151,11 +152,10 @@ def main() -> None:
             "objects_per_query_mean": round(float(np.mean(objects[s])), 2),
             "meta_action_same_as_first_size": round(float(np.mean(same_meta[s])), 4),
         }
-    text = json.dumps(result, indent=1)
-    print(text)
+    print(json.dumps(result, indent=1))
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+        write_json(result, args.out)
 
 
 if __name__ == "__main__":

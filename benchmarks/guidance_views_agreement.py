@@ -29,6 +29,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+from covlm_mj.bench.suite import write_json
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.seg import SegBackend, detect
 from covlm_mj.vlm.learned.dataset import load_samples
@@ -162,11 +163,10 @@ def main() -> None:
                     else None,
                 }
             result["min_pixels"][s][str(mp)] = cell
-    text = json.dumps(result, indent=1)
-    print(text)
+    print(json.dumps(result, indent=1))
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+        write_json(result, args.out)
 
 
 if __name__ == "__main__":

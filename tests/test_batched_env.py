@@ -146,24 +146,28 @@ def test_reset_mask_seeds_and_bad_input():
     assert [float(e.world.data.time) for e in batch.envs] == [times[0], 0.0, times[2]]  # none moved
 
 
-def test_sb3_batched_vec_env_matches_dummy_vec_env():
-    n, rng = 3, np.random.default_rng(2)
-    ours = BatchedVecEnv([DrivingEnv(**SHORT) for _ in range(n)], physics_threads=2)
+def assert_steps_like_dummy(ours, n: int, seed: int, steps: int) -> DummyVecEnv:
+    """Step `ours` and a DummyVecEnv of n single envs alike: equal obs, rewards, dones and infos
+    (terminal_observation included) through at least six episode ends; returns the DummyVecEnv."""
+    rng = np.random.default_rng(seed)
     dummy = DummyVecEnv([lambda: DrivingEnv(**SHORT) for _ in range(n)])
-    ours.seed(3)
-    dummy.seed(3)
+    ours.seed(seed)
+    dummy.seed(seed)
     np.testing.assert_equal(ours.reset(), dummy.reset())
     dones = 0
-    for _ in range(150):
+    for _ in range(steps):
         act = actions(rng, n)
-        a_obs, a_rew, a_done, a_info = ours.step(act)
-        b_obs, b_rew, b_done, b_info = dummy.step(act)
-        np.testing.assert_equal(a_obs, b_obs)
-        np.testing.assert_equal(a_rew, b_rew)
-        np.testing.assert_equal(a_done, b_done)
-        np.testing.assert_equal(a_info, b_info)  # terminal_observation included
-        dones += int(a_done.sum())
+        a, b = ours.step(act), dummy.step(act)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_equal(x, y)
+        dones += int(a[2].sum())
     assert dones >= 6
+    return dummy
+
+
+def test_sb3_batched_vec_env_matches_dummy_vec_env():
+    ours = BatchedVecEnv([DrivingEnv(**SHORT) for _ in range(3)], physics_threads=2)
+    dummy = assert_steps_like_dummy(ours, 3, seed=3, steps=150)
     assert ours.env_method("step_info", indices=[1])[0] == dummy.env_method("step_info", indices=[1])[0]
     ours.close()
 
@@ -214,21 +218,9 @@ def test_physics_batch_threads_give_the_inline_result():
 
 
 def test_p_processes_of_k_worlds_match_one_process_of_all():
-    n, rng = 4, np.random.default_rng(3)
-    ours = ProcessBatchVecEnv([EnvConfig(**SHORT)] * n, processes=2)
-    dummy = DummyVecEnv([lambda: DrivingEnv(**SHORT) for _ in range(n)])
+    ours = ProcessBatchVecEnv([EnvConfig(**SHORT)] * 4, processes=2)
     try:
-        ours.seed(8)
-        dummy.seed(8)
-        np.testing.assert_equal(ours.reset(), dummy.reset())
-        dones = 0
-        for _ in range(100):
-            act = actions(rng, n)
-            a, b = ours.step(act), dummy.step(act)
-            for x, y in zip(a, b, strict=True):
-                np.testing.assert_equal(x, y)
-            dones += int(a[2].sum())
-        assert dones >= 6
+        dummy = assert_steps_like_dummy(ours, 4, seed=8, steps=100)
         assert ours.env_method("step_info", indices=[3, 0]) == dummy.env_method("step_info", indices=[3, 0])
         assert ours.get_attr("steps") == dummy.get_attr("steps")
         ours.set_attr("distance", -1.0, indices=[2])
