@@ -19,8 +19,8 @@ import pytest
 from test_train import TINY
 from typer.testing import CliRunner
 
+from covlm_mj import owner_lock
 from covlm_mj.cli.main import app
-from covlm_mj.training import rundir
 from covlm_mj.training.callbacks import CHECKPOINT, STATE
 from covlm_mj.training.config import ConfigError
 from covlm_mj.training.rundir import CONFIG, LOCK, fresh_run_dir, run_lock
@@ -75,7 +75,7 @@ def test_a_second_process_is_refused_naming_the_owner_until_the_owner_is_killed(
     assert (run / LOCK).is_file()  # stale: it names a dead process, and blocks nothing
     with run_lock(run):
         assert json.loads((run / LOCK).read_text())["pid"] == os.getpid()
-    assert not (run / LOCK).exists() and not rundir._HELD
+    assert not (run / LOCK).exists() and not owner_lock.held()
 
 
 def test_the_lock_is_reentrant_and_released_on_exceptions(tmp_path):
@@ -86,7 +86,7 @@ def test_the_lock_is_reentrant_and_released_on_exceptions(tmp_path):
             pass
         assert (run / LOCK).is_file()
         raise KeyboardInterrupt  # what a SIGINT/SIGTERM checkpoint exit raises (TrainingInterrupted)
-    assert not (run / LOCK).exists() and not rundir._HELD
+    assert not (run / LOCK).exists() and not owner_lock.held()
     with run_lock(run):  # free again
         pass
 
@@ -101,7 +101,7 @@ def test_a_failed_set_up_removes_what_it_made_and_lets_go(tmp_path, existed):
             assert (run / LOCK).is_file()
             (run / CONFIG).write_text("method: mrl\n")
             raise RuntimeError("set-up failed")
-    assert not rundir._HELD
+    assert not owner_lock.held()
     if existed:
         assert run.is_dir() and not list(run.iterdir())
     else:
@@ -123,7 +123,7 @@ def test_training_holds_the_lock_past_set_up_and_lets_go_on_a_signal_stop(tmp_pa
     run = tmp_path / "run"
     with pytest.raises(TrainingInterrupted):
         training.train(tiny_config("mrl", tmp_path, timesteps=128), run_dir=run, progress=False)
-    assert (run / CONFIG).is_file() and not (run / LOCK).exists() and not rundir._HELD  # kept; free
+    assert (run / CONFIG).is_file() and not (run / LOCK).exists() and not owner_lock.held()  # kept; free
 
 
 def steps(run: Path) -> int:
@@ -176,4 +176,4 @@ def test_a_live_trainer_refuses_a_resume_and_a_killed_one_does_not(tmp_path):
     assert result.exit_code == 0, result.output
     assert f"resuming {run} at step {stopped:,}" in result.output
     assert (run / "model.zip").is_file() and steps(run) >= stopped + 128
-    assert not (run / LOCK).exists() and not rundir._HELD
+    assert not (run / LOCK).exists() and not owner_lock.held()

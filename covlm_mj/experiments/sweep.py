@@ -34,18 +34,13 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
-import errno
-import fcntl
 import json
 import os
-import shlex
 import shutil
-import socket
-import sys
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -58,6 +53,7 @@ from covlm_mj.evaluation.results import Result, write_results
 from covlm_mj.evaluation.routes import routes_town
 from covlm_mj.experiments.engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
 from covlm_mj.experiments.transfer import file_digest
+from covlm_mj.owner_lock import describe, owner_lock
 from covlm_mj.provenance import provenance
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training import train as training
@@ -393,39 +389,18 @@ def _make_engine(
     return LocalEngine(job_fn, cfg.jobs_at_once(cpus))
 
 
-def _lock_owner() -> str:
-    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else ""
-    started = time.strftime("%Y-%m-%d %H:%M:%S %z")
-    return json.dumps(
-        {"pid": os.getpid(), "host": socket.gethostname(), "started": started, "command": command}
-    )
+def _sweep_refusal(out: Path) -> Callable[[dict | None], ValueError]:
+    def refuse(owner: dict | None) -> ValueError:
+        who = describe(owner) if owner is not None else "a process that is starting up"
+        return ValueError(f"{out} is in use by another sweep ({who}); wait for it, or stop it")
+
+    return refuse
 
 
-@contextlib.contextmanager
-def sweep_lock(out: Path) -> Iterator[None]:
-    """Hold OUT/.sweep.lock (flock) for the block: one sweep at a time in a folder; a second one is
-    refused with a ValueError naming the first (pid, host, start, command). The kernel drops the lock
-    when the process dies, however it dies."""
-    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            try:
-                owner = json.loads(os.pread(fd, 4096, 0).decode("utf-8", "replace"))
-                who = f"pid {owner['pid']} on host {owner['host']}, since {owner['started']}"
-                who += f", running: {owner['command']}" if owner.get("command") else ""
-            except (ValueError, KeyError, TypeError):
-                who = "a process that is starting up"
-            raise ValueError(f"{out} is in use by another sweep ({who}); wait for it, or stop it") from None
-        except OSError as err:  # a file system without locks (some network mounts): run unguarded
-            if err.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
-                raise
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, _lock_owner().encode(), 0)
-        yield
-    finally:
-        os.close(fd)
+def sweep_lock(out: Path) -> contextlib.AbstractContextManager[None]:
+    """Hold OUT/.sweep.lock for the block (an owner lock, `covlm_mj.owner_lock`): one sweep at a time in a
+    folder; a second one, in this process or another, is refused with a ValueError naming the first."""
+    return owner_lock(out / LOCK, _sweep_refusal(out))
 
 
 def run_sweep(

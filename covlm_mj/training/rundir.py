@@ -4,23 +4,17 @@ trainer's lock, and reading what a checkpoint left there, with one-line errors t
 from __future__ import annotations
 
 import contextlib
-import errno
-import fcntl
 import json
-import os
 import pickle
-import shlex
 import shutil
-import socket
-import sys
 import time
-import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from covlm_mj.atomic import atomic_write
+from covlm_mj.owner_lock import describe, owner_lock
 from covlm_mj.provenance import provenance
 from covlm_mj.towns.registry import ALIASES
 from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
@@ -66,105 +60,42 @@ def new_run_dir(cfg: TrainConfig) -> Path:
     return path
 
 
-#: The locks this process holds: lock file -> [descriptor, depth] (a nested `run_lock` of one run passes).
-_HELD: dict[str, list[int]] = {}
+def _refusal(run_dir: Path) -> Callable[[dict | None], ConfigError]:
+    """The one line a second trainer gets, naming the process that holds the run."""
 
+    def refuse(owner: dict | None) -> ConfigError:
+        if owner is None:  # it has the lock but has not written its name yet
+            starting = "(starting up, not named yet): wait, then retry"
+            return ConfigError(f"{run_dir} is being trained by another process {starting}")
+        pid, host = owner["pid"], owner["host"]
+        return ConfigError(
+            f"{run_dir} is being trained by another process: {describe(owner)}; wait for it to finish, or "
+            f"stop it (kill -TERM {pid} on {host} saves a checkpoint) and then continue with covlm train "
+            f"--resume {run_dir}"
+        )
 
-def _owner_record() -> str:
-    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else ""
-    if len(command) > 120:
-        command = command[:117] + "..."
-    started = time.strftime("%Y-%m-%d %H:%M:%S %z")
-    return json.dumps(
-        {"pid": os.getpid(), "host": socket.gethostname(), "started": started, "command": command}
-    )
-
-
-def _owned_by(run_dir: Path, fd: int) -> str:
-    """The refusal when another process holds the lock, naming it from what it wrote into the file."""
-    try:
-        owner = json.loads(os.pread(fd, 4096, 0).decode("utf-8", "replace"))
-        pid, host = int(owner["pid"]), str(owner["host"])
-        started, command = str(owner.get("started", "?")), str(owner.get("command", ""))
-    except (OSError, ValueError, KeyError, TypeError):  # it has the lock but has not written its name yet
-        return f"{run_dir} is being trained by another process (starting up, not named yet): wait, then retry"
-    ran = f", running: {command}" if command else ""
-    return (
-        f"{run_dir} is being trained by another process: pid {pid} on host {host}, since {started}{ran}; "
-        f"wait for it to finish, or stop it (kill -TERM {pid} on {host} saves a checkpoint) and then "
-        f"continue with covlm train --resume {run_dir}"
-    )
-
-
-def _acquire(run_dir: Path, lock: Path) -> int:
-    """Open and flock `lock` (LOCK_EX, without waiting), write this process's name into it; the descriptor."""
-    for _ in range(20):
-        try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
-        except FileNotFoundError:
-            raise ConfigError(f"{run_dir}: no such run directory") from None
-        except OSError as err:
-            raise ConfigError(f"{lock}: cannot open the run's lock file ({err.strerror})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            message = _owned_by(run_dir, fd)
-            os.close(fd)
-            raise ConfigError(message) from None
-        except OSError as err:  # a file system without locks (some network mounts): train unguarded
-            if err.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
-                os.close(fd)
-                raise
-            warnings.warn(f"{lock}: the file system cannot lock files ({err.strerror}); nothing stops a "
-                          "second trainer in this run directory", stacklevel=3)  # fmt: skip
-            return fd
-        try:  # the previous owner unlinks the file as it lets go: a lock on that old file guards nothing
-            current = os.stat(lock)
-            same = (current.st_dev, current.st_ino) == (os.fstat(fd).st_dev, os.fstat(fd).st_ino)
-        except FileNotFoundError:
-            same = False
-        if same:
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, _owner_record().encode(), 0)
-            return fd
-        os.close(fd)
-    raise ConfigError(f"{lock}: could not lock the run directory (its lock file keeps being replaced)")
-
-
-def _release(lock: Path, fd: int) -> None:
-    try:  # unlinked while still held, so that a waiting process cannot lock the old file after us
-        current, mine = os.stat(lock), os.fstat(fd)
-        if (current.st_dev, current.st_ino) == (mine.st_dev, mine.st_ino):
-            os.unlink(lock)
-    except OSError:  # gone already: the run directory was removed (a failed set-up)
-        pass
-    os.close(fd)
+    return refuse
 
 
 @contextlib.contextmanager
 def run_lock(run_dir: Path | str) -> Iterator[Path]:
     """Hold `run_dir`'s lock for the `with` block: the one process that trains in a run directory (a new
     run or --resume). Another process's attempt raises ConfigError naming this one (pid, host, start,
-    command). It is an OS advisory lock (flock) on RUN/.lock: the kernel drops it when the process dies,
-    however it dies (SIGKILL, out of memory; a lost NFS client when its lease runs out), so a stale file
-    never blocks a later --resume. Re-entrant within a process. Readers (eval, export, report) take none."""
+    command). An owner lock (`covlm_mj.owner_lock`: flock on RUN/.lock, dropped by the kernel when the
+    process dies, so a stale file never blocks a later --resume). Re-entrant within a process. Readers
+    (eval, export, report) take none."""
     run_dir = Path(run_dir)
-    lock = Path(os.path.abspath(run_dir / LOCK))
-    key = str(lock)
-    if key in _HELD:
-        _HELD[key][1] += 1
-        try:
-            yield run_dir
-        finally:
-            _HELD[key][1] -= 1
-        return
-    fd = _acquire(run_dir, lock)
-    _HELD[key] = [fd, 1]
+    held = contextlib.ExitStack()
     try:
+        held.enter_context(owner_lock(run_dir / LOCK, _refusal(run_dir), reentrant=True))
+    except FileNotFoundError:
+        raise ConfigError(f"{run_dir}: no such run directory") from None
+    except ConfigError:
+        raise
+    except OSError as err:
+        raise ConfigError(f"{run_dir / LOCK}: cannot lock the run directory ({err.strerror})") from None
+    with held:
         yield run_dir
-    finally:
-        del _HELD[key]
-        _release(lock, fd)
 
 
 @contextlib.contextmanager
