@@ -8,49 +8,18 @@ batched. The scripted pure-pursuit driver's own time is never counted.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 
-import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from covlm_mj.bench.env import env_rate, make_env
+from covlm_mj.bench.env import env_config, env_rate, make_env, vec_rate
 from covlm_mj.bench.timing import Figure
 from covlm_mj.bench.train import training_rate
-from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
 from covlm_mj.env.process_batch import ProcessBatchVecEnv
 from covlm_mj.env.vec_env import BatchedVecEnv
 from covlm_mj.sim.batch import default_threads
 
 MODES = ("regular", "covlm")  # camera-free with regular traffic; + VLM guidance
-
-
-def _guided(venv: VecEnv) -> VecEnv:
-    from covlm_mj.vlm.config import GuidanceConfig
-    from covlm_mj.vlm.guidance import GuidanceVecEnv, make_guidance
-
-    return GuidanceVecEnv(venv, make_guidance(GuidanceConfig()))
-
-
-def vec_rate(make: Callable[[], VecEnv], steps: int, seed: int, mode: str = "regular") -> float:
-    """World-steps/s of a VecEnv of DrivingEnvs over `steps` batch steps (the driver's time excluded)."""
-    venv = make()
-    if mode == "covlm":
-        venv = _guided(venv)
-    agent = PurePursuitAgent()
-    venv.seed(seed)
-    obs = venv.reset()
-    n = venv.num_envs
-    elapsed = 0.0
-    try:
-        for _ in range(steps):
-            actions = np.stack([agent.act({k: v[i] for k, v in obs.items()}) for i in range(n)])
-            t0 = time.perf_counter()
-            obs, *_ = venv.step(actions)
-            elapsed += time.perf_counter() - t0
-    finally:
-        venv.close()
-    return n * steps / elapsed
 
 
 def batched(town: str, k: int, threads: int | None = None) -> Callable[[], VecEnv]:
@@ -62,7 +31,7 @@ def single(town: str) -> Callable[[], VecEnv]:
 
 
 def processes(town: str, p: int, k: int, threads: int) -> Callable[[], VecEnv]:
-    cfg = make_env(town, "regular").cfg
+    cfg = env_config(town, "regular")
     return lambda: ProcessBatchVecEnv([cfg] * (p * k), p, threads)
 
 
@@ -76,9 +45,8 @@ def batched_rates(
 ) -> dict:
     """Env figures of the section: single env, K worlds per process, P x K (medians of `repeats`)."""
     out: dict = {}
-    probe = make_env(town, "regular")
-    floor_s = probe.world.substeps / floor_substeps_per_s if floor_substeps_per_s else None
-    probe.close()
+    substeps = env_config(town, "regular").world.physics.substeps
+    floor_s = substeps / floor_substeps_per_s if floor_substeps_per_s else None
     for mode in MODES:
         rows: dict = {}
         steps = world_steps if mode == "regular" else world_steps // 2
@@ -87,7 +55,7 @@ def batched_rates(
             [
                 env_rate(plain, steps, 100 * r)
                 if mode == "regular"
-                else vec_rate(single(town), steps, 100 * r, mode)
+                else vec_rate(single(town), steps, 100 * r, guided=True)
                 for r in range(repeats)
             ]
         )
@@ -95,7 +63,8 @@ def batched_rates(
         rows["single env"] = {"world_steps_per_s": fig.to_dict()}
         for k in ks:
             n = max(steps // k, 10)
-            fig = Figure.of([vec_rate(batched(town, k), n, 100 * r, mode) for r in range(repeats)])
+            rates = [vec_rate(batched(town, k), n, 100 * r, mode == "covlm") for r in range(repeats)]
+            fig = Figure.of(rates)
             row = {"world_steps_per_s": fig.to_dict()}
             if mode == "regular" and floor_s:
                 row["overhead_ratio"] = round((1.0 / fig.median) / floor_s, 2)

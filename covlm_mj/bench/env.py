@@ -9,26 +9,33 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
+from stable_baselines3.common.vec_env import VecEnv
 
 from covlm_mj.bench.timing import peak_rss_mb, rss_mb
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
-from covlm_mj.env.driving_env import DrivingEnv
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sim.traffic.config import TrafficConfig
 
 ENV_MODES = ("empty", "regular", "front", "all", "covlm")
 CAMERA_VIEWS = {"front": (1,), "all": None}
 
 
-def make_env(town: str, mode: str) -> DrivingEnv:
-    """The env of a benchmark mode (see the module docstring)."""
+def env_config(town: str, mode: str) -> EnvConfig:
+    """The env config of a benchmark mode (see the module docstring)."""
     if mode not in ENV_MODES:
         raise ValueError(f"unknown env benchmark mode {mode!r}; allowed: {', '.join(ENV_MODES)}")
     density = "empty" if mode == "empty" else "regular"
     camera = mode if mode in CAMERA_VIEWS else None
-    return DrivingEnv(town=town, traffic=TrafficConfig(density=density), seg_camera=camera)
+    return EnvConfig(town=town, traffic=TrafficConfig(density=density), seg_camera=camera)
+
+
+def make_env(town: str, mode: str) -> DrivingEnv:
+    """The env of a benchmark mode."""
+    return DrivingEnv(env_config(town, mode))
 
 
 def env_rate(env: DrivingEnv, steps: int, seed: int) -> float:
@@ -47,25 +54,35 @@ def env_rate(env: DrivingEnv, steps: int, seed: int) -> float:
     return steps / elapsed
 
 
+def vec_rate(make: Callable[[], VecEnv], steps: int, seed: int, guided: bool = False) -> float:
+    """World-steps/s of a VecEnv of DrivingEnvs over `steps` batch steps (with VLM guidance: `seg`,
+    N = 10, 256 x 128 views), the pure-pursuit driver's time excluded."""
+    venv = make()
+    if guided:
+        from covlm_mj.vlm.config import GuidanceConfig
+        from covlm_mj.vlm.guidance import GuidanceVecEnv, make_guidance
+
+        venv = GuidanceVecEnv(venv, make_guidance(GuidanceConfig()))
+    agent = PurePursuitAgent()
+    venv.seed(seed)
+    obs = venv.reset()
+    n, elapsed = venv.num_envs, 0.0
+    try:
+        for _ in range(steps):
+            actions = np.stack([agent.act({k: v[i] for k, v in obs.items()}) for i in range(n)])
+            t0 = time.perf_counter()
+            obs, *_ = venv.step(actions)
+            elapsed += time.perf_counter() - t0
+    finally:
+        venv.close()
+    return n * steps / elapsed
+
+
 def guided_rate(town: str, steps: int, seed: int) -> float:
     """Steps/s of a one-env GuidanceVecEnv (seg backend, N = 10, regular traffic), agent time excluded."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from covlm_mj.vlm.config import GuidanceConfig
-    from covlm_mj.vlm.guidance import GuidanceVecEnv, make_guidance
-
-    venv = GuidanceVecEnv(DummyVecEnv([lambda: make_env(town, "regular")]), make_guidance(GuidanceConfig()))
-    agent = PurePursuitAgent()
-    venv.seed(seed)
-    obs = venv.reset()
-    elapsed = 0.0
-    for _ in range(steps):
-        action = agent.act({k: v[0] for k, v in obs.items()})[None]
-        t0 = time.perf_counter()
-        obs, _, _, _ = venv.step(action)
-        elapsed += time.perf_counter() - t0
-    venv.close()
-    return steps / elapsed
+    return vec_rate(lambda: DummyVecEnv([lambda: make_env(town, "regular")]), steps, seed, guided=True)
 
 
 def physics_rate(env: DrivingEnv, substeps: int) -> float:

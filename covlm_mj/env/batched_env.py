@@ -52,10 +52,10 @@ class DrivingWorlds:
         """Step the worlds in `active` (all by default) with their rows of `actions`; {world: result}."""
         index = range(len(self.envs)) if active is None else active
         envs = self.envs
-        for k in index:  # every action checked before any world moves: a bad one leaves the batch as it was
-            envs[k].check_action(actions[k])
-        for k in index:
-            envs[k].begin_step(actions[k])
+        # every action checked before any world moves: a bad one leaves the batch as it was
+        checked = [envs[k].check_action(actions[k]) for k in index]
+        for k, action in zip(index, checked, strict=True):
+            envs[k].begin_step(action, checked=True)
             self.physics.submit(envs[k].world)
         results, order = {}, iter(index)
         for _world in self.physics.wait():

@@ -194,9 +194,10 @@ class DrivingEnv(gym.Env):
             raise ValueError(f"action must be finite, got {a.tolist()}")
         return a
 
-    def begin_step(self, action) -> None:
-        """The step up to the physics: smoothing, the scenario's and the road users' step, the control."""
-        a = self.check_action(action)
+    def begin_step(self, action, checked: bool = False) -> None:
+        """The step up to the physics: smoothing, the scenario's and the road users' step, the control
+        (`checked`: the action is already `check_action`'s array)."""
+        a = action if checked else self.check_action(action)
         throttle, steer = min(max(a[0], -1.0), 1.0), min(max(a[1], -1.0), 1.0)
         if self.cfg.action_smoothing:
             k = self.cfg.action_smoothing
