@@ -53,6 +53,8 @@ class EpisodeSummary:
     reward_mean: float
     reward_std: float
     reward_total: float
+    red_lights: int = 0  # times the ego crossed a stop line while its light was red
+    offroad_m: float = 0.0  # distance driven with the car's centre outside every driving lane
 
     def to_dict(self) -> dict[str, float | int | bool | str]:
         """Plain dict (JSON-friendly) of all fields."""
@@ -118,6 +120,8 @@ class EpisodeRecorder:
         success: bool,
         termination_reason: str,
         collided: bool,
+        red_lights: int = 0,
+        offroad_m: float = 0.0,
     ) -> EpisodeSummary:
         """Summarise the recorded steps; an episode with no steps has means/stds of 0.0."""
         if not math.isfinite(route_length_m) or route_length_m < 0.0:
@@ -144,6 +148,8 @@ class EpisodeRecorder:
             reward_mean=reward_mean,
             reward_std=reward_std,
             reward_total=math.fsum(self._reward),
+            red_lights=int(red_lights),
+            offroad_m=float(offroad_m),
         )
 
 

@@ -185,6 +185,33 @@ class LaneRoadSpec(_Model):
     lanes: tuple[StripSpec, ...]
 
 
+class SignalControllerSpec(_Model):
+    """A signalised junction (CARLA's traffic-light group): its phases get green one after another, each
+    for `green_s`, then yellow for `yellow_s`, then an all-red clearance of `all_red_s` before the next
+    phase (CARLA's defaults: 10, 3 and 2 s). `offset_s` fixes where the cycle starts; None draws it from
+    the episode's seed."""
+
+    id: str
+    green_s: float = Field(default=10.0, gt=0.0, le=600.0)
+    yellow_s: float = Field(default=3.0, gt=0.0, le=60.0)
+    all_red_s: float = Field(default=2.0, ge=0.0, le=60.0)
+    offset_s: float | None = Field(default=None, ge=0.0)
+
+
+class SignalSpec(_Model):
+    """One traffic light (an OpenDRIVE `<signal>` of type 1000001): it guards the entry of `lanes` (lane
+    keys `<lane road>:<id>`, usually junction connectors; each one's start is its stop line) and shows
+    green in phase `phase` of its controller. `at`/`heading_deg` place the drawn light (None: beside the
+    stop line of its first lane, facing the traffic)."""
+
+    id: str
+    controller: str
+    phase: int = Field(ge=0, le=31)
+    lanes: tuple[str, ...] = Field(min_length=1)
+    at: Point | None = None
+    heading_deg: float | None = None
+
+
 class TownSpec(_Model):
     """A whole town: the road network and its scenery."""
 
@@ -206,6 +233,8 @@ class TownSpec(_Model):
     trees: tuple[Point, ...] = ()
     street_lights: tuple[StreetLightSpec, ...] = ()
     construction_zones: tuple[ConstructionZoneSpec, ...] = ()
+    signal_controllers: tuple[SignalControllerSpec, ...] = ()
+    signals: tuple[SignalSpec, ...] = ()
 
     @model_validator(mode="after")
     def _references(self) -> TownSpec:
@@ -232,7 +261,27 @@ class TownSpec(_Model):
             for i, item in enumerate(getattr(self, group)):
                 if item.road not in road_ids:
                     raise ValueError(f"{group}[{i}].road: unknown road {item.road!r} (known: {roads})")
+        self._check_signals()
         return self
+
+    def _check_signals(self) -> None:
+        """Unique controller and signal ids; each signal names a known controller (its lanes are checked
+        against the built network, where generated towns get their lane keys)."""
+        controllers: set[str] = set()
+        for i, c in enumerate(self.signal_controllers):
+            if c.id in controllers:
+                raise ValueError(f"signal_controllers[{i}].id: duplicate controller id {c.id!r}")
+            controllers.add(c.id)
+        ids: set[str] = set()
+        for i, sig in enumerate(self.signals):
+            if sig.id in ids:
+                raise ValueError(f"signals[{i}].id: duplicate signal id {sig.id!r}")
+            ids.add(sig.id)
+            if sig.controller not in controllers:
+                known = _names(controllers) or "none: add signal_controllers"
+                raise ValueError(
+                    f"signals[{i}].controller: unknown controller {sig.controller!r} (known: {known})"
+                )
 
     def _check_lane_roads(self) -> set[str]:
         """Unique lane-road ids and lane keys; successors name driving lanes. Returns the routed road ids."""
