@@ -22,9 +22,18 @@ class SemanticClass(IntEnum):
     STATIC_OBSTACLE = 9
     TERRAIN = 10
     EGO = 11
+    LIGHT_RED = 12  # the lit face of a traffic light, by its state (its pole and housing are POLE)
+    LIGHT_YELLOW = 13
+    LIGHT_GREEN = 14
 
 
 NUM_CLASSES = len(SemanticClass)
+#: The classes a policy's camera sees by default: a lamp counts as POLE there, as in CARLA's semantic
+#: camera, whose traffic-light class carries no state (EnvConfig.seg_light_states shows the state).
+BASE_CLASSES = 12
+LIGHT_CLASSES = (SemanticClass.LIGHT_RED, SemanticClass.LIGHT_YELLOW, SemanticClass.LIGHT_GREEN)
+#: class id -> the class a policy camera without light states sees
+BASE_CLASS_OF = np.array([*range(BASE_CLASSES), *(int(SemanticClass.POLE),) * len(LIGHT_CLASSES)], np.uint8)
 
 #: RGB colour per class id, close to CARLA's CityScapes palette.
 PALETTE = np.array(
@@ -41,6 +50,9 @@ PALETTE = np.array(
         (250, 170, 30),  # static obstacle (cones, barriers)
         (152, 251, 152),  # terrain / grass
         (255, 255, 255),  # ego
+        (255, 0, 0),  # traffic light: red lamp
+        (255, 200, 0),  # traffic light: yellow lamp
+        (0, 230, 60),  # traffic light: green lamp
     ],
     dtype=np.uint8,
 )

@@ -29,18 +29,22 @@ from covlm_mj.env.observations import (
 )
 from covlm_mj.env.render import FrameComposer
 from covlm_mj.env.reward import LaneReward, RewardConfig
+from covlm_mj.env.route_lights import RouteLights
 from covlm_mj.env.surroundings import collision_record, stuck_cause
 from covlm_mj.env.town_worlds import TownWorld, TownWorldCache, static_obstacles
 from covlm_mj.env.tracking import RouteTracker
+from covlm_mj.semantics import BASE_CLASSES, NUM_CLASSES
 from covlm_mj.sensors.cameras import CameraRigConfig, add_camera_rig
 from covlm_mj.sim.road_users import RoadUsers, road_users_extension
 from covlm_mj.sim.scenarios import EXTRA_SLOTS, Scenario, make_scenario, scenario_extension
 from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.sim.traffic.lights import lamp_geoms, traffic_lights_extension
 from covlm_mj.sim.world import World, WorldConfig
 from covlm_mj.towns.registry import Town, load_town, town_family
 from covlm_mj.towns.routing import Route
+from covlm_mj.towns.signals import signal_plan
 
-TERMINATIONS = ("collision", "off_route", "heading", "stuck", "success")
+TERMINATIONS = ("collision", "off_route", "heading", "stuck", "red_light", "success")
 SEG_CAMERA_MODES = ("front", "all")
 PRIVILEGED_RANGE_M = 80.0
 DEADLOCK_CHECK_STEPS = 10  # NPC deadlocks are sampled this often (s at 10 Hz: 1)
@@ -66,6 +70,8 @@ class EnvConfig:
     render_backend: str | None = None  # "egl" / "osmesa"; None: $MUJOCO_GL, else egl
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     scenario: str | None = None  # a critical-object scenario: registered name, preset, or YAML file
+    terminate_on_red_light: bool = False  # end the episode (a failure) when the ego runs a red light
+    seg_light_states: bool = False  # the policy's camera sees lamp states (else a lamp is POLE, as CARLA)
     reward: RewardConfig = field(default_factory=RewardConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
 
@@ -131,10 +137,11 @@ class DrivingEnv(gym.Env):
         self.terms: list[ObservationTerm] = [Waypoints(cfg.n_waypoints), VehicleMeasures()]
         if cfg.maneuver_prior:
             self.terms.append(ManeuverPrior())
+        classes = NUM_CLASSES if cfg.seg_light_states else BASE_CLASSES
         if cfg.seg_camera is not None and cfg.seg_cell > 1:
-            self.terms.append(SegGrid(cfg.camera, cfg.seg_camera, cfg.seg_cell))
+            self.terms.append(SegGrid(cfg.camera, cfg.seg_camera, cfg.seg_cell, classes))
         elif cfg.seg_camera is not None:
-            self.terms.append(SegCamera(cfg.camera, cfg.seg_camera))
+            self.terms.append(SegCamera(cfg.camera, cfg.seg_camera, classes))
         self.observation_space = gym.spaces.Dict({t.key: t.space() for t in self.terms})
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.reward_fn = LaneReward(cfg.reward)
@@ -166,6 +173,8 @@ class DrivingEnv(gym.Env):
         if self.scenario is not None:
             self.scenario.reset(self.np_random, route, self.road_users, self.world)
         self.tracker = RouteTracker(route)
+        self.route_lights = RouteLights(route, self.town.network, self.lights, self.world.car.cfg.length / 2)
+        self.route_lights.start(self.tracker.s)
         self.reward_fn.reset()
         self.recorder.reset()
         self.last_action = np.zeros(2)
@@ -174,6 +183,8 @@ class DrivingEnv(gym.Env):
         self.steps = 0
         self.slow_steps = 0
         self.distance = 0.0
+        self.offroad_m = 0.0
+        self.ran_red_light = False
         self.npc_deadlocks = 0  # the most NPCs standing still >= 30 s (no scenario holding them) at once
         self._read_state()
         return self._observation(), self._info("running")
@@ -223,6 +234,9 @@ class DrivingEnv(gym.Env):
         x, y, _ = self.ego_pose
         step_distance = math.hypot(x - x0, y - y0)
         self.distance += step_distance
+        self.ran_red_light = self.route_lights.update(self.tracker.s)
+        if step_distance and self._off_road():
+            self.offroad_m += step_distance
         self.steps += 1
         reason = self._termination()
         terminated = reason != "running"
@@ -244,8 +258,9 @@ class DrivingEnv(gym.Env):
         if terminated or truncated:
             info["npc_deadlocks"] = self.npc_deadlocks
             info["summary"] = self.recorder.summary(
-                t.route.length, t.completion, reason == "success", reason, reason == "collision"
-            ).to_dict()
+                t.route.length, t.completion, reason == "success", reason, reason == "collision",
+                red_lights=self.route_lights.red_runs, offroad_m=self.offroad_m,
+            ).to_dict()  # fmt: skip
         return self._observation(), float(reward), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
@@ -275,13 +290,16 @@ class DrivingEnv(gym.Env):
         cfg = self.cfg
         nv, npd = cfg.traffic.counts
         pool = (nv + EXTRA_SLOTS[0], npd + EXTRA_SLOTS[1]) if self.scenario else None
+        plan = signal_plan(town.network, cfg.traffic.lights)
         extensions = [add_camera_rig(cfg.camera), road_users_extension(cfg.traffic, pool)]
+        extensions.append(traffic_lights_extension(plan))
         if self.scenario is not None:
             extensions.append(scenario_extension())
         world = World(town, cfg.world, extensions)
-        has_users = nv + npd > 0 or self.scenario is not None
+        has_users = nv + npd > 0 or self.scenario is not None or plan.n_heads > 0
         users = RoadUsers(world, cfg.traffic) if has_users else None
-        return TownWorld(town, world, users, *static_obstacles(world.model))
+        lamps = lamp_geoms(world.model, plan.n_heads)
+        return TownWorld(town, world, users, *static_obstacles(world.model), lamp_geoms=lamps)
 
     def share_renderers(self, pool: dict[str, dict]) -> None:
         """Draw views with the renderers in `pool`, shared with other envs of this process that hold the
@@ -300,6 +318,8 @@ class DrivingEnv(gym.Env):
             tw.road_users,
             tw.renderers,
         )
+        self.lights = tw.road_users.vehicles.lights if tw.road_users is not None else None
+        self._lamps = tw.lamp_geoms
         self.static_obstacles = tw.static_obstacles
         self.static_obstacle_heading = tw.static_obstacle_heading
         self.static_obstacle_half_size = tw.static_obstacle_half_size
@@ -337,7 +357,8 @@ class DrivingEnv(gym.Env):
         if key not in self._renderers:
             backend = self.cfg.render_backend
             self._renderers[key] = SegmentationRenderer(self.world.model, cfg, backend=backend)
-        return self._renderers[key].render(self.world.data, views=which)
+        lamps = (self._lamps, self.lights.lamp_classes()) if len(self._lamps) else None
+        return self._renderers[key].render(self.world.data, views=which, geom_classes=lamps)
 
     def vlm_inputs(
         self, width: int | None = None, height: int | None = None, privileged: bool = False
@@ -394,9 +415,21 @@ class DrivingEnv(gym.Env):
         self.slow_steps = self.slow_steps + 1 if abs(self.speed_kmh) < cfg.stuck_speed_kmh else 0
         if self.slow_steps >= self._stuck_steps:
             return "stuck"
+        if self.ran_red_light and cfg.terminate_on_red_light:
+            return "red_light"
         if t.distance_to_goal(*self.ego_pose[:2]) < cfg.success_radius_m and t.completion > 0.5:
             return "success"
         return "running"
+
+    def _off_road(self) -> bool:
+        """Whether the car's centre is outside every driving lane (checked only once off its route's)."""
+        t = self.tracker
+        lane = int(t.route.lanes[min(t.index, len(t.route.lanes) - 1)])
+        if abs(t.deviation) <= 0.5 * self.town.network.lanes[lane].width:
+            return False
+        x, y, yaw = self.ego_pose
+        near = self.town.network.project(np.array([x, y]))
+        return abs(near.d) > 0.5 * self.town.network.lanes[near.lane].width
 
     def _observation(self) -> dict[str, np.ndarray]:
         return {term.key: term(self) for term in self.terms}
@@ -424,6 +457,7 @@ class DrivingEnv(gym.Env):
             "collision_with": "" if self.collision is None else self.collision.name.lower(),
             "reward_terms": self.reward_fn.terms.to_dict(),  # all zero (failed False) after reset
             "critical_objects": self.scenario.critical_objects() if self.scenario is not None else [],
+            "red_lights": self.route_lights.red_runs,  # red lights the ego ran so far this episode
         }
         if self.impact_speed_kmh is not None:
             info["impact_speed_kmh"] = float(self.impact_speed_kmh)

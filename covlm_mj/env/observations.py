@@ -13,7 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 from gymnasium import spaces
 
-from covlm_mj.semantics import NUM_CLASSES
+from covlm_mj.semantics import BASE_CLASS_OF, BASE_CLASSES, NUM_CLASSES
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CameraRigConfig
 from covlm_mj.towns.network import RoadOption
 
@@ -86,19 +86,26 @@ class ManeuverPrior:
 
 
 class SegCamera:
-    """The RL baseline's image: class ids (uint8) of the front view (1, H, W) or of all six (6, H, W)."""
+    """The RL baseline's image: class ids (uint8) of the front view (1, H, W) or of all six (6, H, W).
+    With `classes` = BASE_CLASSES (the default) a traffic light's lamp shows as POLE, as in CARLA's
+    semantic camera; NUM_CLASSES shows its state (LIGHT_RED, LIGHT_YELLOW, LIGHT_GREEN)."""
 
     key = "seg_camera"
 
-    def __init__(self, camera: CameraRigConfig, mode: str = "front"):
-        self.camera, self.mode = camera, mode
+    def __init__(self, camera: CameraRigConfig, mode: str = "front", classes: int = BASE_CLASSES):
+        if classes not in (BASE_CLASSES, NUM_CLASSES):
+            raise ValueError(f"classes must be {BASE_CLASSES} or {NUM_CLASSES}, got {classes}")
+        self.camera, self.mode, self.classes = camera, mode, classes
         self.n = 1 if mode == "front" else len(CAMERA_NAMES)
 
     def space(self) -> spaces.Box:
-        return spaces.Box(0, NUM_CLASSES - 1, (self.n, self.camera.height, self.camera.width), np.uint8)
+        return spaces.Box(0, self.classes - 1, (self.n, self.camera.height, self.camera.width), np.uint8)
 
     def __call__(self, env: DrivingEnv) -> np.ndarray:
-        return env.views(which=(1,)) if self.mode == "front" else env.views()
+        ids = env.views(which=(1,)) if self.mode == "front" else env.views()
+        if self.classes == BASE_CLASSES and env.lights is not None and env.lights.enabled:
+            return BASE_CLASS_OF[ids]
+        return ids
 
 
 class SegGrid:
@@ -108,31 +115,35 @@ class SegGrid:
 
     key = "seg_grid"
 
-    def __init__(self, camera: CameraRigConfig, mode: str = "front", cell: int = 4):
+    def __init__(
+        self, camera: CameraRigConfig, mode: str = "front", cell: int = 4, classes: int = BASE_CLASSES
+    ):
         if camera.height % cell or camera.width % cell:
             raise ValueError(
                 f"seg_cell {cell} must divide the camera's {camera.width} x {camera.height} pixels"
             )
-        self.ids = SegCamera(camera, mode)
+        self.ids = SegCamera(camera, mode, classes)
         self.cell = cell
         self.rows, self.cols = camera.height // cell, camera.width // cell
         rows = np.arange(camera.height) // cell
         cols = np.arange(camera.width) // cell
         self._cell_index = (rows[:, None] * self.cols + cols[None, :]).astype(np.int64)
-        self.shape = (self.ids.n * NUM_CLASSES, self.rows, self.cols)
+        self.shape = (self.ids.n * classes, self.rows, self.cols)
 
     def space(self) -> spaces.Box:
         return spaces.Box(0, self.cell * self.cell, self.shape, np.uint8)
 
     def __call__(self, env: DrivingEnv) -> np.ndarray:
-        counts = class_counts(self.ids(env), self._cell_index, self.rows * self.cols)
+        counts = class_counts(self.ids(env), self._cell_index, self.rows * self.cols, self.ids.classes)
         return counts.reshape(self.shape)
 
 
-def class_counts(ids: np.ndarray, cell_index: np.ndarray, n_cells: int) -> np.ndarray:
-    """(K, H, W) class ids -> (K, NUM_CLASSES, n_cells) pixel counts per class and cell, uint8."""
+def class_counts(
+    ids: np.ndarray, cell_index: np.ndarray, n_cells: int, classes: int = BASE_CLASSES
+) -> np.ndarray:
+    """(K, H, W) class ids (< `classes`) -> (K, classes, n_cells) pixel counts per class and cell, uint8."""
     views = ids.shape[0]
-    plane = NUM_CLASSES * n_cells
+    plane = classes * n_cells
     index = ids.astype(np.int64) * n_cells + cell_index + (np.arange(views) * plane)[:, None, None]
     counts = np.bincount(index.ravel(), minlength=views * plane)
-    return counts.astype(np.uint8).reshape(views, NUM_CLASSES, n_cells)
+    return counts.astype(np.uint8).reshape(views, classes, n_cells)

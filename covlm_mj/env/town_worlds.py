@@ -36,6 +36,7 @@ class TownWorld:
     static_obstacle_heading: np.ndarray  # (N,)
     static_obstacle_half_size: np.ndarray  # (N, 2) half length, half width (m)
     renderers: dict[tuple[int, int], Any] = field(default_factory=dict)
+    lamp_geoms: np.ndarray = field(default_factory=lambda: np.zeros(0, np.intp))  # traffic lights' lamps
 
     def close(self) -> None:
         """Free the GL renderers made for this world."""

@@ -26,8 +26,9 @@ NOT_POLICY_INPUTS = (REFERENCE_KEY,)  # what the consistency loss reads; the pol
 class DrivingExtractor(BaseFeaturesExtractor):
     """Concatenates CNN features of the class image (if any) with MLP features of every vector key.
 
-    `seg_camera` is (K, H, W) uint8 class ids; it enters the CNN as K x NUM_CLASSES one-hot channels, so
-    the network never treats class ids as intensities. `seg_grid` is (K x NUM_CLASSES, h, w) pixel counts,
+    `seg_camera` is (K, H, W) uint8 class ids; it enters the CNN as K x C one-hot channels (C = the
+    space's classes: its high + 1, 12 by default, 15 with lamp states), so the network never treats class
+    ids as intensities. `seg_grid` is (K x C, h, w) pixel counts,
     scaled to fractions. Vector keys are flattened in sorted key order.
     """
 
@@ -47,7 +48,8 @@ class DrivingExtractor(BaseFeaturesExtractor):
             if self.image_key == GRID_KEY:
                 self.cnn, self.cell_pixels = grid_cnn(shape[0], cnn_dim), float(spaces_[GRID_KEY].high.max())
             else:
-                self.cnn = nature_cnn(shape[0] * NUM_CLASSES, cnn_dim)
+                self.classes = int(spaces_[IMAGE_KEY].high.max()) + 1
+                self.cnn = nature_cnn(shape[0] * self.classes, cnn_dim)
             mlp_dim = features_dim - cnn_dim
         self.mlp = nn.Sequential(nn.Linear(vec_dim, 256), nn.ReLU(), nn.Linear(256, mlp_dim), nn.ReLU())
 
@@ -62,7 +64,7 @@ class DrivingExtractor(BaseFeaturesExtractor):
         if self.image_key == GRID_KEY:
             image = image.float() / self.cell_pixels
         else:
-            image = class_onehot(image)
+            image = class_onehot(image, self.classes)
         return th.cat([self.cnn(image.contiguous(memory_format=self.memory_format)), out], dim=1)
 
 
@@ -90,14 +92,14 @@ def conv_encoder(in_channels: int, out_dim: int, layers: list[tuple[int, int, in
     )
 
 
-def class_onehot(ids: th.Tensor) -> th.Tensor:
-    """(B, K, H, W) class ids -> (B, K * NUM_CLASSES, H, W) float one-hot, view-major channels.
+def class_onehot(ids: th.Tensor, classes: int = NUM_CLASSES) -> th.Tensor:
+    """(B, K, H, W) class ids -> (B, K * classes, H, W) float one-hot, view-major channels.
 
     A scatter into a zeroed float buffer, instead of `one_hot(...).permute(...).float()`, which built an
     int64 tensor and copied it twice.
     """
-    ids = ids.long().clamp_(0, NUM_CLASSES - 1)
+    ids = ids.long().clamp_(0, classes - 1)
     batch, views, height, width = ids.shape
-    onehot = th.zeros(batch, views, NUM_CLASSES, height, width, device=ids.device)
+    onehot = th.zeros(batch, views, classes, height, width, device=ids.device)
     onehot.scatter_(2, ids.unsqueeze(2), 1.0)
-    return onehot.view(batch, views * NUM_CLASSES, height, width)
+    return onehot.view(batch, views * classes, height, width)

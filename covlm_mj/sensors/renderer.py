@@ -266,6 +266,8 @@ class SegmentationRenderer:
             self._segclass = np.where(cls > 0, cls - 1, _NONE_SEGID).astype(np.int32)
             self._segbuf = np.empty(n, np.int32)
             self._objid = objid.copy()
+            self._scene_index = np.full(self.model.ngeom, -1, np.intp)  # model geom -> scene index
+            self._scene_index[objid[model_geom]] = np.flatnonzero(model_geom)
         elif self._objid is None or len(self._objid) != n:
             geoms = scene.geoms[:n]
             objid = np.array([g.objid for g in geoms], np.int64)
@@ -274,6 +276,9 @@ class SegmentationRenderer:
             self._lut[:] = 0
             self._lut[segid[ok] + 1] = self.geom_class[objid[ok]]
             self._objid = objid
+            self._scene_index = np.full(self.model.ngeom, -1, np.intp)  # model geom -> its segid
+            self._scene_index[objid[ok]] = segid[ok]
+            self._lut_base = self._lut.copy()
 
     def _visibility(self, data: mujoco.MjData) -> np.ndarray:
         """(6, ngeom) bool: whether each scene geom's bounding sphere touches each view's frustum."""
@@ -290,11 +295,36 @@ class SegmentationRenderer:
         vis |= r <= 0.0  # unbounded (planes) or not a model geom
         return vis
 
+    def _frame_classes(self, geom_classes: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray | None:
+        """This frame's class colours (fast path) with `geom_classes` = (model geom ids, their classes now)
+        applied, e.g. the lamps of traffic lights; the LUT path rewrites its lookup table instead."""
+        if geom_classes is None:
+            if not self._fast and getattr(self, "_lut_base", None) is not None:
+                np.copyto(self._lut, self._lut_base)
+            return self._segclass if self._fast else None
+        ids, classes = geom_classes
+        pos = self._scene_index[ids]
+        shown = pos >= 0
+        if not self._fast:
+            np.copyto(self._lut, self._lut_base)
+            self._lut[pos[shown] + 1] = classes[shown]
+            return None
+        seg = self._segclass.copy()
+        cls = classes[shown].astype(np.int32)
+        seg[pos[shown]] = np.where(cls > 0, cls - 1, _NONE_SEGID)
+        return seg
+
     def render(
-        self, data: mujoco.MjData, out: np.ndarray | None = None, views: tuple[int, ...] | None = None
+        self,
+        data: mujoco.MjData,
+        out: np.ndarray | None = None,
+        views: tuple[int, ...] | None = None,
+        geom_classes: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """(6, H, W) uint8 class ids of the six views (rig order; 0 = sky) for the state in `data`; with
-        `views` (rig indices), only those are drawn and returned, (len(views), H, W)."""
+        `views` (rig indices), only those are drawn and returned, (len(views), H, W). `geom_classes` =
+        (model geom ids, classes) overrides those geoms' classes for this frame (the lamps of traffic
+        lights show their state: a renderer is shared by worlds whose lights differ)."""
         if not self.segmentation:
             raise RuntimeError("renderer was created with segmentation=False")
         ks = range(len(CAMERA_NAMES)) if views is None else views
@@ -302,16 +332,17 @@ class SegmentationRenderer:
         self._update_scene(data)
         np.copyto(self._scene.flags, self._seg_flags)
         self._refresh_classes()
+        segclass = self._frame_classes(geom_classes)
         g = self._geoms[: self._scene.ngeom] if self._fast else None
         vis = self._visibility(data) if self._fast and self.cull else None
         for k in ks:
             self._set_camera(data, k)
             if g is not None:
                 if vis is None:
-                    g["segid"] = self._segclass
+                    g["segid"] = segclass
                 else:
                     self._segbuf.fill(-1)
-                    np.copyto(self._segbuf, self._segclass, where=vis[k])
+                    np.copyto(self._segbuf, segclass, where=vis[k])
                     g["segid"] = self._segbuf
             mujoco.mjr_render(self._rects[k], self._scene, self._ctx)
         mujoco.mjr_readPixels(self._buf, None, self._full, self._ctx)

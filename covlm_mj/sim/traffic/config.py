@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from covlm_mj.sim.traffic.idm import IDMParams
+from covlm_mj.towns.signals import SIGNAL_MODES
 
 #: density -> (vehicles, pedestrians). Vehicles as VLM-RL's eval.py (`tf_num`); pedestrians alike.
 DENSITIES: dict[str, tuple[int, int]] = {"empty": (0, 0), "regular": (20, 20), "dense": (40, 40)}
@@ -45,6 +46,9 @@ class TrafficConfig:
     horizon: float = 50.0  # m looked ahead for leaders, obstacles and junctions
     update_interval: int = 2  # control steps per traffic plan (leaders, junction rule, IDM); poses every step
     collision_radius: float | None = 12.0  # m: only bodies this close to the ego collide (None: all do)
+    # traffic lights (covlm_mj.towns.signals): "auto" the town's, else lights by rule at its junctions;
+    # "town" only the town's; "rule" by rule everywhere; "off" none
+    lights: str = "off"
 
     def __post_init__(self) -> None:
         if self.density not in DENSITIES:
@@ -58,6 +62,10 @@ class TrafficConfig:
             raise ValueError(f"update_interval must be >= 1, got {self.update_interval}")
         if self.jaywalk_rate is not None and self.jaywalk_rate < 0:
             raise ValueError(f"jaywalk_rate must be >= 0, got {self.jaywalk_rate}")
+        if self.lights not in SIGNAL_MODES:
+            raise ValueError(
+                f"unknown traffic-light mode {self.lights!r}; allowed: {', '.join(SIGNAL_MODES)}"
+            )
 
     @property
     def counts(self) -> tuple[int, int]:

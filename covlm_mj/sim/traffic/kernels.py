@@ -294,11 +294,37 @@ def _table(tib):
 
 
 @_jit
+def _light_stop(i, ib, fb, pa, lot, nl, dummy, entry_s, entry_hl, entry_v, lane_light, comfort_decel):
+    """Distance from car i's front to the stop line of a light that holds it (inf: none): the start of
+    the first lane among its next two whose light is red, or yellow with room to stop comfortably."""
+    front, v = entry_s[i] + entry_hl[i], entry_v[i]
+    for q in range(1, 3):
+        lane = ib[pa + i * PATH_LEN + q]
+        if lane == dummy:
+            break
+        state = lane_light[lane]
+        if state == 0:
+            continue
+        d = fb[lot + i * nl + lane] - front
+        if d < 0.0:
+            continue  # its front is past the line: it drives on
+        if state == 1 and d < v * v * (0.5 / comfort_decel):
+            continue  # yellow too close to stop: go
+        return d
+    return INF
+
+
+@_jit
 def plan_leaders(
     ib, fb, bb, tib, tfb, tbb, m, n_lane_changes, n_dead_ends, any_override, time_s,
-    has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, comfort_decel, min_gap,
+    has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, lane_light, comfort_decel, min_gap,
 ):  # fmt: skip
-    """Leaders, junction rule and desired speeds of vehicles 0..m-1 (the plan up to the IDM).
+    """Leaders, traffic lights, junction rule and desired speeds of vehicles 0..m-1 (the plan up to the IDM).
+
+    `lane_light` (one per lane, or empty without lights) is the state of the light guarding each lane's
+    entry (0 green or none, 1 yellow, 2 red): a car stops at the start of the first guarded lane of its
+    next two that is red, or yellow with room to stop at `comfort_decel`; a car held by a light takes no
+    part in the junction rule (a commitment it had is withdrawn, so it blocks no conflicting lane).
 
     Appends this plan's pseudo-entries to the entry buffers, commits the cars the junction rule lets go,
     writes the IDM's candidate leaders (bumper gaps, speeds) into columns 0..k-1 of `gaps` / `speeds`.
@@ -430,6 +456,19 @@ def plan_leaders(
         d_front[i] = (lane_length[i] - entry_s[i]) - entry_hl[i]
     has_stop = False
     stop = np.empty(m)
+    has_light = lane_light.shape[0] > 0
+    light_stop = np.empty(m if has_light else 0)
+    if has_light:
+        has_light = False
+        for i in range(m):
+            light_stop[i] = _light_stop(
+                i, ib, fb, pa, lot, nl, dummy, entry_s, entry_hl, entry_v, lane_light, comfort_decel
+            )
+            if light_stop[i] < INF:
+                has_light = True
+                if committed[i] and not tbb[L_IN_JUNCTION * nl + entry_lane[i]]:  # withdraw the commitment
+                    committed[i], needs_rule[i] = False, True
+                    occupied_lane[i], rear_shift[i] = dummy, 0.0
     approaching, na = np.empty(m, np.intp), 0
     for i in range(m):
         if needs_rule[i]:
@@ -452,7 +491,8 @@ def plan_leaders(
                     break
             wait[a] = blocked[a]
             v, df = entry_v[i], d_front[i]
-            if df <= _max(v * v * brake + AT_LINE_EXTRA_M, AT_LINE_MIN_M) and lead_gap[i] > df:
+            held = has_light and light_stop[i] < INF  # waits for its light, not for the junction rule
+            if df <= _max(v * v * brake + AT_LINE_EXTRA_M, AT_LINE_MIN_M) and lead_gap[i] > df and not held:
                 at_line[n_at] = a
                 n_at += 1
         if n_at:
@@ -492,6 +532,16 @@ def plan_leaders(
             end = fb[vf + V_DEAD_END * n + i] - (entry_s[i] + entry_hl[i]) + (min_gap - STOP_LINE_OFFSET)
             stop[i] = _min(stop[i], end) if has_stop else end
         has_stop = True
+    line_cap = np.empty(m if has_light else 0)  # the cap of a car's stop: its lane's end, or its light's line
+    if has_light:
+        for i in range(m):
+            line_cap[i] = d_front[i] if has_stop and stop[i] < INF else INF
+            if not has_stop:
+                stop[i] = INF
+            if light_stop[i] < INF:
+                stop[i] = _min(stop[i], light_stop[i] + (min_gap - STOP_LINE_OFFSET))
+                line_cap[i] = _min(line_cap[i], _max(light_stop[i], 0.0))
+        has_stop = True
 
     # --- desired speed: lane limit x factor, capped in bends, anticipated over the next two lanes ---------
     v0 = np.empty(m)
@@ -521,7 +571,7 @@ def plan_leaders(
         c = c - CAP_MARGIN_M
         if has_stop:
             fb[gp + i * 3 + k - 1], fb[sp + i * 3 + k - 1] = stop[i], 0.0
-            c = _min(c, d_front[i] if stop[i] < INF else INF)
+            c = _min(c, line_cap[i] if has_light else (d_front[i] if stop[i] < INF else INF))
         cap[i] = c
     return k, v0, cap
 
@@ -668,7 +718,7 @@ def _next_lane(i, pick, ib, fb, bb, tib, tfb, tbb, curve_speed):
 def step(
     ib, fb, bb, tib, tfb, tbb, curve_speed,
     m, n_lane_changes, n_dead_ends, any_override, any_frozen, time_s, plan_now, ds,
-    has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds,
+    has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, lane_light,
     max_accel, comfort_decel, time_headway, min_gap, max_decel, dt, interval,
 ):  # fmt: skip
     """One control step of vehicles 0..m-1 (step.step_vehicles): the plan when `plan_now` (delta = 4
@@ -683,7 +733,7 @@ def step(
     if plan_now:
         k, v0, cap = plan_leaders(
             ib, fb, bb, tib, tfb, tbb, m, n_lane_changes, n_dead_ends, any_override, time_s,
-            has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, comfort_decel, min_gap,
+            has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, lane_light, comfort_decel, min_gap,
         )  # fmt: skip
         v = fb[E_SPEED * e : E_SPEED * e + m]
         gaps, speeds = fb[gp : gp + 3 * m], fb[sp : sp + 3 * m]

@@ -29,11 +29,13 @@ import numpy as np
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sim.traffic.config import DENSITIES, IDMParams, PedestrianParams, TrafficConfig
 from covlm_mj.sim.traffic.lanetable import lane_table as build_lane_table
+from covlm_mj.sim.traffic.lights import TrafficLights
 from covlm_mj.sim.traffic.state import PATH_LEN, LaneLookup, TrafficState, choose_successor, refresh_vehicle
 from covlm_mj.sim.traffic.step import step_vehicles, update_poses
 from covlm_mj.sim.world import SpecExtension
 from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.routing import Route
+from covlm_mj.towns.signals import signal_plan
 
 __all__ = ["DENSITIES", "IDMParams", "PedestrianParams", "TrafficConfig", "TrafficManager", "VehicleStates"]
 __all__ += ["TrafficState", "add_traffic_bodies", "VEHICLE_PREFIX", "PEDESTRIAN_PREFIX", "PARK_Z", "PATH_LEN"]
@@ -126,6 +128,7 @@ class TrafficManager:
         self.cfg, self.network, self.idm = cfg, network, cfg.idm
         self.lane_table = t = build_lane_table(network)
         self.lanes = LaneLookup.build(t, self.idm)
+        self.lights = TrafficLights(signal_plan(network, cfg.lights), t.n)
         self.mocap_ids = mocap_ids(model, VEHICLE_PREFIX)
         self._mocap = mocap_index(self.mocap_ids)
         self.pool = len(self.mocap_ids)
@@ -179,6 +182,7 @@ class TrafficManager:
         rng = np.random.default_rng(int(rng.integers(0, 2**63 - 1)))
         length, width, _ = self.cfg.vehicle_size
         self.state = st = TrafficState.allocate(n, self.lane_table.n, length / 2, width / 2, rng)
+        self.lights.reset(rng.spawn(1)[0])  # a child stream: the spawn draws stay as without lights
         self._dirty = True
         for i in range(n):
             refresh_vehicle(st, self.lanes, i)
@@ -301,6 +305,7 @@ class TrafficManager:
     ) -> None:
         """Advances every vehicle by dt seconds (IDM, junction rule), given the ego's pose and speed and the
         positions (P, 2) of pedestrians off the sidewalks; call `write` afterwards."""
+        self.lights.update(self.state.time_s + dt)
         step_vehicles(
             self.state,
             self.lane_table,
@@ -311,6 +316,7 @@ class TrafficManager:
             ego_yaw,
             ego_speed,
             pedestrian_positions,
+            self.lights.lane_light,
         )
 
     def write(self, data: mujoco.MjData) -> None:

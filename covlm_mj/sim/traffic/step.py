@@ -35,7 +35,7 @@ from covlm_mj.sim.traffic.state import (
     table_arrays,
 )
 
-_NO_PEDS, _NO_DS = np.zeros((0, 2)), np.zeros(0)
+_NO_PEDS, _NO_DS, _NO_LIGHTS = np.zeros((0, 2)), np.zeros(0), np.zeros(0, np.uint8)
 
 
 def step_vehicles(
@@ -48,10 +48,12 @@ def step_vehicles(
     ego_yaw: float,
     ego_speed: float,
     peds,
+    lane_light: np.ndarray = _NO_LIGHTS,
 ) -> None:
-    """Advances the active vehicles by dt. Every `update_interval` steps the leaders, the junction rule and
-    the IDM are evaluated for the whole interval; each step then moves a car by its share of the interval's
-    (collision-capped) displacement, so poses still change every step."""
+    """Advances the active vehicles by dt. Every `update_interval` steps the leaders, the lights, the
+    junction rule and the IDM are evaluated for the whole interval; each step then moves a car by its share
+    of the interval's (collision-capped) displacement, so poses still change every step. `lane_light`: the
+    state of the light guarding each lane's entry (`TrafficLights.lane_light`; empty without lights)."""
     m = state.n_used
     state.time_s += dt
     if m == 0:
@@ -67,8 +69,9 @@ def step_vehicles(
         state.plan_phase = 0
         if p.delta != 4.0:  # the IDM's power stays numpy's: plan apart, then only move in the kernel
             ds = _plan(
-                state, lanes, p, m, float(dt * interval), interval, has_ego, ex, ey, ego_yaw, ego_speed, peds
-            )
+                state, lanes, p, m, float(dt * interval), interval, has_ego, ex, ey, ego_yaw, ego_speed, peds,
+                lane_light,
+            )  # fmt: skip
             plan = False
     ds, completed, dead, waiting, single = kernels.step(
         *state.buffers,
@@ -87,6 +90,7 @@ def step_vehicles(
         float(ego_yaw),
         float(ego_speed),
         peds,
+        lane_light,
         float(p.max_accel),
         float(p.comfort_decel),
         float(p.time_headway),
@@ -161,6 +165,7 @@ def _plan(
     ego_yaw: float,
     ego_speed: float,
     peds: np.ndarray,
+    lane_light: np.ndarray,
 ) -> np.ndarray:
     """The plan for an IDM delta other than 4 (kernels, with numpy's idm_acceleration between): leaders,
     junction rule and IDM over the next dt; sets the speeds, returns the displacement per control step."""
@@ -179,6 +184,7 @@ def _plan(
         float(ego_yaw),
         float(ego_speed),
         peds,
+        lane_light,
         float(p.comfort_decel),
         float(p.min_gap),
     )
