@@ -393,6 +393,9 @@ class DrivingEnv(gym.Env):
             state["pedestrians"] = {"xy": ped_xy, "vel": ped_vel}
         if self.scenario is not None:
             state["critical"] = [dataclasses.asdict(c) for c in self.scenario.critical_objects()]
+        light = self.route_lights.ahead(self.tracker.s)
+        if light is not None:
+            state["light"] = {"state": light.state, "distance_m": light.distance_m, "xy": light.xy}
         return state
 
     # --- internals -------------------------------------------------------------------------------

@@ -139,7 +139,7 @@ class SegGrid:
 
 
 def class_counts(
-    ids: np.ndarray, cell_index: np.ndarray, n_cells: int, classes: int = BASE_CLASSES
+    ids: np.ndarray, cell_index: np.ndarray, n_cells: int, classes: int = NUM_CLASSES
 ) -> np.ndarray:
     """(K, H, W) class ids (< `classes`) -> (K, classes, n_cells) pixel counts per class and cell, uint8."""
     views = ids.shape[0]

@@ -39,6 +39,7 @@ class RoadUsers:
         self.world, self.cfg = world, cfg or TrafficConfig()
         self.vehicles = TrafficManager(world.model, world.town.network, self.cfg)
         self.pedestrians = PedestrianManager(world.model, world.town, self.cfg)
+        self.pedestrians.attach_lights(self.vehicles.lights)
         self._ego_xy = np.zeros(2)
         # collision culling: bodies (and their geoms) of both pools, and which are collidable now
         model = world.model

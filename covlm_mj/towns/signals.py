@@ -3,7 +3,9 @@
 A *controller* is a signalised junction (CARLA's traffic-light group). Its phases get green one after
 another: green, then yellow, then an all-red clearance, then the next phase. A *light* (a signal head)
 is green in one phase of its controller and guards the entry of some lanes: a vehicle must not enter a
-guarded lane while its light is red (the lane's start is the stop line). The plan is static; the state
+guarded lane while its light is red (the lane's start is the stop line). Each light is drawn twice: beside
+its stop line and, as a repeater showing the same state, across the junction, where a car waiting at the
+line still sees it. The plan is static; the state
 at a time comes from `head_states`, given per-controller offsets drawn from the episode's seed.
 
 Where the lights come from (`SignalMode`):
@@ -52,6 +54,8 @@ class SignalPlan:
     head_phase: np.ndarray  # (H,) int
     head_xy: np.ndarray  # (H, 2) where the light stands
     head_heading: np.ndarray  # (H,) the direction it faces (rad)
+    far_xy: np.ndarray  # (H, 2) its repeater across the junction (seen from the stop line)
+    far_heading: np.ndarray  # (H,)
     head_lanes: tuple[tuple[int, ...], ...]  # lanes each head guards
     lane_head: np.ndarray  # (n_lanes,) the head guarding each lane's entry, -1 if none
 
@@ -99,9 +103,9 @@ class SignalPlan:
 def no_signals(network: RoadNetwork) -> SignalPlan:
     """The empty plan (mode ``off``, or a town without junctions)."""
     z = np.zeros(0)
+    i0, xy0 = np.zeros(0, np.int64), np.zeros((0, 2))
     return SignalPlan(
-        "off", (), z, z, z, z, np.zeros(0, np.int64), (), np.zeros(0, np.int64), np.zeros(0, np.int64),
-        np.zeros((0, 2)), z, (), np.full(len(network.lanes), -1, np.int64),
+        "off", (), z, z, z, z, i0, (), i0, i0, xy0, z, xy0, z, (), np.full(len(network.lanes), -1, np.int64),
     )  # fmt: skip
 
 
@@ -214,6 +218,17 @@ def _default_pose(lane: Lane) -> tuple[np.ndarray, float]:
     return np.array([p[0] + side * math.sin(h), p[1] - side * math.cos(h)]), h + math.pi
 
 
+def _far_pose(network: RoadNetwork, lanes: tuple[int, ...]) -> tuple[np.ndarray, float]:
+    """A repeater's pose: beyond the farthest end of the guarded lanes along the approach's heading, right
+    of the approach's line, facing the stop line (a light there stays in view of a car at the line)."""
+    first = network.lanes[lanes[0]]
+    p0, h = first.centerline.points[0], float(first.centerline.seg_heading[0])
+    ahead, right = np.array([math.cos(h), math.sin(h)]), np.array([math.sin(h), -math.cos(h)])
+    depth = max(float((network.lanes[i].centerline.points[-1] - p0) @ ahead) for i in lanes)
+    side = first.width / 2.0 + HEAD_SIDE_OFFSET_M
+    return p0 + ahead * (max(depth, 3.0) + 1.0) + right * side, h + math.pi
+
+
 def _plan(source, network, controllers, n_phases, heads, used) -> SignalPlan:
     """Packs controllers and heads into a SignalPlan (controllers without a head are dropped)."""
     remap = {c: k for k, c in enumerate(used)}
@@ -224,6 +239,7 @@ def _plan(source, network, controllers, n_phases, heads, used) -> SignalPlan:
             if lane_head[lane] < 0:
                 lane_head[lane] = k
     nan = float("nan")
+    far = [_far_pose(network, h[3]) for h in heads]
     return SignalPlan(
         source=source,
         controller_ids=tuple(c.id for c in ctrl),
@@ -237,6 +253,8 @@ def _plan(source, network, controllers, n_phases, heads, used) -> SignalPlan:
         head_phase=np.array([h[2] for h in heads], np.int64),
         head_xy=np.array([h[4] for h in heads], float).reshape(-1, 2),
         head_heading=np.array([h[5] for h in heads], float),
+        far_xy=np.array([f[0] for f in far], float).reshape(-1, 2),
+        far_heading=np.array([f[1] for f in far], float),
         head_lanes=tuple(h[3] for h in heads),
         lane_head=lane_head,
     )

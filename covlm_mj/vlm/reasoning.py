@@ -2,7 +2,10 @@
 
 Both backends turn what they know into `Detection`s in the ego frame (x forward, y left) with a velocity
 RELATIVE to the ego. The critical object is the one with the smallest time to conflict with the ego's
-path (a corridor ahead of the car); the plan follows from it and from the route's next maneuver.
+path (a corridor ahead of the car); the plan follows from it and from the route's next maneuver. A traffic
+light ahead (a Detection of a lamp class, at its stop line) that is red, or yellow with room to stop,
+outranks any object beyond its stop line: SLOW, and the plan says "stop" once the line is within the
+stopping distance.
 """
 
 from __future__ import annotations
@@ -20,7 +23,13 @@ KIND_NAMES = {
     SemanticClass.VEHICLE: "vehicle",
     SemanticClass.PEDESTRIAN: "pedestrian",
     SemanticClass.STATIC_OBSTACLE: "obstacle",
+    SemanticClass.LIGHT_RED: "red traffic light",
+    SemanticClass.LIGHT_YELLOW: "yellow traffic light",
+    SemanticClass.LIGHT_GREEN: "green traffic light",
 }
+LIGHT_KINDS = (SemanticClass.LIGHT_RED, SemanticClass.LIGHT_YELLOW, SemanticClass.LIGHT_GREEN)
+LIGHT_AHEAD_DEG = 40.0  # a lamp within this bearing of straight ahead is the ego's light
+LIGHT_LOOK_M = 45.0  # lights farther than this are not acted on yet
 
 
 @dataclass(frozen=True)
@@ -201,10 +210,33 @@ def junction_conflict(
     return best
 
 
+def light_ahead(dets: list[Detection]) -> Detection | None:
+    """The ego's traffic light: the nearest lamp ahead (within LIGHT_AHEAD_DEG and LIGHT_LOOK_M)."""
+    lamps = [
+        d
+        for d in dets
+        if d.kind in LIGHT_KINDS
+        and d.x > 0.0
+        and abs(math.degrees(math.atan2(d.y, d.x))) < LIGHT_AHEAD_DEG
+        and d.distance < LIGHT_LOOK_M
+    ]
+    return min(lamps, key=lambda d: d.x) if lamps else None
+
+
+def must_stop_for(light: Detection | None, v_ego: float, cfg: ReasonerConfig) -> bool:
+    """Whether `light` holds the ego: red, or yellow while its stop line is beyond comfortable braking."""
+    if light is None or light.kind == SemanticClass.LIGHT_GREEN:
+        return False
+    line = light.x - cfg.front_m
+    return light.kind == SemanticClass.LIGHT_RED or line > v_ego * v_ego / (2 * cfg.comfort_decel)
+
+
 def assess(
     dets: list[Detection], context: DrivingContext, cfg: ReasonerConfig = ReasonerConfig()
 ) -> Assessment:
     """Pick the critical object and the meta-action."""
+    light = light_ahead(dets)
+    dets = [d for d in dets if d.kind not in LIGHT_KINDS]
     v_ego = max(context.speed_kmh / 3.6, 0.0)
     reach = v_ego * cfg.horizon_s + cfg.front_m + cfg.safety_m + 1.0
     if dets and _turn_ahead(context, reach, cfg):
@@ -227,6 +259,10 @@ def assess(
     give_way = None if blocked else junction_conflict(dets, context, v_ego, cfg)
     if give_way is not None:
         critical, best = dets[give_way[0]], give_way[1]
+    held = must_stop_for(light, v_ego, cfg) and (not blocked or light.x < critical_along)
+    if held:  # the stop line comes before any object on the path
+        critical, critical_along, give_way, blocked = light, light.x, None, True
+        best = light.x / v_ego if v_ego > 0.1 else 0.0
     if blocked or give_way is not None:
         action = MetaAction.SLOW
     elif context.next_option in ("LEFT", "RIGHT") and context.distance_m <= max(
@@ -242,6 +278,9 @@ def assess(
         (blocked and critical_along < braking + cfg.safety_m)
         or (give_way is not None and context.distance_m <= max(braking, cfg.yield_zone_min_m))
     )
+    stop |= held and light.x - cfg.front_m <= braking  # a red light always gets a stop plan near its line
+    if critical is None and light is not None:
+        critical = light  # the narrative mentions a green light ahead
     return Assessment(critical, best, action, yielding=give_way is not None, stop=stop)
 
 
@@ -266,6 +305,15 @@ def _motion(d: Detection, v_ego: float) -> str:
     return f"moving {heading} at about {speed:.0f} m/s"
 
 
+def _light_prediction(d: Detection) -> str:
+    """Turn 2 for a traffic light: what its state means for the ego."""
+    if d.kind == SemanticClass.LIGHT_RED:
+        return "The traffic light is red; vehicles must stay behind its stop line until it turns green."
+    if d.kind == SemanticClass.LIGHT_YELLOW:
+        return "The traffic light is yellow and will turn red; a vehicle that can stop in time must stop."
+    return "The traffic light is green; the ego vehicle may go on through the junction."
+
+
 def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
     """The Identification, Prediction and Planning answers in natural language.
 
@@ -280,7 +328,9 @@ def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
         kind = KIND_NAMES.get(d.kind, "object")
         view = f" in the {d.view.replace('_', '-')} view" if d.view else ""
         ident = f"The most critical object is a {kind}{view}, about {d.distance:.0f} m {_where(d)}."
-        if a.yielding:
+        if d.kind in LIGHT_KINDS:
+            pred = _light_prediction(d)
+        elif a.yielding:
             pred = f"The {kind} is {_motion(d, v_ego)}; it will be in the junction ahead in {a.ttc:.1f} s."
         elif math.isfinite(a.ttc):
             pred = (
@@ -302,5 +352,8 @@ def narrate(a: Assessment, context: DrivingContext) -> tuple[str, str, str]:
         MetaAction.IDLE: f"{clear} keep its current speed and lane.",
     }
     key = "stop-yield" if a.stop and a.yielding else "stop" if a.stop else "yield" if a.yielding else None
+    if d is not None and d.kind in LIGHT_KINDS and a.meta_action == MetaAction.SLOW:
+        plans["stop"] = f"The ego vehicle should stop at the {kind} before the junction."
+        plans[MetaAction.SLOW] = f"The ego vehicle should slow down for the {kind} ahead."
     plan = plans[key or a.meta_action]
     return ident, pred, f"{plan}\nMeta-action: {a.meta_action.name}"

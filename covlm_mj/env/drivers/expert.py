@@ -6,6 +6,7 @@ It reads the exact world state (never the policy's observation alone) and drives
   a corridor around the route ahead;
 - the NPCs' own junction rule: it does not enter a junction lane while an NPC is inside, or committed to,
   a conflicting lane short of the conflict point (roundabout rings have priority, as for the NPCs);
+- traffic lights: it stops before the stop line on red, and on yellow when it can stop comfortably;
 - prediction: NPC cars along their lane paths and pedestrians at constant velocity, a few seconds ahead;
   where one will be in the ego's corridor while the ego is there (a crossing car, a cut-in, a person
   stepping out) the expert stops short of that point.
@@ -22,6 +23,7 @@ from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent, PurePursuitConfi
 from covlm_mj.env.surroundings import EGO_HALF_LENGTH, EGO_HALF_WIDTH, project_points, surroundings
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sim.traffic.idm import IDMParams, idm_acceleration
+from covlm_mj.towns.signals import GREEN, YELLOW
 
 if TYPE_CHECKING:
     from covlm_mj.env.driving_env import DrivingEnv
@@ -126,7 +128,21 @@ class ExpertDriver:
         gap = self._junction_rule(s_ego, v)
         if gap is not None:
             gaps.append(gap), speeds.append(0.0), reasons.append("junction")
+        gap = self._traffic_light(s_ego, v)
+        if gap is not None:
+            gaps.append(gap), speeds.append(0.0), reasons.append("light")
         return np.array(gaps), np.array(speeds), reasons
+
+    def _traffic_light(self, s_ego: float, v: float) -> float | None:
+        """The stop gap before the next stop line whose light is red, or yellow with room to stop at a
+        comfortable 3 m/s^2; None to go (green, no light, or a red line the front has already passed)."""
+        light = self.env.route_lights.ahead(s_ego, self.cfg.junction_look_m)
+        if light is None or light.state == GREEN or light.distance_m < 0.0:
+            return None
+        gap = light.distance_m - self.cfg.stop_before_m
+        if light.state == YELLOW and v * v / 6.0 > gap + 0.5:
+            return None  # too close to stop comfortably: drive on through the yellow
+        return max(gap, 0.0)
 
     def _nudge(self, ahead: np.ndarray, lat: np.ndarray, across: np.ndarray) -> float:
         """The lateral shift (m, left +) within `max_nudge_m` that clears the static obstacles (cones,

@@ -31,13 +31,16 @@ LAMP_CLASS = np.array(
 LAMP_RGBA = np.array([(0.1, 0.9, 0.2, 1.0), (1.0, 0.8, 0.0, 1.0), (0.95, 0.05, 0.05, 1.0)], np.float32)
 POLE_HEIGHT_M = 3.0  # the housing's bottom
 HOUSING_M = (0.45, 0.45, 1.2)  # depth, width, height
-LAMP_M = (0.06, 0.4, 0.4)  # the lit face on the housing's front: depth, width, height
+LAMP_M = (0.04, 0.4, 0.4)  # the lit face, half sunk into the housing's front
+VISOR_M = 0.25  # the hood around the lamp: hides it from views more than ~45 deg off its axis
+LAMP_HEIGHT_M = POLE_HEIGHT_M + HOUSING_M[2] / 2  # the lamp's centre above the road (cameras use it)
 _POLE_LAYER = {"traffic_light": Layer("traffic_light", int(SemanticClass.POLE), (0.2, 0.2, 0.22, 1.0))}
 
 
 def traffic_lights_extension(plan: SignalPlan) -> SpecExtension:
-    """A World extension drawing every light of `plan`: pole + housing (visual meshes, class POLE) and one
-    lamp box per light named LAMP_PREFIX + index (visual only: nothing collides with a light)."""
+    """A World extension drawing every light of `plan` beside its stop line and across the junction: pole +
+    housing (visual meshes, class POLE) and a lamp box each, named LAMP_PREFIX + index (lights 0..H-1
+    near, H..2H-1 their repeaters; visual only: nothing collides with a light)."""
 
     def extend(spec: mujoco.MjSpec) -> None:
         if not plan.n_heads:
@@ -45,18 +48,26 @@ def traffic_lights_extension(plan: SignalPlan) -> SpecExtension:
         spec.nuser_geom = max(spec.nuser_geom, 1)
         acc = MeshAccumulator(100.0)
         depth, width, height = HOUSING_M
-        for xy, heading in zip(plan.head_xy, plan.head_heading, strict=True):
+        poses = list(
+            zip(
+                np.vstack([plan.head_xy, plan.far_xy]),
+                np.concatenate([plan.head_heading, plan.far_heading]),
+                strict=True,
+            )
+        )
+        for xy, heading in poses:
             acc.add("traffic_light", frustum(xy, 0.09, 0.07, 0.0, POLE_HEIGHT_M, n=6))
             acc.add(
                 "traffic_light", box(xy, depth, width, float(heading), POLE_HEIGHT_M, POLE_HEIGHT_M + height)
             )
+            acc.add_parts(_visor(np.asarray(xy, float), float(heading)))
         if spec.material("mat_traffic_light") is None:
             spec.add_material(name="mat_traffic_light", rgba=list(_POLE_LAYER["traffic_light"].rgba))
         acc.emit(spec, _POLE_LAYER)
         ld, lw, lh = LAMP_M
-        for k, (xy, heading) in enumerate(zip(plan.head_xy, plan.head_heading, strict=True)):
+        for k, (xy, heading) in enumerate(poses):
             c, s = math.cos(heading), math.sin(heading)
-            front = depth / 2 + ld / 2
+            front = depth / 2
             spec.worldbody.add_geom(
                 name=f"{LAMP_PREFIX}{k}",
                 type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -73,9 +84,25 @@ def traffic_lights_extension(plan: SignalPlan) -> SpecExtension:
     return extend
 
 
+def _visor(xy: np.ndarray, heading: float) -> list:
+    """Three plates (left, right, top) framing the lamp in front of the housing, as a real signal's hood."""
+    ahead = np.array([math.cos(heading), math.sin(heading)])
+    left = np.array([-math.sin(heading), math.cos(heading)])
+    centre = xy + ahead * (HOUSING_M[0] / 2 + VISOR_M / 2)
+    half, t = LAMP_M[1] / 2 + 0.01, 0.02
+    z0, z1 = LAMP_HEIGHT_M - LAMP_M[2] / 2, LAMP_HEIGHT_M + LAMP_M[2] / 2
+    return [
+        ("traffic_light", box(centre + left * half, VISOR_M, t, heading, z0, z1 + t)),
+        ("traffic_light", box(centre - left * half, VISOR_M, t, heading, z0, z1 + t)),
+        ("traffic_light", box(centre, VISOR_M, 2 * half, heading, z1, z1 + t)),
+    ]
+
+
 def lamp_geoms(model: mujoco.MjModel, n_heads: int) -> np.ndarray:
-    """Model geom ids of the lamps of lights 0..n_heads-1 (empty when the model has none)."""
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{LAMP_PREFIX}{k}") for k in range(n_heads)]
+    """Model geom ids of the lamps of lights 0..n_heads-1, then of their repeaters (empty: none drawn)."""
+    ids = [
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{LAMP_PREFIX}{k}") for k in range(2 * n_heads)
+    ]
     if ids and min(ids) < 0:
         return np.zeros(0, np.intp)
     return np.asarray(ids, np.intp)
@@ -130,8 +157,16 @@ class TrafficLights:
         return GREEN if head < 0 else int(self.head_state[head])
 
     def lamp_classes(self) -> np.ndarray:
-        """(H,) segmentation class of each light's lamp now."""
-        return LAMP_CLASS[self.head_state]
+        """(2H,) segmentation class of each light's lamp now, then of its repeater's (lamp_geoms' order)."""
+        return np.tile(LAMP_CLASS[self.head_state], 2)
 
 
-__all__ = ["GREEN", "YELLOW", "RED", "TrafficLights", "lamp_geoms", "traffic_lights_extension"]
+__all__ = [
+    "GREEN",
+    "YELLOW",
+    "RED",
+    "LAMP_HEIGHT_M",
+    "TrafficLights",
+    "lamp_geoms",
+    "traffic_lights_extension",
+]

@@ -4,8 +4,10 @@ A sidewalk runs along each side of a road, `road.right_width` / `left_width` + s
 centreline (resampled every metre). Walkers move at a constant speed and turn round at road ends; what
 happens next (an end, a crosswalk, a jaywalk attempt drawn from an exponential clock) is an *event* with a
 known time, so a normal step is one position update for everyone. Crossing walks straight over to the
-other sidewalk, then walks on there. Scenario scripts can place a pedestrian anywhere and make it cross
-between two points after a delay.
+other sidewalk, then walks on there. At a crosswalk on a signalised junction's approach a walker waits
+on the sidewalk until that approach's light is red (its cars are held), then crosses, vehicle clearance
+permitting. Scenario scripts can place a pedestrian anywhere and make it cross between two points after a
+delay.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import mujoco
 import numpy as np
 
 from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.sim.traffic.lights import RED, TrafficLights
 from covlm_mj.sim.traffic.manager import PARK_Z, PEDESTRIAN_PREFIX, mocap_ids, mocap_index
 from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.network import RoadNetwork
@@ -28,6 +31,7 @@ WALK, CROSS, STAND, WAIT = 0, 1, 2, 3  # modes; all but WALK are off the sidewal
 SIDEWALK_Z = 0.15  # kerb height (SceneConfig.sidewalk_z)
 PREDICT_S = 1.0  # crossing pedestrians are also reported where they will be this many seconds ahead
 END_MARGIN = 4.0  # m: no jaywalking this close to a road's end, nor 8 m from a crosswalk
+SIGNAL_REACH_M = 25.0  # a crosswalk this close to a light's stop line on its road walks on that light
 
 
 @dataclass
@@ -110,7 +114,30 @@ class PedestrianManager:
         self.pool = n = len(self.mocap_ids)
         self.pos = np.zeros((n, 3))  # what `write` copies into mocap_pos
         self.xy = self.pos[:, :2]
+        self.lights: TrafficLights | None = None
+        self._crosswalk_light: list[np.ndarray] = [np.full(len(c), -1) for c in self.w.crosswalks]
         self.reset(np.random.default_rng(0), 0)
+
+    def attach_lights(self, lights: TrafficLights) -> None:
+        """Walk on `lights`: a crosswalk near a light's stop line on the same road waits for its red."""
+        self.lights = lights
+        if not lights.enabled:
+            return
+        net, plan = self.town.network, lights.plan
+        stops = []  # (road, stop line xy, head) of every guarded lane's approach
+        for lane in np.flatnonzero(plan.lane_head >= 0).tolist():
+            start = net.lanes[lane].centerline.points[0]
+            for pred in net.lanes[lane].predecessors:
+                if net.lanes[pred].road is not None:
+                    stops.append((net.lanes[pred].road, start, int(plan.lane_head[lane])))
+        for sw, marks in enumerate(self.w.crosswalks):
+            line = self.w.lines[sw]
+            for j, mark in enumerate(marks):
+                xy = line.point_at(mark)
+                near = [(float(np.hypot(*(xy - p))), h) for r, p, h in stops if r == self.w.road[sw]]
+                near = [d_h for d_h in near if d_h[0] < SIGNAL_REACH_M]
+                if near:
+                    self._crosswalk_light[sw][j] = min(near)[1]
 
     def reset(self, rng: np.random.Generator, n_pedestrians: int | None = None) -> None:
         """Parks every slot, then spawns `n_pedestrians` (default: the config's count) on random sidewalks."""
@@ -126,6 +153,8 @@ class PedestrianManager:
         self.c_off, self.c_kmax, self.c_inv = np.zeros(n, np.intp), np.zeros(n, np.intp), np.ones(n)
         self.p0, self.p1, self.prog, self.span = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n), np.ones(n)
         self.after = [None] * n  # (sidewalk, s) where a crossing ends, or None: the nearest sidewalk
+        self.wait_light = np.full(n, -1)  # the light a walker waits for at a crosswalk (-1: none)
+        self.wait_dir = np.ones(n)  # the direction it walked in before it stopped to wait
         self.t_event, self.t_jay, self.t_start, self.time = (
             np.full(n, np.inf),
             np.full(n, np.inf),
@@ -134,7 +163,7 @@ class PedestrianManager:
         )
         self.pos[:] = (0.0, 0.0, PARK_Z)
         self.pos[:, 0] = np.arange(n)
-        self._m, self._off, self._next, self._still = 0, 0, np.inf, False
+        self._m, self._off, self._next, self._still, self._waiting = 0, 0, np.inf, False, 0
         if want and len(w.length):
             sw = self.rng.choice(len(w.length), size=want, p=w.length / w.length.sum())
             s = self.rng.uniform(0.0, 1.0, want) * w.length[sw]
@@ -236,6 +265,8 @@ class PedestrianManager:
         self.xy[:m] = xy
         if self.time >= self._next:
             self._events(vehicle_xy)
+        if self._waiting:
+            self._walk_on_red(vehicle_xy)
         if self._off:
             self._step_off_sidewalk(dt)
 
@@ -254,6 +285,23 @@ class PedestrianManager:
             if self.mode[i] == WALK:
                 self._cross(i, vehicle_xy, jaywalk=True)
         self._update_next()
+
+    def _walk_on_red(self, vehicle_xy) -> None:
+        """Walkers waiting at a signalised crosswalk cross once their light is red."""
+        waiting = np.flatnonzero(self.wait_light[: self._m] >= 0)
+        for i in waiting[self.lights.head_state[self.wait_light[waiting]] == RED].tolist():
+            self.wait_light[i] = -1
+            self._waiting -= 1
+            self.rate[i] = self.speed[i] * self.wait_dir[i]
+            self._cross(i, vehicle_xy, jaywalk=False)
+
+    def _signal_of(self, sw: int, s: float) -> int:
+        """The light of the crosswalk at arc length s of sidewalk sw (-1: none, or no crosswalk there)."""
+        marks = self.w.crosswalks[sw]
+        if self.lights is None or not self.lights.enabled or not marks:
+            return -1
+        j = int(np.argmin(np.abs(np.asarray(marks) - s)))
+        return int(self._crosswalk_light[sw][j]) if abs(marks[j] - s) < 1.0 else -1
 
     def _step_off_sidewalk(self, dt: float) -> None:
         m = self._m
@@ -277,6 +325,13 @@ class PedestrianManager:
         """Starts crossing to the other sidewalk from where pedestrian i is (if clear of vehicles)."""
         w, sw, s = self.w, int(self.sw[i]), float(self.s[i])
         direction = float(np.sign(self.rate[i]) or 1.0)
+        light = -1 if jaywalk else self._signal_of(sw, s)
+        if light >= 0 and self.lights.head_state[light] != RED:
+            self.wait_light[i], self.wait_dir[i] = light, direction
+            self.rate[i], self.t_event[i] = 0.0, np.inf  # wait at the kerb
+            self._waiting += 1
+            self._update_next()
+            return
         if jaywalk:
             marks = w.crosswalks[sw]
             if not END_MARGIN < s < w.length[sw] - END_MARGIN or any(abs(c - s) < 8.0 for c in marks):
@@ -330,6 +385,9 @@ class PedestrianManager:
         self._walk(i, sw, float(k - w.off[sw]) / w.inv_ds[sw], np.sign(self.rate[i]) or 1.0)
 
     def _set_mode(self, i: int, mode: int) -> None:
+        if self.wait_light[i] >= 0:  # a scenario moved a waiting walker: it waits no more
+            self.wait_light[i] = -1
+            self._waiting -= 1
         self.mode[i] = mode
         self.pos[i, 2] = self.p.height / 2 + (SIDEWALK_Z if mode == WALK else 0.0)
         if mode != WALK:

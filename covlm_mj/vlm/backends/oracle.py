@@ -1,8 +1,9 @@
 """The privileged reasoner: the same three answers from exact simulator state (upper bound, label source).
 
 `Query.privileged` (from `DrivingEnv.vlm_inputs(..., privileged=True)`) holds the ego pose and speed,
-every NPC vehicle (position, heading, speed, size), every pedestrian (position, velocity) and the
-static obstacles near the ego, in world coordinates. They are turned into ego-frame detections with
+every NPC vehicle (position, heading, speed, size), every pedestrian (position, velocity), the
+static obstacles near the ego, in world coordinates, and the next traffic light on the route (its state
+and the distance from the ego's front to its stop line). They are turned into ego-frame detections with
 velocities relative to the ego (a vehicle at its footprint point nearest to the ego) and judged by the
 same rules as the `seg` backend.
 """
@@ -90,6 +91,13 @@ def privileged_detections(state: dict, ego_speed: float | None = None) -> list[D
                     SemanticClass.VEHICLE, float(p[0]), float(p[1]), float(v[0]), float(v[1]), tracked=True
                 )
             )
+    light = state.get("light")
+    if light is not None:  # at its stop line, straight ahead along the route
+        kind = (SemanticClass.LIGHT_GREEN, SemanticClass.LIGHT_YELLOW, SemanticClass.LIGHT_RED)[
+            light["state"]
+        ]
+        x = float(light["distance_m"]) + ReasonerConfig.front_m
+        dets.append(Detection(kind, x, 0.0, -float(ego[3]), 0.0, tracked=True))
     return [d for d in dets if d.distance < MAX_RANGE_M]
 
 

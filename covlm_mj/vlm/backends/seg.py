@@ -3,7 +3,9 @@
 Per view, connected components of vehicle / pedestrian / obstacle pixels; each component's lowest
 pixel is projected to the ground with the camera model (distance and bearing in the ego frame);
 detections seen by two overlapping views are merged; a per-stream tracker matches them to the previous
-query's to measure their velocity relative to the ego. No simulator state is used.
+query's to measure their velocity relative to the ego. Traffic lights: a lamp's pixels carry its state
+(a class per colour); its position comes from its pixel's ray and the lamps' known height above the road,
+as a driver judges a light's distance. No simulator state is used.
 """
 
 from __future__ import annotations
@@ -17,14 +19,39 @@ import numpy as np
 
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CameraRig, CameraRigConfig
+from covlm_mj.sim.traffic.lights import LAMP_HEIGHT_M
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue, converse
 from covlm_mj.vlm.prompts import Prompts
-from covlm_mj.vlm.reasoning import Detection, ReasonerConfig, assess, narrate
+from covlm_mj.vlm.reasoning import LIGHT_KINDS, Detection, ReasonerConfig, assess, narrate
 
 OBJECT_CLASSES = (SemanticClass.VEHICLE, SemanticClass.PEDESTRIAN, SemanticClass.STATIC_OBSTACLE)
 MERGE_RADIUS_M = 2.5
 MAX_RANGE_M = 60.0
+LIGHT_VIEWS = (0, 1, 2)  # lamps face the traffic they guard: the ego's own light is in a front view
+
+
+def detect_lights(views: np.ndarray, rig: CameraRig) -> list[Detection]:
+    """Traffic-light lamps in the front views: one Detection per lit lamp (its class is its state), at
+    the ground point below it, located from its centre pixel's ray and the lamps' height."""
+    found: list[Detection] = []
+    cam_z = rig.cfg.mount_height
+    for k in LIGHT_VIEWS:
+        view = views[k]
+        for cls in LIGHT_KINDS:
+            mask = (view == cls).view(np.uint8)
+            if not mask.any():
+                continue
+            n, _, _, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            for u, v in centroids[1:]:
+                ray = rig.pixel_ray(k, u, v)
+                if ray[2] <= 1e-3:
+                    continue  # at or below the horizon: not a lamp above the road
+                t = (LAMP_HEIGHT_M - cam_z) / ray[2]
+                x, y = rig.positions[k, 0] + t * ray[0], rig.positions[k, 1] + t * ray[1]
+                if math.hypot(x, y) < MAX_RANGE_M:
+                    found.append(Detection(SemanticClass(int(cls)), float(x), float(y), view=CAMERA_NAMES[k]))
+    return found
 
 
 def detect(views: np.ndarray, rig: CameraRig, min_pixels: int = 3) -> list[Detection]:
@@ -52,7 +79,7 @@ def detect(views: np.ndarray, rig: CameraRig, min_pixels: int = 3) -> list[Detec
     for det, _ in found:
         if all(m.kind != det.kind or math.hypot(m.x - det.x, m.y - det.y) > MERGE_RADIUS_M for m in merged):
             merged.append(det)
-    return merged
+    return merged + detect_lights(views, rig)
 
 
 class SegBackend(VLMBackend):
