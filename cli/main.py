@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -59,16 +60,25 @@ def drive(
     ),
     out: Path | None = typer.Option(None, help="Write the per-episode summaries and the aggregate as JSON."),
 ) -> None:
-    """Drive random routes with a scripted driver and print the paper's metrics."""
-    from covlm_mj.env.drivers.rollout import run_episodes
+    """Drive random routes with a scripted driver and print the paper's metrics, then CARLA's leaderboard
+    metrics (DS = RC-LB x IS, infractions per km driven)."""
     from covlm_mj.env.metrics import METRIC_COLUMNS
+    from covlm_mj.evaluation.episodes import drive_episodes
+    from covlm_mj.evaluation.leaderboard import INFRACTIONS, LEADERBOARD_COLUMNS
+    from covlm_mj.evaluation.results import INFRACTION_HEADERS
 
     try:
-        summaries, metrics = run_episodes(town, episodes, seed, policy, progress=True, density=density)
+        summaries, metrics = drive_episodes(town, episodes, seed, policy, density=density)
     except ValueError as err:
         fail(err)
     table = Table(*METRIC_COLUMNS, "collisions", title=f"{policy} on {town}, {episodes} episodes")
     table.add_row(*(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}")
+    console.print(table)
+    lb = metrics["leaderboard"]
+    table = Table(*(h for h, _ in LEADERBOARD_COLUMNS), *INFRACTION_HEADERS, "off-road km")
+    table.title = "CARLA leaderboard: mean DS, RC-LB, IS over episodes; infractions per km driven"
+    cells = [f"{lb[k]:.2f}" for _, k in LEADERBOARD_COLUMNS] + [f"{lb['per_km'][k]:.2f}" for k in INFRACTIONS]
+    table.add_row(*cells, f"{lb['offroad_km']:.3f}")
     console.print(table)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -205,12 +215,14 @@ def eval_(
         "repeat to compare.",
     ),
     town: list[str] = typer.Option(
-        ["unseen"], help="Evaluation town: name, alias or path; repeat (seen, unseen)."
+        [],
+        help="Evaluation town: name, alias or path; repeat (seen, unseen). Default: unseen, or the towns "
+        "of the --routes leaderboard files.",
     ),
-    episodes: int = typer.Option(
-        10,
+    episodes: int | None = typer.Option(
+        None,
         help="Episodes per model and town: the town's first N eval routes (past the file's end they "
-        "repeat with new seeds).",
+        "repeat with new seeds). Default: 10, or every route of a --routes leaderboard file.",
     ),
     seed: int = typer.Option(0, help="Added to every eval route's seed (seeds stay disjoint from training)."),
     density: str | None = typer.Option(
@@ -218,7 +230,8 @@ def eval_(
     ),
     routes: list[Path] = typer.Option(
         [],
-        help="An eval-routes file used instead of its town's shipped one (assets/eval_routes/); repeatable.",
+        help="An eval-routes file used instead of its town's shipped one (assets/eval_routes/), or a CARLA "
+        "leaderboard route file (.xml, leaderboard 1.0 or 2.0; its scenarios are not run); repeatable.",
     ),
     scenario: str | None = typer.Option(
         None, help="A critical-object scenario in every episode (name or YAML file; default: each route's)."
@@ -242,8 +255,11 @@ def eval_(
     ),
 ) -> None:
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
-    RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds."""
+    RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds.
+    Then CARLA's leaderboard metrics: driving score DS = RC-LB x infraction penalty IS, and the infractions
+    per km driven."""
     from covlm_mj.evaluation.evaluate import evaluate_many
+    from covlm_mj.evaluation.leaderboard_routes import LeaderboardRoutesWarning
     from covlm_mj.evaluation.results import write_results
     from covlm_mj.evaluation.runner import scripted_driver
     from covlm_mj.experiments.sweep import parse_seeds
@@ -257,31 +273,61 @@ def eval_(
             _, _, model_file = run_config(path)
             if is_checkpoint(model_file):
                 console.print(f"note: {path} has no model.zip (an interrupted run): evaluating {model_file}")
-        results = evaluate_many(
-            model,
-            town,
-            episodes,
-            seed,
-            density,
-            routes,
-            workers,
-            out,
-            True,
-            not stochastic,
-            split,
-            scenario,
-            parse_seeds(video_episodes, "--video-episodes") if video_episodes else (),
-        )
+        with warnings.catch_warnings(record=True) as caught:  # the route files' notes, as one line each
+            warnings.simplefilter("always", LeaderboardRoutesWarning)
+            results = evaluate_many(
+                model,
+                town,
+                episodes,
+                seed,
+                density,
+                routes,
+                workers,
+                out,
+                True,
+                not stochastic,
+                split,
+                scenario,
+                parse_seeds(video_episodes, "--video-episodes") if video_episodes else (),
+            )
     except KeyboardInterrupt:
         console.print("[yellow]interrupted; no results written[/yellow]")
         raise typer.Exit(130) from None
     except (ValueError, GuidanceFailure) as err:
         fail(err)
+    for note in dict.fromkeys(str(w.message) for w in caught if w.category is LeaderboardRoutesWarning):
+        console.print(f"note: {note}")
+    for w in caught:
+        if w.category is not LeaderboardRoutesWarning:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
-    print_eval_tables(results, episodes)
+    print_eval_tables(results, len(results[0][0]))
+    _print_leaderboard(results)
     if out is not None:
         for path in write_results(out, results):
             console.print(f"wrote {path}")
+
+
+def _print_leaderboard(results: list) -> None:
+    """The CARLA leaderboard tables of `covlm eval`: DS, RC-LB, IS (mean [95% CI]), infractions per km."""
+    from rich.console import Console
+
+    from covlm_mj.evaluation.results import (
+        INFRACTIONS_CAPTION,
+        LEADERBOARD_CAPTION,
+        infraction_rows,
+        leaderboard_rows,
+    )
+
+    out_console = console if console.is_terminal else Console(width=240)  # as print_eval_tables
+    for title, (header, rows) in (
+        (LEADERBOARD_CAPTION, leaderboard_rows(results)),
+        (INFRACTIONS_CAPTION, infraction_rows(results)),
+    ):
+        table = Table(*header, title=title)
+        for row in rows:
+            table.add_row(*(c.replace(" [", "\n[") for c in row))  # mean, then its CI below it
+        out_console.print(table)
 
 
 @app.command("plot-curves")

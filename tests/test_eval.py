@@ -319,11 +319,19 @@ def test_cli_two_models_give_two_rows_and_the_files_agree(run, short_routes, tmp
             assert evaluation[column] == pytest.approx(expected[column])
             lo, hi = evaluation["ci"][column]
             assert lo <= evaluation[column] + 1e-9 and evaluation[column] <= hi + 1e-9
+        board = evaluation["leaderboard"]  # CARLA's DS: the mean of the episodes' driving_score column
+        assert board["DS"] == pytest.approx(np.mean([float(r["driving_score"]) for r in mine]))
+        assert board["IS"] == pytest.approx(np.mean([float(r["infraction_penalty"]) for r in mine]))
+        assert 0.0 <= board["DS"] <= board["RC"] <= 1.0
     table = (out / "metrics.md").read_text()
+    table, board = table.split("CARLA leaderboard scores")
     paper, outcomes = table.split("Outcomes")
     outcomes = outcomes.split("Why episodes ended stuck")[0]
     assert paper.count("| mrl |") == 3 and "By method" in paper  # two runs, one pooled row
     assert outcomes.count("| mrl |") == 2 and "| - | - |" in outcomes  # no VLM columns for mrl
+    scores, per_km = board.split("CARLA leaderboard infractions per km")
+    assert scores.count("| mrl |") == 2 and per_km.count("| mrl |") == 2 and "| veh/km |" in per_km
+    assert "DS" in result.output and "RC-LB" in result.output and "layout/km" in result.output
     assert "agreement" in result.output and "off-route" in result.output
     assert (out / "metrics.png").read_bytes()[:4] == b"\x89PNG"
 

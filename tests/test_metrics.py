@@ -113,6 +113,8 @@ def test_to_dict() -> None:
         "reward_mean",
         "reward_std",
         "reward_total",
+        "red_lights",
+        "offroad_m",
     }
 
 

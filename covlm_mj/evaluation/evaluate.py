@@ -22,6 +22,8 @@ from typing import Any
 from covlm_mj.atomic import atomic_write
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
 from covlm_mj.evaluation.heldout import expand_towns, with_pooled
+from covlm_mj.evaluation.leaderboard import leaderboard_metrics
+from covlm_mj.evaluation.leaderboard_routes import file_towns, is_leaderboard_file, leaderboard_towns
 from covlm_mj.evaluation.results import Result
 from covlm_mj.evaluation.routes import EvalRouteSet, check_split, routes_town
 from covlm_mj.evaluation.runner import (
@@ -39,11 +41,13 @@ from covlm_mj.towns.registry import load_town
 from covlm_mj.training.rundir import is_checkpoint, training_commits
 from covlm_mj.training.train import load_model, run_config
 
+DEFAULT_EPISODES = 10  # without --episodes: 10, or every route of a leaderboard route file
+
 
 def evaluate(
     model: Path | str,
     town: str,
-    episodes: int = 10,
+    episodes: int | None = DEFAULT_EPISODES,
     seed: int = 0,
     density: str | None = None,
     progress: bool = False,
@@ -57,8 +61,9 @@ def evaluate(
 ) -> Result:
     """Per-episode rows and the metrics (with 95% bootstrap CIs) of `episodes` deterministic episodes on
     the town's eval routes (for covlm, every VLM decision is written to `dialogue_log` when given, in
-    episode order whatever the number of workers)."""
-    if episodes < 1:
+    episode order whatever the number of workers). `episodes` None: 10, or one per route of a leaderboard
+    route file."""
+    if episodes is not None and episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
@@ -70,6 +75,8 @@ def evaluate(
         cfg = model_config(model)
         run_dir, model_path = Path(driver), Path(driver)
     route_set = town_routes(town, routes, split)
+    if episodes is None:
+        episodes = len(route_set) if route_set.leaderboard is not None else DEFAULT_EPISODES
     videos = videos or {}
     tasks = plan_tasks(route_set, episodes, seed, density, scenario)
     tasks = [
@@ -114,6 +121,7 @@ def evaluate(
     metrics["collision_classes"] = _counts(r.get("collision_with") for r in rows)
     metrics["collision_sides"] = _counts(r.get("collision_side") for r in rows)
     metrics["ci"] = {c: [lo, hi] for c, (_, lo, hi) in episode_intervals(rows).items()}
+    metrics["leaderboard"] = leaderboard_metrics(rows)  # CARLA's DS, RC, IS and infractions per km
     return rows, metrics
 
 
@@ -129,7 +137,7 @@ def _counts(labels: Iterable[str | None]) -> dict[str, int]:
 def evaluate_many(
     models: Sequence[Path | str],
     towns: Sequence[str],
-    episodes: int = 10,
+    episodes: int | None = DEFAULT_EPISODES,
     seed: int = 0,
     density: str | None = None,
     routes: RoutesArg = None,
@@ -142,19 +150,23 @@ def evaluate_many(
     videos: Sequence[int] = (),
 ) -> list[Result]:
     """Every model on every town; with `out`, VLM decisions go to out/dialogues.jsonl (one evaluation)
-    or out/dialogues-<run>-<town>.jsonl. A run name given twice gets its model file's stem appended."""
+    or out/dialogues-<run>-<town>.jsonl. A run name given twice gets its model file's stem appended. No
+    towns: the towns of the leaderboard route files in `routes`, else `unseen`."""
+    if not towns:
+        towns = file_towns(routes) or ["unseen"]
     asked, towns = towns, expand_towns(towns)  # `heldout`: its towns, then a pooled row (heldout.py)
     if not models or not towns:
         raise ValueError("give at least one --model and one --town")
-    if episodes < 1:
+    if episodes is not None and episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
     check_split(split)
     check_overrides(density, scenario)
-    late = [k for k in videos if not 0 <= k < episodes]
+    late = [k for k in videos if not 0 <= k < (episodes or 10**9)]  # None: as many as the file's routes
     if late:
-        raise ValueError(f"--video-episodes {late[0]}: episodes are numbered 0 to {episodes - 1}")
+        numbers = f"0 to {episodes - 1}" if episodes is not None else "from 0"
+        raise ValueError(f"--video-episodes {late[0]}: episodes are numbered {numbers}")
     if videos and out is None:
         raise ValueError("--video-episodes needs --out (the videos go to OUT/videos/)")
     checked = [  # every run is readable before the first episode
@@ -163,7 +175,14 @@ def evaluate_many(
     if routes is not None and not isinstance(routes, (str, Path, EvalRouteSet)):
         evaluated = {load_town(t).name for t in towns}
         for path in routes:
-            if routes_town(path) not in evaluated:
+            if is_leaderboard_file(path):
+                missing = [t for t in leaderboard_towns(path) if t not in evaluated]
+                if missing:
+                    raise ValueError(
+                        f"{path}: leaderboard routes of {', '.join(missing)}, which is not evaluated here "
+                        f"(add --town {missing[0]}, or leave --town out to evaluate the file's towns)"
+                    )
+            elif routes_town(path) not in evaluated:
                 raise ValueError(
                     f"{path}: eval routes of town {routes_town(path)!r}, which is not evaluated here"
                 )

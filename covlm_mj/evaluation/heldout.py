@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from covlm_mj.env.metrics import EpisodeSummary, aggregate
+from covlm_mj.evaluation.leaderboard import leaderboard_metrics
 from covlm_mj.evaluation.results import Result
 from covlm_mj.evaluation.runner import SUMMARY_FIELDS
 from covlm_mj.evaluation.stats import episode_intervals
@@ -69,4 +70,5 @@ def pooled(members: Sequence[Result]) -> Result:
                 counts[label] = counts.get(label, 0) + n
         metrics[key] = counts
     metrics["ci"] = {c: [lo, hi] for c, (_, lo, hi) in episode_intervals(rows).items()}
+    metrics["leaderboard"] = leaderboard_metrics(rows)
     return rows, metrics

@@ -11,6 +11,7 @@ from typing import Any
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.env.metrics import METRIC_COLUMNS
+from covlm_mj.evaluation.leaderboard import INFRACTIONS, LEADERBOARD_COLUMNS, leaderboard_metrics
 from covlm_mj.evaluation.stats import bootstrap_settings, format_interval, seed_intervals
 from covlm_mj.provenance import provenance
 from covlm_mj.viz.eval_plots import plot_metrics, town_label
@@ -113,6 +114,43 @@ def collision_side_rows(results: Sequence[Result]) -> tuple[list[str], list[list
     return cause_rows(results, "collision_sides", "collisions")
 
 
+#: the per-km table's headers of the leaderboard's infraction types (INFRACTIONS order)
+INFRACTION_HEADERS = (
+    "ped/km", "veh/km", "layout/km", "red/km", "stop/km", "dev/km", "blocked/km", "timeout/km",
+)  # fmt: skip
+
+
+def leaderboard(result: Result) -> dict[str, Any]:
+    """The evaluation's leaderboard metrics: from metrics.json, else computed from its episode rows (result
+    folders written before they existed)."""
+    rows, metrics = result
+    return metrics.get("leaderboard") or leaderboard_metrics(rows)
+
+
+def leaderboard_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the CARLA leaderboard table: per run and town, DS, RC-LB and IS as mean [95% CI]
+    over episodes, and the km driven (route length x RC-LB, summed)."""
+    header = ["method", "run", "town", *(h for h, _ in LEADERBOARD_COLUMNS), "km driven"]
+    rows = []
+    for result in results:
+        m, lb = result[1], leaderboard(result)
+        cells = [format_interval((lb[k], *lb["ci"][k])) for _, k in LEADERBOARD_COLUMNS]
+        rows.append([m["method"], m["run"], town_label(m["town"]), *cells, f"{lb['km_driven']:.2f}"])
+    return header, rows
+
+
+def infraction_rows(results: Sequence[Result]) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the leaderboard's infractions per km driven (count over all episodes / km
+    driven), per run and town, and the km driven off-road."""
+    header = ["method", "run", "town", *INFRACTION_HEADERS, "off-road km"]
+    rows = []
+    for result in results:
+        m, lb = result[1], leaderboard(result)
+        per_km = [f"{lb['per_km'][k]:.2f}" for k in INFRACTIONS]
+        rows.append([m["method"], m["run"], town_label(m["town"]), *per_km, f"{lb['offroad_km']:.3f}"])
+    return header, rows
+
+
 def group_rows(groups: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the by-method table (runs of one method pooled over their seeds)."""
     header = ["method", "seeds", "town", *METRIC_COLUMNS]
@@ -121,6 +159,10 @@ def group_rows(groups: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[s
         for g in groups
     ]
     return header, rows
+
+
+LEADERBOARD_CAPTION = "CARLA leaderboard scores (per episode DS = RC-LB x IS, then the mean [95% CI])"
+INFRACTIONS_CAPTION = "CARLA leaderboard infractions per km driven (all episodes' count / km driven)"
 
 
 def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
@@ -149,6 +191,10 @@ def _markdown(results: Sequence[Result], groups: Sequence[dict[str, Any]]) -> st
     if rows:
         lines += ["", "Where the ego was hit (collision endings; front: it drove into the object):", ""]
         lines += _markdown_table(header, rows)
+    lines += ["", LEADERBOARD_CAPTION + ":", ""]
+    lines += _markdown_table(*leaderboard_rows(results))
+    lines += ["", INFRACTIONS_CAPTION + ":", ""]
+    lines += _markdown_table(*infraction_rows(results))
     note = "Cells: mean [95% percentile-bootstrap CI over episodes]."
     return "\n".join([*lines, "", note]) + "\n"
 

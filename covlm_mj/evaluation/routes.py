@@ -61,6 +61,7 @@ class EvalRoute:
     density: str | None
     scenario: str | None
     seed: int
+    name: str | None = None  # a CARLA leaderboard route's id (its file's routes have no other name)
 
 
 @dataclass(frozen=True)
@@ -72,6 +73,7 @@ class EvalRouteSet:
     path: Path | None
     routes: tuple[EvalRoute, ...]
     selection: dict[str, int] | None = None  # v2: the junction and turn minimums the routes were drawn with
+    leaderboard: str | None = None  # "1.0" / "2.0" (or "1.0+2.0"): read from a CARLA leaderboard XML file
 
     def __len__(self) -> int:
         """Number of routes."""
@@ -81,6 +83,8 @@ class EvalRouteSet:
     def source(self) -> str:
         """Where the routes came from, for the results: file and version, or 'generated'."""
         where = str(self.path) if self.path is not None else "generated"
+        if self.leaderboard is not None:
+            return f"{where} (CARLA leaderboard {self.leaderboard} routes)"
         picked = "" if self.selection is None else f", selection {self.selection or 'none'}"
         return f"{where} (v{self.version}{picked})"
 

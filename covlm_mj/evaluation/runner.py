@@ -27,6 +27,12 @@ from covlm_mj.env.drivers.registry import DRIVERS, bind, driver_name, make_drive
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.env.metrics import EpisodeSummary
 from covlm_mj.env.vec_env import base_env
+from covlm_mj.evaluation.leaderboard import episode_scores
+from covlm_mj.evaluation.leaderboard_routes import (
+    is_leaderboard_file,
+    leaderboard_towns,
+    load_leaderboard_routes,
+)
 from covlm_mj.evaluation.protocol import PROTOCOL
 from covlm_mj.evaluation.routes import (
     ROUTES_SEED,
@@ -147,16 +153,22 @@ RoutesArg = Path | str | EvalRouteSet | Sequence[Path | str] | None
 
 
 def town_routes(town: str, routes: RoutesArg = None, split: str = "test") -> EvalRouteSet:
-    """The route set for `town`: a given set or file, the given file whose `town` is this town, its
-    shipped file of `split` (test: the eval routes; validation: for choosing settings), or (a town
-    without one) routes generated the way the shipped ones were, from the split's seeds."""
+    """The route set for `town`: a given set or file, the given file whose `town` is this town (for a CARLA
+    leaderboard `.xml` file: its routes of this town), its shipped file of `split` (test: the eval routes;
+    validation: for choosing settings), or (a town without one) routes generated the way the shipped ones
+    were, from the split's seeds."""
     if isinstance(routes, EvalRouteSet):
         return routes
     loaded = load_town(town)
     if isinstance(routes, (str, Path)):
+        if is_leaderboard_file(routes):
+            return load_leaderboard_routes(loaded, routes)
         return load_eval_routes(loaded, routes)
     for path in routes or ():
-        if routes_town(path) == loaded.name:
+        if is_leaderboard_file(path):
+            if loaded.name in leaderboard_towns(path):
+                return load_leaderboard_routes(loaded, path)
+        elif routes_town(path) == loaded.name:
             return load_eval_routes(loaded, path)
     shipped = shipped_routes(loaded.name, split=split)
     if shipped.is_file():
@@ -165,8 +177,9 @@ def town_routes(town: str, routes: RoutesArg = None, split: str = "test") -> Eva
 
 
 def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
-    """The row of a finished episode: task, traffic, the summary, the stuck cause and NPC deadlocks."""
-    return {
+    """The row of a finished episode: task, traffic, the summary, the stuck cause, NPC deadlocks and the
+    CARLA leaderboard's infraction penalty and driving score."""
+    row = {
         "episode": task.episode,
         "route": task.entry.index,
         "seed": task.seed,
@@ -182,6 +195,9 @@ def episode_row(task: Task, env: Any, info: dict[str, Any]) -> dict[str, Any]:
         **collision_fields(info),
         "npc_deadlocks": info.get("npc_deadlocks", 0),
     }
+    if task.entry.name is not None:  # a leaderboard route file's route id
+        row["route_id"] = task.entry.name
+    return {**row, **episode_scores(row)}
 
 
 class EpisodeRunner:

@@ -1,5 +1,6 @@
 """`covlm report`: a static HTML report (one folder, opens from disk, no server, no network) of result
-folders: the paper's tables with CIs (sortable), Fig. 4 training curves with seed bands, Fig. 5 eval bars,
+folders: the paper's tables with CIs (sortable) and CARLA's leaderboard metrics beside them (DS, RC-LB, IS,
+infractions per km), Fig. 4 training curves with seed bands, Fig. 5 eval bars,
 the stuck causes, a per-episode table, and recorded episodes whose VLM dialogues follow the video on a
 time scrubber. Rendered with Jinja2 from `templates/index.html.j2`; figures are SVG. The same tables are
 written as Markdown (`tables.md`), for READMEs and papers."""
@@ -15,11 +16,16 @@ from typing import Any
 import jinja2
 
 from covlm_mj.atomic import atomic_write
+from covlm_mj.evaluation.leaderboard import driving_score, infraction_penalty
 from covlm_mj.evaluation.paper import PAPER_EPISODES, PAPER_TOWN, paper_row
 from covlm_mj.evaluation.results import (
+    INFRACTIONS_CAPTION,
+    LEADERBOARD_CAPTION,
     collision_rows,
     collision_side_rows,
     group_rows,
+    infraction_rows,
+    leaderboard_rows,
     method_groups,
     run_rows,
     stuck_rows,
@@ -80,6 +86,8 @@ def tables(inputs: ReportInputs, results: Sequence, groups: Sequence[dict[str, A
         out.append(
             Table("runs", "By run: mean [95% CI over episodes]; outcomes as fractions", *run_rows(results))
         )
+        out.append(Table("leaderboard", LEADERBOARD_CAPTION, *leaderboard_rows(results)))
+        out.append(Table("infractions", INFRACTIONS_CAPTION, *infraction_rows(results)))
         paper = paper_table(inputs.evaluations, groups)
         if paper.rows:
             out.append(paper)
@@ -155,14 +163,16 @@ def paper_table(evaluations: Sequence[Evaluation], groups: Sequence[dict[str, An
 
 
 def episode_table(inputs: ReportInputs, clip_ids: dict[str, str]) -> Table:
-    """Every evaluated episode with its outcome and route; `clip_ids` maps a video name to its anchor."""
-    header = ["variant", "run", "town", *(h for h, _ in EPISODE_COLUMNS), "video"]
+    """Every evaluated episode with its outcome, route and CARLA leaderboard IS and DS (computed from the
+    row, so old result folders have them too); `clip_ids` maps a video name to its anchor."""
+    header = ["variant", "run", "town", *(h for h, _ in EPISODE_COLUMNS), "IS", "DS", "video"]
     rows = []
     for ev in inputs.evaluations:
         for r in ev.rows:
             video = clip_ids.get(Path(r.get("video") or "").name, "")
             cells = [ev.label, ev.metrics["run"], town_label(ev.condition)]
-            rows.append([*cells, *(_cell(r.get(c, "")) for _, c in EPISODE_COLUMNS), video])
+            scores = [f"{infraction_penalty(r):.2f}", f"{driving_score(r):.2f}"]
+            rows.append([*cells, *(_cell(r.get(c, "")) for _, c in EPISODE_COLUMNS), *scores, video])
     return Table("episodes", "Every evaluated episode", header, rows)
 
 
