@@ -181,6 +181,17 @@ def test_both_formats_map_onto_the_network_with_the_planners_lengths():
     assert [e.seed for e in loaded.routes] == [1_000_000 + k for k in range(4)]
 
 
+def test_a_real_leaderboard_waypoint_lands_on_its_lane_heading_its_way():
+    # scenario_runner's srunner/data/routes_debug.xml, route 0 (Town02), first waypoint
+    town = load_town("carla_town02")
+    wp = Waypoint(-3.6973562240600586, 179.0623321533203, -90.06791687011719)
+    route = map_route(town, LeaderboardRoute("0", "Town02", (wp, Waypoint(-3.7, 150.0, -90.0)), "1.0"))
+    assert town.network.lanes[route.lane_path[0]].key == "1.0:-1"
+    np.testing.assert_allclose(route.waypoints[0], [-3.70, -179.06], atol=0.3)
+    assert math.degrees(route.headings[0]) == pytest.approx(90.0, abs=2.0)  # world yaw -90 = our +90
+    assert route.length == pytest.approx(29.06, abs=0.5)
+
+
 def test_a_route_file_with_scenarios_warns_that_they_are_not_run():
     with pytest.warns(
         LeaderboardRoutesWarning, match=r"scenarios of 1 route\(s\) of carla_town02 are not run"

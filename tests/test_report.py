@@ -107,6 +107,12 @@ def test_the_reported_numbers_are_the_evaluations(results, report):
     assert "tiny COVLM-RL" in html and "<title>Tiny</title>" in html
     for column in ("SR", "RC", "SM"):
         assert format_interval((metrics[column], *metrics["ci"][column])) in html, column
+    board = metrics["leaderboard"]  # CARLA's scores beside the paper's, as metrics.json has them
+    table = html[html.index('id="table-leaderboard"') :].split("</table>")[0]
+    for key in ("DS", "RC", "IS"):
+        assert format_interval((board[key], *board["ci"][key])) in table, key
+    episodes = html[html.index('id="table-episodes"') :].split("</thead>")[0]
+    assert "<th>IS</th><th>DS</th>" in episodes
 
 
 def test_the_tables_are_also_written_as_markdown(results, report):
