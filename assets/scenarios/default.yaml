@@ -11,5 +11,6 @@ stopped_vehicle_near: {type: stopped_vehicle, distance_m: [40, 60], wait_s: 5}
 oncoming_turn_default: {type: oncoming_turn}
 oncoming_turn_fast: {type: oncoming_turn, npc_speed_mps: [9, 11]}
 construction_default: {type: construction}
+red_light_runner_default: {type: red_light_runner}
 random_default: {type: random}
 random_vehicles: {type: random, choices: [cut_in, stopped_vehicle, oncoming_turn]}

@@ -102,6 +102,11 @@ class DrivingEnv(gym.Env):
         """The scenario and town of `cfg`, or the one-line error an unknown one gives, without building a
         world: vector envs call it before starting subprocesses, where the error would be lost."""
         scenario = make_scenario(cfg.scenario, route_length_m=cfg.route_length_m) if cfg.scenario else None
+        if scenario is not None and scenario.needs_lights and cfg.traffic.lights == "off":
+            raise ValueError(
+                f"scenario {cfg.scenario!r} needs traffic lights, but env.traffic.lights is 'off': set it to "
+                "auto, town or rule"
+            )
         return scenario, load_town(cfg.town)
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

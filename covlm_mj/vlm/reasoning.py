@@ -211,7 +211,9 @@ def junction_conflict(
 
 
 def light_ahead(dets: list[Detection]) -> Detection | None:
-    """The ego's traffic light: the nearest lamp ahead (within LIGHT_AHEAD_DEG and LIGHT_LOOK_M)."""
+    """The ego's traffic light: of the lamps ahead (within LIGHT_AHEAD_DEG and LIGHT_LOOK_M), the one most
+    nearly straight ahead (a light across the junction faces the car waiting at the line; the crossing
+    roads' lights stand off to the side)."""
     lamps = [
         d
         for d in dets
@@ -220,7 +222,7 @@ def light_ahead(dets: list[Detection]) -> Detection | None:
         and abs(math.degrees(math.atan2(d.y, d.x))) < LIGHT_AHEAD_DEG
         and d.distance < LIGHT_LOOK_M
     ]
-    return min(lamps, key=lambda d: d.x) if lamps else None
+    return min(lamps, key=lambda d: abs(math.atan2(d.y, d.x))) if lamps else None
 
 
 def must_stop_for(light: Detection | None, v_ego: float, cfg: ReasonerConfig) -> bool:

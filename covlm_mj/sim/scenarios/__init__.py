@@ -1,6 +1,6 @@
 """Seeded critical-object events in a registry users can extend (see `base` for how an env calls them)."""
 
-from covlm_mj.sim.scenarios import events, routes  # noqa: F401  (registers the built-in scenarios)
+from covlm_mj.sim.scenarios import events, red_light, routes  # noqa: F401  (registers the built-in scenarios)
 from covlm_mj.sim.scenarios.base import (
     EXTRA_SLOTS,
     PARKED_PREFIX,

@@ -149,6 +149,7 @@ class Scenario(ABC):
     on this route), advance it in `step` and report it in `critical_objects`."""
 
     name: ClassVar[str] = ""
+    needs_lights: ClassVar[bool] = False  # True: only happens with traffic lights on (TrafficConfig.lights)
     route_length_m: tuple[float, float] = (150.0, 400.0)  # for the routes plan_route draws
     plan_tries: int = 50
 

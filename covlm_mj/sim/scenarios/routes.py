@@ -238,11 +238,13 @@ class RandomScenario(Scenario):
     """One of `choices` (names or presets) that is possible in the town, drawn per episode (seeded): in
     plan_route if the env calls it, else in reset."""
 
-    choices: tuple[str, ...] = ()  # empty: every registered scenario but this one
+    choices: tuple[str, ...] = ()  # empty: every registered scenario but this one and those needing lights
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        names = self.choices or [n for n, c in SCENARIOS.items() if not issubclass(c, RandomScenario)]
+        names = self.choices or [
+            n for n, c in SCENARIOS.items() if not issubclass(c, RandomScenario) and not c.needs_lights
+        ]
         self.options = [make_scenario(c, route_length_m=self.route_length_m) for c in names]
         self.current: Scenario | None = None
         self._pending: Scenario | None = None

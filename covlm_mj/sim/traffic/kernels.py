@@ -324,7 +324,8 @@ def plan_leaders(
     `lane_light` (one per lane, or empty without lights) is the state of the light guarding each lane's
     entry (0 green or none, 1 yellow, 2 red): a car stops at the start of the first guarded lane of its
     next two that is red, or yellow with room to stop at `comfort_decel`; a car held by a light takes no
-    part in the junction rule (a commitment it had is withdrawn, so it blocks no conflicting lane).
+    part in the junction rule (a commitment it had is withdrawn, so it blocks no conflicting lane). A car
+    whose desired speed a scenario sets ignores the lights, as CARLA's scenario actors do.
 
     Appends this plan's pseudo-entries to the entry buffers, commits the cars the junction rule lets go,
     writes the IDM's candidate leaders (bumper gaps, speeds) into columns 0..k-1 of `gaps` / `speeds`.
@@ -461,6 +462,9 @@ def plan_leaders(
     if has_light:
         has_light = False
         for i in range(m):
+            light_stop[i] = INF
+            if any_override and not math.isnan(fb[vf + V_OVERRIDE * n + i]):
+                continue  # a scenario drives this car (its speed is set): it does not see the lights
             light_stop[i] = _light_stop(
                 i, ib, fb, pa, lot, nl, dummy, entry_s, entry_hl, entry_v, lane_light, comfort_decel
             )

@@ -30,9 +30,9 @@ LAMP_CLASS = np.array(
 #: colour of a lamp per light state, for RGB views
 LAMP_RGBA = np.array([(0.1, 0.9, 0.2, 1.0), (1.0, 0.8, 0.0, 1.0), (0.95, 0.05, 0.05, 1.0)], np.float32)
 POLE_HEIGHT_M = 3.0  # the housing's bottom
-HOUSING_M = (0.45, 0.45, 1.2)  # depth, width, height
-LAMP_M = (0.04, 0.4, 0.4)  # the lit face, half sunk into the housing's front
-VISOR_M = 0.25  # the hood around the lamp: hides it from views more than ~45 deg off its axis
+HOUSING_M = (0.45, 0.6, 1.2)  # depth, width, height
+LAMP_M = (0.04, 0.5, 0.5)  # the lit face, half sunk into the housing's front
+VISOR_M = 0.6  # the hood's depth in front of the lamp
 LAMP_HEIGHT_M = POLE_HEIGHT_M + HOUSING_M[2] / 2  # the lamp's centre above the road (cameras use it)
 _POLE_LAYER = {"traffic_light": Layer("traffic_light", int(SemanticClass.POLE), (0.2, 0.2, 0.22, 1.0))}
 
@@ -85,7 +85,8 @@ def traffic_lights_extension(plan: SignalPlan) -> SpecExtension:
 
 
 def _visor(xy: np.ndarray, heading: float) -> list:
-    """Three plates (left, right, top) framing the lamp in front of the housing, as a real signal's hood."""
+    """Four plates framing the lamp in front of the housing (a hood with a floor): the lamp shows only
+    within ~40 deg of its axis, so a camera sees the lights facing it, not the crossing roads' ones."""
     ahead = np.array([math.cos(heading), math.sin(heading)])
     left = np.array([-math.sin(heading), math.cos(heading)])
     centre = xy + ahead * (HOUSING_M[0] / 2 + VISOR_M / 2)
@@ -95,6 +96,7 @@ def _visor(xy: np.ndarray, heading: float) -> list:
         ("traffic_light", box(centre + left * half, VISOR_M, t, heading, z0, z1 + t)),
         ("traffic_light", box(centre - left * half, VISOR_M, t, heading, z0, z1 + t)),
         ("traffic_light", box(centre, VISOR_M, 2 * half, heading, z1, z1 + t)),
+        ("traffic_light", box(centre, VISOR_M, 2 * half, heading, z0 - t, z0)),
     ]
 
 
