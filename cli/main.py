@@ -64,8 +64,6 @@ def drive(
     metrics (DS = RC-LB x IS, infractions per km driven)."""
     from covlm_mj.env.metrics import METRIC_COLUMNS
     from covlm_mj.evaluation.episodes import drive_episodes
-    from covlm_mj.evaluation.leaderboard import INFRACTIONS, LEADERBOARD_COLUMNS
-    from covlm_mj.evaluation.results import INFRACTION_HEADERS
 
     try:
         summaries, metrics = drive_episodes(town, episodes, seed, policy, density=density)
@@ -74,12 +72,7 @@ def drive(
     table = Table(*METRIC_COLUMNS, "collisions", title=f"{policy} on {town}, {episodes} episodes")
     table.add_row(*(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}")
     console.print(table)
-    lb = metrics["leaderboard"]
-    table = Table(*(h for h, _ in LEADERBOARD_COLUMNS), *INFRACTION_HEADERS, "off-road km")
-    table.title = "CARLA leaderboard: mean DS, RC-LB, IS over episodes; infractions per km driven"
-    cells = [f"{lb[k]:.2f}" for _, k in LEADERBOARD_COLUMNS] + [f"{lb['per_km'][k]:.2f}" for k in INFRACTIONS]
-    table.add_row(*cells, f"{lb['offroad_km']:.3f}")
-    console.print(table)
+    _print_leaderboard([(summaries, {"method": policy, "run": policy, "town": town, **metrics})])
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"episodes": summaries, "metrics": metrics}, indent=2))
