@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
 from covlm_mj.provenance import git_commit
-from covlm_mj.semantics import NUM_CLASSES
+from covlm_mj.semantics import BASE_CLASSES
 from covlm_mj.training.callbacks import CHECKPOINT, NORMALIZE_STATS, STATE
 from covlm_mj.training.config import ConfigError, resolve_config
 from covlm_mj.training.train import GUIDANCE_RECORD, load_model, load_run, resume, train
@@ -92,7 +92,7 @@ def test_rl_sees_the_segmentation_camera(tmp_path):
     """The fast preset's RL sees class counts per 4 x 4 cell; `env.seg_cell=1` gives the per-pixel ids."""
     run = train(tiny_config("rl", tmp_path, timesteps=128), progress=False)
     _, model, venv = load_run(run)
-    assert model.observation_space["seg_grid"].shape == (NUM_CLASSES, 16, 32)
+    assert model.observation_space["seg_grid"].shape == (BASE_CLASSES, 16, 32)  # lamps count as POLE
     assert model.policy.features_extractor.image_key == "seg_grid"
     venv.close()
     cfg = tiny_config("rl", tmp_path / "ids", timesteps=128, extra=["env.seg_cell=1"])
