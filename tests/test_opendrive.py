@@ -19,6 +19,7 @@ from covlm_mj.towns.network import RoadNetwork, RoadOption
 from covlm_mj.towns.opendrive import cache
 from covlm_mj.towns.opendrive.convert import convert_xodr, dump_town
 from covlm_mj.towns.opendrive.planview import reference_line
+from covlm_mj.towns.opendrive.problems import XodrWarning
 from covlm_mj.towns.opendrive.xodr import read_xodr
 from covlm_mj.towns.registry import load_town
 from covlm_mj.towns.routing import RoutePlanner
@@ -104,24 +105,56 @@ def _broken(tmp_path: Path, old: str, new: str, count: int = 1) -> Path:
 @pytest.mark.parametrize(
     ("old", "new", "match"),
     [
-        ("<line/>", "<clothoid/>", r"road 1: unsupported plan-view geometry \(clothoid\)"),
         ('elementId="200"/>', 'elementId="999"/>', r"road 1: successor junction 999 does not exist"),
-        (
-            '<lane id="-1" type="driving"><link><successor id="-1"/></link><width sOffset="0" a="3.5" b="0" '
-            'c="0" d="0"/></lane>',
-            '<lane id="-1" type="driving"><link><successor id="-1"/></link></lane>',
-            r"road 1 lane -1: lane has no <width>",
-        ),
         (
             '<successor id="-1"/></link><width',
             '<successor id="-7"/></link><width',
             r"road 1 lane -1 \(section 0\): successor lane -7 does not exist in road 1",
         ),
-        ('x="0" y="5"', 'x="zero" y="5"', r"road 10: <geometry> x='zero' is not a number"),
+        (
+            '<lane id="2" type="sidewalk"><link><successor id="2"/>',
+            '<lane id="x" type="sidewalk"><link>',
+            r"road 1: <lane> id='x' is not a number",
+        ),
+        ('length="20"><line/>', 'length="20" bogus="1"><line/><bogus/>', r"attribute 'bogus' of <geometry>"),
+    ],
+)
+def test_broken_files_are_repaired_with_a_warning(tmp_path, old, new, match):
+    """A broken link, a bad lane id or an unknown attribute: one warning line naming the road and lane;
+    the rest of the map imports."""
+    path = _broken(tmp_path, old, new)
+    with pytest.warns(XodrWarning, match=match) as caught:
+        data, report = convert_xodr(path)
+    assert all("\n" not in str(w.message) and "bad.xodr" in str(w.message) for w in caught)
+    assert any(re.search(match, line) for line in report.problems)
+    assert len(RoadNetwork(parse_town_spec(data, "bad.yaml")).lanes) >= 4
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        (
+            "<line/>",
+            "<clothoid/>",
+            r"no drivable network.*road 1: unsupported plan-view geometry \(clothoid\)",
+        ),
+        (
+            '<lane id="-1" type="driving"><link><successor id="-1"/></link><width sOffset="0" a="3.5" b="0" '
+            'c="0" d="0"/></lane>',
+            '<lane id="-1" type="driving"><link><successor id="-1"/></link></lane>',
+            r"no drivable network.*road 1 lane -1: no <width>",
+        ),
+        (
+            'x="0" y="5"',
+            'x="zero" y="5"',
+            r"no drivable network.*road 10: <geometry> x='zero' is not a number",
+        ),
         ("<OpenDRIVE>", "<OpenDRIVE", r"not an OpenDRIVE file: not well-formed XML"),
     ],
 )
-def test_bad_files_raise_one_line(tmp_path, old, new, match):
+def test_files_leaving_nothing_to_drive_raise_one_line(tmp_path, old, new, match):
+    """The fixture is one loop: a road dropped (or its only lane each way) leaves nothing to drive round;
+    the one-line error says why."""
     path = _broken(tmp_path, old, new)
     with pytest.raises(ValueError, match=match) as err:
         convert_xodr(path)
@@ -152,7 +185,9 @@ def test_cli_import_bad_file_is_one_line_exit_2(tmp_path):
     result = CliRunner().invoke(app, ["towns", "import", str(bad), "--out", str(out)])
     assert result.exit_code == 2
     lines = [ln for ln in result.output.splitlines() if ln.strip()]
-    assert len(lines) == 1 and re.search(r"road 1: unsupported plan-view geometry", lines[0])
+    assert len(lines) == 1 and re.search(
+        r"no drivable network.*road 1: unsupported plan-view geometry", lines[0]
+    )
     assert not out.exists()
 
 

@@ -1,6 +1,7 @@
 # carla_town01: imported from Town01.xodr by `covlm towns import`.
 # 122 lane sections: 52 routed road lanes, 72 junction connectors; scenery: 338 buildings, 120 trees, 43 poles
 # elevation dropped: the simulator is planar (x, y kept, slopes ignored)
+# traffic lights: 36 lights in 12 signalised junctions guard 72 lanes
 name: carla_town01
 description: 'Imported from OpenDRIVE Town01.xodr (flattened: elevation dropped).'
 seed: 0
@@ -6844,3 +6845,233 @@ props:
 - type: pole
   at: [82.52, -298.33]
   yaw: 0.008709685489492358
+signal_controllers:
+- {id: '26', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '54', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '110', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '306', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '278', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '87', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '143', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '171', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '332', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '222', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '255', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '194', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+signals:
+- id: '362'
+  controller: '26'
+  phase: 1
+  lanes: ['40.0:-1', '46.0:-1']
+  at: [348.752, 4.479]
+  heading_deg: -0.03
+- id: '360'
+  controller: '26'
+  phase: 2
+  lanes: ['27.0:1', '41.0:1']
+  at: [323.478, -4.98]
+  heading_deg: 179.97
+- id: '364'
+  controller: '54'
+  phase: 2
+  lanes: ['61.0:1', '83.0:1']
+  at: [142.798, -4.83]
+  heading_deg: 179.99
+- id: '371'
+  controller: '110'
+  phase: 2
+  lanes: ['117.0:1', '139.0:1']
+  at: [77.158, -4.83]
+  heading_deg: -179.98
+- id: '392'
+  controller: '306'
+  phase: 0
+  lanes: ['312.0:1', '318.0:1']
+  at: [103.041, -126.82]
+  heading_deg: -0.03
+- id: '387'
+  controller: '278'
+  phase: 0
+  lanes: ['284.0:-1', '302.0:-1']
+  at: [321.358, -136.132]
+  heading_deg: 179.97
+- id: '366'
+  controller: '87'
+  phase: 1
+  lanes: ['94.0:-1', '102.0:-1']
+  at: [75.388, -333.34]
+  heading_deg: 179.97
+- id: '367'
+  controller: '87'
+  phase: 2
+  lanes: ['93.0:1', '108.0:1']
+  at: [106.441, -324.08]
+  heading_deg: -0.03
+- id: '373'
+  controller: '143'
+  phase: 1
+  lanes: ['157.0:-1', '163.0:-1']
+  at: [324.648, -333.33]
+  heading_deg: 180.0
+- id: '374'
+  controller: '143'
+  phase: 2
+  lanes: ['144.0:1', '158.0:1']
+  at: [349.922, -324.08]
+  heading_deg: 0.0
+- id: '377'
+  controller: '171'
+  phase: 0
+  lanes: ['184.0:1', '193.0:1']
+  at: [103.042, -52.85]
+  heading_deg: 0.01
+- id: '393'
+  controller: '332'
+  phase: 1
+  lanes: ['334.0:-1', '355.0:-1']
+  at: [143.918, -62.29]
+  heading_deg: -179.99
+- id: '395'
+  controller: '332'
+  phase: 2
+  lanes: ['341.0:1', '354.0:1']
+  at: [169.192, -53.03]
+  heading_deg: 0.01
+- id: '381'
+  controller: '222'
+  phase: 0
+  lanes: ['229.0:-1', '247.0:-1']
+  at: [321.438, -62.44]
+  heading_deg: -179.99
+- id: '385'
+  controller: '255'
+  phase: 0
+  lanes: ['257.0:1', '273.0:1']
+  at: [103.041, -192.55]
+  heading_deg: -0.0
+- id: '378'
+  controller: '194'
+  phase: 0
+  lanes: ['201.0:-1', '209.0:-1']
+  at: [323.088, -202.03]
+  heading_deg: 180.0
+- id: '361'
+  controller: '26'
+  phase: 0
+  lanes: ['33.0:1', '52.0:1']
+  at: [341.36, -13.032]
+  heading_deg: -90.03
+- id: '383'
+  controller: '222'
+  phase: 2
+  lanes: ['243.0:-1', '253.0:-1']
+  at: [331.99, -44.558]
+  heading_deg: 89.97
+- id: '382'
+  controller: '222'
+  phase: 1
+  lanes: ['232.0:1', '244.0:1']
+  at: [341.25, -69.831]
+  heading_deg: -90.03
+- id: '389'
+  controller: '278'
+  phase: 2
+  lanes: ['279.0:-1', '296.0:-1']
+  at: [331.99, -118.608]
+  heading_deg: 89.97
+- id: '379'
+  controller: '194'
+  phase: 2
+  lanes: ['208.0:-1', '218.0:-1']
+  at: [331.99, -184.148]
+  heading_deg: 89.97
+- id: '372'
+  controller: '143'
+  phase: 0
+  lanes: ['150.0:-1', '169.0:-1']
+  at: [332.03, -316.028]
+  heading_deg: 89.97
+- id: '370'
+  controller: '110'
+  phase: 0
+  lanes: ['131.0:1', '141.0:1']
+  at: [95.04, -12.882]
+  heading_deg: -89.99
+- id: '376'
+  controller: '171'
+  phase: 1
+  lanes: ['178.0:-1', '188.0:-1']
+  at: [85.73, -45.458]
+  heading_deg: 90.01
+- id: '375'
+  controller: '171'
+  phase: 2
+  lanes: ['179.0:1', '183.0:1']
+  at: [94.989, -70.732]
+  heading_deg: -89.99
+- id: '391'
+  controller: '306'
+  phase: 1
+  lanes: ['313.0:-1', '331.0:-1']
+  at: [85.729, -119.428]
+  heading_deg: 90.01
+- id: '390'
+  controller: '306'
+  phase: 2
+  lanes: ['319.0:1', '330.0:1']
+  at: [94.989, -144.702]
+  heading_deg: -89.99
+- id: '386'
+  controller: '255'
+  phase: 1
+  lanes: ['271.0:-1', '277.0:-1']
+  at: [85.729, -184.968]
+  heading_deg: 90.01
+- id: '384'
+  controller: '255'
+  phase: 2
+  lanes: ['256.0:1', '272.0:1']
+  at: [94.988, -210.242]
+  heading_deg: -89.99
+- id: '368'
+  controller: '87'
+  phase: 0
+  lanes: ['103.0:-1', '109.0:-1']
+  at: [85.629, -316.028]
+  heading_deg: 90.01
+- id: '363'
+  controller: '54'
+  phase: 0
+  lanes: ['75.0:1', '85.0:1']
+  at: [160.68, -12.882]
+  heading_deg: -90.07
+- id: '394'
+  controller: '332'
+  phase: 0
+  lanes: ['333.0:-1', '339.0:-1']
+  at: [151.309, -44.978]
+  heading_deg: 89.93
+- id: '365'
+  controller: '54'
+  phase: 1
+  lanes: ['62.0:-1', '67.0:-1']
+  at: [168.072, 4.429]
+  heading_deg: -0.01
+- id: '369'
+  controller: '110'
+  phase: 1
+  lanes: ['118.0:-1', '128.0:-1']
+  at: [102.432, 4.429]
+  heading_deg: 0.02
+- id: '380'
+  controller: '194'
+  phase: 1
+  lanes: ['195.0:1', '219.0:1']
+  at: [341.25, -209.163]
+  heading_deg: -90.03
+- id: '388'
+  controller: '278'
+  phase: 1
+  lanes: ['295.0:1', '304.0:1']
+  at: [341.25, -143.673]
+  heading_deg: -90.03

@@ -1,6 +1,7 @@
 # carla_town02: imported from Town02.xodr by `covlm towns import`.
 # 84 lane sections: 40 routed road lanes, 48 junction connectors; scenery: 130 buildings, 101 trees, 20 poles
 # elevation dropped: the simulator is planar (x, y kept, slopes ignored)
+# traffic lights: 24 lights in 8 signalised junctions guard 48 lanes
 name: carla_town02
 description: 'Imported from OpenDRIVE Town02.xodr (flattened: elevation dropped).'
 seed: 0
@@ -4213,3 +4214,157 @@ props:
 - type: pole
   at: [142.66, -312.45]
   yaw: 90.07817337445677
+signal_controllers:
+- {id: '400', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '188', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '298', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '242', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '349', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '76', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '132', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '20', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+signals:
+- id: '479'
+  controller: '400'
+  phase: 2
+  lanes: ['412.0:-1', '426.0:-1']
+  at: [-0.82, -202.749]
+  heading_deg: -89.99
+- id: '478'
+  controller: '400'
+  phase: 1
+  lanes: ['411.0:1', '437.0:1']
+  at: [-10.08, -177.568]
+  heading_deg: 90.01
+- id: '477'
+  controller: '400'
+  phase: 0
+  lanes: ['433.0:1', '447.0:1']
+  at: [7.232, -184.96]
+  heading_deg: -0.03
+- id: '465'
+  controller: '188'
+  phase: 2
+  lanes: ['199.0:-1', '232.0:-1']
+  at: [30.637, -194.289]
+  heading_deg: 179.97
+- id: '467'
+  controller: '188'
+  phase: 1
+  lanes: ['200.0:1', '224.0:1']
+  at: [58.372, -185.277]
+  heading_deg: -0.03
+- id: '472'
+  controller: '298'
+  phase: 2
+  lanes: ['301.0:-1', '342.0:-1']
+  at: [121.047, -194.089]
+  heading_deg: 179.97
+- id: '473'
+  controller: '298'
+  phase: 1
+  lanes: ['317.0:1', '341.0:1']
+  at: [146.322, -184.829]
+  heading_deg: -0.03
+- id: '469'
+  controller: '242'
+  phase: 0
+  lanes: ['252.0:-1', '283.0:-1']
+  at: [178.898, -194.329]
+  heading_deg: 179.97
+- id: '475'
+  controller: '349'
+  phase: 0
+  lanes: ['351.0:1', '385.0:1']
+  at: [39.129, -289.208]
+  heading_deg: 90.0
+- id: '459'
+  controller: '76'
+  phase: 2
+  lanes: ['93.0:-1', '107.0:-1']
+  at: [48.53, -252.082]
+  heading_deg: -90.0
+- id: '461'
+  controller: '76'
+  phase: 1
+  lanes: ['92.0:1', '131.0:1']
+  at: [39.27, -226.808]
+  heading_deg: 90.0
+- id: '466'
+  controller: '188'
+  phase: 0
+  lanes: ['216.0:-1', '236.0:-1']
+  at: [48.519, -203.601]
+  heading_deg: -90.0
+- id: '463'
+  controller: '132'
+  phase: 0
+  lanes: ['142.0:1', '148.0:1']
+  at: [129.55, -226.238]
+  heading_deg: 89.94
+- id: '471'
+  controller: '298'
+  phase: 0
+  lanes: ['308.0:-1', '322.0:-1']
+  at: [138.929, -202.141]
+  heading_deg: -90.06
+- id: '457'
+  controller: '20'
+  phase: 0
+  lanes: ['55.0:1', '62.0:1']
+  at: [178.898, -243.739]
+  heading_deg: 179.97
+- id: '464'
+  controller: '132'
+  phase: 2
+  lanes: ['157.0:-1', '177.0:-1']
+  at: [147.432, -234.222]
+  heading_deg: -0.03
+- id: '462'
+  controller: '132'
+  phase: 1
+  lanes: ['134.0:1', '178.0:1']
+  at: [122.158, -243.816]
+  heading_deg: 179.97
+- id: '460'
+  controller: '76'
+  phase: 0
+  lanes: ['99.0:-1', '118.0:-1']
+  at: [56.582, -234.2]
+  heading_deg: -0.03
+- id: '456'
+  controller: '20'
+  phase: 1
+  lanes: ['32.0:-1', '47.0:-1']
+  at: [196.21, -251.132]
+  heading_deg: -89.99
+- id: '458'
+  controller: '20'
+  phase: 2
+  lanes: ['31.0:1', '68.0:1']
+  at: [186.95, -225.857]
+  heading_deg: 90.01
+- id: '468'
+  controller: '242'
+  phase: 1
+  lanes: ['276.0:-1', '290.0:-1']
+  at: [196.21, -201.722]
+  heading_deg: -89.99
+- id: '470'
+  controller: '242'
+  phase: 2
+  lanes: ['245.0:1', '277.0:1']
+  at: [186.95, -176.447]
+  heading_deg: 90.01
+- id: '474'
+  controller: '349'
+  phase: 1
+  lanes: ['383.0:-1', '390.0:-1']
+  at: [31.738, -309.41]
+  heading_deg: -179.96
+- id: '476'
+  controller: '349'
+  phase: 2
+  lanes: ['358.0:1', '384.0:1']
+  at: [57.012, -299.989]
+  heading_deg: -0.02

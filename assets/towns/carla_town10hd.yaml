@@ -2,6 +2,9 @@
 # 108 lane sections: 75 routed road lanes, 74 junction connectors; scenery: 54 buildings, 21 trees, 17 poles
 # elevation dropped: the simulator is planar (x, y kept, slopes ignored)
 # 19 driving lanes outside the strongly connected lane graph drawn only
+# traffic lights: 15 lights in 5 signalised junctions guard 50 lanes
+# 6 signals skipped: 3 of type 206 (stop sign) (946, 947, 948); 2 lights in no controller (956, 955); 1 of type 205 (yield sign) (963)
+# repaired: signal problems (1): signal 958 is in controllers 975, 977: kept in 977
 name: carla_town10hd
 description: 'Imported from OpenDRIVE Town10HD.xodr (flattened: elevation dropped).'
 seed: 0
@@ -7124,3 +7127,100 @@ props:
 - type: pole
   at: [-3.53, -2.69]
   yaw: 269.8408024501274
+signal_controllers:
+- {id: '23', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '189', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '468', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '532', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+- {id: '719', green_s: 10.0, yellow_s: 3.0, all_red_s: 2.0}
+signals:
+- id: '944'
+  controller: '23'
+  phase: 2
+  lanes: ['33.0:1', '41.0:1', '105.0:1']
+  at: [-34.448, 50.699]
+  heading_deg: -90.0
+- id: '943'
+  controller: '23'
+  phase: 0
+  lanes: ['24.0:1', '90.0:1']
+  at: [-45.849, 73.556]
+  heading_deg: -0.0
+- id: '945'
+  controller: '23'
+  phase: 1
+  lanes: ['89.0:-2', '89.0:-1', '125.0:-1']
+  at: [-59.564, 51.488]
+  heading_deg: 180.0
+- id: '951'
+  controller: '189'
+  phase: 1
+  lanes: ['286.0:1', '375.0:1', '382.0:1', '466.0:2', '466.0:1']
+  at: [-62.352, -19.874]
+  heading_deg: 90.0
+- id: '950'
+  controller: '189'
+  phase: 3
+  lanes: ['256.0:-1', '344.0:-1', '467.0:-1', '467.0:-2']
+  at: [-31.929, -20.623]
+  heading_deg: -89.84
+- id: '952'
+  controller: '189'
+  phase: 0
+  lanes: ['254.0:5', '254.0:4', '338.0:1', '395.0:1']
+  at: [-63.942, -7.063]
+  heading_deg: 0.0
+- id: '949'
+  controller: '189'
+  phase: 2
+  lanes: ['255.0:-1', '255.0:-2', '268.0:-1', '296.0:-1', '315.0:-1']
+  at: [-31.956, -33.588]
+  heading_deg: 180.0
+- id: '954'
+  controller: '468'
+  phase: 1
+  lanes: ['476.0:-1', '486.0:-1', '515.0:-1', '515.0:-2']
+  at: [-61.779, -123.751]
+  heading_deg: 0.0
+- id: '953'
+  controller: '468'
+  phase: 0
+  lanes: ['469.0:1', '472.0:1']
+  at: [-58.715, -145.502]
+  heading_deg: 90.0
+- id: '959'
+  controller: '532'
+  phase: 1
+  lanes: ['579.0:-1', '608.0:-1', '637.0:-1']
+  at: [115.127, -35.049]
+  heading_deg: 180.0
+- id: '958'
+  controller: '532'
+  phase: 2
+  lanes: ['566.0:-1', '584.0:-1', '597.0:-1']
+  at: [114.451, -21.518]
+  heading_deg: -90.0
+- id: '957'
+  controller: '532'
+  phase: 0
+  lanes: ['565.0:2', '565.0:1', '655.0:1']
+  at: [89.791, -20.6]
+  heading_deg: 90.0
+- id: '962'
+  controller: '719'
+  phase: 0
+  lanes: ['735.0:1', '801.0:1', '811.0:1']
+  at: [-119.238, -18.682]
+  heading_deg: 90.0
+- id: '960'
+  controller: '719'
+  phase: 2
+  lanes: ['787.0:1', '823.0:1', '832.0:1']
+  at: [-118.908, -5.093]
+  heading_deg: 0.0
+- id: '961'
+  controller: '719'
+  phase: 1
+  lanes: ['736.0:-1', '763.0:-1', '795.0:-1']
+  at: [-94.932, -20.656]
+  heading_deg: -90.0

@@ -16,7 +16,7 @@ from pathlib import Path
 from covlm_mj.atomic import atomic_write
 from covlm_mj.towns.opendrive.convert import convert_xodr
 
-CONVERTER_VERSION = "2"
+CONVERTER_VERSION = "3"  # 3: traffic lights, repaired links
 
 
 def cache_dir() -> Path:

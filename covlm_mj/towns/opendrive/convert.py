@@ -12,12 +12,18 @@ What is kept, what is dropped and why:
 - **elevation is dropped**: the car, the traffic and the cameras live on a flat ground plane today, so the
   towns are flattened (x, y kept exactly, slopes ignored); where two roads cross at different heights (a
   bridge), the lower road is dropped (see :mod:`covlm_mj.towns.opendrive.lanes`);
-- signals, objects (CARLA's props), road marks and the lane graph's lane changes are not read.
+- traffic lights become ``signal_controllers`` (one per signalised junction) and ``signals`` (one per
+  light head, with the lanes it guards), see :mod:`covlm_mj.towns.opendrive.signals`; other signals
+  (stop and speed signs), objects (CARLA's props), road marks and lane changes are not read;
+- a map is taken as it is: broken links, duplicate ids, zero-length pieces and unknown elements are
+  repaired or dropped, each reported once (:mod:`covlm_mj.towns.opendrive.repair`; the report's lines
+  and one :class:`~covlm_mj.towns.opendrive.problems.XodrWarning` per kind of problem); the import
+  refuses (one line) only a file that is not OpenDRIVE or one that leaves no drivable network.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +32,7 @@ import yaml
 from covlm_mj.atomic import atomic_write
 from covlm_mj.towns.opendrive.lanes import LaneMap, Section, Strip, lane_map
 from covlm_mj.towns.opendrive.scenery_gen import generate_scenery
+from covlm_mj.towns.opendrive.signals import SignalReport, town_signals
 from covlm_mj.towns.opendrive.xodr import read_xodr
 from covlm_mj.towns.strips import simplify_strip
 
@@ -46,6 +53,8 @@ class ImportReport:
     dropped_roads: dict[str, str]
     contracted: int
     outside: int
+    signals: SignalReport = field(default_factory=SignalReport)
+    problems: list[str] = field(default_factory=list)  # one line per kind of repair (problems.Problems)
 
     def lines(self) -> list[str]:
         """Human-readable summary, elevation and drops included."""
@@ -60,14 +69,18 @@ class ImportReport:
             out.append(f"{self.contracted} lanes shorter than 1 m bypassed in the lane graph")
         if self.outside:
             out.append(f"{self.outside} driving lanes outside the strongly connected lane graph drawn only")
+        out += self.signals.lines()
+        out += [f"repaired: {line}" for line in self.problems]
         return out
 
 
 def _pts(a: np.ndarray) -> list[list[float]]:
+    """Points rounded to millimetres, as YAML lists."""
     return [[round(float(x), 3), round(float(y), 3)] for x, y in a]
 
 
 def _strip(st: Strip) -> dict:
+    """A strip's town-file mapping (one width where it does not change)."""
     out = {"id": st.lane, "kind": st.kind, "center": _pts(st.center)}
     widths = [round(float(w), 3) for w in st.widths]
     out["widths"] = widths[0] if max(widths) - min(widths) < 1e-3 else widths
@@ -77,6 +90,7 @@ def _strip(st: Strip) -> dict:
 
 
 def _lane_road(sec: Section, max_speed_kmh: float) -> dict:
+    """A lane section's `lane_roads` entry: its reference line, speed and strips."""
     speeds = [st.speed_kmh for st in sec.strips if st.kind == "driving" and st.speed_kmh]
     speed = min(min(speeds) if speeds else DEFAULT_SPEED_KMH, max_speed_kmh)
     idx = simplify_strip(sec.line, np.zeros(len(sec.line)), TOLERANCE_M)
@@ -94,7 +108,9 @@ def convert_xodr(
 ) -> tuple[dict, ImportReport]:
     """The town mapping for an OpenDRIVE file and a report; raises a one-line ValueError on a bad file."""
     path = Path(path)
-    lm: LaneMap = lane_map(read_xodr(path))
+    m = read_xodr(path)
+    lm: LaneMap = lane_map(m)
+    controllers, signals, signal_report = town_signals(m, lm)
     sections = [sec for sec in lm.sections if sec.strips]
     for sec in sections:
         for st in sec.strips:
@@ -102,7 +118,7 @@ def convert_xodr(
             st.center, st.widths, st.z = st.center[idx], st.widths[idx], st.z[idx]
     scenery = generate_scenery(sections, seed)
     town = {
-        "name": name or path.stem.lower(),
+        "name": name or _stem(path).lower(),
         "description": f"Imported from OpenDRIVE {path.name} (flattened: elevation dropped).",
         "seed": seed,
         "lane_roads": [_lane_road(sec, max_speed_kmh) for sec in sections],
@@ -110,6 +126,8 @@ def convert_xodr(
         "trees": scenery.trees,
         "props": scenery.props,
     }
+    if signals:
+        town |= {"signal_controllers": controllers, "signals": signals}
     drive = [(sec, st) for sec in sections for st in sec.strips if st.kind == "driving"]
     report = ImportReport(
         sum(sec.junction is None for sec, _ in drive),
@@ -121,8 +139,17 @@ def convert_xodr(
         lm.dropped_roads,
         lm.contracted,
         lm.outside,
+        signal_report,
+        m.problems.lines(),
     )
+    m.problems.warn(path.name)
     return town, report
+
+
+def _stem(path: Path) -> str:
+    """The file's name without .xodr (and .gz)."""
+    name = path.name.removesuffix(".gz")
+    return name.removesuffix(".xodr") if name.endswith(".xodr") else Path(name).stem
 
 
 def dump_town(town: dict, header: str = "") -> str:

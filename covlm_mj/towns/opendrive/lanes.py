@@ -13,6 +13,10 @@ connections. Then, in this order:
   to their successors; they stay drawn as road surface;
 - only the largest strongly connected part of the graph is kept (every lane reachable from every other, as
   routing and traffic assume); driving lanes outside it stay drawn as road surface (kind ``road``).
+
+A road whose lanes cannot be flattened (a geometry that does not evaluate, points beyond 100 km) is
+dropped and a lane wider than ``MAX_WIDTH_M`` is not drawn, each recorded in the map's problems; only a
+map without a connected pair of driving lanes left raises (one line).
 """
 
 from __future__ import annotations
@@ -23,12 +27,17 @@ import networkx as nx
 import numpy as np
 from shapely import LineString, STRtree
 
+from covlm_mj.towns.opendrive import problems as P
+from covlm_mj.towns.opendrive.model import LaneDef, RoadDef, XodrError, XodrMap
 from covlm_mj.towns.opendrive.planview import poly_at, reference_line
-from covlm_mj.towns.opendrive.xodr import LaneDef, RoadDef, XodrError, XodrMap
+from covlm_mj.towns.opendrive.problems import Problems
+from covlm_mj.towns.schema import COORDINATE_LIMIT_M
 
 SAMPLE_STEP_M = 0.5
 MIN_LANE_M = 1.0
 GRADE_SEPARATION_M = 2.5
+MAX_WIDTH_M = 40.0  # the town file's limit on a lane's width
+COORDINATE_MARGIN_M = 1_000.0  # roads must keep this far inside the town file's coordinate limit
 DRIVING_TYPES = frozenset({"driving", "entry", "exit", "onRamp", "offRamp", "connectingRamp"})
 SURFACE_KINDS = {"sidewalk": "sidewalk", "curb": "sidewalk", "shoulder": "shoulder", "median": "median"}
 SURFACE_KINDS |= {"parking": "parking"}
@@ -69,15 +78,21 @@ class Section:
 
 @dataclass
 class LaneMap:
-    """All sections of a file and what was dropped on the way (for the import report)."""
+    """All sections of a file and what was dropped on the way (for the import report); `strips` by key,
+    `graph` the driving-lane graph before short lanes were contracted, `short` the contracted keys (a
+    strip whose kind is still ``driving`` is a lane of the town)."""
 
     sections: list[Section]
     dropped_roads: dict[str, str]  # road id -> why (grade-separated crossing)
     contracted: int  # short lanes bypassed
     outside: int  # driving lanes outside the kept strongly connected part
+    strips: dict[str, Strip] = field(default_factory=dict)
+    graph: nx.DiGraph = field(default_factory=nx.DiGraph)
+    short: frozenset[str] = frozenset()
 
 
 def _kind(lane: LaneDef) -> str | None:
+    """The town surface kind of an OpenDRIVE lane type (None: not drawn)."""
     if lane.type in DRIVING_TYPES:
         return "driving"
     if lane.type == "none":
@@ -85,7 +100,8 @@ def _kind(lane: LaneDef) -> str | None:
     return SURFACE_KINDS.get(lane.type, "road")
 
 
-def _section(road: RoadDef, k: int, where: str) -> Section:
+def _section(road: RoadDef, k: int, where: str, pr: Problems) -> Section:
+    """Lane section `k` of `road` flattened into strips (lanes wider than MAX_WIDTH_M: not drawn)."""
     sec = road.sections[k]
     s0 = sec.s
     s1 = road.sections[k + 1].s if k + 1 < len(road.sections) else road.length
@@ -108,6 +124,9 @@ def _section(road: RoadDef, k: int, where: str) -> Section:
             else:
                 outer = offset + side * np.abs(poly_at(lane.borders, s - s0))
                 width = np.abs(outer - inner)
+            if not np.isfinite(width).all() or width.max() > MAX_WIDTH_M:
+                pr.add(P.LANES, f"road {road.id} lane {lane_id} (section {k}): wider than {MAX_WIDTH_M:g} m")
+                width, outer = np.zeros_like(inner), inner.copy()
             kind = _kind(lane)
             if kind is not None and width.max() > 0.05:
                 center = xy + normal * ((inner + outer) / 2)[:, None]
@@ -152,34 +171,24 @@ def _ends(m: XodrMap) -> list[tuple[tuple[str, int, int, str], tuple[str, int, i
                     k2 = 0 if link.contact == "start" else len(other.sections) - 1
                     for j in ids:
                         pairs.append((mine, (other.id, k2, j, link.contact)))
-    for jid, conns in m.junctions.items():
-        for c in conns:
+    for conns in m.junctions.values():
+        for c in conns:  # repaired: each has its incoming end and lane links to existing lanes
             inc, con = m.roads[c.incoming], m.roads[c.connecting]
-            at_end = inc.successor is not None and inc.successor.element_id == jid
-            at_start = inc.predecessor is not None and inc.predecessor.element_id == jid
-            if not (at_end or at_start):
-                raise XodrError(
-                    f"{m.path}: junction {jid}: incoming road {inc.id} is not linked to the junction "
-                    "(broken link)"
-                )
-            end = "end" if at_end else "start"
+            end = c.incoming_end or "end"
             k_inc = len(inc.sections) - 1 if end == "end" else 0
             k_con = 0 if c.contact == "start" else len(con.sections) - 1
             for a, b in c.lane_links:
-                if a not in inc.sections[k_inc].lanes or b not in con.sections[k_con].lanes:
-                    bad, road_id = (a, inc.id) if a not in inc.sections[k_inc].lanes else (b, con.id)
-                    raise XodrError(
-                        f"{m.path}: junction {jid}: road {road_id} lane {bad}: no such lane (broken link)"
-                    )
                 pairs.append(((inc.id, k_inc, a, end), (con.id, k_con, b, c.contact)))
     return pairs
 
 
 def _exit(lane: int) -> str:
+    """The end of its section where a lane is left: right lanes (id < 0) travel along s."""
     return "end" if lane < 0 else "start"
 
 
 def _graph(m: XodrMap, strips: dict[str, Strip]) -> nx.DiGraph:
+    """The driving-lane graph: an edge where one lane's exit touches another's entry."""
     graph = nx.DiGraph()
     graph.add_nodes_from(k for k, st in strips.items() if st.kind == "driving")
     for a, b in _ends(m):
@@ -196,6 +205,8 @@ def _graph(m: XodrMap, strips: dict[str, Strip]) -> nx.DiGraph:
 def _grade_separated(strips: dict[str, Strip]) -> dict[str, str]:
     """Lower roads of driving lanes that cross others more than GRADE_SEPARATION_M apart in height."""
     keys = [k for k, st in strips.items() if st.kind == "driving" and len(st.center) >= 2]
+    if not keys:
+        return {}
     lines = [LineString(strips[k].center) for k in keys]
     tree = STRtree(lines)
     dropped: dict[str, str] = {}
@@ -217,19 +228,32 @@ def _grade_separated(strips: dict[str, Strip]) -> dict[str, str]:
     return dropped
 
 
+def _road_sections(road: RoadDef, pr: Problems) -> list[Section]:
+    """Every lane section of `road` flattened; [] (the road dropped, recorded) where it cannot be."""
+    limit = COORDINATE_LIMIT_M - COORDINATE_MARGIN_M
+    try:
+        with np.errstate(all="ignore"):
+            out = [_section(road, k, f"road {road.id}", pr) for k in range(len(road.sections))]
+    except (XodrError, ValueError, FloatingPointError, MemoryError) as err:
+        pr.add(P.ROADS, f"road {road.id}: its geometry does not evaluate ({err})")
+        return []
+    points = [sec.line for sec in out] + [st.center for sec in out for st in sec.strips]
+    if not all(np.isfinite(p).all() and np.abs(p).max() < limit for p in points):
+        pr.add(P.ROADS, f"road {road.id}: its geometry is not finite or lies beyond {limit / 1000:g} km")
+        return []
+    return out
+
+
 def lane_map(m: XodrMap) -> LaneMap:
     """Flatten every lane of `m`, build the lane graph and prune it (see the module docstring)."""
-    sections = [
-        _section(road, k, f"{m.path}: road {road.id}")
-        for road in m.roads.values()
-        for k in range(len(road.sections))
-    ]
+    sections = [sec for road in m.roads.values() for sec in _road_sections(road, m.problems)]
     strips = {st.key: st for sec in sections for st in sec.strips}
     dropped = _grade_separated(strips)
     if dropped:
         sections = [sec for sec in sections if sec.road not in dropped]
         strips = {k: st for k, st in strips.items() if st.road not in dropped}
     graph = _graph(m, strips)
+    full = graph.copy()
     short = [k for k in graph if strips[k].length < MIN_LANE_M]
     for k in short:
         graph.add_edges_from((p, s) for p in graph.predecessors(k) for s in graph.successors(k) if p != s)
@@ -237,7 +261,10 @@ def lane_map(m: XodrMap) -> LaneMap:
     parts = list(nx.strongly_connected_components(graph))
     keep = max(parts, key=lambda c: sum(strips[k].length for k in c)) if parts else set()
     if len(keep) < 2:
-        raise XodrError(f"{m.path}: no connected driving lanes (the lane graph has no loop to drive round)")
+        raise XodrError(
+            f"{m.path}: no drivable network: no connected driving lanes (the lane graph has no loop to "
+            f"drive round){m.problems.summary()}"
+        )
     outside = 0
     for key, st in strips.items():
         if st.kind == "driving":
@@ -246,4 +273,4 @@ def lane_map(m: XodrMap) -> LaneMap:
             else:
                 st.kind = "road"
                 outside += key in graph
-    return LaneMap(sections, dropped, len(short), outside)
+    return LaneMap(sections, dropped, len(short), outside, strips, full, frozenset(short))

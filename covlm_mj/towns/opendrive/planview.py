@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from covlm_mj.towns.opendrive.xodr import Geometry, Poly3, XodrError
+from covlm_mj.towns.opendrive.model import Geometry, Poly3, XodrError
 
 DENSE_STEP_M = 0.05  # integration step for curves without a closed form
 

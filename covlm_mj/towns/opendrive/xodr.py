@@ -1,164 +1,95 @@
-"""Read an OpenDRIVE (.xodr) file into plain dataclasses, checking what the converter relies on.
+"""Read an OpenDRIVE (.xodr) file into plain dataclasses (:mod:`.model`), repairing what is broken.
 
 Only the parts a flat town needs are read: the plan view (line, arc, spiral, poly3, paramPoly3), the
 elevation profile (for finding grade-separated crossings), lane offsets, lane sections with their lanes
-(type, width or border polynomials, links, speed), road links, road types with speeds, and junction
-connections. Every problem raises one :class:`XodrError` line that names the road (and lane) at fault.
+(type, width or border polynomials, links, speed), road links, road types with speeds, junction
+connections, and the traffic signals with their controllers (:mod:`.signals`).
+
+Real maps are taken as they are: a bad value, a broken link, a duplicate id or an unknown element is
+recorded once in the map's :class:`~.problems.Problems` (road and lane named) and repaired (:mod:`.repair`)
+or the broken part dropped (the record, the lane, the section, the road). Only a file that is not
+OpenDRIVE, or one without a single usable road, raises one :class:`XodrError` line naming the file.
 """
 
 from __future__ import annotations
 
+import gzip
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from covlm_mj.towns.schema import TownFileError
+from covlm_mj.towns.opendrive import problems as P
+from covlm_mj.towns.opendrive.model import (
+    Connection,
+    Geometry,
+    LaneDef,
+    LaneSectionDef,
+    Link,
+    Poly3,
+    RoadDef,
+    XodrError,
+    XodrMap,
+    attr_int,
+    attr_num,
+)
+from covlm_mj.towns.opendrive.problems import Problems
+from covlm_mj.towns.opendrive.repair import check_vocabulary, repair_links
+from covlm_mj.towns.opendrive.signals import read_signals
+
+__all__ = ["XodrError", "XodrMap", "read_xodr", "GEOMETRY_KINDS"]
 
 GEOMETRY_KINDS = ("line", "arc", "spiral", "poly3", "paramPoly3")
 SPEED_UNITS = {"km/h": 1.0, "mph": 1.609344, "m/s": 3.6}
+ZERO_M = 1e-6  # geometries shorter than this are dropped
+NEAR_ZERO_M = 0.01  # lane sections shorter than this are reported (their lanes get bypassed)
+MAX_LENGTH_M = 100_000.0  # a geometry longer than this (100 km) is corrupt
+LENGTH_SLACK_M = 1.0  # a road's length may differ this much (or 1 %) from its geometry's end
 
 
-class XodrError(TownFileError):
-    """An OpenDRIVE file that cannot be converted; the message names the file, road and lane."""
-
-
-@dataclass(frozen=True)
-class Poly3:
-    """a + b ds + c ds^2 + d ds^3, valid from `s` (relative to its parent's start) on."""
-
-    s: float
-    a: float
-    b: float
-    c: float
-    d: float
-
-
-@dataclass(frozen=True)
-class Geometry:
-    """One plan-view element: start s, pose, length, kind and its parameters."""
-
-    s: float
-    x: float
-    y: float
-    hdg: float
-    length: float
-    kind: str
-    params: dict[str, float | str]
-
-
-@dataclass(frozen=True)
-class Link:
-    """A road's predecessor or successor: a road (with contact point) or a junction."""
-
-    element_type: str  # "road" or "junction"
-    element_id: str
-    contact: str | None  # "start" / "end" for roads
-
-
-@dataclass
-class LaneDef:
-    """One lane of a lane section (id < 0 right of the reference line, > 0 left, 0 the centre)."""
-
-    id: int
-    type: str
-    widths: list[Poly3]
-    borders: list[Poly3]
-    successors: list[int]
-    predecessors: list[int]
-    speed_kmh: float | None = None
-
-
-@dataclass
-class LaneSectionDef:
-    """Lanes from `s` to the next section's s (or the road's end)."""
-
-    s: float
-    lanes: dict[int, LaneDef]
-
-
-@dataclass
-class RoadDef:
-    """An OpenDRIVE road."""
-
-    id: str
-    length: float
-    junction: str | None
-    geometry: list[Geometry]
-    elevation: list[Poly3]
-    lane_offsets: list[Poly3]
-    sections: list[LaneSectionDef]
-    predecessor: Link | None = None
-    successor: Link | None = None
-    speed_kmh: float | None = None
-    rule: str = "RHT"
-
-
-@dataclass(frozen=True)
-class Connection:
-    """A junction connection: lanes of `incoming` continue on `connecting` at its `contact` end."""
-
-    incoming: str
-    connecting: str
-    contact: str
-    lane_links: tuple[tuple[int, int], ...]
-
-
-@dataclass
-class XodrMap:
-    """A parsed OpenDRIVE file."""
-
-    path: Path
-    roads: dict[str, RoadDef]
-    junctions: dict[str, list[Connection]] = field(default_factory=dict)
-
-
-def _num(el: ET.Element, key: str, where: str, default: float | None = None) -> float:
-    raw = el.get(key)
-    if raw is None:
-        if default is not None:
-            return default
-        raise XodrError(f"{where}: <{el.tag}> has no {key!r} attribute")
-    try:
-        value = float(raw)
-    except ValueError:
-        raise XodrError(f"{where}: <{el.tag}> {key}={raw!r} is not a number") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise XodrError(f"{where}: <{el.tag}> {key}={raw!r} is not finite")
-    return value
-
-
-def _polys(parent: ET.Element | None, tag: str, where: str) -> list[Poly3]:
+def _polys(parent: ET.Element | None, tag: str, where: str, pr: Problems) -> list[Poly3]:
+    """The `tag` cubic records under `parent`, sorted by s; a record with a bad number is dropped."""
     if parent is None:
         return []
     out = []
     for el in parent.findall(tag):
-        s = _num(el, "sOffset", where) if el.get("s") is None else _num(el, "s", where)
-        out.append(Poly3(s, *(_num(el, k, where, 0.0) for k in "abcd")))
+        try:
+            s = attr_num(el, "sOffset", where) if el.get("s") is None else attr_num(el, "s", where)
+            out.append(Poly3(s, *(attr_num(el, k, where, 0.0) for k in "abcd")))
+        except XodrError as err:
+            pr.add(P.VALUES, f"{err}: record dropped")
     return sorted(out, key=lambda p: p.s)
 
 
-def _link(el: ET.Element | None, where: str) -> Link | None:
+def _link(el: ET.Element | None, where: str, pr: Problems) -> Link | None:
+    """A road link, or None (absent, or broken: recorded)."""
     if el is None:
         return None
-    kind, ident = el.get("elementType"), el.get("elementId")
+    kind, ident, contact = el.get("elementType"), el.get("elementId"), el.get("contactPoint")
     if kind not in ("road", "junction") or ident is None:
-        raise XodrError(f"{where}: <{el.tag}> needs elementType road/junction and an elementId")
-    contact = el.get("contactPoint")
+        pr.add(P.LINKS, f"{where}: <{el.tag}> needs elementType road/junction and an elementId")
+        return None
     if kind == "road" and contact not in ("start", "end"):
-        raise XodrError(f"{where}: <{el.tag}> to road {ident} has contactPoint {contact!r}, not start/end")
+        pr.add(P.LINKS, f"{where}: <{el.tag}> to road {ident} has contactPoint {contact!r}, not start/end")
+        return None
     return Link(kind, ident, contact)
 
 
-def _speed(el: ET.Element | None, where: str) -> float | None:
+def _speed(el: ET.Element | None, where: str, pr: Problems) -> float | None:
+    """A `<speed>` in km/h, or None (absent, or unusable: recorded)."""
     if el is None:
         return None
     unit = el.get("unit", "m/s")
-    if unit not in SPEED_UNITS:
-        raise XodrError(f"{where}: speed unit {unit!r} is not one of {', '.join(SPEED_UNITS)}")
-    return _num(el, "max", where) * SPEED_UNITS[unit]
+    try:
+        if unit not in SPEED_UNITS:
+            raise XodrError(f"{where}: speed unit {unit!r} is not one of {', '.join(SPEED_UNITS)}")
+        value = attr_num(el, "max", where) * SPEED_UNITS[unit]
+    except XodrError as err:
+        pr.add(P.VALUES, f"{err}: speed ignored")
+        return None
+    return value if value > 0 else None
 
 
 def _geometry(el: ET.Element, where: str) -> Geometry:
+    """One plan-view element; XodrError if its kind is unsupported or a number is bad."""
     kinds = [child for child in el if child.tag in GEOMETRY_KINDS]
     if len(kinds) != 1:
         found = ", ".join(child.tag for child in el) or "nothing"
@@ -168,151 +99,196 @@ def _geometry(el: ET.Element, where: str) -> Geometry:
     shape = kinds[0]
     params: dict[str, float | str] = {}
     for key, raw in shape.attrib.items():
-        params[key] = raw if key == "pRange" else _num(shape, key, where)
-    base = [_num(el, k, where) for k in ("s", "x", "y", "hdg", "length")]
-    if base[4] < 0:
-        raise XodrError(f"{where}: geometry at s={base[0]} has negative length {base[4]}")
+        params[key] = raw if key == "pRange" else attr_num(shape, key, where)
+    base = [attr_num(el, k, where) for k in ("s", "x", "y", "hdg", "length")]
+    if not (0 <= base[4] <= MAX_LENGTH_M and -ZERO_M <= base[0] <= MAX_LENGTH_M):
+        raise XodrError(f"{where}: geometry at s={base[0]:g} has length {base[4]:g}")
     return Geometry(*base, kind=shape.tag, params=params)
 
 
-def _lane(el: ET.Element, where: str) -> LaneDef:
-    lane_id = int(_num(el, "id", where))
+def _lane(el: ET.Element, where: str, pr: Problems) -> LaneDef | None:
+    """One lane, or None where it is unusable (recorded); bad links and records are dropped."""
+    try:
+        lane_id = attr_int(el, "id", where)
+    except XodrError as err:
+        pr.add(P.LANES, str(err))
+        return None
     where = f"{where} lane {lane_id}"
     link = el.find("link")
-    ids = {"successor": [], "predecessor": []}
-    if link is not None:
-        for key, out in ids.items():
-            out.extend(int(_num(x, "id", where)) for x in link.findall(key))
+    ids: dict[str, list[int]] = {"successor": [], "predecessor": []}
+    for key, out in ids.items():
+        for x in link.findall(key) if link is not None else []:
+            try:
+                out.append(attr_int(x, "id", where))
+            except XodrError as err:
+                pr.add(P.LINKS, str(err))
     lane = LaneDef(
         lane_id,
         el.get("type", "none"),
-        _polys(el, "width", where),
-        _polys(el, "border", where),
+        _polys(el, "width", where, pr),
+        _polys(el, "border", where, pr),
         [i for i in ids["successor"] if i != 0],
         [i for i in ids["predecessor"] if i != 0],
-        _speed(el.find("speed"), where),
+        _speed(el.find("speed"), where, pr),
     )
     if lane_id != 0 and not lane.widths and not lane.borders:
-        raise XodrError(f"{where}: lane has no <width> (or <border>): its width is unknown")
+        pr.add(P.LANES, f"{where}: no <width> (or <border>): its width is unknown")
+        return None
     return lane
 
 
-def _road(el: ET.Element, path: Path) -> RoadDef:
-    rid = el.get("id")
-    if rid is None:
-        raise XodrError(f"{path}: a <road> has no id")
-    where = f"{path}: road {rid}"
-    junction = el.get("junction", "-1")
-    geometry = sorted((_geometry(g, where) for g in el.findall("planView/geometry")), key=lambda g: g.s)
-    if not geometry:
-        raise XodrError(f"{where}: no <planView> geometry")
+def _sections(el: ET.Element, length: float, where: str, pr: Problems) -> list[LaneSectionDef]:
+    """The road's lane sections in s order; unusable ones (bad s, beyond the road's end) dropped."""
     sections = []
     for sec in el.findall("lanes/laneSection"):
+        try:
+            s = attr_num(sec, "s", where)
+        except XodrError as err:
+            pr.add(P.SECTIONS, f"{err}: section dropped")
+            continue
+        if not -ZERO_M <= s <= length + ZERO_M:
+            pr.add(P.SECTIONS, f"{where}: section at s={s:g} lies outside the road (0..{length:g})")
+            continue
         lanes: dict[int, LaneDef] = {}
         for side in ("left", "center", "right"):
             for lane_el in sec.findall(f"{side}/lane"):
-                lane = _lane(lane_el, where)
+                lane = _lane(lane_el, where, pr)
+                if lane is None:
+                    continue
+                if lane.id in lanes:
+                    pr.add(P.DUPLICATES, f"{where} section at s={s:g}: lane {lane.id} appears twice")
+                    continue
                 lanes[lane.id] = lane
-        sections.append(LaneSectionDef(_num(sec, "s", where), lanes))
+        sections.append(LaneSectionDef(max(s, 0.0), lanes))
+    sections.sort(key=lambda sec: sec.s)
+    ends = [sec.s for sec in sections[1:]] + [length] * bool(sections)
+    for k, (sec, end) in enumerate(zip(sections, ends, strict=True)):
+        if end - sec.s < NEAR_ZERO_M:
+            pr.add(P.SHORT, f"{where} section {k} ({max(end - sec.s, 0.0):.2g} m)")
+    return sections
+
+
+def _geometries(el: ET.Element, where: str, pr: Problems) -> list[Geometry]:
+    """The plan view in s order, zero-length elements dropped; XodrError if an element is unusable."""
+    out = []
+    for g in el.findall("planView/geometry"):
+        geo = _geometry(g, where)
+        if geo.length < ZERO_M:
+            pr.add(P.GEOMETRY, f"{where}: geometry at s={geo.s:g} ({geo.length:.2g} m)")
+            continue
+        out.append(geo)
+    if not out:
+        raise XodrError(f"{where}: no <planView> geometry")
+    return sorted(out, key=lambda g: g.s)
+
+
+def _road(el: ET.Element, pr: Problems) -> RoadDef | None:
+    """One road, or None where it is unusable (recorded with the reason)."""
+    rid = el.get("id")
+    if rid is None:
+        pr.add(P.ROADS, f"a <road> (name {el.get('name')!r}) has no id")
+        return None
+    where = f"road {rid}"
+    rule = el.get("rule", "RHT")
+    if rule == "LHT":
+        pr.add(P.ROADS, f"{where}: rule='LHT': only right-hand traffic (RHT) is supported")
+        return None
+    if rule != "RHT":
+        pr.add(P.VALUES, f"{where}: rule={rule!r} is not RHT/LHT: RHT assumed")
+    try:
+        geometry = _geometries(el, where, pr)
+    except XodrError as err:
+        pr.add(P.ROADS, str(err))
+        return None
+    end = max(g.s + g.length for g in geometry)
+    try:  # the file's length where it fits the plan view (its last element may be too long)
+        length = attr_num(el, "length", where)
+        if not geometry[-1].s - LENGTH_SLACK_M <= length <= end + max(LENGTH_SLACK_M, 0.01 * end):
+            raise XodrError(f"{where}: length={length:g} but its geometry ends at s={end:g}")
+    except XodrError as err:
+        pr.add(P.VALUES, f"{err}: the geometry's end used")
+        length = end
+    sections = _sections(el, length, where, pr)
     if not sections:
-        raise XodrError(f"{where}: no <laneSection>")
-    sections.sort(key=lambda s: s.s)
+        pr.add(P.ROADS, f"{where}: no usable <laneSection>")
+        return None
     road_type = el.find("type")
-    road = RoadDef(
+    junction = el.get("junction", "-1")
+    return RoadDef(
         rid,
-        _num(el, "length", where),
+        length,
         None if junction == "-1" else junction,
         geometry,
-        _polys(el.find("elevationProfile"), "elevation", where),
-        _polys(el.find("lanes"), "laneOffset", where),
+        _polys(el.find("elevationProfile"), "elevation", where, pr),
+        _polys(el.find("lanes"), "laneOffset", where, pr),
         sections,
-        _link(el.find("link/predecessor"), where),
-        _link(el.find("link/successor"), where),
-        _speed(road_type.find("speed") if road_type is not None else None, where),
-        el.get("rule", "RHT"),
+        _link(el.find("link/predecessor"), where, pr),
+        _link(el.find("link/successor"), where, pr),
+        _speed(road_type.find("speed") if road_type is not None else None, where, pr),
     )
-    if road.rule != "RHT":
-        raise XodrError(f"{where}: rule={road.rule!r}: only right-hand traffic (RHT) is supported")
-    return road
 
 
-def read_xodr(path: Path | str) -> XodrMap:
-    """Parse and check an OpenDRIVE file; raises :class:`XodrError` (one line) on any problem."""
-    path = Path(path)
+def _connection(c: ET.Element, jid: str, roads: dict[str, RoadDef], pr: Problems) -> Connection | None:
+    """One junction connection, or None where it names a missing road or a bad contact point."""
+    where = f"junction {jid} connection {c.get('id', '?')}"
+    inc, con, contact = c.get("incomingRoad"), c.get("connectingRoad"), c.get("contactPoint")
+    for ident in (inc, con):
+        if ident not in roads:
+            pr.add(P.CONNECTIONS, f"{where}: road {ident} does not exist")
+            return None
+    if contact not in ("start", "end"):
+        pr.add(P.CONNECTIONS, f"{where}: contactPoint {contact!r} is not start/end")
+        return None
+    links = []
+    for ll in c.findall("laneLink"):
+        try:
+            links.append((attr_int(ll, "from", where), attr_int(ll, "to", where)))
+        except XodrError as err:
+            pr.add(P.LINKS, str(err))
+    return Connection(str(inc), str(con), contact, tuple(links))
+
+
+def _root(path: Path) -> ET.Element:
+    """The `<OpenDRIVE>` element of the file; one-line XodrError if it cannot be read or is not one."""
     try:
-        root = ET.parse(path).getroot()
+        if path.suffix == ".gz":
+            root = ET.fromstring(gzip.decompress(path.read_bytes()))
+        else:
+            root = ET.parse(path).getroot()
     except OSError as err:
         raise XodrError(f"{path}: cannot read ({err.strerror or err})") from None
-    except ET.ParseError as err:
+    except (ET.ParseError, EOFError) as err:
         raise XodrError(f"{path}: not an OpenDRIVE file: not well-formed XML ({err})") from None
     if root.tag != "OpenDRIVE":
         raise XodrError(f"{path}: not an OpenDRIVE file (root element <{root.tag}>, not <OpenDRIVE>)")
+    return root
+
+
+def read_xodr(path: Path | str) -> XodrMap:
+    """Parse an OpenDRIVE file (.xodr, or gzipped .xodr.gz) and repair it; the map's `problems` say what
+    was repaired. Raises a one-line :class:`XodrError` only where no usable road remains."""
+    path = Path(path)
+    root = _root(path)
+    pr = Problems()
     roads: dict[str, RoadDef] = {}
     for el in root.findall("road"):
-        road = _road(el, path)
-        if road.id in roads:
-            raise XodrError(f"{path}: road {road.id}: duplicate road id")
-        roads[road.id] = road
+        road = _road(el, pr)
+        if road is not None and road.id in roads:
+            pr.add(P.DUPLICATES, f"road {road.id}: a second <road> with this id dropped")
+        elif road is not None:
+            roads[road.id] = road
     if not roads:
-        raise XodrError(f"{path}: no <road> elements")
-    out = XodrMap(path, roads)
+        raise XodrError(f"{path}: no usable <road> elements{pr.summary()}")
+    out = XodrMap(path, roads, problems=pr)
     for j in root.findall("junction"):
-        jid = j.get("id", "?")
-        conns = []
-        for c in j.findall("connection"):
-            where = f"{path}: junction {jid} connection {c.get('id', '?')}"
-            inc, con, contact = c.get("incomingRoad"), c.get("connectingRoad"), c.get("contactPoint")
-            for ident in (inc, con):
-                if ident not in roads:
-                    raise XodrError(f"{where}: road {ident} does not exist (broken link)")
-            if contact not in ("start", "end"):
-                raise XodrError(f"{where}: contactPoint {contact!r} is not start/end")
-            links = tuple(
-                (int(_num(ll, "from", where)), int(_num(ll, "to", where))) for ll in c.findall("laneLink")
-            )
-            conns.append(Connection(str(inc), str(con), contact, links))
-        out.junctions[jid] = conns
-    _check_links(out)
+        jid = j.get("id")
+        if jid is None or jid in out.junctions:
+            what = "has no id" if jid is None else "appears twice: the second dropped"
+            pr.add(P.DUPLICATES if jid else P.CONNECTIONS, f"junction {jid or '?'} {what}")
+            continue
+        conns = [_connection(c, jid, roads, pr) for c in j.findall("connection")]
+        out.junctions[jid] = [c for c in conns if c is not None]
+    out.signals = read_signals(root, pr)
+    check_vocabulary(root, pr)
+    repair_links(out)
     return out
-
-
-def _check_links(m: XodrMap) -> None:
-    """Road links must name existing roads / junctions; lane links must name existing lanes."""
-    for road in m.roads.values():
-        where = f"{m.path}: road {road.id}"
-        if road.junction is not None and road.junction not in m.junctions:
-            raise XodrError(f"{where}: junction {road.junction} does not exist (broken link)")
-        for name, link in (("predecessor", road.predecessor), ("successor", road.successor)):
-            if link is None:
-                continue
-            known = m.roads if link.element_type == "road" else m.junctions
-            if link.element_id not in known:
-                raise XodrError(
-                    f"{where}: {name} {link.element_type} {link.element_id} does not exist (broken link)"
-                )
-        for k, sec in enumerate(road.sections):
-            for lane in sec.lanes.values():
-                for name, ids, target in (
-                    ("successor", lane.successors, _neighbour_section(m, road, k, +1)),
-                    ("predecessor", lane.predecessors, _neighbour_section(m, road, k, -1)),
-                ):
-                    if target is None:
-                        continue
-                    other, sec2 = target
-                    for i in ids:
-                        if i not in sec2.lanes:
-                            raise XodrError(
-                                f"{where} lane {lane.id} (section {k}): {name} lane {i} does not exist in "
-                                f"road {other} (broken link)"
-                            )
-
-
-def _neighbour_section(m: XodrMap, road: RoadDef, k: int, step: int) -> tuple[str, LaneSectionDef] | None:
-    """The lane section that lane links of section `k` point to (None: a junction, or nothing)."""
-    if 0 <= k + step < len(road.sections):
-        return road.id, road.sections[k + step]
-    link = road.successor if step > 0 else road.predecessor
-    if link is None or link.element_type != "road":
-        return None
-    other = m.roads[link.element_id]
-    return other.id, other.sections[0 if link.contact == "start" else -1]
