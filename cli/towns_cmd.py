@@ -41,8 +41,13 @@ def towns_show(
     out: Path = typer.Option(Path("map.png"), "--out", "-o", help="PNG file to write."),
     route_seed: int | None = typer.Option(None, help="Also draw a random route drawn with this seed."),
     lanes: Path | None = typer.Option(None, help="Also draw the lane graph (lanes, connectors) to this PNG."),
+    lights: str = typer.Option(
+        "auto",
+        help="Traffic lights to draw: auto (the town's, else by rule), town, rule or off "
+        "(the env's --set env.traffic.lights modes).",
+    ),
 ) -> None:
-    """Draw a top-down map of a town (lanes, junctions, buildings, parks) to a PNG."""
+    """Draw a top-down map of a town (lanes, junctions, buildings, parks, traffic lights) to a PNG."""
     import numpy as np
 
     from covlm_mj.towns.lanegraph import save_lane_graph
@@ -52,7 +57,7 @@ def towns_show(
     try:
         loaded = load_town(town)
         route = None if route_seed is None else loaded.planner.random_route(np.random.default_rng(route_seed))
-        save_map(loaded, out, route=route)
+        save_map(loaded, out, route=route, lights=lights)
         if lanes is not None:
             save_lane_graph(loaded, lanes)
     except ValueError as err:

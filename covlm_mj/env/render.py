@@ -93,6 +93,8 @@ class FrameComposer:
         """A square map window around the ego, heading up: route, road users and the ego box."""
         env, canvas = self.env, self.canvas
         img = canvas.base()
+        if env.lights is not None and env.lights.enabled:
+            canvas.draw_lights(img, env.lights.plan, env.lights.head_state)
         canvas.draw_route(img, env.tracker.route.waypoints)
         if env.road_users is not None:
             v = env.road_users.vehicles.vehicle_states()

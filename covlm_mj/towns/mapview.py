@@ -53,7 +53,11 @@ COLORS = {
     "label": _bgr(20, 20, 20),
     "route": _bgr(230, 30, 200),
     "ego": _bgr(255, 255, 255),
+    "light": _bgr(250, 170, 30),  # a traffic light (its state unknown: the static map)
+    "stop_line": _bgr(250, 250, 250),
 }
+#: stop-line colours by light state (GREEN, YELLOW, RED), for maps of a moment (videos)
+LIGHT_STATE_COLORS = (_bgr(40, 200, 60), _bgr(255, 200, 0), _bgr(230, 20, 20))
 SHIFT = 2  # sub-pixel bits for OpenCV drawing
 _SCALE = 1 << SHIFT
 _JUNCTION_LABELS = {"T": "T", "4-way": "4-way", "multi": "multi", "roundabout": "roundabout"}
@@ -244,6 +248,22 @@ class MapCanvas:
         self._line(img, np.array([p + 0.6 * u - n, p + 0.6 * u + n]), (0, 0, 0), 1)
         return img
 
+    def draw_lights(self, img: np.ndarray, plan, states: np.ndarray | None = None) -> np.ndarray:
+        """A `covlm_mj.towns.signals.SignalPlan`'s lights: a bar across each guarded lane at its stop line
+        (coloured by `states`, GREEN / YELLOW / RED per light, else white) and a dot per light and
+        repeater."""
+        lanes = self.town.network.lanes
+        for head, guarded in enumerate(plan.head_lanes):
+            color = COLORS["stop_line"] if states is None else LIGHT_STATE_COLORS[int(states[head])]
+            for i in guarded:
+                p, h = lanes[i].centerline.points[0], float(lanes[i].centerline.seg_heading[0])
+                n = np.array([-np.sin(h), np.cos(h)]) * lanes[i].width / 2
+                self._line(img, np.array([p - n, p + n]), color, max(int(self.px_per_m * 0.5), 2))
+            dot = COLORS["light"] if states is None else color
+            for xy in (plan.head_xy[head], plan.far_xy[head]):
+                self._circle(img, xy, 0.9, dot)
+        return img
+
     def draw_point(self, img: np.ndarray, xy, color=COLORS["route"], radius: int = 3) -> np.ndarray:
         """Draw a filled dot of `radius` pixels at world point `xy`."""
         cv2.circle(img, tuple(self._fx(xy)[0]), int(radius * _SCALE), color, -1, cv2.LINE_AA, SHIFT)
@@ -288,14 +308,22 @@ _LEGEND = [
     ("tower", "tower"),
     ("works", "construction"),
     ("cone", "cone"),
+    ("light", "traffic light"),
+    ("stop_line", "stop line"),
     ("route", "route"),
 ]
 
 
-def save_map(town: Town, out: Path | str, route=None, px_per_m: float = 3.0) -> Path:
-    """Write the town map as a PNG with a title and a legend; `route` is a Route or (N, 2) waypoints."""
+def save_map(town: Town, out: Path | str, route=None, px_per_m: float = 3.0, lights: str = "auto") -> Path:
+    """Write the town map as a PNG with a title and a legend; `route` is a Route or (N, 2) waypoints;
+    `lights`: which traffic lights to draw (a `covlm_mj.towns.signals` mode; "off": none)."""
+    from covlm_mj.towns.signals import signal_plan
+
     canvas = MapCanvas(town, px_per_m=px_per_m)
     img = canvas.base()
+    plan = signal_plan(town.network, lights)
+    if plan.n_heads:
+        canvas.draw_lights(img, plan)
     if route is not None:
         wps = getattr(route, "waypoints", route)
         canvas.draw_route(img, wps)
@@ -306,6 +334,8 @@ def save_map(town: Town, out: Path | str, route=None, px_per_m: float = 3.0) -> 
     page = np.full((h + title_h, w + legend_w, 3), 255, np.uint8)
     page[title_h:, :w] = img
     title = f"{town.name}: {town.spec.description}" if town.spec.description else town.name
+    if plan.n_heads:
+        title += f" | {plan.n_heads} traffic lights ({'town file' if plan.source == 'town' else 'by rule'})"
     cv2.putText(page, title, (10, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
     y = title_h + 20
     for key, label in _LEGEND:
