@@ -106,6 +106,9 @@ def vlm_dataset(
     max_steps: int = typer.Option(1000, callback=at_least(1), help="Steps per episode at most."),
     view_width: int = typer.Option(256, help="Width of each recorded view (height: half of it)."),
     reasoner: str = typer.Option("v1", help="The oracle's rules for the labels: v1 or v2 (turns, yielding)."),
+    lights: str | None = typer.Option(
+        None, help="Traffic lights: auto (the town's, else by rule), town, rule or off (default: the env's)."
+    ),
 ) -> None:
     """Drive episodes and record every guidance moment: six class-id views (PNG), the context and the
     oracle's three-turn dialogue with its labels (JSONL); splits by seed plus the unseen town; data card."""
@@ -119,7 +122,7 @@ def vlm_dataset(
         train_towns=tuple(train_town), train_town_episodes=train_town_episodes,
         density=density, scenario=None if scenario in (None, "none") else scenario, every=every, seed=seed,
         policy=policy, view_width=view_width, view_height=view_width // 2, max_steps=max_steps,
-        reasoner=reasoner, command=shlex.join(["covlm", *sys.argv[1:]]),
+        reasoner=reasoner, lights=lights, command=shlex.join(["covlm", *sys.argv[1:]]),
     )  # fmt: skip
     try:
         summary = record_dataset(cfg, out)

@@ -14,7 +14,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from covlm_mj.semantics import PALETTE
+from covlm_mj.semantics import BASE_CLASS_OF, BASE_CLASSES, PALETTE
 
 #: Rig order of `Query.views` (and of the panorama, row-major).
 VIEW_NAMES = ("front_left", "front", "front_right", "rear_left", "rear", "rear_right")
@@ -205,7 +205,12 @@ def class_fraction_panorama(
     """The (2H, 6H, n_classes) float32 panorama of class fractions (times `scale`): each view one-hot
     encoded, area-resized to 2H x H (so a pixel holds the share of each class it covers), laid out 3 x 2
     like `compose_panorama`."""
-    views = np.minimum(_check_views(views), n_classes - 1)
+    views = _check_views(views)
+    if n_classes <= BASE_CLASSES and views.max(initial=0) >= BASE_CLASSES:
+        views = BASE_CLASS_OF[
+            views
+        ]  # a model of the first 12 classes sees a lamp as its pole, as CARLA's camera
+    views = np.minimum(views, n_classes - 1)
     _, h, w = views.shape
     if h % H == 0 and w % (2 * H) == 0 and h // H == w // (2 * H):  # whole blocks: one bincount
         f = h // H

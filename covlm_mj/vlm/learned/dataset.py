@@ -37,6 +37,7 @@ from covlm_mj.env.drivers.registry import bind, driver_name, make_driver
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CAMERA_YAWS_DEG
 from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.towns.signals import STATE_NAMES
 from covlm_mj.vlm.backends.oracle import privileged_detections
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
 from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, narrate, reasoner_rules
@@ -69,6 +70,9 @@ class DatasetConfig:
     view_height: int = 128
     max_steps: int = 1000
     reasoner: str = "v1"  # the oracle's rules for the labels: v1 or v2 (`vlm.reasoning.reasoner_rules`)
+    lights: str | None = (
+        None  # traffic lights (TrafficConfig.lights: auto, town, rule, off); None: the default
+    )
     command: str = ""
 
     def driver_of(self, k: int) -> str:
@@ -196,6 +200,7 @@ def record_episode(env: DrivingEnv, driver: Any, episode: dict[str, Any], cfg: D
                 "seed": episode["seed"], "driver": episode["driver"],
                 "step": step, "time_s": round(x["time_s"], 4), "views": f"episodes/{episode['id']}/{name}",
                 "context": x["context"], "messages": messages, "label": label,
+                "light": _light_record(x["privileged"].get("light")),
             })  # fmt: skip
         obs, _, terminated, truncated, info = env.step(driver.act(obs))
         step += 1
@@ -210,7 +215,14 @@ def record_episode(env: DrivingEnv, driver: Any, episode: dict[str, Any], cfg: D
 
 # What a recorded moment depends on: a rerun into the same folder must keep them (more episodes may come)
 MOMENT_FIELDS = ("town", "unseen_town", "density", "scenario", "every", "seed", "policy", "mix_every",
-                 "view_width", "view_height", "max_steps", "reasoner")  # fmt: skip
+                 "view_width", "view_height", "max_steps", "reasoner", "lights")  # fmt: skip
+
+
+def _light_record(light: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The route's next traffic light at a moment (its state name and the distance to its stop line)."""
+    if light is None:
+        return None
+    return {"state": STATE_NAMES[light["state"]], "distance_m": round(float(light["distance_m"]), 3)}
 
 
 def _check_resumable(cfg: DatasetConfig, manifest: Path) -> None:
@@ -220,7 +232,8 @@ def _check_resumable(cfg: DatasetConfig, manifest: Path) -> None:
     before = json.loads(manifest.read_text()).get("config", {})
     now = dataclasses.asdict(cfg)
     for key in MOMENT_FIELDS:
-        was = before.get(key, "v1" if key == "reasoner" else now[key])  # recordings before v2 lack it
+        old = {"reasoner": "v1", "lights": None}  # what recordings made before these keys used
+        was = before.get(key, old.get(key, now[key]))
         if was != now[key]:
             raise ValueError(
                 f"{manifest.parent} was recorded with {key}={was!r}; this run asks {key}={now[key]!r}: "
@@ -254,8 +267,11 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
             key = (episode["town"], episode["scenario"])
             if key not in envs:
                 overrides: dict[str, Any] = {"town": episode["town"], "scenario": episode["scenario"]}
-                if cfg.density is not None:
-                    overrides["traffic"] = TrafficConfig(density=cfg.density)
+                traffic = {
+                    k: v for k, v in (("density", cfg.density), ("lights", cfg.lights)) if v is not None
+                }
+                if traffic:
+                    overrides["traffic"] = TrafficConfig(**traffic)
                 envs[key] = DrivingEnv(EnvConfig(), **overrides)
             folder = out / "episodes" / episode["id"]
             n = record_episode(envs[key], drivers[episode["driver"]], episode, cfg, folder, prompts)
