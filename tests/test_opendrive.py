@@ -32,12 +32,14 @@ CARLA_MAPS = ["Town01", "Town02", "Town03", "Town04", "Town06", "Town10HD"]
 
 @pytest.fixture(scope="module")
 def fixture_town():
+    """The hand-written fixture converted once: mapping, report, spec and network."""
     data, report = convert_xodr(FIXTURE, name="fixture")
     spec = parse_town_spec(data, "fixture.yaml")
     return data, report, spec, RoadNetwork(spec)
 
 
 def lane(net: RoadNetwork, key: str):
+    """The lane with this key."""
     return next(ln for ln in net.lanes if ln.key == key)
 
 
@@ -57,6 +59,7 @@ def test_plan_view_elements_join_up():
 
 
 def test_fixture_lane_graph_lengths_and_widths(fixture_town):
+    """The fixture's lane graph, lengths, widths, junctions and speeds are what the file describes."""
     _, report, spec, net = fixture_town
     keys = {ln.key for ln in net.lanes}
     assert keys == {"1.0:-1", "1.1:-1", "1.0:1", "1.1:1", "10.0:-1", "20.0:-1"}
@@ -86,6 +89,7 @@ def test_fixture_lane_graph_lengths_and_widths(fixture_town):
 
 
 def test_speed_cap_and_yaml_round_trip(tmp_path, fixture_town):
+    """Speeds are capped as asked, and the dumped YAML reads back as the same town."""
     data, _ = convert_xodr(FIXTURE, name="fixture", max_speed_kmh=100.0)
     assert data["lane_roads"][0]["speed_limit_kmh"] == pytest.approx(30 * 1.609344, abs=0.1)
     path = tmp_path / "fixture.yaml"
@@ -95,6 +99,7 @@ def test_speed_cap_and_yaml_round_trip(tmp_path, fixture_town):
 
 # --- bad files ----------------------------------------------------------------------------------
 def _broken(tmp_path: Path, old: str, new: str, count: int = 1) -> Path:
+    """The fixture with `old` replaced by `new`, written to tmp_path."""
     text = FIXTURE.read_text()
     assert old in text
     path = tmp_path / "bad.xodr"
@@ -162,6 +167,7 @@ def test_files_leaving_nothing_to_drive_raise_one_line(tmp_path, old, new, match
 
 
 def test_not_opendrive_and_missing(tmp_path):
+    """A file that is not OpenDRIVE, and a missing one: one line each."""
     (tmp_path / "x.xodr").write_text("<html></html>")
     with pytest.raises(ValueError, match=r"root element <html>"):
         read_xodr(tmp_path / "x.xodr")
@@ -171,6 +177,7 @@ def test_not_opendrive_and_missing(tmp_path):
 
 # --- CLI and cache ------------------------------------------------------------------------------
 def test_cli_import_writes_a_town(tmp_path):
+    """`covlm towns import` writes a town that loads."""
     out = tmp_path / "fix.yaml"
     result = CliRunner().invoke(app, ["towns", "import", str(FIXTURE), "--out", str(out)])
     assert result.exit_code == 0, result.output
@@ -180,6 +187,7 @@ def test_cli_import_writes_a_town(tmp_path):
 
 
 def test_cli_import_bad_file_is_one_line_exit_2(tmp_path):
+    """A map that leaves nothing to drive: one line, exit 2, nothing written."""
     bad = _broken(tmp_path, "<line/>", "<clothoid/>")
     out = tmp_path / "bad.yaml"
     result = CliRunner().invoke(app, ["towns", "import", str(bad), "--out", str(out)])
@@ -192,6 +200,7 @@ def test_cli_import_bad_file_is_one_line_exit_2(tmp_path):
 
 
 def test_xodr_path_loads_through_the_cache(tmp_path, monkeypatch):
+    """A .xodr path loads as a town, converted once and then read from the cache."""
     monkeypatch.setenv("COVLM_CACHE_DIR", str(tmp_path / "cache"))
     src = tmp_path / "fixture.xodr"
     src.write_bytes(FIXTURE.read_bytes())
@@ -202,6 +211,7 @@ def test_xodr_path_loads_through_the_cache(tmp_path, monkeypatch):
     registry._load.cache_clear()
 
     def no_convert(*_a, **_k):
+        """Fail: the cache should have answered."""
         raise AssertionError("converted again")
 
     monkeypatch.setattr(cache, "convert_xodr", no_convert)
@@ -212,6 +222,7 @@ def test_xodr_path_loads_through_the_cache(tmp_path, monkeypatch):
 # --- shipped CARLA towns (from assets) -----------------------------------------------------------
 @pytest.mark.parametrize("name", ["carla_town02", "carla_town03"])
 def test_shipped_carla_towns_route(name):
+    """The shipped CARLA towns route: strongly connected, CARLA's tight turns, smooth routes."""
     town = load_town(name)
     net = town.network
     assert nx.is_strongly_connected(town.planner.graph)
@@ -254,6 +265,7 @@ def test_pedestrians_walk_on_the_imported_sidewalks(name):
 
 
 def test_carla_town02_scene_has_a_town():
+    """carla_town02's scene has roads, markings, sidewalks, buildings, vegetation and poles."""
     from covlm_mj.semantics import SemanticClass as C
     from covlm_mj.towns.scene import build_scene
 
@@ -266,6 +278,7 @@ def test_carla_town02_scene_has_a_town():
 @pytest.mark.skipif(not CARLA.is_dir(), reason="no shared CARLA maps here")
 @pytest.mark.parametrize("name", CARLA_MAPS)
 def test_every_carla_map_imports(name, tmp_path):
+    """Every CARLA map imports into a strongly connected network in reasonable time."""
     t0 = time.perf_counter()
     data, report = convert_xodr(CARLA / f"{name}.xodr")
     seconds = time.perf_counter() - t0

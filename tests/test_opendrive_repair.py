@@ -67,6 +67,7 @@ def _check_town(town: dict, path: Path) -> None:
 @pytest.mark.skipif(not CARLA.is_dir(), reason="no shared CARLA maps here")
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in MAPS])
 def test_expert_drives_every_carla_map(name, tmp_path, record_property):
+    """Each CARLA map imports with few warnings, loads, and the expert completes most of 5 random routes."""
     town, warned = _convert(CARLA / f"{name}.xodr", f"{name.lower()}_check")
     assert len(warned) <= 3, warned  # CARLA's maps: a few zero-length pieces at most
     traffic = TrafficConfig(density="empty" if name in NO_SIDEWALKS else "regular")
@@ -159,6 +160,7 @@ def _mutate(root: ET.Element, rng: random.Random) -> str:
 
 @pytest.mark.parametrize("seed", range(20))
 def test_fuzzed_town02_imports_warns_and_drives(seed, tmp_path):
+    """Six seeded breakages of Town02: the import warns but does not raise, and the expert drives on."""
     root = ET.fromstring(gzip.decompress(TOWN02.read_bytes()))
     rng = random.Random(seed)
     done = [_mutate(root, rng) for _ in range(6)]
@@ -191,6 +193,7 @@ def test_warnings_are_aggregated_one_line_per_kind(tmp_path):
 
 
 def test_nothing_drivable_left_is_one_line(tmp_path):
+    """A map without driving lanes is refused in one line naming the file."""
     root = ET.fromstring(gzip.decompress(TOWN02.read_bytes()))
     for lane in root.iter("lane"):
         if lane.get("type") == "driving":
@@ -203,5 +206,6 @@ def test_nothing_drivable_left_is_one_line(tmp_path):
 
 
 def test_gzipped_map_imports_with_its_stem_as_name():
+    """A .xodr.gz imports as is, named after its stem, without warnings (CARLA's Town02 is clean)."""
     town, warned = _convert(TOWN02, None)
     assert town["name"] == "carla_town02" and not warned and len(town["signals"]) == 24

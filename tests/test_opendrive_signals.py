@@ -40,11 +40,13 @@ def _edited(tmp_path: Path, edit) -> Path:
 
 @pytest.fixture(scope="module")
 def town02():
+    """Town02's town mapping, report and road network (converted once)."""
     town, report = _convert(TOWN02)
     return town, report, RoadNetwork(parse_town_spec(town, "town02.yaml"))
 
 
 def test_town02_lights_guard_their_junctions_connectors(town02):
+    """24 lights in 8 T junctions, 3 phases each, on connectors, by their stop lines, facing the traffic."""
     town, report, net = town02
     assert len(town["signal_controllers"]) == 8 and len(town["signals"]) == 24
     assert report.signals.lines()[0] == "traffic lights: 24 lights in 8 signalised junctions guard 48 lanes"
@@ -61,7 +63,10 @@ def test_town02_lights_guard_their_junctions_connectors(town02):
 
 
 def test_fallback_without_signal_references_guards_the_same_lanes(town02, tmp_path):
+    """Without signalReferences a light guards the connectors its incoming lanes lead into: the same lanes."""
+
     def strip_refs(root):
+        """Remove every signalReference."""
         for sigs in root.iter("signals"):
             for ref in sigs.findall("signalReference"):
                 sigs.remove(ref)
@@ -74,7 +79,10 @@ def test_fallback_without_signal_references_guards_the_same_lanes(town02, tmp_pa
 
 
 def test_other_signal_types_are_skipped_and_counted(tmp_path):
+    """Stop signs are not lights: skipped, and the report counts them by type."""
+
     def stop_signs(root):
+        """Make the first three signals stop signs (type 206)."""
         for sig in list(root.iter("signal"))[:3]:
             sig.set("type", "206")
 
@@ -84,7 +92,10 @@ def test_other_signal_types_are_skipped_and_counted(tmp_path):
 
 
 def test_phases_are_renumbered_densely_in_sequence_order(tmp_path):
+    """Junction sequences 10, 7, 4 become phases 2, 1, 0 (dense, in sequence order)."""
+
     def sparse(root):
+        """Renumber every junction's controller sequences 0, 1, 2 -> 10, 7, 4."""
         for j in root.iter("junction"):
             for c in j.findall("controller"):
                 c.set("sequence", str(10 - 3 * int(c.get("sequence"))))  # 0, 1, 2 -> 10, 7, 4
@@ -96,7 +107,10 @@ def test_phases_are_renumbered_densely_in_sequence_order(tmp_path):
 
 
 def test_a_signal_in_two_controllers_warns_and_is_kept_once(tmp_path):
+    """A signal listed by two controllers (as Town10HD's 958) is kept once, with a warning."""
+
     def twice(root):
+        """List the first controller's signal in the second controller too."""
         ctrls = root.findall("controller")
         ET.SubElement(ctrls[1], "control", {"signalId": ctrls[0].find("control").get("signalId")})
 
@@ -106,6 +120,7 @@ def test_a_signal_in_two_controllers_warns_and_is_kept_once(tmp_path):
 
 
 def test_shipped_carla_town02_has_the_importers_lights(town02):
+    """assets/towns/carla_town02.yaml holds exactly the lights the importer makes."""
     spec = load_town("carla_town02").spec
     assert [s.model_dump() for s in spec.signals] == [
         parse_town_spec(town02[0], "x").signals[i].model_dump() for i in range(24)
@@ -119,6 +134,7 @@ def test_shipped_carla_town02_has_the_importers_lights(town02):
     [("Town01", 36, 12), ("Town03", 0, 0), ("Town04", 39, 11), ("Town06", 17, 8), ("Town10HD", 15, 5)],
 )
 def test_carla_maps_lights(name, lights, junctions):
+    """Lights and signalised junctions per CARLA map; every guarded lane is a lane of the town."""
     town, report = _convert(CARLA / f"{name}.xodr")
     net = RoadNetwork(parse_town_spec(town, name))
     keys = {ln.key for ln in net.lanes}
