@@ -23,6 +23,7 @@ What is kept, what is dropped and why:
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +32,7 @@ import yaml
 
 from covlm_mj.atomic import atomic_write
 from covlm_mj.towns.opendrive.lanes import LaneMap, Section, Strip, lane_map
+from covlm_mj.towns.opendrive.problems import XodrWarning
 from covlm_mj.towns.opendrive.scenery_gen import generate_scenery
 from covlm_mj.towns.opendrive.signals import SignalReport, town_signals
 from covlm_mj.towns.opendrive.xodr import read_xodr
@@ -162,9 +164,12 @@ def dump_town(town: dict, header: str = "") -> str:
 def import_xodr(
     path: Path | str, out: Path | str, name: str | None = None, seed: int = 0, max_speed_kmh: float = 40.0
 ) -> ImportReport:
-    """Convert `path` and write the town file `out` (atomically; nothing is written on an error)."""
+    """Convert `path` and write the town file `out` (atomically; nothing is written on an error). The
+    repairs are in the report (and the file's header), not repeated as warnings."""
     path, out = Path(path), Path(out)
-    town, report = convert_xodr(path, name or out.stem, seed, max_speed_kmh)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", XodrWarning)
+        town, report = convert_xodr(path, name or out.stem, seed, max_speed_kmh)
     header = f"{town['name']}: imported from {path.name} by `covlm towns import`.\n" + "\n".join(
         report.lines()
     )
