@@ -6,10 +6,8 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from typing import Any
 
 import typer
-from rich.table import Table
 
 from covlm_mj.cli.bench_cmd import bench
 from covlm_mj.cli.common import (
@@ -20,7 +18,11 @@ from covlm_mj.cli.common import (
     debugging,
     error_line,
     fail,
+    print_drive_tables,
     print_eval_tables,
+    print_notes,
+    print_training_plan,
+    usage_error,
 )
 from covlm_mj.cli.doctor_cmd import doctor
 from covlm_mj.cli.report_cmd import report
@@ -62,17 +64,13 @@ def drive(
 ) -> None:
     """Drive random routes with a scripted driver and print the paper's metrics, then CARLA's leaderboard
     metrics (DS = RC-LB x IS, infractions per km driven)."""
-    from covlm_mj.env.metrics import METRIC_COLUMNS
     from covlm_mj.evaluation.episodes import drive_episodes
 
     try:
         summaries, metrics = drive_episodes(town, episodes, seed, policy, density=density)
     except ValueError as err:
         fail(err)
-    table = Table(*METRIC_COLUMNS, "collisions", title=f"{policy} on {town}, {episodes} episodes")
-    table.add_row(*(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}")
-    console.print(table)
-    _print_leaderboard([(summaries, {"method": policy, "run": policy, "town": town, **metrics})])
+    print_drive_tables(policy, town, summaries, metrics)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"episodes": summaries, "metrics": metrics}, indent=2))
@@ -184,13 +182,7 @@ def train(
             all_options = given | {"town", "seed"}  # a new run: these CLI defaults count; n_envs: preset's
             cfg = resolve_config(method, preset, _train_overrides(options, all_options), set_)
             planned = training.planned_timesteps(cfg, cfg.run.timesteps)
-            console.print(f"training {cfg.method} on {cfg.env.town} for {planned:,} steps (seed {seed})")
-            if planned != cfg.run.timesteps:
-                console.print(
-                    f"note: {cfg.run.timesteps:,} steps asked; PPO trains whole rollouts of "
-                    f"{training.rollout_size(cfg):,} steps (ppo.n_steps {cfg.ppo.n_steps} x {cfg.run.n_envs} "
-                    f"envs), so it runs {planned:,}"
-                )
+            print_training_plan(cfg, planned, training.rollout_size(cfg), seed)
             run_dir = training.train(cfg, run_dir=run_dir)
     except KeyboardInterrupt as err:
         console.print(f"[yellow]{err}[/yellow]")
@@ -288,39 +280,12 @@ def eval_(
         raise typer.Exit(130) from None
     except (ValueError, GuidanceFailure) as err:
         fail(err)
-    for note in dict.fromkeys(str(w.message) for w in caught if w.category is LeaderboardRoutesWarning):
-        console.print(f"note: {note}")
-    for w in caught:
-        if w.category is not LeaderboardRoutesWarning:
-            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    print_notes(caught, LeaderboardRoutesWarning)
 
     print_eval_tables(results, len(results[0][0]))
-    _print_leaderboard(results)
     if out is not None:
         for path in write_results(out, results):
             console.print(f"wrote {path}")
-
-
-def _print_leaderboard(results: list) -> None:
-    """The CARLA leaderboard tables of `covlm eval`: DS, RC-LB, IS (mean [95% CI]), infractions per km."""
-    from rich.console import Console
-
-    from covlm_mj.evaluation.results import (
-        INFRACTIONS_CAPTION,
-        LEADERBOARD_CAPTION,
-        infraction_rows,
-        leaderboard_rows,
-    )
-
-    out_console = console if console.is_terminal else Console(width=240)  # as print_eval_tables
-    for title, (header, rows) in (
-        (LEADERBOARD_CAPTION, leaderboard_rows(results)),
-        (INFRACTIONS_CAPTION, infraction_rows(results)),
-    ):
-        table = Table(*header, title=title)
-        for row in rows:
-            table.add_row(*(c.replace(" [", "\n[") for c in row))  # mean, then its CI below it
-        out_console.print(table)
 
 
 @app.command("plot-curves")
@@ -409,15 +374,6 @@ app.command("sweep")(sweep)
 app.command("report")(report)
 
 
-def command_path(ctx: Any) -> str:
-    """`covlm vlm dataset` for a click context of that subcommand, whatever the program was called."""
-    names = []
-    while ctx.parent is not None:
-        names.append(ctx.info_name)
-        ctx = ctx.parent
-    return " ".join(["covlm", *reversed(names)])
-
-
 def main() -> None:
     """The `covlm` console script: the app, with every error as one line on stderr and no traceback
     unless --debug or COVLM_DEBUG=1 asks for one. Exit codes: 2 bad input, 1 an unexpected error, 130
@@ -425,10 +381,7 @@ def main() -> None:
     try:
         code = app(standalone_mode=False)
     except typer.TyperException as err:  # usage errors: bad option values, unknown options
-        ctx = getattr(err, "ctx", None)
-        hint = f" (see {command_path(ctx)} --help)" if ctx is not None else ""
-        error_line(f"{err.format_message()}{hint}")
-        code = getattr(err, "exit_code", 2)
+        code = usage_error(err)
     except (KeyboardInterrupt, typer.Abort):
         error_line("interrupted")
         code = 130

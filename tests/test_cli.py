@@ -75,3 +75,50 @@ def test_train_model_option_names_the_vlm_of_the_hf_backend():
     cfg = resolve_config("covlm", "fast", _train_overrides(options, set(options)))
     assert (cfg.guidance.backend, cfg.guidance.model) == ("hf", "results/vlm/model")
     assert resolve_config("covlm", "fast", _train_overrides(options, {"method"})).guidance.backend == "seg"
+
+
+OLD_EVAL = "results/agents/stopped/mix-v2/eval-stopped_vehicle"  # an eval folder from before the leaderboard
+
+
+def test_eval_tables_end_with_the_leaderboard_tables(capsys):
+    """`print_eval_tables` (eval and sweep) prints the paper's table, then DS / RC-LB / IS and per km."""
+    from pathlib import Path
+
+    from covlm_mj.cli.common import print_eval_tables
+    from covlm_mj.evaluation.results import INFRACTIONS_CAPTION, LEADERBOARD_CAPTION
+    from covlm_mj.experiments.sweep import load_results
+
+    print_eval_tables(load_results(Path(OLD_EVAL)), 10)
+    out = capsys.readouterr().out
+    paper, board, per_km = (
+        out.index(t) for t in ("episodes per row", LEADERBOARD_CAPTION, INFRACTIONS_CAPTION)
+    )
+    assert paper < board < per_km
+    assert "RC-LB" in out[board:per_km] and "veh/km" in out[per_km:] and "off-road km" in out[per_km:]
+
+
+def test_sweep_prints_the_leaderboard_tables(tmp_path, monkeypatch):
+    """`covlm sweep` shows the leaderboard tables in the terminal as `covlm eval` does."""
+    from pathlib import Path
+
+    import covlm_mj.experiments.sweep as sweep_module
+    from covlm_mj.evaluation.results import INFRACTIONS_CAPTION, LEADERBOARD_CAPTION
+
+    results = sweep_module.load_results(Path(OLD_EVAL))
+    report = sweep_module.SweepReport("local", [], results, [tmp_path / "metrics.md"])
+    monkeypatch.setattr(sweep_module, "run_sweep", lambda cfg, log: report)
+    result = runner.invoke(app, ["sweep", "--methods", "mrl", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert LEADERBOARD_CAPTION in result.output and INFRACTIONS_CAPTION in result.output
+    assert "DS" in result.output and "blocked/km" in result.output and "wrote" in result.output
+
+
+def test_a_usage_error_is_one_line_naming_the_commands_help():
+    """A bad option value: one `error:` line on stderr with the subcommand's --help, exit status 2."""
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "covlm_mj.cli.main", "drive", "--episodes", "0"]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.count("\n") == 1 and "(see covlm drive --help)" in done.stderr

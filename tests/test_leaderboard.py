@@ -13,6 +13,10 @@ import pytest
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
+from covlm_mj.env.drivers.registry import make_driver
+from covlm_mj.env.drivers.rollout import rollout, run_episodes
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.evaluation.episodes import drive_episodes
 from covlm_mj.evaluation.leaderboard import (
     LEADERBOARD,
     Penalties,
@@ -31,11 +35,18 @@ from covlm_mj.evaluation.leaderboard_routes import (
     map_route,
     read_leaderboard_routes,
 )
-from covlm_mj.evaluation.results import infraction_rows, leaderboard_rows
+from covlm_mj.evaluation.results import (
+    INFRACTIONS_CAPTION,
+    LEADERBOARD_CAPTION,
+    infraction_rows,
+    leaderboard_rows,
+)
 from covlm_mj.evaluation.routes import EvalRoutesError
 from covlm_mj.experiments.sweep import load_results
 from covlm_mj.report.html import build_report
+from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.towns.registry import load_town
+from covlm_mj.towns.routing import NoRouteError
 
 ROUTES = Path(__file__).parent / "data" / "leaderboard_town02.xml"
 #: the planner's routes the file's waypoints were taken from (every 1/3 or 1/2 of the route, 0.1 m rounded)
@@ -248,6 +259,56 @@ def test_waypoints_no_lane_joins_are_one_error(tmp_path):
     ).length == (pytest.approx(40.0))
 
 
+def test_route_through_is_the_planners_route_along_given_lanes():
+    planner = load_town("carla_town02").planner
+    planned = planner.plan((23, 5.0), (27, 10.0))
+    through = planner.route_through(planned.lane_path, 5.0, 10.0)
+    assert through.lane_path == planned.lane_path == LANE_PATHS["0"]
+    np.testing.assert_array_equal(through.waypoints, planned.waypoints)
+    np.testing.assert_array_equal(through.lanes, planned.lanes)
+    with pytest.raises(NoRouteError, match="lane 27 does not follow lane 23"):
+        planner.route_through((23, 27), 5.0, 10.0)
+    with pytest.raises(NoRouteError, match="empty lane path"):
+        planner.route_through((), 0.0, 1.0)
+    with pytest.raises(NoRouteError, match="must lie past the start"):
+        planner.route_through((23,), 10.0, 5.0)
+    with pytest.raises(NoRouteError, match="lies outside lane 23"):
+        planner.route_through((23,), -1.0, 5.0)
+
+
+def test_leaderboard_routes_are_joined_with_the_public_route_through(monkeypatch):
+    town = load_town("carla_town02")
+    calls = []
+    original = type(town.planner).route_through
+    monkeypatch.setattr(
+        type(town.planner), "route_through", lambda self, *a: calls.append(a) or original(self, *a)
+    )
+    route = map_route(town, read_leaderboard_routes(ROUTES)[0])
+    assert len(calls) == 1 and tuple(calls[0][0]) == route.lane_path == LANE_PATHS["0"]
+
+
+# --- covlm drive's episodes -----------------------------------------------------------------------
+def test_rollout_keeps_the_last_infos_keys_and_drive_episodes_runs_through_it():
+    env = DrivingEnv(EnvConfig(), town="seen", traffic=TrafficConfig(density="dense"))
+    try:
+        plain = rollout(env, make_driver("pure_pursuit"), 1)
+        kept = rollout(env, make_driver("pure_pursuit"), 1, keep=("collision_with", "termination_reason"))
+        hit = env.step_info()["collision_with"]  # what drive_episodes read before it used `keep`
+    finally:
+        env.close()
+    assert kept == {**plain, "collision_with": hit} and hit == "vehicle"
+    rows, metrics = drive_episodes("seen", 2, 0, "pure_pursuit", density="dense")
+    assert [r["collision_with"] for r in rows] == [None, "vehicle"]  # "" (no collision) is None
+    assert rows[1]["steps"] == plain["steps"] and rows[1]["driving_score"] == pytest.approx(
+        driving_score(rows[1])
+    )
+    summaries, paper = run_episodes("seen", 2, 0, "pure_pursuit", density="dense")
+    assert "collision_with" not in summaries[0] and {k: metrics[k] for k in paper} == paper
+    assert metrics["leaderboard"] == leaderboard_metrics(rows)
+    with pytest.raises(ValueError, match="episodes must be >= 1"):
+        drive_episodes("seen", 0)
+
+
 # --- the CLI --------------------------------------------------------------------------------------
 def test_expert_on_the_leaderboard_routes_through_the_cli(tmp_path):
     out = tmp_path / "eval"
@@ -255,6 +316,7 @@ def test_expert_on_the_leaderboard_routes_through_the_cli(tmp_path):
     assert result.exit_code == 0, result.output
     assert result.output.count("scenarios of 1 route(s) of carla_town02 are not run") == 1  # one note
     assert "4 episodes per row" in result.output and "RC-LB" in result.output  # every route, once
+    assert result.output.count(LEADERBOARD_CAPTION) == result.output.count(INFRACTIONS_CAPTION) == 1
     with (out / "episodes.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [r["route_id"] for r in rows] == ["0", "1", "2", "3"] and {r["town"] for r in rows} == {
@@ -286,6 +348,7 @@ def test_drive_prints_and_writes_the_leaderboard_metrics(tmp_path):
     result = runner.invoke(app, [*args, "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert "DS" in result.output and "veh/km" in result.output
+    assert result.output.index("collisions") < result.output.index(LEADERBOARD_CAPTION)  # paper's first
     data = json.loads(out.read_text())
     scores = [e["driving_score"] for e in data["episodes"]]
     assert data["metrics"]["leaderboard"]["DS"] == pytest.approx(np.mean(scores))

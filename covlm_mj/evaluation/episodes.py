@@ -10,10 +10,8 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
-from covlm_mj.env.drivers.registry import make_driver
-from covlm_mj.env.drivers.rollout import Policy, rollout
+from covlm_mj.env.drivers.rollout import Policy, run_episodes
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
-from covlm_mj.env.metrics import EpisodeSummary, aggregate
 from covlm_mj.evaluation.leaderboard import episode_scores, leaderboard_metrics
 from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.training.train import guided_vec_env, load_run
@@ -73,22 +71,8 @@ def drive_episodes(
     """`covlm drive`: seeded random-route episodes (seeds seed, seed+1, ...) of a named scripted driver;
     each episode's summary with the class it hit (`collision_with`) and its leaderboard IS and DS, and the
     paper's metrics with the leaderboard's under `leaderboard`."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    overrides: dict[str, Any] = {"town": town}
-    if density is not None:
-        overrides["traffic"] = TrafficConfig(density=density)
-    driver = make_driver(policy)
-    env = DrivingEnv(EnvConfig(), **overrides)
-    rows = []
-    try:
-        for s in range(seed, seed + episodes):
-            summary = rollout(env, driver, s)
-            row = {**summary, "collision_with": env.step_info()["collision_with"] or None}
-            rows.append({**row, **episode_scores(row)})
-    finally:
-        env.close()
-    fields = EpisodeSummary.__dataclass_fields__
-    metrics: dict[str, Any] = dict(aggregate([EpisodeSummary(**{k: r[k] for k in fields}) for r in rows]))
-    metrics["leaderboard"] = leaderboard_metrics(rows)
+    summaries, paper = run_episodes(town, episodes, seed, policy, density=density, keep=("collision_with",))
+    rows = [{**s, "collision_with": s["collision_with"] or None} for s in summaries]
+    rows = [{**r, **episode_scores(r)} for r in rows]
+    metrics: dict[str, Any] = {**paper, "leaderboard": leaderboard_metrics(rows)}
     return rows, metrics

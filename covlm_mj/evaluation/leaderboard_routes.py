@@ -259,7 +259,7 @@ def _join(town: Town, points: list[_Candidate]) -> Route:
         else:
             legs = town.planner.plan((a.lane, a.s), (b.lane, b.s)).lane_path
         path += list(legs[1:] if path and path[-1] == legs[0] else legs)
-    return town.planner._route(path, points[0].s, points[-1].s)
+    return town.planner.route_through(path, points[0].s, points[-1].s)
 
 
 def load_leaderboard_routes(town: str | Town, path: Path | str) -> EvalRouteSet:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -134,7 +135,29 @@ class RoutePlanner:
             path = [a, *min(paths, key=lambda p: sum(self.network.lanes[i].length for i in p))]
         return self._route(path, sa, sb)
 
+    def route_through(self, lane_path: Sequence[int], s_start: float, s_goal: float) -> Route:
+        """The route along `lane_path` (each lane a successor of the one before it) from arc length
+        `s_start` on its first lane to `s_goal` on its last: for callers that choose the lanes themselves
+        (e.g. a leaderboard route's legs joined); a path the lane graph does not join is a NoRouteError."""
+        path = [int(k) for k in lane_path]
+        if not path:
+            raise NoRouteError("an empty lane path is no route")
+        lanes = self.network.lanes
+        for k in path:
+            if not 0 <= k < len(lanes):
+                raise NoRouteError(f"lane {k} is not a lane of this network ({len(lanes)} lanes)")
+        for a, b in zip(path, path[1:], strict=False):
+            if not self.graph.has_edge(a, b):
+                raise NoRouteError(f"lane {b} does not follow lane {a}")
+        for s, k in ((s_start, path[0]), (s_goal, path[-1])):
+            if not 0.0 <= s <= lanes[k].length + 1e-6:
+                raise NoRouteError(f"s={s:g} lies outside lane {k} (0 to {lanes[k].length:g} m)")
+        if len(path) == 1 and s_goal <= s_start:
+            raise NoRouteError(f"on one lane the goal (s={s_goal:g}) must lie past the start (s={s_start:g})")
+        return self._route(path, s_start, s_goal)
+
     def _route(self, path: list[int], s_start: float, s_goal: float) -> Route:
+        """The route along `path` from `s_start` to `s_goal`, unchecked (`route_through` checks)."""
         lanes = self.network.lanes
         pieces, owners = [], []
         for k, idx in enumerate(path):
