@@ -29,10 +29,6 @@ TOWN02 = DATA / "carla_Town02.xodr.gz"
 CARLA = Path("/work/shared/maps/carla")
 MAPS = ["Town01", "Town02", "Town03", "Town04", "Town06", "Town10HD"]
 HEAVY = {"Town03", "Town04", "Town06"}
-# Town06 (a highway town) has no sidewalk strips, and road users (traffic, and the lights, which start
-# them) cannot start without any (the pedestrians' sidewalk table, covlm_mj/sim/traffic/pedestrians.py
-# `sidewalks`, indexes an empty table): it is driven empty, its lights off
-NO_SIDEWALKS = {"Town06"}
 NUMBERS = ("abc", "nan", "", "1e400", "-5")
 
 
@@ -71,9 +67,7 @@ def test_expert_drives_every_carla_map(name, tmp_path, record_property):
     """Each CARLA map imports with few warnings, loads, and the expert completes most of 5 random routes."""
     town, warned = _convert(CARLA / f"{name}.xodr", f"{name.lower()}_check")
     assert len(warned) <= 3, warned  # CARLA's maps: a few zero-length pieces at most
-    bare = TrafficConfig(density="empty", lights="off")
-    traffic = bare if name in NO_SIDEWALKS else TrafficConfig(density="regular")
-    summaries = _drive(town, tmp_path, range(5), traffic)
+    summaries = _drive(town, tmp_path, range(5), TrafficConfig(density="regular"))  # lights on (auto)
     _check_town(town, tmp_path / f"{town['name']}.json")
     rate = sum(s["termination_reason"] == "success" for s in summaries) / len(summaries)
     record_property("expert_success_rate", rate)

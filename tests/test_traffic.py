@@ -75,7 +75,8 @@ def test_follower_stops_behind_stopped_car():
 @pytest.mark.parametrize("town_name", TOWNS)
 def test_regular_traffic_keeps_lanes_and_never_overlaps(town_name):
     town = load_town(town_name)
-    tm = TrafficManager(pool_model(20), town.network, TrafficConfig(density="regular"))
+    # the junction rule alone: with lights a car waits up to a cycle (tests/test_traffic_lights.py)
+    tm = TrafficManager(pool_model(20), town.network, TrafficConfig(density="regular", lights="off"))
     tm.reset(np.random.default_rng(3))
     assert tm.active.sum() == 20
     length, width, _ = tm.cfg.vehicle_size

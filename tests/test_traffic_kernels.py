@@ -26,9 +26,10 @@ HL = TrafficConfig().vehicle_size[0] / 2
 
 
 def manager(n: int, town: str = "town02", **cfg) -> TrafficManager:
+    """Vehicles of `town` without traffic lights (the junction rule alone) unless `cfg` asks for them."""
     spec = mujoco.MjSpec()
     add_traffic_bodies(n, 0)(spec)
-    tm = TrafficManager(spec.compile(), load_town(town).network, TrafficConfig(**cfg))
+    tm = TrafficManager(spec.compile(), load_town(town).network, TrafficConfig(**{"lights": "off", **cfg}))
     tm.reset(np.random.default_rng(0), n_vehicles=0)
     return tm
 

@@ -40,7 +40,12 @@ def test_rule_signalises_three_and_four_way_junctions_one_phase_per_road():
     for h, lanes in enumerate(plan.head_lanes):  # a light's lanes start where its road enters the junction
         starts = np.array([net.lanes[i].centerline.points[0] for i in lanes])
         assert np.ptp(starts, axis=0).max() < 4.5, h
-    assert signal_plan(net, "off").n_heads == 0 and signal_plan(net, "town").n_heads == 0  # no lights in file
+    assert signal_plan(net, "off").n_heads == 0
+    town_plan = signal_plan(net, "town")  # CARLA's own lights, imported from Town02.xodr
+    assert (
+        town_plan.source == "town" and town_plan.n_heads == 24 and signal_plan(net, "auto").source == "town"
+    )
+    assert signal_plan(load_town("carla_town03").network, "auto").source == "rule"  # its xodr has none
 
 
 def test_phases_cycle_green_yellow_then_all_red():
@@ -283,4 +288,6 @@ def test_red_light_runner_crosses_on_red_and_needs_lights():
         assert info["termination_reason"] != "collision"  # the expert gives way to the runner
     assert runs >= 3
     with pytest.raises(ValueError, match="needs traffic lights"):
-        DrivingEnv(EnvConfig(town="carla_town02", scenario="red_light_runner"))
+        DrivingEnv(
+            EnvConfig(town="carla_town02", scenario="red_light_runner", traffic=TrafficConfig(lights="off"))
+        )

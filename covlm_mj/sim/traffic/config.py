@@ -48,7 +48,7 @@ class TrafficConfig:
     collision_radius: float | None = 12.0  # m: only bodies this close to the ego collide (None: all do)
     # traffic lights (covlm_mj.towns.signals): "auto" the town's, else lights by rule at its junctions;
     # "town" only the town's; "rule" by rule everywhere; "off" none
-    lights: str = "off"
+    lights: str = "auto"
 
     def __post_init__(self) -> None:
         if self.density not in DENSITIES:

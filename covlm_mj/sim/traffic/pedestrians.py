@@ -64,11 +64,14 @@ def sidewalks(network: RoadNetwork) -> Sidewalks:
             roads.append(rid)
             cws.append(sorted(line.project(cl.point_at(s)).s for s in marks))
         pair += [first + len(sides) - 1 - k for k in range(len(sides))]  # the one across (or itself)
-    pts = [ln.points for ln in lines] or [np.zeros((0, 2))]
+    if not lines:  # a town without sidewalks (a highway map): no walkers, nothing to index
+        z, zi = np.zeros(0), np.zeros(0, np.intp)
+        return Sidewalks([], [], [], [], np.zeros((0, 2)), np.zeros((0, 2)), zi, zi, z, z)
+    pts = [ln.points for ln in lines]
     p = np.vstack(pts)
     dp = np.zeros_like(p)
     dp[:-1] = np.diff(p, axis=0)
-    off = np.cumsum([0] + [len(x) for x in pts[:-1]]) if lines else np.zeros(0, int)
+    off = np.cumsum([0] + [len(x) for x in pts[:-1]])
     dp[np.asarray([*off[1:], len(p)], np.intp) - 1] = 0.0
     nseg = np.asarray([len(ln.points) - 1 for ln in lines], np.intp)
     length = np.asarray([ln.length for ln in lines])

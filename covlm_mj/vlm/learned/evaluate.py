@@ -26,7 +26,8 @@ from covlm_mj.vlm.learned.dataset import Sample, load_samples, read_manifest
 from covlm_mj.vlm.meta_actions import MetaAction
 
 IDENT = re.compile(
-    r"critical object is an? (?P<cls>vehicle|pedestrian|obstacle)(?: in the (?P<view>[a-z-]+) view)?"
+    r"critical object is an? (?P<cls>vehicle|pedestrian|obstacle|(?:red|yellow|green) traffic light)"
+    r"(?: in the (?P<view>[a-z-]+) view)?"
     r"(?:, about (?P<dist>\d+(?:\.\d+)?) m)?",
     re.I,
 )

@@ -1,0 +1,96 @@
+"""What the traffic lights must show, measured: NPC flow (the longest standstill in 300 s against one light
+cycle + 30 s), and the expert against a traffic-blind pure pursuit (SR, collisions, red lights) on
+random routes of the seen and unseen towns, lights on ("auto": the town's, else by rule).
+
+    MUJOCO_GL=egl python benchmarks/traffic_lights.py --episodes 50 --out results/lights/flow_and_expert.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from covlm_mj.env.drivers.expert import ExpertDriver
+from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
+from covlm_mj.sim.road_users import RoadUsers, road_users_extension
+from covlm_mj.sim.traffic.config import TrafficConfig
+from covlm_mj.sim.traffic.lights import traffic_lights_extension
+from covlm_mj.sim.world import World
+from covlm_mj.towns.registry import load_town
+from covlm_mj.towns.signals import signal_plan
+
+
+def npc_flow(town_name: str, seconds: float, seeds: range, density: str) -> dict:
+    """The longest time any NPC stood still (no scenario holds them) in `seconds` of traffic, per seed."""
+    town = load_town(town_name)
+    cfg = TrafficConfig(density=density, lights="auto")
+    plan = signal_plan(town.network, "auto")
+    world = World(town, extensions=[road_users_extension(cfg), traffic_lights_extension(plan)])
+    users = RoadUsers(world, cfg)
+    longest = []
+    for seed in seeds:
+        world.reset(1e4, 1e4, 0.0)  # the ego far outside the town
+        users.reset(np.random.default_rng(seed), None)
+        veh, worst = users.vehicles, 0.0
+        for _ in range(int(seconds / world.dt)):
+            users.step()
+            world.advance()
+            worst = max(worst, float(veh.still_for_s[veh.active & ~veh.state.stopped].max(initial=0.0)))
+        longest.append(round(worst, 1))
+    return {
+        "lights": plan.source, "n_lights": plan.n_heads, "cycle_s_max": float(plan.cycle_s.max(initial=0.0)),
+        "bound_s": float(plan.cycle_s.max(initial=0.0)) + 30.0, "longest_still_s": longest,
+    }  # fmt: skip
+
+
+def drivers(town_name: str, episodes: int, seed0: int) -> dict:
+    """SR, collision rate and red lights of the expert and of pure pursuit on the same seeded routes."""
+    env = DrivingEnv(EnvConfig(town=town_name, traffic=TrafficConfig(lights="auto")))
+    out = {}
+    for name in ("expert", "pure_pursuit"):
+        ends, reds, t0 = [], 0, time.perf_counter()
+        for k in range(episodes):
+            obs, _ = env.reset(seed=seed0 + k)
+            driver = ExpertDriver(env) if name == "expert" else PurePursuitAgent()
+            while True:
+                obs, _, term, trunc, info = env.step(driver.act(obs))
+                if term or trunc:
+                    break
+            ends.append(info["termination_reason"])
+            reds += info["summary"]["red_lights"]
+        out[name] = {
+            "episodes": episodes, "SR": ends.count("success") / episodes,
+            "collision_rate": ends.count("collision") / episodes, "red_lights": reds,
+            "endings": {e: ends.count(e) for e in sorted(set(ends))},
+            "wall_s": round(time.perf_counter() - t0, 1),
+        }  # fmt: skip
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--towns", default="carla_town02,carla_town03")
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=3000, help="first route seed (not an eval route's)")
+    ap.add_argument("--flow-seeds", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    result = {}
+    for town in args.towns.split(","):
+        result[town] = {
+            "flow": {d: npc_flow(town, 300.0, range(args.flow_seeds), d) for d in ("regular", "dense")},
+            "drivers": drivers(town, args.episodes, args.seed),
+        }
+        print(json.dumps({town: result[town]}, indent=1))
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(result, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
