@@ -42,12 +42,13 @@ from covlm_mj.sim.traffic.lights import lamp_geoms, traffic_lights_extension
 from covlm_mj.sim.world import World, WorldConfig
 from covlm_mj.towns.registry import Town, load_town, town_family
 from covlm_mj.towns.routing import Route
-from covlm_mj.towns.signals import signal_plan
+from covlm_mj.towns.signals import GREEN, signal_plan
 
 TERMINATIONS = ("collision", "off_route", "heading", "stuck", "red_light", "success")
 SEG_CAMERA_MODES = ("front", "all")
 PRIVILEGED_RANGE_M = 80.0
 DEADLOCK_CHECK_STEPS = 10  # NPC deadlocks are sampled this often (s at 10 Hz: 1)
+LIGHT_QUEUE_M = 40.0  # standing this close before a red light is waiting for it (a queue), not being stuck
 
 
 @dataclass(frozen=True)
@@ -420,7 +421,8 @@ class DrivingEnv(gym.Env):
             return "off_route"
         if abs(math.degrees(t.heading_error)) > cfg.reward.max_angle_center_lane_deg:
             return "heading"
-        self.slow_steps = self.slow_steps + 1 if abs(self.speed_kmh) < cfg.stuck_speed_kmh else 0
+        slow = abs(self.speed_kmh) < cfg.stuck_speed_kmh and not self._waiting_for_light()
+        self.slow_steps = self.slow_steps + 1 if slow else 0
         if self.slow_steps >= self._stuck_steps:
             return "stuck"
         if self.ran_red_light and cfg.terminate_on_red_light:
@@ -428,6 +430,11 @@ class DrivingEnv(gym.Env):
         if t.distance_to_goal(*self.ego_pose[:2]) < cfg.success_radius_m and t.completion > 0.5:
             return "success"
         return "running"
+
+    def _waiting_for_light(self) -> bool:
+        """Whether a red or yellow light ahead holds the ego (it, or the queue it is in): not being stuck."""
+        state, distance = self.route_lights.state_ahead(self.tracker.s, LIGHT_QUEUE_M)
+        return state != GREEN and distance > -1.0
 
     def _off_road(self) -> bool:
         """Whether the car's centre is outside every driving lane (checked only once off its route's)."""
