@@ -10,7 +10,6 @@ collision, leaving the route, a heading error past the limit, getting stuck, or 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -30,6 +29,7 @@ from covlm_mj.env.observations import (
 from covlm_mj.env.render import FrameComposer
 from covlm_mj.env.reward import LaneReward, RewardConfig
 from covlm_mj.env.route_lights import RouteLights
+from covlm_mj.env.sensing import PRIVILEGED_RANGE_M, EnvSensing  # noqa: F401  (PRIVILEGED_RANGE_M: re-export)
 from covlm_mj.env.surroundings import collision_record, stuck_cause
 from covlm_mj.env.town_worlds import TownWorld, TownWorldCache, static_obstacles
 from covlm_mj.env.tracking import RouteTracker
@@ -46,7 +46,6 @@ from covlm_mj.towns.signals import GREEN, signal_plan
 
 TERMINATIONS = ("collision", "off_route", "heading", "stuck", "red_light", "success")
 SEG_CAMERA_MODES = ("front", "all")
-PRIVILEGED_RANGE_M = 80.0
 DEADLOCK_CHECK_STEPS = 10  # NPC deadlocks are sampled this often (s at 10 Hz: 1)
 LIGHT_QUEUE_M = 40.0  # standing this close before a red light is waiting for it (a queue), not being stuck
 
@@ -95,7 +94,7 @@ class EnvConfig:
             raise ValueError(f"seg_cell must be in 1..16 (1 = per-pixel class ids), got {self.seg_cell}")
 
 
-class DrivingEnv(gym.Env):
+class DrivingEnv(EnvSensing, gym.Env):
     """Route following in a MuJoCo town with a wheeled ego car (Gymnasium API)."""
 
     @staticmethod
@@ -339,70 +338,6 @@ class DrivingEnv(gym.Env):
         if self.town_family is None or route is not None:
             return self._home_town
         return load_town(self.town_family.town_name(self.town_family.draw_seed(self.np_random)))
-
-    # --- sensors and the VLM step ----------------------------------------------------------------
-    def camera_config(self, width: int | None = None, height: int | None = None) -> CameraRigConfig:
-        """The rig config at another image size (same aspect ratio: the model's cameras fix the FOV)."""
-        cam = self.cfg.camera
-        width, height = width or cam.width, height or cam.height
-        if width * cam.height != height * cam.width:
-            raise ValueError(
-                f"views of {width} x {height} do not keep the rig's aspect ratio {cam.width}:{cam.height}"
-            )
-        return dataclasses.replace(cam, width=width, height=height)
-
-    def views(
-        self, width: int | None = None, height: int | None = None, which: tuple[int, ...] | None = None
-    ) -> np.ndarray:
-        """The six class images (6, H, W) uint8 of the current state in rig order, rendered on demand
-        (`which`: only these rig indices, e.g. (1,) for the front view)."""
-        from covlm_mj.sensors.renderer import SegmentationRenderer
-
-        cfg = self.camera_config(width, height)
-        key = (cfg.width, cfg.height)
-        if key not in self._renderers:
-            backend = self.cfg.render_backend
-            self._renderers[key] = SegmentationRenderer(self.world.model, cfg, backend=backend)
-        lamps = (self._lamps, self.lights.lamp_classes()) if len(self._lamps) else None
-        return self._renderers[key].render(self.world.data, views=which, geom_classes=lamps)
-
-    def vlm_inputs(
-        self, width: int | None = None, height: int | None = None, privileged: bool = False
-    ) -> dict:
-        """What the VLM step needs now: six views, driving context, sim time, camera model (+ sim state)."""
-        route, index = self.tracker.route, self.tracker.index
-        option, distance = route.maneuver_ahead(index)
-        turn_m, turn_deg = route.turn_ahead(index)
-        context = {"speed_kmh": self.speed_kmh, "next_option": option.name, "distance_m": distance}
-        out = {
-            "views": self.views(width, height),
-            "context": {**context, "turn_m": turn_m, "turn_deg": turn_deg},
-            "time_s": float(self.world.data.time),
-            "rig": self.camera_config(width, height),
-        }
-        if privileged:
-            out["privileged"] = self.privileged_state()
-        return out
-
-    def privileged_state(self) -> dict[str, Any]:
-        """Exact world state near the ego (for the oracle reasoner and tests; never in the observation)."""
-        x, y, yaw = self.ego_pose
-        state: dict[str, Any] = {"ego": [x, y, yaw, self.speed_kmh / 3.6]}
-        near = np.hypot(*(self.static_obstacles - (x, y)).T) < PRIVILEGED_RANGE_M
-        state["obstacles"] = self.static_obstacles[near]
-        if self.road_users is not None:
-            v = self.road_users.vehicles.vehicle_states()
-            state["vehicles"] = {
-                "xy": v.xy, "yaw": v.heading, "speed": v.speed, "length": v.length, "width": v.width,
-            }  # fmt: skip
-            _, ped_xy, ped_vel, _ = self.road_users.pedestrians.states()
-            state["pedestrians"] = {"xy": ped_xy, "vel": ped_vel}
-        if self.scenario is not None:
-            state["critical"] = [dataclasses.asdict(c) for c in self.scenario.critical_objects()]
-        light = self.route_lights.ahead(self.tracker.s)
-        if light is not None:
-            state["light"] = {"state": light.state, "distance_m": light.distance_m, "xy": light.xy}
-        return state
 
     # --- internals -------------------------------------------------------------------------------
     def _read_state(self) -> None:
