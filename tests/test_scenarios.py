@@ -202,7 +202,7 @@ def test_oncoming_vehicle_reaches_junction_with_ego(town, seed):
     sc, route, log = drive(town, "oncoming_turn", seed, hook, max_t=80)
     turn = int(np.searchsorted(route.s, sc.entry_s + 2.0))
     assert sc.active and route.options[turn] == RoadOption.LEFT
-    straight = sc.net.lanes[sc.straight]
+    straight = sc.net.lanes[sc.through]
     assert (
         straight.option == RoadOption.STRAIGHT
         and straight.junction == sc.net.lanes[route.lanes[turn]].junction

@@ -280,8 +280,8 @@ def test_red_light_runner_crosses_on_red_and_needs_lights():
             obs, _, term, trunc, info = env.step(expert.act(obs))
             if info["critical_objects"]:
                 slot = info["critical_objects"][0].slot
-            if slot is not None and int(tm.lane[slot]) == env.scenario.crossing:
-                entered_on_red |= env.lights.lane_state(env.scenario.crossing) == RED
+            if slot is not None and int(tm.lane[slot]) == env.scenario.through:
+                entered_on_red |= env.lights.lane_state(env.scenario.through) == RED
             if term or trunc:
                 break
         runs += entered_on_red

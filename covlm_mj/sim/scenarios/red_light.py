@@ -8,7 +8,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from covlm_mj.sim.scenarios.base import CriticalObject, Run, Scenario, draw, register_scenario, route_runs
+from covlm_mj.sim.scenarios.arrival import TimedArrival
+from covlm_mj.sim.scenarios.base import CriticalObject, Run, register_scenario, route_runs
 from covlm_mj.sim.traffic.lanetable import lane_table
 from covlm_mj.towns.registry import Town
 from covlm_mj.towns.routing import NoRouteError, Route
@@ -17,17 +18,17 @@ from covlm_mj.towns.signals import SignalPlan, signal_plan
 
 @register_scenario("red_light_runner")
 @dataclass(eq=False)
-class RedLightRunner(Scenario):
+class RedLightRunner(TimedArrival):
     """The ego's light is set to turn green as the ego arrives (the junction's cycle offset is chosen for
     it); when the ego is `arm_m` from the junction, a car is spawned on an approach whose connector crosses
     the ego's, with its speed set each step so that it reaches the junction when the ego's current speed
     would bring the ego there. A car whose speed a scenario sets ignores the lights: it runs its red."""
 
     needs_lights: ClassVar[bool] = True
+    spawn_min_speed_mps: ClassVar[float] = 1.0
     min_distance_m: float = 30.0  # the junction must start at least this far along the route
     arm_m: float = 55.0
     npc_speed_mps: tuple[float, float] = (7.0, 10.0)
-    expected_speed_mps: float = 6.0  # assumed ego speed while it is slower
 
     def possible(self, town: Town) -> bool:
         return signal_plan(town.network, "auto").n_heads > 0
@@ -59,17 +60,15 @@ class RedLightRunner(Scenario):
         return None
 
     def _setup(self, rng: np.random.Generator) -> bool:
-        self.v_npc, self.slot, self.phase, self.v_set = draw(rng, self.npc_speed_mps), None, 0, -1.0
+        self._draw(rng)
         lights = self.tm.lights
         found = list(self._crossings(self.world.town, lights.plan, self.runs)) if lights.enabled else []
         if not found or self.tm.pool == 0:
             return False
-        k, self.approach, self.crossing = found[int(rng.integers(len(found)))]
-        self.entry_s, self.exit_s = self.runs[k].off, self.runs[k + 1].off
-        self.app_len = self.net.lanes[self.approach].length
-        self._green_on_arrival(int(self.tm.lights.plan.lane_head[self.runs[k].lane]))
-        if self.entry_s - float(self.route.s[0]) <= self.arm_m:
-            self._spawn(float(self.route.s[0]), self._ego_speed())
+        k, approach, crossing = found[int(rng.integers(len(found)))]
+        self.entry_s = self.runs[k].off
+        self._green_on_arrival(int(lights.plan.lane_head[self.runs[k].lane]))
+        self._arm(approach, crossing, self.entry_s, self.runs[k + 1].off)
         return True
 
     def _green_on_arrival(self, head: int) -> None:
@@ -83,42 +82,14 @@ class RedLightRunner(Scenario):
         lights.next_change_s = -np.inf
         lights.update(lights.time_s)
 
-    def _spawn(self, ego_s: float, v_ego: float) -> None:
-        eta = (self.entry_s - ego_s) / max(v_ego, self.expected_speed_mps)
-        s = max(self.app_len - self.v_npc * eta, 3.0)
-        v = min(self.v_npc, (self.app_len - s) / max(eta, 0.1))
-        self._clear({self.approach: (s - 10.0, np.inf), self.crossing: (-np.inf, np.inf)})
-        path = (self.crossing, *self.net.lanes[self.crossing].successors[:1])
-        self.slot = self._vehicle(self.approach, s, v, path)
-        self.phase = 1 if self.slot is not None else 3
-        if self.slot is not None:
-            self.tm.set_desired_speed(self.slot, max(v, 1.0))
-            self.v_set = v
+    def _entered(self, i: int) -> None:
+        """It runs the red: its speed stays set until it is through the junction."""
 
-    def step(self, ego_s: float, time_s: float) -> None:
-        if not self._active or self.phase == 3:
-            return
-        if self.phase == 0:
-            if ego_s > self.entry_s - 5.0:
-                self.phase = 3
-            elif self.entry_s - ego_s <= self.arm_m:
-                self._spawn(ego_s, self._ego_speed())
-            return
-        tm, i = self.tm, self.slot
-        if self.phase == 1:
-            rem = self.entry_s - ego_s
-            if int(tm.lane[i]) != self.approach or rem <= 0.0:
-                self.phase = 2  # it runs the red: the speed stays set until it is through
-            else:
-                eta = max(rem / max(self._ego_speed(), 2.0), 0.1)
-                v_max = 1.3 * float(self.t.speed_limit[self.approach])
-                v = min(max((self.app_len - float(tm.s[i])) / eta, 1.0), v_max)
-                if abs(v - self.v_set) > 0.25:
-                    tm.set_desired_speed(i, v)
-                    self.v_set = v
-        if self.phase == 2 and int(tm.lane[i]) not in (self.approach, self.crossing):
-            tm.set_desired_speed(i, None)
-            self.phase = 3
+    def _after(self, ego_s: float, i: int) -> bool:
+        if int(self.tm.lane[i]) in (self.approach, self.through):
+            return False
+        self.tm.set_desired_speed(i, None)
+        return True
 
     def critical_objects(self) -> list[CriticalObject]:
         if not self._active or self.phase not in (1, 2):

@@ -10,12 +10,12 @@ import numpy as np
 
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sim.road_users import RoadUsers
+from covlm_mj.sim.scenarios.arrival import TimedArrival
 from covlm_mj.sim.scenarios.base import (
     SCENARIOS,
     CriticalObject,
     Run,
     Scenario,
-    draw,
     goal_after,
     make_scenario,
     register_scenario,
@@ -48,15 +48,12 @@ def _oncoming(network: RoadNetwork, connector: int) -> tuple[int, int] | None:
 
 @register_scenario("oncoming_turn")
 @dataclass(eq=False)
-class OncomingTurn(Scenario):
+class OncomingTurn(TimedArrival):
     """Where the route turns LEFT at a junction with an opposite approach, a car is spawned on that approach
     (innermost lane) when the ego is `arm_m` from the junction, going straight, its desired speed set every
     step so that it reaches the junction when the ego's current speed would bring the ego there."""
 
     min_distance_m: float = 30.0  # the turn must start at least this far along the route
-    arm_m: float = 60.0
-    npc_speed_mps: tuple[float, float] = (6.0, 9.0)
-    expected_speed_mps: float = 6.0  # assumed ego speed while it is slower
 
     def possible(self, town: Town) -> bool:
         net = town.network
@@ -86,53 +83,13 @@ class OncomingTurn(Scenario):
         return None
 
     def _setup(self, rng: np.random.Generator) -> bool:
-        self.v_npc, self.slot, self.phase, self.v_set = draw(rng, self.npc_speed_mps), None, 0, -1.0
+        self._draw(rng)
         found = self._turn(self.net, self.runs)
         if found is None or self.tm.pool == 0:
             return False
-        k, (self.approach, self.straight) = found
-        self.entry_s, self.exit_s = self.runs[k].off, self.runs[k + 1].off
-        self.app_len = self.net.lanes[self.approach].length
-        if self.entry_s - float(self.route.s[0]) <= self.arm_m:
-            self._spawn(float(self.route.s[0]), self._ego_speed())
+        k, (approach, straight) = found
+        self._arm(approach, straight, self.runs[k].off, self.runs[k + 1].off)
         return True
-
-    def _spawn(self, ego_s: float, v_ego: float) -> None:
-        eta = (self.entry_s - ego_s) / max(v_ego, self.expected_speed_mps)
-        s = max(self.app_len - self.v_npc * eta, 3.0)
-        v = min(self.v_npc, (self.app_len - s) / max(eta, 0.1))
-        self._clear({self.approach: (s - 10.0, np.inf), self.straight: (-np.inf, np.inf)})
-        path = (self.straight, *self.net.lanes[self.straight].successors[:1])
-        self.slot = self._vehicle(self.approach, s, v, path)
-        self.phase = 1 if self.slot is not None else 3
-        if self.slot is not None:
-            self.tm.set_desired_speed(self.slot, v)
-            self.v_set = v
-
-    def step(self, ego_s: float, time_s: float) -> None:
-        if not self._active or self.phase == 3:
-            return
-        if self.phase == 0:
-            if ego_s > self.entry_s - 5.0:  # too late to set it up
-                self.phase = 3
-            elif self.entry_s - ego_s <= self.arm_m:
-                self._spawn(ego_s, self._ego_speed())
-            return
-        tm, i = self.tm, self.slot
-        if self.phase == 1:
-            rem_e = self.entry_s - ego_s
-            if int(tm.lane[i]) != self.approach or rem_e <= 0.0:  # in the junction, or the ego is
-                tm.set_desired_speed(i, None)
-                self.phase = 2
-            else:
-                eta = max(rem_e / max(self._ego_speed(), 2.0), 0.1)
-                v_max = 1.3 * float(self.t.speed_limit[self.approach])
-                v = min(max((self.app_len - float(tm.s[i])) / eta, 1.0), v_max)
-                if abs(v - self.v_set) > 0.25:
-                    tm.set_desired_speed(i, v)
-                    self.v_set = v
-        if self.phase == 2 and ego_s > self.exit_s:
-            self.phase = 3
 
     def critical_objects(self) -> list[CriticalObject]:
         if not self._active or self.phase not in (1, 2):
