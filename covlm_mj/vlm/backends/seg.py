@@ -31,49 +31,50 @@ MAX_RANGE_M = 60.0
 LIGHT_VIEWS = (0, 1, 2)  # lamps face the traffic they guard: the ego's own light is in a front view
 
 
+def components(views: np.ndarray, which, classes) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
+    """(view, class, stats, centroids) of each class's connected pixel components in each view of `which`
+    (OpenCV's 8-connected stats and centroids, background row dropped)."""
+    out = []
+    for k in which:
+        for cls in classes:
+            mask = (views[k] == cls).view(np.uint8)
+            if mask.any():
+                _, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+                out.append((k, int(cls), stats[1:], centroids[1:]))
+    return out
+
+
 def detect_lights(views: np.ndarray, rig: CameraRig) -> list[Detection]:
     """Traffic-light lamps in the front views: one Detection per lit lamp (its class is its state), at
     the ground point below it, located from its centre pixel's ray and the lamps' height."""
     found: list[Detection] = []
     cam_z = rig.cfg.mount_height
-    for k in LIGHT_VIEWS:
-        view = views[k]
-        for cls in LIGHT_KINDS:
-            mask = (view == cls).view(np.uint8)
-            if not mask.any():
-                continue
-            n, _, _, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-            for u, v in centroids[1:]:
-                ray = rig.pixel_ray(k, u, v)
-                if ray[2] <= 1e-3:
-                    continue  # at or below the horizon: not a lamp above the road
-                t = (LAMP_HEIGHT_M - cam_z) / ray[2]
-                x, y = rig.positions[k, 0] + t * ray[0], rig.positions[k, 1] + t * ray[1]
-                if math.hypot(x, y) < MAX_RANGE_M:
-                    found.append(Detection(SemanticClass(int(cls)), float(x), float(y), view=CAMERA_NAMES[k]))
+    for k, cls, _, centroids in components(views, LIGHT_VIEWS, LIGHT_KINDS):
+        for u, v in centroids:
+            ray = rig.pixel_ray(k, u, v)
+            if ray[2] <= 1e-3:
+                continue  # at or below the horizon: not a lamp above the road
+            t = (LAMP_HEIGHT_M - cam_z) / ray[2]
+            x, y = rig.positions[k, 0] + t * ray[0], rig.positions[k, 1] + t * ray[1]
+            if math.hypot(x, y) < MAX_RANGE_M:
+                found.append(Detection(SemanticClass(cls), float(x), float(y), view=CAMERA_NAMES[k]))
     return found
 
 
 def detect(views: np.ndarray, rig: CameraRig, min_pixels: int = 3) -> list[Detection]:
     """Objects in six class images: one ground point per connected component, merged across views."""
     found: list[tuple[Detection, int]] = []
-    for k in range(views.shape[0]):
-        view = views[k]
-        for cls in OBJECT_CLASSES:
-            mask = (view == cls).view(np.uint8)
-            if not mask.any():
-                continue
-            n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-            keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= min_pixels) + 1
-            if len(keep) == 0:
-                continue
-            bottom = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 0.5
-            x, y = rig.pixel_to_ground(k, centroids[keep, 0], bottom)
-            for xi, yi, area in zip(x, y, stats[keep, cv2.CC_STAT_AREA], strict=True):
-                if math.isfinite(xi) and math.hypot(xi, yi) < MAX_RANGE_M:
-                    found.append(
-                        (Detection(SemanticClass(int(cls)), float(xi), float(yi), view=CAMERA_NAMES[k]), area)
-                    )
+    for k, cls, stats, centroids in components(views, range(views.shape[0]), OBJECT_CLASSES):
+        keep = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_pixels)
+        if len(keep) == 0:
+            continue
+        bottom = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 0.5
+        x, y = rig.pixel_to_ground(k, centroids[keep, 0], bottom)
+        for xi, yi, area in zip(x, y, stats[keep, cv2.CC_STAT_AREA], strict=True):
+            if math.isfinite(xi) and math.hypot(xi, yi) < MAX_RANGE_M:
+                found.append(
+                    (Detection(SemanticClass(cls), float(xi), float(yi), view=CAMERA_NAMES[k]), area)
+                )
     found.sort(key=lambda t: -t[1])  # biggest first: it wins the merge
     merged: list[Detection] = []
     for det, _ in found:
