@@ -291,3 +291,32 @@ def test_red_light_runner_crosses_on_red_and_needs_lights():
         DrivingEnv(
             EnvConfig(town="carla_town02", scenario="red_light_runner", traffic=TrafficConfig(lights="off"))
         )
+
+
+# --- maps and datasets ----------------------------------------------------------------------------------
+def test_the_map_draws_lights_and_their_stop_lines(tmp_path):
+    import cv2
+
+    from covlm_mj.towns.mapview import COLORS, save_map
+
+    town = load_town("carla_town02")
+    lit, dark = (cv2.imread(str(save_map(town, tmp_path / f"{m}.png", lights=m))) for m in ("auto", "off"))
+    dots = np.all(lit == COLORS["light"], axis=-1).sum() - np.all(dark == COLORS["light"], axis=-1).sum()
+    assert dots > 48 * 5  # a dot per light and repeater (the legend's swatch is on both maps)
+    with pytest.raises(ValueError, match="unknown traffic-light mode"):
+        save_map(town, tmp_path / "x.png", lights="bogus")
+
+
+def test_vlm_datasets_record_the_routes_light(tmp_path):
+    from covlm_mj.vlm.learned.dataset import DatasetConfig, read_records, record_dataset
+
+    cfg = DatasetConfig(town="carla_town02", episodes=2, unseen_town=None, scenario=None, max_steps=300,
+                        lights="auto", density="empty")  # fmt: skip
+    record_dataset(cfg, tmp_path, progress=False)
+    records = read_records(tmp_path)
+    lights = [r["light"] for r in records if r["light"] is not None]
+    assert lights and {x["state"] for x in lights} <= {"green", "yellow", "red"}
+    red = [
+        r for r in records if r["light"] and r["light"]["state"] == "red" and r["light"]["distance_m"] < 20
+    ]
+    assert any(r["label"]["critical_class"] == "red traffic light" for r in red)
