@@ -194,7 +194,7 @@ def test_class_fraction_input_counts_the_share_of_each_class():
 def test_two_moment_input_stacks_this_moment_then_the_previous_one():
     import pytest
 
-    from covlm_mj.vlm.panorama import N_CLASSES, class_frames, class_pixel_values
+    from covlm_mj.vlm.panorama import N_CLASSES, class_frames, class_input, class_pixel_values
 
     rng = np.random.default_rng(3)
     now, before = rng.integers(0, N_CLASSES, (2, 6, 64, 128), dtype=np.uint8)
@@ -203,7 +203,8 @@ def test_two_moment_input_stacks_this_moment_then_the_previous_one():
     assert (x[:, :N_CLASSES] == class_pixel_values(now, 32)).all()
     assert (x[:, N_CLASSES:] == class_pixel_values(before, 32)).all()
     assert [class_frames(c) for c in (3, N_CLASSES, 2 * N_CLASSES)] == [0, 1, 2]
-    with pytest.raises(ValueError, match="num_channels 5: expected 3 \\(RGB\\), 12 or 24"):
+    assert [class_input(c) for c in (12, 24, 15, 30)] == [(1, 12), (2, 12), (1, 15), (2, 15)]
+    with pytest.raises(ValueError, match="num_channels 5: expected 3 \\(RGB\\), 15 or 30, 12 or 24"):
         class_frames(5)
 
 

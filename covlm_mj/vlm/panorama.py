@@ -14,7 +14,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from covlm_mj.semantics import BASE_CLASS_OF, BASE_CLASSES, PALETTE
+from covlm_mj.semantics import BASE_CLASS_OF, BASE_CLASSES, NUM_CLASSES, PALETTE
 
 #: Rig order of `Query.views` (and of the panorama, row-major).
 VIEW_NAMES = ("front_left", "front", "front_right", "rear_left", "rear", "rear_right")
@@ -182,8 +182,9 @@ def panorama_pixel_values(
     return to_pixel_values(dynamic_tiles(compose_panorama(views, H, labels), tile=H, max_tiles=max_tiles))
 
 
-#: Channels of the class-fraction input (one per semantic class id).
-N_CLASSES = 12
+#: Channels of the class-fraction input of new models: one per semantic class id, the lamp states
+#: included (models trained before the traffic lights read the first BASE_CLASSES, a lamp as its pole).
+N_CLASSES = NUM_CLASSES
 #: Class fractions are fed scaled by this (a patch of one class is 2 in its channel, 0 elsewhere).
 CLASS_SCALE = 2.0
 
@@ -207,9 +208,7 @@ def class_fraction_panorama(
     like `compose_panorama`."""
     views = _check_views(views)
     if n_classes <= BASE_CLASSES and views.max(initial=0) >= BASE_CLASSES:
-        views = BASE_CLASS_OF[
-            views
-        ]  # a model of the first 12 classes sees a lamp as its pole, as CARLA's camera
+        views = BASE_CLASS_OF[views]  # a 12-class model sees a lamp as its pole, as CARLA's camera does
     views = np.minimum(views, n_classes - 1)
     _, h, w = views.shape
     if h % H == 0 and w % (2 * H) == 0 and h // H == w // (2 * H):  # whole blocks: one bincount
@@ -247,12 +246,19 @@ def class_pixel_values(views: np.ndarray, H: int = 448, max_tiles: int = 12, n_c
     return dynamic_tiles(panorama, tile=H, max_tiles=max_tiles).transpose(0, 3, 1, 2)  # channels-last memory
 
 
-def class_frames(channels: int) -> int:
-    """How many moments a vision tower with this many input channels reads as class fractions: 0 for
-    palette RGB (3 channels), 1 for N_CLASSES channels, 2 for twice that (this moment and the one before)."""
-    if channels in (N_CLASSES, 2 * N_CLASSES):
-        return channels // N_CLASSES
+def class_input(channels: int) -> tuple[int, int]:
+    """(moments, classes) a vision tower with this many input channels reads: (0, 0) for palette RGB (3
+    channels); 1 moment of NUM_CLASSES (15, the lamp states included) or BASE_CLASSES (12: models trained
+    before the traffic lights) class fractions, or 2 of them (this moment and the one before)."""
     if channels == 3:
-        return 0
-    allowed = f"3 (RGB), {N_CLASSES} or {2 * N_CLASSES}"
+        return 0, 0
+    for n in (NUM_CLASSES, BASE_CLASSES):
+        if channels in (n, 2 * n):
+            return channels // n, n
+    allowed = f"3 (RGB), {NUM_CLASSES} or {2 * NUM_CLASSES}, {BASE_CLASSES} or {2 * BASE_CLASSES}"
     raise ValueError(f"vision tower num_channels {channels}: expected {allowed}")
+
+
+def class_frames(channels: int) -> int:
+    """How many moments a vision tower with this many input channels reads as class fractions (0: RGB)."""
+    return class_input(channels)[0]

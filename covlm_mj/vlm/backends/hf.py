@@ -69,7 +69,7 @@ from covlm_mj.vlm.backends.turn_cache import (
     real_tokens,
 )
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
-from covlm_mj.vlm.panorama import class_frames, class_pixel_values, compose_panorama, panorama_pixel_values
+from covlm_mj.vlm.panorama import class_input, class_pixel_values, compose_panorama, panorama_pixel_values
 from covlm_mj.vlm.prompts import Prompts
 
 log = logging.getLogger(__name__)
@@ -161,7 +161,7 @@ class HFBackend(VLMBackend):
         self.tile, _ = tile_size(config.vision_config)
         # a vision tower with one input channel per semantic class reads class fractions, not palette RGB;
         # with twice that, also the stream's previous query (so it sees how objects move)
-        self.frames = class_frames(int(getattr(config.vision_config, "num_channels", 3)))
+        self.frames, self.n_classes = class_input(int(getattr(config.vision_config, "num_channels", 3)))
         self.image_seq_length = image_tokens_per_tile(config)
         if getattr(config, "image_seq_length", self.image_seq_length) != self.image_seq_length:
             log.warning("config.image_seq_length %s != %s from the vision config; using the latter",
@@ -177,11 +177,12 @@ class HFBackend(VLMBackend):
     # -- inputs -----------------------------------------------------------------------------------------
     def pixel_values(self, query: Query) -> np.ndarray:
         """One decision's (tiles, 3, tile, tile) float32 input: the panorama at the tile size, tiled (or
-        (tiles, 12, tile, tile) class fractions for a vision tower with one channel per class, or 24 with
-        the stream's previous query). Call it once per query, in time order: it remembers the views."""
+        (tiles, C, tile, tile) class fractions for a vision tower with one channel per class, C = 15 or
+        12, or twice that with the stream's previous query). Call it once per query, in time order: it
+        remembers the views."""
         if self.frames:
             previous = self._previous(query) if self.frames == 2 else None
-            return class_pixel_values(query.views, self.tile, self.max_tiles, previous=previous)
+            return class_pixel_values(query.views, self.tile, self.max_tiles, self.n_classes, previous)
         return panorama_pixel_values(query.views, self.tile, self.max_tiles, self.labels)
 
     def _previous(self, query: Query) -> np.ndarray:

@@ -14,7 +14,7 @@ from covlm_mj.vlm.learned.aux_target import head_targets
 from covlm_mj.vlm.learned.dataset import read_records, read_views
 from covlm_mj.vlm.learned.model import collate, encode_dialogue, image_seq_length, token_weights
 from covlm_mj.vlm.panorama import (
-    class_frames,
+    class_input,
     class_pixel_values,
     compose_panorama,
     dynamic_tiles,
@@ -31,7 +31,7 @@ class Encoded:
         self.tile = tile_size(model.config.vision_config)[0]
         self._tiles: dict[int, np.ndarray] = {}  # uint8 RGB tiles, decoded once
         self._views: dict[str, np.ndarray] = {}  # class views by path, decoded once
-        self.frames = class_frames(int(getattr(model.config.vision_config, "num_channels", 3)))
+        self.frames, self.n_classes = class_input(int(getattr(model.config.vision_config, "num_channels", 3)))
         # a two-moment tower's second input: each moment's previous one among all recorded moments
         self.previous = previous_moments(records, read_records(root)) if self.frames == 2 else []
         self.n_image = n_image = image_seq_length(model) * len(self.pixel_values(0))
@@ -57,7 +57,7 @@ class Encoded:
         if self.frames:
             previous = self.views(self.previous[i]) if self.frames == 2 else None
             return class_pixel_values(self.views(self.records[i]["views"]), self.tile, self.max_tiles,
-                                      previous=previous)  # fmt: skip
+                                      self.n_classes, previous)  # fmt: skip
         return to_pixel_values(self.tiles(i))
 
     def views(self, path: str) -> np.ndarray:
