@@ -230,3 +230,16 @@ def test_options(hf):
         hf.resolve_dtype("int3", "cpu")
     with pytest.raises(OSError):  # nothing to download offline, and no such folder
         hf.HFBackend("no-such-org/no-such-model", local_files_only=True)
+
+
+def test_a_missing_model_folder_is_named_in_one_line(tmp_path):
+    from covlm_mj.vlm.backends.checkpoint import check_model_path
+
+    for path in ("results/vlm/nope", "./nope", str(tmp_path / "nope")):
+        with pytest.raises(ValueError, match=f"hf model '{path}' does not exist"):
+            check_model_path(path)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ValueError, match="is a file, not a model folder"):
+        check_model_path(str(tmp_path / "file"))
+    check_model_path("OpenGVLab/InternVL3-1B-hf")  # a Hub id: the Hub decides
+    check_model_path(str(tmp_path))  # an existing folder

@@ -38,6 +38,19 @@ def offline_default(model: str) -> bool:
     return Path(model).is_dir() or flag in ("1", "true", "yes", "on")
 
 
+def check_model_path(model: str) -> None:
+    """A one-line ValueError for a model given as a local path that does not exist (`results/vlm/model`
+    from outside the checkout, `./m`, `/abs/m`), instead of the Hub's "Repo id must be ..." for it; a Hub
+    id (`org/name`, one slash) passes."""
+    path = Path(model).expanduser()
+    looks_local = model.startswith((".", "/", "~")) or model.count("/") >= 2 or "\\" in model
+    if looks_local and not path.is_dir():
+        where = "is a file, not a model folder" if path.exists() else "does not exist"
+        raise ValueError(
+            f"hf model {model!r} {where} (a model folder from `covlm vlm train`, or a Hub id 'org/name')"
+        )
+
+
 def chat_messages(history: Sequence[Message]) -> list[dict[str, Any]]:
     """Our history as HF chat messages (list content; the image part goes first in its user message)."""
     out = []

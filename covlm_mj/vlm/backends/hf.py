@@ -52,6 +52,7 @@ from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.backends.checkpoint import (
     PROCESSOR_TEMPLATE_FILES,
     chat_messages,
+    check_model_path,
     expand_image_token,
     image_tokens_per_tile,
     offline_default,
@@ -104,6 +105,7 @@ class HFBackend(VLMBackend):
         from transformers import AutoModelForImageTextToText, AutoTokenizer
 
         self.model_id = str(model)
+        check_model_path(self.model_id)
         self.device = device
         self.dtype = resolve_dtype(dtype, device)
         self.max_new_tokens = max_new_tokens
