@@ -320,3 +320,13 @@ def test_vlm_datasets_record_the_routes_light(tmp_path):
         r for r in records if r["light"] and r["light"]["state"] == "red" and r["light"]["distance_m"] < 20
     ]
     assert any(r["label"]["critical_class"] == "red traffic light" for r in red)
+
+
+def test_evaluation_never_ends_an_episode_on_a_red_light():
+    from covlm_mj.evaluation.protocol import PROTOCOL
+
+    trained = EnvConfig(town="carla_town02", traffic=LIGHTS, terminate_on_red_light=True)
+    env = DrivingEnv(trained, **PROTOCOL.env_overrides())
+    assert env.cfg.terminate_on_red_light is False
+    reasons = [_drive(env, PurePursuitAgent(), 500 + k)["termination_reason"] for k in range(4)]
+    assert "red_light" not in reasons

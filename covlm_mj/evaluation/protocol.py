@@ -15,6 +15,8 @@ CARLA env):
 - action smoothing: none (`EnvConfig.action_smoothing` = 0; VLM-RL blends 0.75 of the previous control).
   The policy's own action is applied, so deterministic and stochastic policies are compared on what they
   output; smoothing remains a config option for users reproducing VLM-RL.
+- red lights: counted (the leaderboard's infraction), never the end of an evaluation episode, also for a
+  run trained with `terminate_on_red_light` (as CARLA's leaderboard scores a red light and drives on).
 - the policy is deterministic (the Gaussian's mean), and the routes are the versioned v2 eval routes.
 - defaults: the CLI, `resolve_config` and the registered Gymnasium envs all use the `fast` preset's env
   (reward min speed 15 km/h, where standing still earns nothing; the paper's 0 km/h is `--preset paper`).
@@ -33,10 +35,15 @@ class EvalProtocol:
     stuck_time_s: float = 45.0
     action_smoothing: float = 0.0
     deterministic: bool = True
+    terminate_on_red_light: bool = False
 
     def env_overrides(self) -> dict[str, Any]:
         """The EnvConfig fields the protocol fixes."""
-        return {"stuck_time_s": self.stuck_time_s, "action_smoothing": self.action_smoothing}
+        return {
+            "stuck_time_s": self.stuck_time_s,
+            "action_smoothing": self.action_smoothing,
+            "terminate_on_red_light": self.terminate_on_red_light,
+        }
 
 
 PROTOCOL = EvalProtocol()
