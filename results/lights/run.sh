@@ -19,3 +19,11 @@ run_in() { (cd "$CODE" && PYTHONPATH=$CODE /usr/bin/time -f "%e s wall" "$ROOT/.
 run_in -m cli.main sweep --methods covlm,rl,mrl --seeds 0-2 --timesteps 50000 \
   --episodes 50 --train-town carla_town02 --towns carla_town02,carla_town03 --preset fast \
   --set env.traffic.lights=auto --cpus-per-job 2 --parallel 1 --out "$ROOT/runs/lights/main" >> runs/lights/main.log 2>&1
+# A variant: COVLM-RL trained with a red light ending the episode (a failure: the reward's penalty), at
+# 7921604 (the evaluation protocol then never ends an evaluation episode on a red light)
+RED_COMMIT=${RED_COMMIT:-7921604}
+[ -d runs/lights/code-redstop ] || git worktree add -q --detach runs/lights/code-redstop "$RED_COMMIT"
+CODE=$ROOT/runs/lights/code-redstop run_in -m cli.main sweep --methods covlm --seeds 0-2 --timesteps 50000 \
+  --episodes 50 --train-town carla_town02 --towns carla_town02,carla_town03 --preset fast \
+  --set env.traffic.lights=auto --set env.terminate_on_red_light=true --cpus-per-job 2 --parallel 1 \
+  --out "$ROOT/runs/lights/red-stop" >> runs/lights/red-stop.log 2>&1
