@@ -3,6 +3,7 @@ cycle + 30 s), and the expert against a traffic-blind pure pursuit (SR, collisio
 random routes of the seen and unseen towns, lights on ("auto": the town's, else by rule).
 
     MUJOCO_GL=egl python benchmarks/traffic_lights.py --episodes 50 --out results/lights/flow_and_expert.json
+    MUJOCO_GL=egl python benchmarks/traffic_lights.py --cost      # what the lights cost, off / on alternated
 """
 
 from __future__ import annotations
@@ -72,6 +73,32 @@ def drivers(town_name: str, episodes: int, seed0: int) -> dict:
     return out
 
 
+def cost(town_name: str, rounds: int = 3, steps: int = 2000) -> dict:
+    """Camera-free env steps/s and six-view panorama ms (256 x 128) with lights off and on, alternated in
+    one run (the machine's speed drifts: compare only within a run)."""
+    from covlm_mj.bench.env import env_rate
+
+    envs = {
+        m: DrivingEnv(EnvConfig(town=town_name, traffic=TrafficConfig(lights=m))) for m in ("off", "auto")
+    }
+    rates: dict[str, list[float]] = {m: [] for m in envs}
+    views: dict[str, list[float]] = {m: [] for m in envs}
+    for r in range(rounds):
+        for m, env in envs.items():
+            rates[m].append(env_rate(env, steps, seed=10 * r))
+            env.views(256, 128)
+            t0 = time.perf_counter()
+            for _ in range(50):
+                env.views(256, 128)
+            views[m].append(1000.0 * (time.perf_counter() - t0) / 50)
+    med = {m: float(np.median(v)) for m, v in rates.items()}
+    return {
+        "steps_per_s": {m: [round(x) for x in v] for m, v in rates.items()},
+        "panorama_ms": {m: [round(x, 2) for x in v] for m, v in views.items()},
+        "steps_per_s_change": round(med["auto"] / med["off"] - 1.0, 3),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--towns", default="carla_town02,carla_town03")
@@ -79,7 +106,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3000, help="first route seed (not an eval route's)")
     ap.add_argument("--flow-seeds", type=int, default=3)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--cost", action="store_true", help="only what the lights cost (seen town)")
     args = ap.parse_args()
+    if args.cost:
+        print(json.dumps(cost(args.towns.split(",")[0]), indent=1))
+        return
     result = {}
     for town in args.towns.split(","):
         result[town] = {
