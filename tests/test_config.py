@@ -79,8 +79,9 @@ def test_seg_image_mix_preset_is_the_recipe_of_its_shipped_policies():
         Path(__file__).parents[1] / "results/headline/variant-models/seg-image-mix/covlm-seed0/config.yaml"
     )
     run = load_run_config(shipped).to_dict()
+    # they trained before the traffic lights (their saved config lacks the key: `off`, LEGACY_DEFAULTS)
     cfg = resolve_config("covlm", "seg-image-mix", sets=[f"run.{k}={v}" for k, v in run["run"].items()]
-                         + [f"env.town={run['env']['town']}"]).to_dict()  # fmt: skip
+                         + [f"env.town={run['env']['town']}", "env.traffic.lights=off"]).to_dict()  # fmt: skip
     assert cfg["preset"] == "seg-image-mix" and run["preset"] == "fast"
     assert {k: v for k, v in cfg.items() if k != "preset"} == {k: v for k, v in run.items() if k != "preset"}
     by_sets = resolve_config("covlm", "fast", sets=["env.scenario=random_default", "env.seg_camera=front"])

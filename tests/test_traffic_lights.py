@@ -330,3 +330,28 @@ def test_evaluation_never_ends_an_episode_on_a_red_light():
     assert env.cfg.terminate_on_red_light is False
     reasons = [_drive(env, PurePursuitAgent(), 500 + k)["termination_reason"] for k in range(4)]
     assert "red_light" not in reasons
+
+
+def test_runs_saved_before_the_lights_keep_driving_without_them(tmp_path):
+    import yaml
+
+    from covlm_mj.training.config import load_run_config, resolve_config
+
+    data = resolve_config("covlm", "fast").to_dict()
+    assert data["env"]["traffic"]["lights"] == "auto"  # today's default, written into new runs' configs
+    (tmp_path / "new.yaml").write_text(yaml.safe_dump(data))
+    del data["env"]["traffic"]["lights"]
+    (tmp_path / "old.yaml").write_text(yaml.safe_dump(data))
+    assert load_run_config(tmp_path / "new.yaml").env.traffic.lights == "auto"
+    assert load_run_config(tmp_path / "old.yaml").env.traffic.lights == "off"
+    shipped = load_run_config("results/headline/models/covlm-seed0/config.yaml")  # trained without lights
+    assert shipped.env.traffic.lights == "off"
+
+
+def test_lights_off_from_the_command_line():
+    """YAML reads `off` as a boolean: `--set env.traffic.lights=off` still means the mode `off`."""
+    from covlm_mj.training.config import ConfigError, resolve_config
+
+    assert resolve_config("covlm", "fast", sets=["env.traffic.lights=off"]).env.traffic.lights == "off"
+    with pytest.raises(ConfigError, match="unknown traffic-light mode 'on'; allowed: auto, town, rule, off"):
+        resolve_config("covlm", "fast", sets=["env.traffic.lights=on"])

@@ -226,10 +226,17 @@ def preset_path(preset: str) -> Path:
     raise ConfigError(f"unknown preset {preset!r}; choose one of {', '.join(names)} or pass a YAML file")
 
 
+def _yaml_word(value: Any) -> Any:
+    """A text field given YAML 1.1's `off` / `on` (which YAML reads as booleans: `--set
+    env.traffic.lights=off`) gets the word back; any other value is left to the type check."""
+    return {False: "off", True: "on"}[value] if isinstance(value, bool) else value
+
+
 def build_config(data: dict[str, Any], source: str = "config") -> TrainConfig:
     """Nested mapping -> TrainConfig, rejecting unknown keys and wrong types with the key path."""
     try:
-        return dacite.from_dict(TrainConfig, data, config=dacite.Config(strict=True, cast=[tuple]))
+        cfg = dacite.Config(strict=True, cast=[tuple], type_hooks={str: _yaml_word})
+        return dacite.from_dict(TrainConfig, data, config=cfg)
     except dacite.UnexpectedDataError as err:
         raise ConfigError(f"{source}: unknown key(s) {sorted(err.keys)}") from None
     except (dacite.DaciteError, TypeError, ValueError) as err:
@@ -292,13 +299,30 @@ def resolve_config(
     return build_config(data, source=f"{method} with preset {preset}")
 
 
+#: Config keys added after runs were saved, with the value those runs ran with: a saved config that lacks
+#: one gets it, not today's default (a run trained before the traffic lights keeps driving without them).
+LEGACY_DEFAULTS: dict[tuple[str, ...], Any] = {("env", "traffic", "lights"): "off"}
+
+
+def with_legacy_defaults(data: dict[str, Any]) -> dict[str, Any]:
+    """`data` with each LEGACY_DEFAULTS key it lacks (under a section it has) set to its legacy value."""
+    for path, value in LEGACY_DEFAULTS.items():
+        node = data
+        for key in path[:-1]:
+            node = node.get(key) if isinstance(node, dict) else None
+        if isinstance(node, dict) and path[-1] not in node:
+            node[path[-1]] = value
+    return data
+
+
 def load_run_config(path: Path | str) -> TrainConfig:
-    """The resolved config saved in a run directory (config.yaml)."""
+    """The resolved config saved in a run directory (config.yaml); keys it predates get the values it ran
+    with (LEGACY_DEFAULTS)."""
     path = Path(path)
     data = _read_yaml(path, "run config")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: not a run config (a mapping is expected, got {type(data).__name__})")
-    return build_config(data, source=str(path))
+    return build_config(with_legacy_defaults(data), source=str(path))
 
 
 def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
