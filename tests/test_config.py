@@ -80,8 +80,9 @@ def test_seg_image_mix_preset_is_the_recipe_of_its_shipped_policies():
     )
     run = load_run_config(shipped).to_dict()
     # they trained before the traffic lights (their saved config lacks the key: `off`, LEGACY_DEFAULTS)
-    cfg = resolve_config("covlm", "seg-image-mix", sets=[f"run.{k}={v}" for k, v in run["run"].items()]
-                         + [f"env.town={run['env']['town']}", "env.traffic.lights=off"]).to_dict()  # fmt: skip
+    sets = [f"run.{k}={v}" for k, v in run["run"].items()]
+    sets += [f"env.town={run['env']['town']}", "env.traffic.lights=off"]
+    cfg = resolve_config("covlm", "seg-image-mix", sets=sets).to_dict()
     assert cfg["preset"] == "seg-image-mix" and run["preset"] == "fast"
     assert {k: v for k, v in cfg.items() if k != "preset"} == {k: v for k, v in run.items() if k != "preset"}
     by_sets = resolve_config("covlm", "fast", sets=["env.scenario=random_default", "env.seg_camera=front"])
