@@ -159,7 +159,7 @@ def _by_rule(network: RoadNetwork) -> SignalPlan:
         for p in lane.predecessors:
             if network.lanes[p].kind != "road":
                 continue  # a connector after a connector: inside the junction, no light
-            approach = _approach(network.lanes[p])
+            approach = _approach(network, network.lanes[p])
             by_junction.setdefault(lane.junction, {}).setdefault(approach, []).append(lane.index)
     controllers, heads, n_phases = [], [], []
     for jid in sorted(by_junction):
@@ -192,15 +192,11 @@ def _bearing(network: RoadNetwork, lane: int, origin: np.ndarray) -> float:
     return float(math.atan2(d[1], d[0]))
 
 
-def _approach(lane: Lane) -> str:
-    """The entering road of a lane feeding a junction: its road and direction (a lane key's road part)."""
-    if lane.road is None:
+def _approach(network: RoadNetwork, lane: Lane) -> str:
+    """The entering road of a lane feeding a junction: its road and direction."""
+    if lane.road is None or lane.road not in network.roads:
         return lane.key
-    road_part, _, lane_part = lane.key.rpartition(":")
-    direction = (
-        "b" if lane_part.startswith("b") or lane_part.lstrip("-").isdigit() and int(lane_part) > 0 else "f"
-    )
-    return f"{road_part}:{direction}"
+    return f"{lane.road}:{'b' if lane.index in network.roads[lane.road].backward else 'f'}"
 
 
 def _right_of(lane: Lane) -> float:

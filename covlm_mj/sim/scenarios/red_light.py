@@ -78,9 +78,7 @@ class RedLightRunner(TimedArrival):
         slot = plan.green_s[c] + plan.yellow_s[c] + plan.all_red_s[c]
         eta = (self.entry_s - float(self.route.s[0])) / self.expected_speed_mps
         start = plan.head_phase[head] * slot  # cycle time at which its green begins
-        lights.offsets[c] = (start + 0.3 * plan.green_s[c] - eta) % plan.cycle_s[c]
-        lights.next_change_s = -np.inf
-        lights.update(lights.time_s)
+        lights.shift(c, (start + 0.3 * plan.green_s[c] - eta) % plan.cycle_s[c])
 
     def _entered(self, i: int) -> None:
         """It runs the red: its speed stays set until it is through the junction."""

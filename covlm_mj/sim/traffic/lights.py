@@ -153,6 +153,13 @@ class TrafficLights:
         self.changes += 1
         return True
 
+    def shift(self, controller: int, offset_s: float) -> None:
+        """Sets one controller's cycle offset for this episode (a scenario timing a junction) and the
+        states that follow from it now."""
+        self.offsets[controller] = offset_s
+        self.next_change_s = -math.inf
+        self.update(self.time_s)
+
     def lane_state(self, lane: int) -> int:
         """State of the light guarding `lane`'s entry (GREEN when none guards it)."""
         head = int(self.plan.lane_head[lane]) if self.enabled else -1

@@ -65,13 +65,11 @@ def step_vehicles(
     has_ego = ego_xy is not None
     ex, ey = (float(ego_xy[0]), float(ego_xy[1])) if has_ego else (0.0, 0.0)
     peds = _NO_PEDS if peds is None else np.ascontiguousarray(np.asarray(peds, np.float64).reshape(-1, 2))
+    around = (has_ego, ex, ey, float(ego_yaw), float(ego_speed), peds, lane_light)  # what the plan reads
     if plan:
         state.plan_phase = 0
         if p.delta != 4.0:  # the IDM's power stays numpy's: plan apart, then only move in the kernel
-            ds = _plan(
-                state, lanes, p, m, float(dt * interval), interval, has_ego, ex, ey, ego_yaw, ego_speed, peds,
-                lane_light,
-            )  # fmt: skip
+            ds = _plan(state, lanes, p, m, float(dt * interval), interval, around)
             plan = False
     ds, completed, dead, waiting, single = kernels.step(
         *state.buffers,
@@ -84,13 +82,7 @@ def step_vehicles(
         float(state.time_s),
         plan,
         _NO_DS if ds is None else ds,
-        has_ego,
-        ex,
-        ey,
-        float(ego_yaw),
-        float(ego_speed),
-        peds,
-        lane_light,
+        *around,
         float(p.max_accel),
         float(p.comfort_decel),
         float(p.time_headway),
@@ -159,16 +151,11 @@ def _plan(
     m: int,
     dt: float,
     interval: int,
-    has_ego: bool,
-    ex: float,
-    ey: float,
-    ego_yaw: float,
-    ego_speed: float,
-    peds: np.ndarray,
-    lane_light: np.ndarray,
+    around: tuple,
 ) -> np.ndarray:
     """The plan for an IDM delta other than 4 (kernels, with numpy's idm_acceleration between): leaders,
-    junction rule and IDM over the next dt; sets the speeds, returns the displacement per control step."""
+    junction rule and IDM over the next dt; sets the speeds, returns the displacement per control step.
+    `around`: (has_ego, ego x, ego y, ego yaw, ego speed, pedestrians, lane_light), as `step` passes them."""
     st = state
     k, v0, cap = kernels.plan_leaders(
         *st.buffers,
@@ -178,13 +165,7 @@ def _plan(
         st.n_dead_ends,
         st.any_override,
         float(st.time_s),
-        has_ego,
-        ex,
-        ey,
-        float(ego_yaw),
-        float(ego_speed),
-        peds,
-        lane_light,
+        *around,
         float(p.comfort_decel),
         float(p.min_gap),
     )
