@@ -51,6 +51,9 @@ def usage_error(err: typer.TyperException) -> int:
     return getattr(err, "exit_code", 2)
 
 
+WIDE_OPTION = typer.Option(
+    False, "--wide", help="Print each table whole, however wide (default: in parts that fit COLUMNS)."
+)
 PRESET_HELP = "paper, fast, seg-image-mix (the best COVLM-RL here), or a YAML file."
 
 
@@ -65,22 +68,64 @@ def at_least(low: float):
     return check
 
 
-def _table_console() -> Console:
-    """The console tables go to: the terminal's, else one 240 wide (logs, pipes: the tables unwrapped)."""
-    return console if console.is_terminal else Console(width=240)
+TABLE_WIDTH = 100  # a table's width where neither COLUMNS nor a terminal says (logs, pipes)
+KEY_COLUMNS = 3  # method, run, town: repeated in each part of a table split to fit
 
 
-def _show(out_console: Console, title: str, header: list[str], rows: list[list[str]]) -> None:
-    """Print one table of `mean [CI]` cells, each CI on the line below its mean."""
-    table = Table(title=title)
-    for name in header:
-        table.add_column(name, overflow="fold")
-    for row in rows:
-        table.add_row(*(c.replace(" [", "\n[") for c in row))  # mean, then its CI below it
-    out_console.print(table)
+def table_width() -> int:
+    """The width tables fit: `COLUMNS`, else the terminal's, else TABLE_WIDTH."""
+    columns = os.environ.get("COLUMNS", "")
+    if columns.isdigit() and int(columns) > 0:
+        return int(columns)
+    return console.width if console.is_terminal else TABLE_WIDTH
 
 
-def print_leaderboard_tables(results: list) -> None:
+def _natural(cells: list[str], fold_words: bool) -> int:
+    """A column's width when no cell is folded: its widest line (`fold_words`: its widest word, the key
+    columns wrap at spaces)."""
+    parts = (p for c in cells for p in (c.split() if fold_words else c.split("\n")))
+    return max((len(p) for p in parts), default=0)
+
+
+def split_columns(
+    header: list[str], rows: list[list[str]], width: int, keys: int = KEY_COLUMNS
+) -> list[list[int]]:
+    """The column indices of each part of a table that must fit `width` characters: the first `keys`
+    columns in every part, the others in order, as many to a part as fit (always at least one)."""
+    cells = [[h, *(r[i] for r in rows)] for i, h in enumerate(header)]
+    widths = [_natural(c, i < keys) + 3 for i, c in enumerate(cells)]  # padding 2 + one border each
+    base = sum(widths[:keys]) + 1
+    parts: list[list[int]] = []
+    for i in range(keys, len(header)):
+        if parts and base + sum(widths[j] for j in parts[-1][keys:]) + widths[i] <= width:
+            parts[-1].append(i)
+        else:
+            parts.append([*range(keys), i])
+    return parts or [list(range(len(header)))]
+
+
+def _show(
+    title: str, header: list[str], rows: list[list[str]], wide: bool = False, keys: int = KEY_COLUMNS
+) -> None:
+    """Print one table of `mean [CI]` cells, each CI on the line below its mean; split into parts that
+    fit table_width() (each repeating the first `keys` columns, which wrap at spaces), or whole with
+    `wide`."""
+    rows = [[c.replace(" [", "\n[") for c in row] for row in rows]  # mean, then its CI below it
+    parts = [list(range(len(header)))] if wide else split_columns(header, rows, table_width(), keys)
+    out_console = Console(width=10_000 if wide else table_width(), soft_wrap=False)
+    key_widths = [_natural([h, *(r[i] for r in rows)], True) for i, h in enumerate(header[:keys])]
+    for n, columns in enumerate(parts, 1):
+        table = Table(title=title if len(parts) == 1 else f"{title} ({n}/{len(parts)})")
+        for i in columns:
+            table.add_column(
+                header[i], overflow="fold", max_width=None if wide or i >= keys else key_widths[i]
+            )
+        for row in rows:
+            table.add_row(*(row[i] for i in columns))
+        out_console.print(table)
+
+
+def print_leaderboard_tables(results: list, wide: bool = False) -> None:
     """The CARLA leaderboard tables (DS, RC-LB, IS as mean [95% CI]; infractions per km), one row per run
     and town: `eval`, `sweep` and `drive` print them, with the rows of metrics.md."""
     from covlm_mj.evaluation.results import (
@@ -90,35 +135,37 @@ def print_leaderboard_tables(results: list) -> None:
         leaderboard_rows,
     )
 
-    out_console = _table_console()
-    _show(out_console, LEADERBOARD_CAPTION, *leaderboard_rows(results))
-    _show(out_console, INFRACTIONS_CAPTION, *infraction_rows(results))
+    _show(LEADERBOARD_CAPTION, *leaderboard_rows(results), wide=wide)
+    _show(INFRACTIONS_CAPTION, *infraction_rows(results), wide=wide)
 
 
-def print_eval_tables(results: list, episodes: int) -> None:
+def print_eval_tables(results: list, episodes: int, wide: bool = False) -> None:
     """The eval table (one row per run and town), the stuck causes, the by-method table when a method has
-    several seeds, then the leaderboard tables; `eval` and `sweep` both print these, as metrics.md has."""
+    several seeds, then the leaderboard tables; `eval` and `sweep` both print these, as metrics.md has.
+    Each fits the terminal's width (COLUMNS) in parts, or is whole with `wide`."""
     from covlm_mj.evaluation.results import group_rows, method_groups, run_rows, stuck_rows
 
-    out_console = _table_console()
-    _show(out_console, f"{episodes} episodes per row: mean [95% CI over episodes]", *run_rows(results))
+    _show(f"{episodes} episodes per row: mean [95% CI over episodes]", *run_rows(results), wide=wide)
     header, rows = stuck_rows(results)
     if rows:
-        _show(out_console, "why episodes ended stuck (what stood ahead, within 20 m)", header, rows)
+        _show("why episodes ended stuck (what stood ahead, within 20 m)", header, rows, wide=wide)
     groups = method_groups(results)
     if any(g["seeds"] > 1 for g in groups):
-        _show(out_console, "by method: mean [95% CI over training seeds, then episodes]", *group_rows(groups))
-    print_leaderboard_tables(results)
+        title = "by method: mean [95% CI over training seeds, then episodes]"
+        _show(title, *group_rows(groups), wide=wide)
+    print_leaderboard_tables(results, wide)
 
 
-def print_drive_tables(policy: str, town: str, summaries: list[dict], metrics: dict) -> None:
+def print_drive_tables(
+    policy: str, town: str, summaries: list[dict], metrics: dict, wide: bool = False
+) -> None:
     """`covlm drive`'s tables: the paper's metrics and collision rate, then the leaderboard tables."""
     from covlm_mj.env.metrics import METRIC_COLUMNS
 
-    table = Table(*METRIC_COLUMNS, "collisions", title=f"{policy} on {town}, {len(summaries)} episodes")
-    table.add_row(*(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}")
-    console.print(table)
-    print_leaderboard_tables([(summaries, {"method": policy, "run": policy, "town": town, **metrics})])
+    row = [*(f"{metrics[c]:.2f}" for c in METRIC_COLUMNS), f"{metrics['collision_rate']:.2f}"]
+    title = f"{policy} on {town}, {len(summaries)} episodes"
+    _show(title, [*METRIC_COLUMNS, "collisions"], [row], wide=wide, keys=0)
+    print_leaderboard_tables([(summaries, {"method": policy, "run": policy, "town": town, **metrics})], wide)
 
 
 def print_notes(caught: list[warnings.WarningMessage], category: type[Warning]) -> None:

@@ -13,6 +13,7 @@ from covlm_mj.cli.bench_cmd import bench
 from covlm_mj.cli.common import (
     DEBUG_ENV,
     PRESET_HELP,
+    WIDE_OPTION,
     at_least,
     console,
     debugging,
@@ -61,6 +62,7 @@ def drive(
         help="expert (privileged: keeps gaps, yields at junctions) or pure_pursuit (blind to traffic).",
     ),
     out: Path | None = typer.Option(None, help="Write the per-episode summaries and the aggregate as JSON."),
+    wide: bool = WIDE_OPTION,
 ) -> None:
     """Drive random routes with a scripted driver and print the paper's metrics, then CARLA's leaderboard
     metrics (DS = RC-LB x IS, infractions per km driven)."""
@@ -70,7 +72,7 @@ def drive(
         summaries, metrics = drive_episodes(town, episodes, seed, policy, density=density)
     except ValueError as err:
         fail(err)
-    print_drive_tables(policy, town, summaries, metrics)
+    print_drive_tables(policy, town, summaries, metrics, wide)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"episodes": summaries, "metrics": metrics}, indent=2))
@@ -238,6 +240,7 @@ def eval_(
     stochastic: bool = typer.Option(
         False, help="Sample the policy's actions (seeded per episode) instead of its mean: not the protocol."
     ),
+    wide: bool = WIDE_OPTION,
 ) -> None:
     """Evaluate trained runs on the fixed eval routes: the paper's table (SR, TD, AD, RC, SM, SS, CDM, CDS,
     RM, RS) as mean [95% bootstrap CI], one row per model and town; runs of one method pool their seeds.
@@ -282,7 +285,7 @@ def eval_(
         fail(err)
     print_notes(caught, LeaderboardRoutesWarning)
 
-    print_eval_tables(results, len(results[0][0]))
+    print_eval_tables(results, len(results[0][0]), wide)
     if out is not None:
         for path in write_results(out, results):
             console.print(f"wrote {path}")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from covlm_mj.cli.common import PRESET_HELP, console, fail, print_eval_tables
+from covlm_mj.cli.common import PRESET_HELP, WIDE_OPTION, console, fail, print_eval_tables
 
 
 def sweep(
@@ -41,6 +41,7 @@ def sweep(
         None, help="Jobs at once on this machine (default: cores // cpus-per-job)."
     ),
     workers: int | None = typer.Option(None, help="Evaluation processes per job (default: cpus-per-job)."),
+    wide: bool = WIDE_OPTION,
 ) -> None:
     """Train every method x seed and evaluate each run, as parallel jobs; then the `eval` tables of all
     finished runs (runs of one method pool their seeds). Failed jobs are retried once; finished ones are
@@ -74,7 +75,7 @@ def sweep(
     except ValueError as err:
         fail(err)
     if report.results:
-        print_eval_tables(report.results, episodes)
+        print_eval_tables(report.results, episodes, wide)
     else:
         console.print("[yellow]no finished jobs: no tables written[/yellow]")
     for path in report.paths:

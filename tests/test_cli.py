@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import cv2
+import pytest
 from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
@@ -95,6 +96,44 @@ def test_eval_tables_end_with_the_leaderboard_tables(capsys):
     )
     assert paper < board < per_km
     assert "RC-LB" in out[board:per_km] and "veh/km" in out[per_km:] and "off-road km" in out[per_km:]
+
+
+def test_split_columns_fits_the_width_and_repeats_the_key_columns():
+    """Each part of a split table fits the width, starts with the key columns, and together the parts
+    hold every other column once, in order; a column wider than the width still gets a part."""
+    from covlm_mj.cli.common import split_columns
+
+    header = ["method", "run", "town", *(f"m{i}" for i in range(8)), "x" * 120]
+    rows = [["covlm", "covlm-seed0", "carla_town02 (seen)", *(["0.50\n[0.40, 0.60]"] * 8), "1"]]
+    parts = split_columns(header, rows, 90)
+    assert all(p[:3] == [0, 1, 2] for p in parts)
+    assert [i for p in parts for i in p[3:]] == list(range(3, len(header)))
+    key = len("carla_town02") + len("covlm-seed0") + len("method") + 9 + 1  # widest words + padding, borders
+    assert [len(p) - 3 for p in parts] == [3, 3, 2, 1]  # 39 + 3 x 15 <= 90; the wide column alone
+    assert all(key + 15 * (len(p) - 3) <= 90 for p in parts[:-1])
+    assert split_columns(header[:3], rows, 90) == [[0, 1, 2]]
+
+
+@pytest.mark.parametrize("columns", [80, 100])
+def test_eval_tables_fit_the_terminal_and_wide_prints_them_whole(capsys, monkeypatch, columns):
+    """At COLUMNS=N no line of the eval tables is wider than N and every column still shows; --wide
+    prints the paper's table whole, its header on one line."""
+    from pathlib import Path
+
+    from covlm_mj.cli.common import print_eval_tables
+    from covlm_mj.evaluation.results import run_rows
+    from covlm_mj.experiments.sweep import load_results
+
+    results = load_results(Path(OLD_EVAL))
+    monkeypatch.setenv("COLUMNS", str(columns))
+    print_eval_tables(results, 10)
+    out = capsys.readouterr().out
+    assert max(len(line) for line in out.splitlines()) <= columns
+    assert all(f" {name} " in out for name in run_rows(results)[0])
+    print_eval_tables(results, 10, wide=True)
+    lines = capsys.readouterr().out.splitlines()
+    assert any(all(f" {c} " in line for c in ("method", "SR", "RS", "collisions")) for line in lines)
+    assert max(len(line) for line in lines) > columns
 
 
 def test_sweep_prints_the_leaderboard_tables(tmp_path, monkeypatch):
