@@ -41,7 +41,7 @@ from covlm_mj.evaluation.stats import bootstrap_ci, bootstrap_metrics, episode_i
 from covlm_mj.towns.network import RoadOption
 from covlm_mj.towns.registry import ALIASES, load_town
 from covlm_mj.towns.routing import junctions_crossed, roundabout_lanes
-from covlm_mj.training.train import train
+from covlm_mj.training.train import run_config, train
 from covlm_mj.viz.eval_plots import plot_metrics
 
 SUMMARY_FIELDS = [f for f in EpisodeSummary.__dataclass_fields__]
@@ -421,11 +421,14 @@ def test_covlm_eval_reports_fallbacks_and_agreement(tmp_path, short_routes):
     steps = [r["steps"] for r in rows]
     pooled = sum(a * n for a, n in zip(per_step, steps, strict=True)) / sum(steps)
     assert metrics["meta_action_agreement"] == pytest.approx(pooled)
+    reasoner = run_config(covlm)[1].guidance.reasoner
+    assert metrics["vlm"] == {"backend": "seg", "reasoner": reasoner, "model": None}  # which VLM ran
 
 
 def test_expert_is_evaluated_like_a_run(short_routes, tmp_path):
     rows, metrics = evaluate("expert", "town03", episodes=3, routes=short_routes)
     assert metrics["method"] == "expert" and metrics["SR"] == 1.0 and metrics["stuck_causes"] == {}
+    assert metrics["vlm"] is None
     assert all(r["termination_reason"] == "success" and r["stuck_cause"] is None for r in rows)
     assert all(r["npc_deadlocks"] == 0 for r in rows)
     result = CliRunner().invoke(

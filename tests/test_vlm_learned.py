@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -235,17 +234,13 @@ def test_dataset_bad_input_writes_nothing(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-SHIPPED = Path(__file__).resolve().parents[1] / "results" / "vlm" / "model"
-
-
-@pytest.mark.skipif(not (SHIPPED / "model.safetensors").is_file(), reason="outside the checkout")
 def test_the_shipped_model_plans_like_the_oracle_on_simulator_moments():
-    """results/vlm/model loads through the hf backend on a fresh clone and, on seeded moments of the seen
+    """The packaged model (the hf backend's default, no path) loads and, on seeded moments of the seen
     town, writes a plan that parses to the oracle's meta-action (no fallback)."""
     from covlm_mj.evaluation.episodes import ask_once
     from covlm_mj.vlm.config import GuidanceConfig
 
-    learned, oracle = GuidanceConfig(backend="hf", model=str(SHIPPED)), GuidanceConfig(backend="oracle")
+    learned, oracle = GuidanceConfig(backend="hf"), GuidanceConfig(backend="oracle")
     for seed, step in ((3, 0), (5, 60), (2, 120)):  # the oracle: FAST, IDLE, LEFT
         ours = ask_once("seen", seed, learned, step)[0]
         truth = ask_once("seen", seed, oracle, step)[0]

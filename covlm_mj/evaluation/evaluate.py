@@ -40,6 +40,7 @@ from covlm_mj.evaluation.stats import episode_intervals
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.rundir import is_checkpoint, training_commits
 from covlm_mj.training.train import load_model, run_config
+from covlm_mj.vlm.shipped import vlm_identity
 
 DEFAULT_EPISODES = 10  # without --episodes: 10, or every route of a leaderboard route file
 
@@ -108,6 +109,7 @@ def evaluate(
         "routes": route_set.source,
         "split": split,
         "scenario": scenario,  # None: each route's own (the shipped files have none)
+        "vlm": vlm_identity(cfg.guidance) if cfg.method == "covlm" else None,  # which VLM, by weights
         **aggregate([EpisodeSummary(**{k: r[k] for k in SUMMARY_FIELDS}) for r in rows]),
     }
     if "vlm_queries" in rows[0]:

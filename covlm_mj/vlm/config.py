@@ -26,7 +26,7 @@ class GuidanceConfig:
     # that their configs, which lack this key, replay the plans they trained with); v2: the corridor
     # follows the next turn, SLOW to give way at junctions, "stop" in the plan when close.
     reasoner: str = "v1"
-    model: str | None = None  # hf: hub id or local folder; openai: served model name
+    model: str | None = None  # hf: hub id or local folder (None: the shipped one); openai: served name
     device: str = "cpu"
     dtype: str = "float32"
     max_new_tokens: int = 96

@@ -63,9 +63,8 @@ def make_backend(cfg: GuidanceConfig, prompts: Prompts | None = None) -> VLMBack
     if cfg.backend == "hf":
         from covlm_mj.vlm.backends.hf import HFBackend
 
-        kwargs = {"model": cfg.model} if cfg.model else {}
-        return HFBackend(
-            prompts=prompts, device=cfg.device, dtype=cfg.dtype, max_new_tokens=cfg.max_new_tokens, **kwargs
+        return HFBackend(  # no model: the one shipped in the package
+            cfg.model, prompts, device=cfg.device, dtype=cfg.dtype, max_new_tokens=cfg.max_new_tokens
         )
     from covlm_mj.vlm.backends.openai_compat import OpenAIBackend
 

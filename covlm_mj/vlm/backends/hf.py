@@ -2,7 +2,8 @@
 
 `HFBackend` loads any image-text-to-text checkpoint (`AutoModelForImageTextToText` + `AutoTokenizer`), e.g.
 `OpenGVLab/InternVL3-1B-hf` or `OpenGVLab/InternVL3_5-1B-HF`, from a Hub id or a local folder
-(`local_files_only` is on by default for folders and under `HF_HUB_OFFLINE=1`). Per decision it builds the
+(`local_files_only` is on by default for folders and under `HF_HUB_OFFLINE=1`); without a model, the tiny
+one shipped in the package (`covlm_mj.vlm.shipped`). Per decision it builds the
 paper's panorama from `Query.views` at the model's tile size, and for every turn renders the whole history
 with the tokenizer's chat template (image part in the first user message only), left-pads the batch of
 conversations and decodes greedily.
@@ -72,6 +73,7 @@ from covlm_mj.vlm.backends.turn_cache import (
 from covlm_mj.vlm.dialogue import Dialogue, Message, converse
 from covlm_mj.vlm.panorama import class_input, class_pixel_values, compose_panorama, panorama_pixel_values
 from covlm_mj.vlm.prompts import Prompts
+from covlm_mj.vlm.shipped import resolve_model
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +86,7 @@ class HFBackend(VLMBackend):
 
     def __init__(
         self,
-        model: str = "OpenGVLab/InternVL3-1B-hf",
+        model: str | None = None,
         prompts: Prompts | None = None,
         *,
         device: str = "cpu",
@@ -104,7 +106,7 @@ class HFBackend(VLMBackend):
         self.constrained = constrained
         from transformers import AutoModelForImageTextToText, AutoTokenizer
 
-        self.model_id = str(model)
+        self.model_id = resolve_model(model)  # None: the model shipped in the package
         check_model_path(self.model_id)
         self.device = device
         self.dtype = resolve_dtype(dtype, device)
