@@ -214,6 +214,9 @@ def test_installed_wheel_runs_the_readme_job_outside_the_checkout(wheel, tmp_pat
 
     towns = _run([covlm, "towns", "list"], work, env, 300)
     assert "town02" in towns.stdout and "town03" in towns.stdout, towns.stdout
+    # the learned VLM ships in the wheel: --backend hf needs no path (the OSError before)
+    ask = _run([covlm, "vlm", "ask", "--backend", "hf", "--seed", "3", "--png", "p.png"], work, env, 300)
+    assert "meta-action: FAST" in ask.stdout and "fallback" not in ask.stdout, ask.stdout
 
     train = [covlm, "train", "--method", "covlm", "--town", "seen", "--timesteps", "256", "--run-dir", "run"]
     _run(
