@@ -105,7 +105,7 @@ def test_reset_on_a_procedural_pool_changes_town_and_a_seed_repeats_its_episode(
 
 
 def test_heldout_split_has_routes_and_pools():
-    from covlm_mj.evaluation.heldout import HELDOUT_TOWNS, POOLED_TOWN, expand_towns, pooled
+    from covlm_mj.evaluation.heldout import HELDOUT_TOWNS, POOLED_TOWN, expand_towns, pooled, pooled_towns
     from covlm_mj.evaluation.routes import load_eval_routes
 
     assert expand_towns(["seen", "heldout", "carla_town01"]) == ["seen", *HELDOUT_TOWNS]
@@ -119,6 +119,13 @@ def test_heldout_split_has_routes_and_pools():
         counts = {"stuck_causes": {"x": 1}, "collision_classes": {"vehicle": 1}}
         return [row], {"method": "expert", "run": "expert", "town": town, **counts}
 
+    from covlm_mj.evaluation.heldout import with_pooled
+
+    assert "carla_town03" in HELDOUT_TOWNS and "carla_town03" not in pooled_towns()  # the unseen town
+    per_town = [fake(t, True) for t in HELDOUT_TOWNS]
+    *_, (pool_rows, pool) = with_pooled(per_town, ["heldout"])
+    assert pool["town"] == POOLED_TOWN and len(pool_rows) == len(HELDOUT_TOWNS) - 1
+    assert "carla_town03" not in pool["routes"] and {r["town"] for r in pool_rows} == set(pooled_towns())
     rows, m = pooled([fake("carla_town01", True), fake("proc_grid_1000000", False)])
     assert m["town"] == POOLED_TOWN and len(rows) == 2 and m["stuck_causes"] == {"x": 2}
     assert m["collision_classes"] == {"vehicle": 2}

@@ -1,6 +1,7 @@
 """The generalisation split: `--town heldout` = towns no policy here trains on, each with shipped v2 eval
 routes (20 per town; 50 for carla_town03, the unseen town: `--episodes 20` takes the first 20), evaluated
-one by one and pooled.
+one by one and pooled. The pool leaves the unseen town out: its routes are the unseen town's own eval
+routes, so a pool with them would count those episodes twice beside the unseen row.
 
 - Imported CARLA towns (`covlm towns import`, CARLA's MIT licence in `assets/towns/LICENSE-CARLA.txt`):
   Town01, Town03 (also the `unseen` alias) and Town10HD. Town02 is the training (`seen`) town; Town04 and
@@ -20,6 +21,7 @@ from covlm_mj.evaluation.leaderboard import leaderboard_metrics
 from covlm_mj.evaluation.results import Result
 from covlm_mj.evaluation.runner import SUMMARY_FIELDS
 from covlm_mj.evaluation.stats import episode_intervals
+from covlm_mj.towns.registry import ALIASES
 
 HELDOUT = "heldout"
 HELDOUT_TOWNS = (
@@ -30,7 +32,12 @@ HELDOUT_TOWNS = (
     "proc_suburb_1000001",
     "proc_downtown_1000002",
 )
-POOLED_TOWN = "heldout (pooled)"
+POOLED_TOWN = "heldout (pooled, unseen town apart)"
+
+
+def pooled_towns() -> tuple[str, ...]:
+    """The held-out towns the pool takes: all but the unseen town (the `unseen` alias's)."""
+    return tuple(t for t in HELDOUT_TOWNS if t != ALIASES["unseen"])
 
 
 def expand_towns(towns: Sequence[str]) -> list[str]:
@@ -42,13 +49,13 @@ def expand_towns(towns: Sequence[str]) -> list[str]:
 
 
 def with_pooled(results: list[Result], towns: Sequence[str]) -> list[Result]:
-    """`results` plus, when `heldout` was asked for, one pooled result per run over its held-out towns
-    (its rows carry `pooled: heldout`, so episodes.csv tells them from the per-town rows)."""
+    """`results` plus, when `heldout` was asked for, one pooled result per run over its held-out towns but
+    the unseen town (its rows carry `pooled: heldout`, so episodes.csv tells them from the per-town rows)."""
     if HELDOUT not in [str(t) for t in towns]:
         return results
     out, runs = list(results), list(dict.fromkeys(m["run"] for _, m in results))
     for run in runs:
-        members = [(rows, m) for rows, m in results if m["run"] == run and m["town"] in HELDOUT_TOWNS]
+        members = [(rows, m) for rows, m in results if m["run"] == run and m["town"] in pooled_towns()]
         if members:
             out.append(pooled(members))
     return out
