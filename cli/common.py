@@ -139,11 +139,13 @@ def print_leaderboard_tables(results: list, wide: bool = False) -> None:
     _show(INFRACTIONS_CAPTION, *infraction_rows(results), wide=wide)
 
 
-def print_eval_tables(results: list, episodes: int, wide: bool = False) -> None:
+def print_eval_tables(results: list, episodes: int, wide: bool = False, stats: dict | None = None) -> None:
     """The eval table (one row per run and town), the stuck causes, the by-method table when a method has
-    several seeds, then the leaderboard tables; `eval` and `sweep` both print these, as metrics.md has.
-    Each fits the terminal's width (COLUMNS) in parts, or is whole with `wide`."""
+    several seeds, rliable's `stats` when given, then the leaderboard tables; `eval` and `sweep` both print
+    these, as metrics.md and rliable.md have. Each fits the terminal's width (COLUMNS) in parts, or is
+    whole with `wide`."""
     from covlm_mj.evaluation.results import group_rows, method_groups, run_rows, stuck_rows
+    from covlm_mj.evaluation.rliable_stats import aggregate_rows, improvement_rows
 
     _show(f"{episodes} episodes per row: mean [95% CI over episodes]", *run_rows(results), wide=wide)
     header, rows = stuck_rows(results)
@@ -153,6 +155,10 @@ def print_eval_tables(results: list, episodes: int, wide: bool = False) -> None:
     if any(g["seeds"] > 1 for g in groups):
         title = "by method: mean [95% CI over training seeds, then episodes]"
         _show(title, *group_rows(groups), wide=wide)
+    if stats is not None:
+        what = f"rliable, {stats['metric']} over runs (training seeds): point [95% stratified-bootstrap CI]"
+        _show(what, *aggregate_rows(stats), wide=wide, keys=2)
+        _show("rliable: probability of improvement", *improvement_rows(stats), wide=wide, keys=1)
     print_leaderboard_tables(results, wide)
 
 

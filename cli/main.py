@@ -249,6 +249,7 @@ def eval_(
     from covlm_mj.evaluation.evaluate import evaluate_many
     from covlm_mj.evaluation.leaderboard_routes import LeaderboardRoutesWarning
     from covlm_mj.evaluation.results import write_results
+    from covlm_mj.evaluation.rliable_stats import rliable_summary, write_rliable
     from covlm_mj.evaluation.runner import scripted_driver
     from covlm_mj.experiments.sweep import parse_seeds
     from covlm_mj.training.rundir import is_checkpoint, run_config
@@ -285,9 +286,10 @@ def eval_(
         fail(err)
     print_notes(caught, LeaderboardRoutesWarning)
 
-    print_eval_tables(results, len(results[0][0]), wide)
+    stats = rliable_summary(results, first="covlm")
+    print_eval_tables(results, len(results[0][0]), wide, stats)
     if out is not None:
-        for path in write_results(out, results):
+        for path in write_results(out, results) + write_rliable(out, stats):
             console.print(f"wrote {path}")
 
 

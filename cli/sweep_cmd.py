@@ -75,7 +75,7 @@ def sweep(
     except ValueError as err:
         fail(err)
     if report.results:
-        print_eval_tables(report.results, episodes, wide)
+        print_eval_tables(report.results, episodes, wide, report.stats)
     else:
         console.print("[yellow]no finished jobs: no tables written[/yellow]")
     for path in report.paths:

@@ -136,6 +136,24 @@ def test_eval_tables_fit_the_terminal_and_wide_prints_them_whole(capsys, monkeyp
     assert max(len(line) for line in lines) > columns
 
 
+def test_eval_tables_show_rliable_over_seeds_within_the_width(capsys, monkeypatch):
+    """With several seeds per method, the rliable aggregates and P(COVLM-RL > RL) are printed (and fit)."""
+    from pathlib import Path
+
+    from covlm_mj.cli.common import print_eval_tables
+    from covlm_mj.evaluation.rliable_stats import RliableConfig, rliable_summary
+    from covlm_mj.experiments.sweep import load_results
+
+    results = load_results(Path("results/lights/main"))  # 3 seeds each of covlm, rl, mrl on two towns
+    stats = rliable_summary(results, RliableConfig(reps=100), first="covlm")
+    monkeypatch.setenv("COLUMNS", "100")
+    print_eval_tables(results, 50, stats=stats)
+    out = capsys.readouterr().out
+    assert "rliable, SR over runs" in out and "probability of improvement" in out
+    assert "covlm > rl" in out and "covlm > mrl" in out and "optimality gap" in out
+    assert max(len(line) for line in out.splitlines()) <= 100
+
+
 def test_sweep_prints_the_leaderboard_tables(tmp_path, monkeypatch):
     """`covlm sweep` shows the leaderboard tables in the terminal as `covlm eval` does."""
     from pathlib import Path

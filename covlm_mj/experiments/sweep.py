@@ -50,6 +50,7 @@ import torch as th
 from covlm_mj.atomic import atomic_write
 from covlm_mj.evaluation.evaluate import evaluate_many
 from covlm_mj.evaluation.results import Result, write_results
+from covlm_mj.evaluation.rliable_stats import rliable_summary, write_rliable
 from covlm_mj.evaluation.routes import routes_town
 from covlm_mj.experiments.engines import JobRecord, LocalEngine, RayEngine, drive, resolve_engine
 from covlm_mj.experiments.transfer import file_digest
@@ -164,6 +165,7 @@ class SweepReport:
     records: list[JobRecord]
     results: list[Result] = field(default_factory=list)
     paths: list[Path] = field(default_factory=list)
+    stats: dict[str, Any] | None = None  # rliable's statistics across the seeds (rliable_stats)
 
     @property
     def failed(self) -> list[JobRecord]:
@@ -453,7 +455,8 @@ def _run_sweep(
             if records[job.name].status in ("done", "skipped"):
                 report.results += load_results(job.eval_dir)
         if report.results:
-            report.paths = write_results(cfg.out, report.results)
+            report.stats = rliable_summary(report.results, first="covlm")
+            report.paths = write_results(cfg.out, report.results) + write_rliable(cfg.out, report.stats)
         meta["stopped" if stopped else "finished"] = time.strftime("%Y-%m-%dT%H:%M:%S")
         save()
     report.paths.append(cfg.out / SWEEP)
