@@ -266,3 +266,22 @@ def test_the_chosen_videos_show_each_method_and_outcome_before_any_repeats():
     names = [c.video.stem for c in pick_clips(found, 4)]
     assert names == ["RL-0", "RL-2", "COVLM-RL-3", "COVLM-RL-4"]
     assert [c.video.stem for c in pick_clips(found, 10)][-1] == "RL-1" and pick_clips(found, 0) == []
+
+
+def test_several_seeds_bring_rliable_tables_and_figures(tmp_path):
+    """Over the lights experiment's 3 seeds per method: rliable's aggregates per town and pooled, the
+    probability of improvement of COVLM-RL over each method, and their figures, every link resolving."""
+    out = tmp_path / "report"
+    result = CliRunner().invoke(app, ["report", "results/lights/main", "--out", str(out), "--videos", "0"])
+    assert result.exit_code == 0, result.output
+    page = Links()
+    page.feed((out / "index.html").read_text())
+    assert all((out / link).is_file() for link in page.links), page.links
+    assert page.rows["table-rliable"] == 9  # 3 methods x (2 towns + pooled)
+    assert page.rows["table-improvement"] == 6  # COVLM-RL > RL and > M-RL, per town and pooled
+    assert {
+        "figures/rliable_pooled.svg",
+        "figures/rliable_profiles.svg",
+        "figures/rliable_improvement.svg",
+    } <= set(page.links)
+    assert "COVLM-RL &gt; RL" in (out / "index.html").read_text()

@@ -30,11 +30,13 @@ from covlm_mj.evaluation.results import (
     run_rows,
     stuck_rows,
 )
+from covlm_mj.evaluation.rliable_stats import aggregate_rows, improvement_rows, rliable_summary
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect
 from covlm_mj.viz.curves import plot_seed_bands
-from covlm_mj.viz.eval_plots import plot_metrics, town_label
+from covlm_mj.viz.eval_plots import METHOD_NAMES, plot_metrics, town_label
+from covlm_mj.viz.rliable_plots import plot_aggregates, plot_improvement, plot_profiles
 from covlm_mj.viz.video import timeline_path
 
 EPISODE_COLUMNS = (  # (header, episodes.csv column) of the per-episode table
@@ -74,12 +76,21 @@ def _cell(value: Any) -> str:
     return str(int(number)) if number.is_integer() else f"{number:.2f}"
 
 
-def tables(inputs: ReportInputs, results: Sequence, groups: Sequence[dict[str, Any]]) -> list[Table]:
-    """The report's tables, in reading order (`results` from `_results`, `groups` their method_groups);
-    tables without rows are left out."""
+def tables(
+    inputs: ReportInputs,
+    results: Sequence,
+    groups: Sequence[dict[str, Any]],
+    stats: dict[str, Any] | None = None,
+) -> list[Table]:
+    """The report's tables, in reading order (`results` from `_results`, `groups` their method_groups,
+    `stats` their rliable summary); tables without rows are left out."""
     out = []
     if results:
         out.append(success_table(groups))
+        if stats is not None:
+            caption = f"rliable across seeds ({stats['metric']}): point [95% stratified-bootstrap CI]"
+            out.append(Table("rliable", caption, *aggregate_rows(stats)))
+            out.append(Table("improvement", "rliable: probability of improvement", *improvement_rows(stats)))
         out.append(
             Table("methods", "By method: mean [95% CI over seeds, then episodes]", *group_rows(groups))
         )
@@ -176,8 +187,10 @@ def episode_table(inputs: ReportInputs, clip_ids: dict[str, str]) -> Table:
     return Table("episodes", "Every evaluated episode", header, rows)
 
 
-def figures(inputs: ReportInputs, groups: Sequence[dict[str, Any]], out: Path) -> list[tuple[str, str]]:
-    """Write the SVG figures into out/figures; returns (caption, relative path) pairs."""
+def figures(
+    inputs: ReportInputs, groups: Sequence[dict[str, Any]], out: Path, stats: dict[str, Any] | None = None
+) -> list[tuple[str, str]]:
+    """Write the SVG figures into out/figures (rliable's from `stats`); returns (caption, path) pairs."""
     made = []
     by_label: dict[str, list[Path]] = {}
     for run in inputs.runs:
@@ -188,6 +201,25 @@ def figures(inputs: ReportInputs, groups: Sequence[dict[str, Any]], out: Path) -
         made.append(
             ("Fig. 4: training curves (mean over seeds, band = min to max)", "figures/training_curves.svg")
         )
+    if stats is not None:
+        for name, task in stats["tasks"].items():
+            path = out / "figures" / f"rliable_{name}.svg"
+            atomic_write(path, lambda p, t=task: plot_aggregates(t, stats["metric"], Path(p)), suffix=".svg")
+            made.append((f"rliable aggregates across seeds, {name} (bars: 95% CIs)", f"figures/{path.name}"))
+        path = out / "figures" / "rliable_profiles.svg"
+        atomic_write(path, lambda p: plot_profiles(stats, Path(p)), suffix=".svg")
+        made.append(
+            (
+                "rliable performance profiles: the distribution of per-run scores",
+                "figures/rliable_profiles.svg",
+            )
+        )
+        if any(t["improvement"] for t in stats["tasks"].values()):
+            path = out / "figures" / "rliable_improvement.svg"
+            atomic_write(path, lambda p: plot_improvement(stats, Path(p)), suffix=".svg")
+            made.append(
+                ("rliable probability of improvement P(X > Y), 95% CIs", "figures/rliable_improvement.svg")
+            )
     if groups:
         path = out / "figures" / "eval_bars.svg"
         atomic_write(path, lambda p: plot_metrics(groups, Path(p)), suffix=".svg")
@@ -271,11 +303,12 @@ def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results
     names = {Path(e["src"]).name: e["id"] for e in entries}
     results = _results(inputs.evaluations)
     groups = method_groups(results) if results else []  # the bootstrap, once for tables and figures
+    stats = rliable_summary(results, first=METHOD_NAMES["covlm"]) if results else None
     context = {
         "title": title,
         "sources": [(label or "", _shown(folder)) for label, folder in inputs.sources],
-        "tables": tables(inputs, results, groups),
-        "figures": figures(inputs, groups, out),
+        "tables": tables(inputs, results, groups, stats),
+        "figures": figures(inputs, groups, out, stats),
         "episodes": episode_table(inputs, names),
         "clips": entries,
     }
