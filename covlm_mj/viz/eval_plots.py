@@ -1,4 +1,4 @@
-"""The paper's Fig. 5: the evaluation metrics per method as bars with 95% CI error bars, towns beside."""
+"""The paper's Fig. 5: the evaluation metrics per method and town as small multiples, bars with 95% CIs."""
 
 from __future__ import annotations
 
@@ -32,8 +32,12 @@ def town_label(town: str) -> str:
     return f"{town} ({alias})" if alias else town
 
 
+COLUMNS_PER_ROW = 5  # metrics side by side: 5 panels of ~280 px fit a 1400 px page
+
+
 def plot_metrics(groups: Sequence[dict[str, Any]], out: Path) -> Path:
-    """One figure (PNG or SVG by suffix), a panel per metric: a bar per method in each town, error bars = CIs.
+    """The paper's Fig. 5 as small multiples (PNG or SVG by suffix): a panel per metric and town, each a
+    horizontal bar per method with its 95% CI, so that the method names stay legible with many variants.
 
     `groups` are `eval_results.method_groups` entries (method, town, metric means and `ci` [lo, hi])."""
     import matplotlib
@@ -44,31 +48,31 @@ def plot_metrics(groups: Sequence[dict[str, Any]], out: Path) -> Path:
     towns = list(dict.fromkeys(g["town"] for g in groups))
     methods = list(dict.fromkeys(g["method"] for g in groups))
     by_key = {(g["method"], g["town"]): g for g in groups}
-    width = 0.8 / max(len(methods), 1)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    fig, axes = plt.subplots(2, 5, figsize=(4.0 * 5, 3.4 * 2))
-    for ax, column in zip(axes.flat, METRIC_COLUMNS, strict=True):
-        for j, method in enumerate(methods):
-            xs, means, errs = [], [], []
-            for i, town in enumerate(towns):
+    blocks = -(-len(METRIC_COLUMNS) // COLUMNS_PER_ROW)
+    rows = blocks * len(towns)
+    panel_h = 1.1 + 0.24 * len(methods)
+    fig, axes = plt.subplots(
+        rows, COLUMNS_PER_ROW, figsize=(15.5, panel_h * rows + 0.4), squeeze=False, sharey=True
+    )
+    ys = np.arange(len(methods))[::-1]  # the first method on top
+    for t, town in enumerate(towns):
+        for k, column in enumerate(METRIC_COLUMNS):
+            ax = axes[t * blocks + k // COLUMNS_PER_ROW, k % COLUMNS_PER_ROW]
+            for j, method in enumerate(methods):
                 g = by_key.get((method, town))
                 if g is None:
                     continue
                 lo, hi = g["ci"][column]
-                xs.append(i + (j - (len(methods) - 1) / 2) * width)
-                means.append(g[column])
-                errs.append((max(g[column] - lo, 0.0), max(hi - g[column], 0.0)))
-            if xs:
-                yerr = np.array(errs).T
-                label = METHOD_NAMES.get(method, method)
-                ax.bar(xs, means, width, yerr=yerr, capsize=3, color=colors[j % len(colors)], label=label)
-        ax.set_xticks(range(len(towns)), [town_label(t) for t in towns])
-        ax.set_title(METRIC_TITLES[column], fontsize=10)
-        ax.grid(axis="y", alpha=0.3)
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, 0.94))
+                err = [[max(g[column] - lo, 0.0)], [max(hi - g[column], 0.0)]]
+                ax.barh(ys[j], g[column], 0.7, xerr=err, capsize=2, color=colors[j % len(colors)])
+            ax.set_yticks(ys, [METHOD_NAMES.get(m, m) for m in methods], fontsize=8)
+            ax.set_title(f"{METRIC_TITLES[column]}\n{town_label(town)}", fontsize=9)
+            ax.tick_params(axis="x", labelsize=8)
+            ax.grid(axis="x", alpha=0.3)
+        for k in range(len(METRIC_COLUMNS), blocks * COLUMNS_PER_ROW):
+            axes[t * blocks + k // COLUMNS_PER_ROW, k % COLUMNS_PER_ROW].axis("off")
+    fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=90, format=out.suffix.lstrip(".") or "png")
     plt.close(fig)
