@@ -284,4 +284,8 @@ def test_several_seeds_bring_rliable_tables_and_figures(tmp_path):
         "figures/rliable_profiles.svg",
         "figures/rliable_improvement.svg",
     } <= set(page.links)
-    assert "COVLM-RL &gt; RL" in (out / "index.html").read_text()
+    text = (out / "index.html").read_text()
+    assert "COVLM-RL &gt; RL" in text
+    assert page.rows["table-headline"] == 3  # the first screen: a row per method
+    assert text.index('id="headline"') < text.index('id="figures"') < text.index('id="tables"')
+    assert "has the highest SR" in text and "P(COVLM-RL &gt; RL) = " in text

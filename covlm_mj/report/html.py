@@ -34,6 +34,7 @@ from covlm_mj.evaluation.rliable_stats import aggregate_rows, improvement_rows, 
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect
+from covlm_mj.report.headline import headline
 from covlm_mj.viz.curves import plot_seed_bands
 from covlm_mj.viz.eval_plots import METHOD_NAMES, plot_metrics, town_label
 from covlm_mj.viz.rliable_plots import plot_aggregates, plot_improvement, plot_profiles
@@ -304,9 +305,11 @@ def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results
     results = _results(inputs.evaluations)
     groups = method_groups(results) if results else []  # the bootstrap, once for tables and figures
     stats = rliable_summary(results, first=METHOD_NAMES["covlm"]) if results else None
+    methods = {e.label: e.metrics["method"] for e in inputs.evaluations}
     context = {
         "title": title,
         "sources": [(label or "", _shown(folder)) for label, folder in inputs.sources],
+        "headline": headline(groups, stats, methods) if groups else None,
         "tables": tables(inputs, results, groups, stats),
         "figures": figures(inputs, groups, out, stats),
         "episodes": episode_table(inputs, names),
