@@ -54,6 +54,10 @@ def usage_error(err: typer.TyperException) -> int:
 WIDE_OPTION = typer.Option(
     False, "--wide", help="Print each table whole, however wide (default: in parts that fit COLUMNS)."
 )
+DENSITY_HELP = (
+    "Traffic: empty, regular, dense (vehicles and pedestrians: 0, 20, 40), or matched, matched_dense "
+    "(the seen town's regular / dense per km of road lane, scaled to the town)."
+)
 PRESET_HELP = "paper, fast, seg-image-mix (the best COVLM-RL here), or a YAML file."
 
 

@@ -12,6 +12,7 @@ import typer
 from covlm_mj.cli.bench_cmd import bench
 from covlm_mj.cli.common import (
     DEBUG_ENV,
+    DENSITY_HELP,
     PRESET_HELP,
     WIDE_OPTION,
     at_least,
@@ -56,7 +57,7 @@ def drive(
     town: str = typer.Option("seen", help="Town name, alias (seen/unseen) or path to a town file."),
     episodes: int = typer.Option(5, callback=at_least(1), help="Number of episodes."),
     seed: int = typer.Option(0, help="Seed of the first episode (episode k uses seed + k)."),
-    density: str = typer.Option("empty", help="Traffic: empty, regular or dense."),
+    density: str = typer.Option("empty", help=DENSITY_HELP),
     policy: str = typer.Option(
         "pure_pursuit",
         help="expert (privileged: keeps gaps, yields at junctions) or pure_pursuit (blind to traffic).",
@@ -141,7 +142,7 @@ def train(
     ),
     lam: float | None = typer.Option(None, "--lambda", help="Consistency loss weight (0 = plain PPO)."),
     every: int | None = typer.Option(None, help="Query the VLM every N steps."),
-    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
+    density: str | None = typer.Option(None, help=DENSITY_HELP),
     no_consistency: bool = typer.Option(False, help="Ablation: lambda = 0."),
     no_plan_embedding: bool = typer.Option(False, help="Ablation: no plan embedding in the observation."),
     with_seg_image: bool = typer.Option(False, help="Ablation: covlm also sees the front segmentation view."),
@@ -213,7 +214,7 @@ def eval_(
     ),
     seed: int = typer.Option(0, help="Added to every eval route's seed (seeds stay disjoint from training)."),
     density: str | None = typer.Option(
-        None, help="Traffic for every episode: empty, regular, dense (default: each eval route's)."
+        None, help=f"{DENSITY_HELP[:-1]}, for every episode (default: each eval route's)."
     ),
     routes: list[Path] = typer.Option(
         [],
@@ -346,7 +347,7 @@ def render_episode(
     policy: str = typer.Option(
         "scripted", help="scripted (pure pursuit), random, or a run directory / model zip."
     ),
-    density: str = typer.Option("regular", help="Traffic: empty, regular, dense."),
+    density: str = typer.Option("regular", help=DENSITY_HELP),
     scenario: str | None = typer.Option(None, help="A critical-object scenario (name or YAML file)."),
     backend: str | None = typer.Option(
         None, help="Show this VLM backend's dialogue (scripted/random policies)."

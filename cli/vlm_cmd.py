@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from covlm_mj.cli.common import at_least, console, fail
+from covlm_mj.cli.common import DENSITY_HELP, at_least, console, fail
 
 vlm_app = typer.Typer(
     help="The chain-of-thought VLM step: ask a backend, parse a plan.", no_args_is_help=True
@@ -56,7 +56,7 @@ def vlm_ask(
     model: str | None = typer.Option(None, help="hf: hub id or local folder; openai: served model name."),
     base_url: str | None = typer.Option(None, help="openai: server URL, e.g. http://127.0.0.1:8000/v1."),
     step: int = typer.Option(0, callback=at_least(0), help="Drive this many steps (scripted) before asking."),
-    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
+    density: str | None = typer.Option(None, help=DENSITY_HELP),
     png: Path = typer.Option(Path("panorama.png"), help="Where to save the panorama the VLM saw."),
 ) -> None:
     """Render the six views at one moment, save the panorama, print the three-turn dialogue."""
@@ -94,7 +94,7 @@ def vlm_dataset(
     train_town_episodes: int | None = typer.Option(
         None, callback=at_least(1), help="Episodes in each --train-town (default: a fifth of --episodes)."
     ),
-    density: str | None = typer.Option(None, help="Traffic: empty, regular, dense."),
+    density: str | None = typer.Option(None, help=DENSITY_HELP),
     scenario: str | None = typer.Option("all", help="A scenario name, 'all' (cycle them) or 'none'."),
     every: int = typer.Option(10, callback=at_least(1), help="A moment every N control steps."),
     seed: int = typer.Option(0, help="First episode seed."),

@@ -293,8 +293,8 @@ class DrivingEnv(EnvSensing, gym.Env):
     def _build_town_world(self, town: Town) -> TownWorld:
         """A town's world (scene, ego, camera rig, road-user and scenario slots), users and obstacles."""
         cfg = self.cfg
-        nv, npd = cfg.traffic.counts
-        pool = (nv + EXTRA_SLOTS[0], npd + EXTRA_SLOTS[1]) if self.scenario else None
+        nv, npd = cfg.traffic.counts_in(town.network)
+        pool = (nv + EXTRA_SLOTS[0], npd + EXTRA_SLOTS[1]) if self.scenario else (nv, npd)
         plan = signal_plan(town.network, cfg.traffic.lights)
         extensions = [add_camera_rig(cfg.camera), road_users_extension(cfg.traffic, pool)]
         extensions.append(traffic_lights_extension(plan))

@@ -23,7 +23,7 @@ import yaml
 
 from covlm_mj.env.driving_env import EnvConfig
 from covlm_mj.resources import assets_dir
-from covlm_mj.sim.traffic.config import DENSITIES
+from covlm_mj.sim.traffic.config import DENSITY_NAMES
 from covlm_mj.towns.network import RoadOption
 from covlm_mj.towns.registry import Town, load_town
 from covlm_mj.towns.routing import Route, junctions_crossed
@@ -290,8 +290,10 @@ def _parse_entry(entry: Any, k: int, lanes: dict, town: Town, source: str) -> Ev
             raise EvalRoutesError(f"{where}: {name} s={s!r} is not within lane {key!r} (0-{length:.1f} m)")
         ends.append((str(key), float(s)))
     density, scenario, seed = entry["density"], entry["scenario"], entry["seed"]
-    if density is not None and density not in DENSITIES:
-        raise EvalRoutesError(f"{where}: density {density!r} is not one of {', '.join(DENSITIES)} or null")
+    if density is not None and density not in DENSITY_NAMES:
+        raise EvalRoutesError(
+            f"{where}: density {density!r} is not one of {', '.join(DENSITY_NAMES)} or null"
+        )
     if scenario is not None and not known_scenario(scenario):
         raise EvalRoutesError(
             f"{where}: scenario {scenario!r} is neither a registered scenario, a preset nor a file"

@@ -47,7 +47,7 @@ from covlm_mj.evaluation.routes import (
 from covlm_mj.evaluation.routes import routes_path as shipped_routes
 from covlm_mj.rl.consistency import REFERENCE_KEY, action_meta_action, relative_agreement
 from covlm_mj.sim.scenarios import available_scenarios
-from covlm_mj.sim.traffic.config import DENSITIES
+from covlm_mj.sim.traffic.config import DENSITY_NAMES
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training.config import TrainConfig, resolve_config
 from covlm_mj.training.train import load_run, run_config
@@ -142,8 +142,8 @@ def plan_tasks(
 
 def check_overrides(density: str | None, scenario: str | None) -> None:
     """A ValueError naming a traffic density or scenario that does not exist, and what is allowed."""
-    if density is not None and density not in DENSITIES:
-        raise ValueError(f"unknown traffic density {density!r}; valid densities: {', '.join(DENSITIES)}")
+    if density is not None and density not in DENSITY_NAMES:
+        raise ValueError(f"unknown traffic density {density!r}; valid densities: {', '.join(DENSITY_NAMES)}")
     if scenario is not None and not known_scenario(scenario):
         names = ", ".join(available_scenarios())
         raise ValueError(f"unknown scenario {scenario!r}; valid scenarios: {names}, or a scenario YAML file")

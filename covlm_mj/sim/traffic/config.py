@@ -6,10 +6,26 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from covlm_mj.sim.traffic.idm import IDMParams
+from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.signals import SIGNAL_MODES
 
 #: density -> (vehicles, pedestrians). Vehicles as VLM-RL's eval.py (`tf_num`); pedestrians alike.
 DENSITIES: dict[str, tuple[int, int]] = {"empty": (0, 0), "regular": (20, 20), "dense": (40, 40)}
+#: km of road lanes (not junction connectors) of the seen town, carla_town02, whose regular traffic the
+#: per-lane-km densities express (tests/test_traffic_density.py checks it against the town file)
+REFERENCE_LANE_KM = 2.112
+#: density -> (vehicles, pedestrians) per km of road lane, scaled to each town's network: `matched` is the
+#: seen town's regular traffic (20 and 20 on its 2.112 lane-km), so towns compare at equal crowding
+PER_LANE_KM: dict[str, tuple[float, float]] = {
+    "matched": (20 / REFERENCE_LANE_KM, 20 / REFERENCE_LANE_KM),
+    "matched_dense": (40 / REFERENCE_LANE_KM, 40 / REFERENCE_LANE_KM),
+}
+DENSITY_NAMES = (*DENSITIES, *PER_LANE_KM)
+
+
+def lane_km(network: RoadNetwork) -> float:
+    """The km of road lanes of a town's network (where NPCs spawn and routes run)."""
+    return sum(lane.length for lane in network.road_lanes()) / 1000.0
 
 
 @dataclass(frozen=True)
@@ -32,7 +48,8 @@ class PedestrianParams:
 
 @dataclass(frozen=True)
 class TrafficConfig:
-    """How much traffic and how it behaves. `n_vehicles` / `n_pedestrians` override the density preset."""
+    """How much traffic and how it behaves. `density`: a count preset (empty, regular, dense) or a
+    per-lane-km one (matched, matched_dense); `n_vehicles` / `n_pedestrians` override either."""
 
     density: str = "regular"
     n_vehicles: int | None = None
@@ -51,8 +68,8 @@ class TrafficConfig:
     lights: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.density not in DENSITIES:
-            valid = ", ".join(DENSITIES)
+        if self.density not in DENSITY_NAMES:
+            valid = ", ".join(DENSITY_NAMES)
             raise ValueError(f"unknown traffic density {self.density!r}; valid densities: {valid}")
         for name in ("n_vehicles", "n_pedestrians"):
             v = getattr(self, name)
@@ -69,8 +86,19 @@ class TrafficConfig:
 
     @property
     def counts(self) -> tuple[int, int]:
-        """(vehicles, pedestrians) after the overrides."""
-        nv, npd = DENSITIES[self.density]
+        """(vehicles, pedestrians) after the overrides, for a density that does not depend on the town."""
+        if self.density in PER_LANE_KM and (self.n_vehicles is None or self.n_pedestrians is None):
+            raise ValueError(f"traffic density {self.density!r} scales with the town: use counts_in(network)")
+        return self.counts_in(None)
+
+    def counts_in(self, network: RoadNetwork | None) -> tuple[int, int]:
+        """(vehicles, pedestrians) in a town after the overrides; a per-lane-km density (`matched`) is
+        scaled to the km of `network`'s road lanes."""
+        if self.density in PER_LANE_KM:
+            km = lane_km(network) if network is not None else REFERENCE_LANE_KM
+            nv, npd = (round(rate * km) for rate in PER_LANE_KM[self.density])
+        else:
+            nv, npd = DENSITIES[self.density]
         return (
             nv if self.n_vehicles is None else self.n_vehicles,
             npd if self.n_pedestrians is None else self.n_pedestrians,

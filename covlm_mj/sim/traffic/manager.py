@@ -176,7 +176,7 @@ class TrafficManager:
         """Clears the pool and spawns `n_vehicles` (default: the config's count) on random road lanes,
         `spawn_spacing` slots apart and `spawn_clearance` from the ego's start."""
         n = self.pool
-        want = self.cfg.counts[0] if n_vehicles is None else n_vehicles
+        want = self.cfg.counts_in(self.network)[0] if n_vehicles is None else n_vehicles
         if want > n:
             raise ValueError(f"{want} vehicles asked for; the model's pool has {n} (see add_traffic_bodies)")
         rng = np.random.default_rng(int(rng.integers(0, 2**63 - 1)))

@@ -145,7 +145,7 @@ class PedestrianManager:
     def reset(self, rng: np.random.Generator, n_pedestrians: int | None = None) -> None:
         """Parks every slot, then spawns `n_pedestrians` (default: the config's count) on random sidewalks."""
         n, w = self.pool, self.w
-        want = self.cfg.counts[1] if n_pedestrians is None else n_pedestrians
+        want = self.cfg.counts_in(self.town.network)[1] if n_pedestrians is None else n_pedestrians
         if want > n:
             raise ValueError(
                 f"{want} pedestrians asked for; the model's pool has {n} (see add_traffic_bodies)"
