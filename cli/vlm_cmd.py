@@ -105,7 +105,10 @@ def vlm_dataset(
     ),
     max_steps: int = typer.Option(1000, callback=at_least(1), help="Steps per episode at most."),
     view_width: int = typer.Option(256, help="Width of each recorded view (height: half of it)."),
-    reasoner: str = typer.Option("v1", help="The oracle's rules for the labels: v1 or v2 (turns, yielding)."),
+    reasoner: str = typer.Option(
+        "v1",
+        help="The oracle's rules for the labels: v1, v2 (turns, yielding) or v3 (v2, plans with distance).",
+    ),
     lights: str | None = typer.Option(
         None, help="Traffic lights: auto (the town's, else by rule), town, rule or off (default: the env's)."
     ),

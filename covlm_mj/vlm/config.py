@@ -24,7 +24,8 @@ class GuidanceConfig:
     route_hint: bool = True  # tell the VLM the route's next maneuver (False: M-RL's prior withheld)
     # The seg / oracle rules (`vlm.reasoning`): v1, those of every run before reasoner v2 (default, so
     # that their configs, which lack this key, replay the plans they trained with); v2: the corridor
-    # follows the next turn, SLOW to give way at junctions, "stop" in the plan when close.
+    # follows the next turn, SLOW to give way at junctions, "stop" in the plan when close; v3: v2 whose
+    # plans also say the critical object's distance, closing speed and urgency (`vlm.plan_details`).
     reasoner: str = "v1"
     model: str | None = None  # hf: hub id or local folder (None: the shipped one); openai: served name
     device: str = "cpu"

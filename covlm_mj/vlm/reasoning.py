@@ -86,14 +86,19 @@ class ReasonerConfig:
     # it waits); the meta-action stays SLOW, the plan embedding tells them apart
     stop_plans: bool = False
     stop_margin_m: float = 3.0
+    # Reasoner v3 = v2 + plans that carry the critical object's distance, closing speed and urgency in
+    # words (`plan_details`), which the meta-action's one-hot cannot
+    plan_details: bool = False
 
 
 REASONER_V2 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_plans=True)
-REASONER_VERSIONS = {"v1": ReasonerConfig(), "v2": REASONER_V2}
+REASONER_V3 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_plans=True, plan_details=True)
+REASONER_VERSIONS = {"v1": ReasonerConfig(), "v2": REASONER_V2, "v3": REASONER_V3}
 
 
 def reasoner_rules(version: str) -> ReasonerConfig:
-    """The rules of a named reasoner version (v1: every run before v2; v2: turns, yielding, stop)."""
+    """The rules of a named reasoner version (v1: every run before v2; v2: turns, yielding, stop; v3: v2
+    with the critical object's distance, closing speed and urgency in the plan)."""
     if version not in REASONER_VERSIONS:
         raise ValueError(f"unknown reasoner {version!r}; choose one of {', '.join(REASONER_VERSIONS)}")
     return REASONER_VERSIONS[version]

@@ -18,8 +18,9 @@ from covlm_mj.semantics import SemanticClass
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.backends.seg import MAX_RANGE_M, answer_with
 from covlm_mj.vlm.dialogue import Dialogue
+from covlm_mj.vlm.plan_details import answers
 from covlm_mj.vlm.prompts import Prompts
-from covlm_mj.vlm.reasoning import Detection, ReasonerConfig, assess, narrate
+from covlm_mj.vlm.reasoning import Detection, ReasonerConfig, assess
 
 
 def _to_ego(xy: np.ndarray, ego: np.ndarray) -> np.ndarray:
@@ -117,7 +118,7 @@ class OracleBackend(VLMBackend):
         dets = privileged_detections(query.privileged, query.context.speed_kmh / 3.6)
         assessment = assess(dets, query.context, self.cfg)
         critical = assessment.critical.kind.name.lower() if assessment.critical is not None else None
-        return narrate(assessment, query.context), critical
+        return answers(assessment, query.context, self.cfg), critical
 
     def _query(self, queries: list[Query]) -> list[Dialogue]:
         return answer_with(self, queries)

@@ -22,8 +22,9 @@ from covlm_mj.sensors.cameras import CAMERA_NAMES, CameraRig, CameraRigConfig
 from covlm_mj.sim.traffic.lights import LAMP_HEIGHT_M
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue, converse
+from covlm_mj.vlm.plan_details import answers
 from covlm_mj.vlm.prompts import Prompts
-from covlm_mj.vlm.reasoning import LIGHT_KINDS, Detection, ReasonerConfig, assess, narrate
+from covlm_mj.vlm.reasoning import LIGHT_KINDS, Detection, ReasonerConfig, assess
 
 OBJECT_CLASSES = (SemanticClass.VEHICLE, SemanticClass.PEDESTRIAN, SemanticClass.STATIC_OBSTACLE)
 MERGE_RADIUS_M = 2.5
@@ -127,7 +128,7 @@ class SegBackend(VLMBackend):
         dets = self._track(query.stream, query.time_s, detect(query.views, rig), v_ego)
         assessment = assess(dets, query.context, self.cfg)
         critical = assessment.critical.kind.name.lower() if assessment.critical is not None else None
-        return narrate(assessment, query.context), critical
+        return answers(assessment, query.context, self.cfg), critical
 
     def _query(self, queries: list[Query]) -> list[Dialogue]:
         return answer_with(self, queries)

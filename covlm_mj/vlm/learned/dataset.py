@@ -14,8 +14,8 @@ leaves the seen town's val/test and the unseen split as they are). Drivers come 
 `covlm_mj.env.drivers.registry` (default `expert`, the privileged traffic-aware driver); `mix` drives every
 `mix_every`-th episode with pure pursuit (blind to traffic: closer calls, harder brakes) and the rest with
 the expert. Labels come from privileged state through the oracle's rules (`privileged_detections` ->
-`assess` -> `narrate`), with the critical object's camera view (nearest view yaw to its bearing) added to
-the Identification answer.
+`assess` -> `narrate`, plus v3's plan details), with the critical object's camera view (nearest view yaw
+to its bearing) added to the Identification answer.
 """
 
 from __future__ import annotations
@@ -39,8 +39,9 @@ from covlm_mj.sensors.cameras import CAMERA_NAMES, CAMERA_YAWS_DEG
 from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.towns.signals import STATE_NAMES
 from covlm_mj.vlm.backends.oracle import privileged_detections
+from covlm_mj.vlm.plan_details import answers as reasoner_answers
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
-from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, narrate, reasoner_rules
+from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, reasoner_rules
 
 SPLITS = ("train", "val", "test", "unseen")
 MANIFEST = "manifest.json"
@@ -69,7 +70,7 @@ class DatasetConfig:
     view_width: int = 256
     view_height: int = 128
     max_steps: int = 1000
-    reasoner: str = "v1"  # the oracle's rules for the labels: v1 or v2 (`vlm.reasoning.reasoner_rules`)
+    reasoner: str = "v1"  # the oracle's rules for the labels: v1, v2 or v3 (`vlm.reasoning.reasoner_rules`)
     lights: str | None = (
         None  # traffic lights (TrafficConfig.lights: auto, town, rule, off); None: the default
     )
@@ -147,7 +148,7 @@ def oracle_moment(
             critical_xy=[round(a.critical.x, 3), round(a.critical.y, 3)],
             ttc_s=round(a.ttc, 3) if math.isfinite(a.ttc) else None,
         )  # fmt: skip
-    answers = narrate(a, context)
+    answers = reasoner_answers(a, context, cfg)
     messages = []
     for question, answer in zip(prompts.turns(context), answers, strict=True):
         messages += [{"role": "user", "content": question}, {"role": "assistant", "content": answer}]

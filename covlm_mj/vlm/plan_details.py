@@ -1,0 +1,67 @@
+"""What a plan says beyond its meta-action (reasoner v3): the critical object's distance, how fast the gap
+closes and how urgent it is, in words ("The car is about 4 m away and not moving: act now.").
+
+The meta-action's one-hot says SLOW alike at 30 m and at 3 m; the plan embedding (the paper's omega_t)
+can say more only if the plan's words do. Numbers are rounded to a few steps, so that plans repeat and
+their MiniLM embeddings stay cached: 1 m below 10 m, 5 m below 30 m, then 10 m; speeds to 1 m/s.
+"""
+
+from __future__ import annotations
+
+import math
+
+from covlm_mj.vlm.prompts import DrivingContext
+from covlm_mj.vlm.reasoning import KIND_NAMES, LIGHT_KINDS, Assessment, ReasonerConfig, narrate
+
+STILL_MPS = 0.7  # an object slower than this in the world is "not moving"
+URGENT_S = 1.5  # a conflict sooner than this: "act now"
+
+
+def rounded_distance(m: float) -> int:
+    """The distance as the plan says it: 1 m steps below 10 m, 5 m below 30 m, then 10 m."""
+    step = 1 if m < 10 else 5 if m < 30 else 10
+    return max(1, int(round(m / step)) * step)
+
+
+def motion_words(a: Assessment, v_ego: float) -> str:
+    """`not moving`, `closing in at about 3 m/s`, `moving away` or `keeping its distance`."""
+    d = a.critical
+    assert d is not None
+    if d.kind in LIGHT_KINDS or not d.tracked or math.hypot(d.vx + v_ego, d.vy) < STILL_MPS:
+        closing = v_ego * d.x / max(d.distance, 0.1)  # a standing object: the ego closes the gap
+        return "not moving" if closing < 0.5 else f"not moving, the gap closing at about {closing:.0f} m/s"
+    closing = -(d.x * d.vx + d.y * d.vy) / max(d.distance, 0.1)  # relative speed towards the ego
+    if closing > 0.5:
+        return f"closing in at about {closing:.0f} m/s"
+    return "moving away" if closing < -0.5 else "keeping its distance"
+
+
+def urgency_words(a: Assessment, cfg: ReasonerConfig) -> str:
+    """`act now` (conflict within URGENT_S), `act soon` (within the slow-down horizon), else `no hurry`."""
+    if a.ttc < URGENT_S:
+        return "act now"
+    return "act soon" if a.ttc <= cfg.slow_ttc_s else "no hurry"
+
+
+def details(a: Assessment, context: DrivingContext, cfg: ReasonerConfig) -> str:
+    """The sentence a v3 plan adds about its critical object; '' without one."""
+    d = a.critical
+    if d is None:
+        return ""
+    v_ego = max(context.speed_kmh / 3.6, 0.0)
+    kind = KIND_NAMES.get(d.kind, "object")
+    return (
+        f"The {kind} is about {rounded_distance(d.distance)} m away and {motion_words(a, v_ego)}: "
+        f"{urgency_words(a, cfg)}."
+    )
+
+
+def answers(a: Assessment, context: DrivingContext, cfg: ReasonerConfig) -> tuple[str, str, str]:
+    """The three answers of the reasoner `cfg`: `narrate`'s, the plan with its details when
+    `cfg.plan_details` (before the final meta-action line)."""
+    ident, pred, plan = narrate(a, context)
+    extra = details(a, context, cfg) if cfg.plan_details else ""
+    if extra:
+        sentence, _, tag = plan.rpartition("\n")
+        plan = f"{sentence} {extra}\n{tag}"
+    return ident, pred, plan
