@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Issue #38 item 4: do plans that carry distance (reasoner v3) let the paper's blind COVLM-RL pass a stopped
+# car, and is it the words (the plan embedding) that do it? COVLM-RL, the paper's observation (no image),
+# a critical-object scenario in every training episode (`env.scenario=random_default`, as the 2026-12-21
+# test that found the blind policy creeps), lights on (the default), the main rows' budget (50k steps,
+# fast preset, Town02), 3 seeds each:
+#   v3        guidance.reasoner=v3
+#   v3-noemb  the same, guidance.plan_embedding=false (the policy sees the meta-action's one-hot only)
+#   v1        guidance.reasoner=v1 (the plans of the main rows)
+# each evaluated on the 50 eval routes of both towns (the sweep) and on the unseen town's 20
+# `stopped_vehicle` routes. Resumable: a rerun skips finished jobs and evaluations. Code pinned in a
+# worktree (runs/plans/code at COMMIT).
+set -u
+cd "$(dirname "$0")/../.."
+ROOT=$PWD
+COMMIT=${COMMIT:-97ba66f}
+CODE=$ROOT/runs/plans/code
+export MUJOCO_GL=egl
+mkdir -p runs/plans
+[ -d "$CODE" ] || git worktree add -q --detach "$CODE" "$COMMIT"
+run_in() { (cd "$CODE" && PYTHONPATH=$CODE COVLM_TOWNS_PATH=$CODE/assets/towns \
+  /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" "$@"); }
+common=(--methods covlm --seeds 0-2 --timesteps 50000 --episodes 50 --train-town carla_town02
+  --towns carla_town02,carla_town03 --preset fast --set env.scenario=random_default
+  --cpus-per-job 2 --parallel 1)
+for variant in v3 v3-noemb v1; do
+  case $variant in
+    v3) sets=(--set guidance.reasoner=v3) ;;
+    v3-noemb) sets=(--set guidance.reasoner=v3 --set guidance.plan_embedding=false) ;;
+    v1) sets=(--set guidance.reasoner=v1) ;;
+  esac
+  run_in -m cli.main sweep "${common[@]}" "${sets[@]}" --out "$ROOT/runs/plans/$variant" \
+    >> "runs/plans/$variant.log" 2>&1
+  for seed in 0 1 2; do
+    run=$ROOT/runs/plans/$variant/runs/covlm-seed$seed
+    out=$ROOT/runs/plans/stopped/$variant/covlm-seed$seed
+    [ -f "$run/model.zip" ] && [ ! -f "$out/metrics.json" ] && run_in -m cli.main eval --model "$run" \
+      --town carla_town03 --scenario stopped_vehicle --episodes 20 --workers 2 --out "$out" \
+      >> runs/plans/stopped.log 2>&1
+  done
+done
