@@ -67,6 +67,7 @@ def test_no_statistics_over_single_runs_and_pairs_start_from_covlm():
     assert rliable_summary([result("covlm", 0, "a", 0.5), result("rl", 0, "a", 0.2)], FAST) is None
     assert improvement_pairs(["rl", "covlm", "mrl"], "covlm") == [("covlm", "rl"), ("covlm", "mrl")]
     assert improvement_pairs(["rl", "mrl"], "covlm") == [("rl", "mrl")] and improvement_pairs(["rl"]) == []
+    assert improvement_pairs(["x RL", "x COVLM-RL"], "COVLM-RL") == [("x COVLM-RL", "x RL")]  # labelled
 
 
 def test_tables_and_files(tmp_path):

@@ -148,10 +148,11 @@ def task_statistics(
 
 
 def improvement_pairs(labels: Sequence[str], first: str | None = None) -> list[tuple[str, str]]:
-    """P(x > y) pairs: `first` (COVLM-RL where present, else the first label) against each other label."""
+    """P(x > y) pairs: `first` (or the first label that ends with it, as `lights COVLM-RL` does; else the
+    first label) against each other label."""
     if len(labels) < 2:
         return []
-    x = first if first in labels else labels[0]
+    x = next((lab for lab in labels if first and (lab == first or lab.endswith(f" {first}"))), labels[0])
     return [(x, y) for y in labels if y != x]
 
 
