@@ -82,7 +82,9 @@ def test_tables_and_files(tmp_path):
         ["carla_town02 (seen)", "rl", "3"],
     ]
     assert {r[0] for r in rows} == {"carla_town02 (seen)", "x", POOLED}
-    assert [r[:2] for r in improvement_rows(summary)[1]][-1] == [POOLED, "covlm > rl"]
+    assert [r[:2] for r in improvement_rows(summary)[1]] == [
+        [t, "covlm > rl"] for t in ("carla_town02 (seen)", "x", POOLED)
+    ]
     paths = write_rliable(tmp_path, summary)
     assert json.loads(paths[0].read_text()) == json.loads(json.dumps(summary))
     assert "| pooled | covlm > rl | 0.50 [" in paths[1].read_text()  # equal scores: P = 0.5

@@ -198,7 +198,9 @@ def aggregate_rows(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]
 def improvement_rows(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of P(x > y) per task set."""
     rows = [
-        [task, pair, _cell(v)] for task, t in summary["tasks"].items() for pair, v in t["improvement"].items()
+        [_town(task), pair, _cell(v)]
+        for task, t in summary["tasks"].items()
+        for pair, v in t["improvement"].items()
     ]
     return ["town", "comparison", "P(x > y)"], rows
 
