@@ -289,3 +289,5 @@ def test_several_seeds_bring_rliable_tables_and_figures(tmp_path):
     assert page.rows["table-headline"] == 3  # the first screen: a row per method
     assert text.index('id="headline"') < text.index('id="figures"') < text.index('id="tables"')
     assert "has the highest SR" in text and "P(COVLM-RL &gt; RL) = " in text
+    stats = json.loads((out / "rliable.json").read_text())
+    assert stats["library"] == "rliable" and set(stats["tasks"]) == {"carla_town02", "carla_town03", "pooled"}

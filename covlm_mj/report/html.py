@@ -30,7 +30,7 @@ from covlm_mj.evaluation.results import (
     run_rows,
     stuck_rows,
 )
-from covlm_mj.evaluation.rliable_stats import aggregate_rows, improvement_rows, rliable_summary
+from covlm_mj.evaluation.rliable_stats import aggregate_rows, improvement_rows, rliable_summary, write_rliable
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect
@@ -294,8 +294,8 @@ def _shown(folder: Path) -> str:
 
 def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6) -> Path:
     """Read the result folders `specs` (DIR or LABEL=DIR) and write `out/index.html` with its figures and
-    videos, and `out/tables.md`; returns the index path. Written file by file, the index last, so a
-    stopped build leaves no page that points at missing files."""
+    videos, `out/tables.md` and, over several seeds, `out/rliable.json` and `.md`; returns the index path.
+    Written file by file, the index last, so a stopped build leaves no page that points at missing files."""
     if videos < 0:
         raise ValueError(f"--videos must be >= 0, got {videos}")
     inputs = collect(specs)
@@ -315,6 +315,7 @@ def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results
         "episodes": episode_table(inputs, names),
         "clips": entries,
     }
+    write_rliable(out, stats)  # rliable.json / rliable.md beside tables.md
     text = markdown(title, context["tables"])
     atomic_write(out / "tables.md", lambda p: Path(p).write_text(text, encoding="utf-8"), suffix=".md")
     index = out / "index.html"
