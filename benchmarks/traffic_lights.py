@@ -3,7 +3,8 @@ cycle + 30 s), and the expert against a traffic-blind pure pursuit (SR, collisio
 random routes of the seen and unseen towns, lights on ("auto": the town's, else by rule).
 
     MUJOCO_GL=egl python benchmarks/traffic_lights.py --episodes 50 --out results/lights/flow_and_expert.json
-    MUJOCO_GL=egl python benchmarks/traffic_lights.py --cost      # what the lights cost, off / on alternated
+    MUJOCO_GL=egl python benchmarks/traffic_lights.py --cost      # what the lights cost, off / on alternated,
+                                                                  # single env and 8 batched worlds
 """
 
 from __future__ import annotations
@@ -73,29 +74,38 @@ def drivers(town_name: str, episodes: int, seed0: int) -> dict:
     return out
 
 
-def cost(town_name: str, rounds: int = 3, steps: int = 2000) -> dict:
-    """Camera-free env steps/s and six-view panorama ms (256 x 128) with lights off and on, alternated in
-    one run (the machine's speed drifts: compare only within a run)."""
-    from covlm_mj.bench.env import env_rate
+def cost(town_name: str, rounds: int = 3, steps: int = 2000, worlds: int = 8) -> dict:
+    """Camera-free env steps/s, single and batched (`worlds` per process), and six-view panorama ms
+    (256 x 128) with lights off and on, alternated in one run (the machine's speed drifts: compare only
+    within a run)."""
+    from covlm_mj.bench.env import env_rate, vec_rate
+    from covlm_mj.env.vec_env import BatchedVecEnv
 
-    envs = {
-        m: DrivingEnv(EnvConfig(town=town_name, traffic=TrafficConfig(lights=m))) for m in ("off", "auto")
-    }
+    cfgs = {m: EnvConfig(town=town_name, traffic=TrafficConfig(lights=m)) for m in ("off", "auto")}
+    envs = {m: DrivingEnv(cfg) for m, cfg in cfgs.items()}
     rates: dict[str, list[float]] = {m: [] for m in envs}
+    batched: dict[str, list[float]] = {m: [] for m in envs}
     views: dict[str, list[float]] = {m: [] for m in envs}
     for r in range(rounds):
         for m, env in envs.items():
             rates[m].append(env_rate(env, steps, seed=10 * r))
+            make = lambda cfg=cfgs[m]: BatchedVecEnv([DrivingEnv(cfg) for _ in range(worlds)])  # noqa: E731
+            batched[m].append(vec_rate(make, steps // worlds, seed=10 * r))
             env.views(256, 128)
             t0 = time.perf_counter()
             for _ in range(50):
                 env.views(256, 128)
             views[m].append(1000.0 * (time.perf_counter() - t0) / 50)
-    med = {m: float(np.median(v)) for m, v in rates.items()}
+
+    def change(values: dict[str, list[float]]) -> float:
+        return round(float(np.median(values["auto"]) / np.median(values["off"])) - 1.0, 3)
+
     return {
         "steps_per_s": {m: [round(x) for x in v] for m, v in rates.items()},
+        f"batched_{worlds}_world_steps_per_s": {m: [round(x) for x in v] for m, v in batched.items()},
         "panorama_ms": {m: [round(x, 2) for x in v] for m, v in views.items()},
-        "steps_per_s_change": round(med["auto"] / med["off"] - 1.0, 3),
+        "steps_per_s_change": change(rates),
+        "batched_steps_per_s_change": change(batched),
     }
 
 

@@ -27,8 +27,8 @@ METHODS = {"COVLM-RL": "covlm", "RL": "rl"}
 def test_town_findings_name_the_best_and_whether_the_intervals_overlap():
     seen, unseen = town_findings(GROUPS)
     assert seen.startswith("On carla_town02 (seen), COVLM-RL has the highest SR, 0.60 [0.50, 0.70]")
-    assert "the intervals do not overlap" in seen
-    assert "RL's 0.25 [0.10, 0.40]" in unseen and "cannot be told apart" in unseen
+    assert "their SR intervals do not overlap" in seen
+    assert "RL's 0.25 [0.10, 0.40]" in unseen and "their SR intervals overlap" in unseen
 
 
 def test_improvement_findings_decide_only_when_the_interval_excludes_half():
@@ -52,10 +52,14 @@ def test_difficulty_and_paper_findings():
     flipped = [group(g["method"], g["town"], 1 - g["SR"], 0, 1) for g in GROUPS]
     assert "easier one for every variant" in difficulty_finding(flipped)[0]
     covlm, rl = paper_findings(GROUPS, METHODS)  # the paper: COVLM-RL 0.70 / 0.70, RL 0.40 / 0.20
-    assert "on carla_town02 (seen) 0.60 [0.50, 0.70] against the paper's 0.70 (inside)" in covlm
-    assert "on carla_town03 (unseen) 0.25 [0.10, 0.40] against the paper's 0.20 (inside)" in rl
-    assert "on carla_town02 (seen) 0.30 [0.20, 0.40] against the paper's 0.40 (inside)" in rl
-    assert "(outside)" in paper_findings([group("RL", "carla_town02", 0.9, 0.8, 1.0)], METHODS)[0]
+    assert covlm.startswith(
+        "COVLM-RL beside the paper's SR (10 episodes): seen 0.60 [0.50, 0.70] against 0.70"
+    )
+    assert "unseen 0.25 [0.10, 0.40] against 0.20 (inside our interval)" in rl
+    assert "seen 0.30 [0.20, 0.40] against 0.40 (inside our interval)" in rl
+    assert (
+        "(outside our interval)" in paper_findings([group("RL", "carla_town02", 0.9, 0.8, 1.0)], METHODS)[0]
+    )
 
 
 def test_headline_table_has_sr_iqm_and_the_papers_sr_per_town():
@@ -66,11 +70,11 @@ def test_headline_table_has_sr_iqm_and_the_papers_sr_per_town():
     assert h.header == [
         "variant",
         "seeds",
-        "SR carla_town02 (seen)",
-        "paper SR carla_town02 (seen)",
-        "SR carla_town03 (unseen)",
-        "IQM carla_town03 (unseen)",
-        "paper SR carla_town03 (unseen)",
+        "SR seen",
+        "paper SR seen",
+        "SR unseen",
+        "IQM unseen",
+        "paper SR unseen",
     ]
     assert h.rows[0] == [
         "COVLM-RL",

@@ -45,9 +45,7 @@ def town_findings(groups: Sequence[Mapping[str, Any]]) -> list[str]:
             continue
         best, second = ranked[0], ranked[1]
         verdict = (
-            "the intervals overlap, so the two cannot be told apart at these seeds"
-            if _overlap(best, second)
-            else "the intervals do not overlap"
+            "their SR intervals overlap" if _overlap(best, second) else "their SR intervals do not overlap"
         )
         out.append(
             f"On {town_label(town)}, {best['method']} has the highest SR, {_sr(best)} over {best['seeds']} "
@@ -103,10 +101,16 @@ def paper_findings(groups: Sequence[Mapping[str, Any]], methods: Mapping[str, st
             lo, hi = g["ci"]["SR"]
             where = "inside" if lo <= ref["SR"] <= hi else "outside"
             parts.setdefault(g["method"], []).append(
-                f"on {town_label(g['town'])} {_sr(g)} against the paper's {ref['SR']:.2f} ({where})"
+                f"{short_town(g['town'])} {_sr(g)} against {ref['SR']:.2f} ({where} our interval)"
             )
-    note = f"(the paper's from {PAPER_EPISODES} episodes, inside or outside our interval)"
-    return [f"{v}'s SR {', '.join(p)} {note}." for v, p in parts.items()]
+    return [
+        f"{v} beside the paper's SR ({PAPER_EPISODES} episodes): {', '.join(p)}." for v, p in parts.items()
+    ]
+
+
+def short_town(town: str) -> str:
+    """`seen` / `unseen` for the aliased towns, else the town's name (the headline's column labels)."""
+    return next((alias for alias, name in ALIASES.items() if name == town), town)
 
 
 def headline(
@@ -120,10 +124,10 @@ def headline(
     tasks = (stats or {}).get("tasks", {})
     header = ["variant", "seeds"]
     for town in towns:
-        header += [f"SR {town_label(town)}"]
-        header += [f"IQM {town_label(town)}"] if town in tasks else []
+        header += [f"SR {short_town(town)}"]
+        header += [f"IQM {short_town(town)}"] if town in tasks else []
         header += (
-            [f"paper SR {town_label(town)}"] if any(paper_row(town, m) for m in methods.values()) else []
+            [f"paper SR {short_town(town)}"] if any(paper_row(town, m) for m in methods.values()) else []
         )
     rows = []
     for v in variants:
