@@ -30,11 +30,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from covlm_mj.bench.suite import write_json
+from covlm_mj.evaluation.stats import grouped_bootstrap_ci
 from covlm_mj.vlm.backends.base import Query
 from covlm_mj.vlm.backends.seg import SegBackend, detect
-from covlm_mj.vlm.learned.dataset import load_samples
-from covlm_mj.vlm.learned.evaluate import episode_bootstrap, per_sample, run_backend
 from covlm_mj.vlm.reasoning import assess, narrate
+from covlm_mj.vlm_learning.dataset import load_samples
+from covlm_mj.vlm_learning.evaluate import per_sample, run_backend
 
 GROUPS = {"val": ("val",), "test": ("test",), "val+test": ("val", "test"), "unseen": ("unseen",),
           "all_seen": ("train", "val", "test")}  # fmt: skip
@@ -78,7 +79,7 @@ def slow_recall(truth: list[str], answer: list[str], groups: list[str]) -> list[
     )
     if not is_slow.any():
         return [math.nan] * 3
-    return episode_bootstrap(right, groups)
+    return grouped_bootstrap_ci(right, groups)
 
 
 def outcomes(samples, backend) -> tuple[dict[str, np.ndarray], list[str]]:
@@ -134,7 +135,7 @@ def main() -> None:
             out, ans = runs[s, 3]
             row = {}
             for key in ("meta_action", "critical_class"):
-                row[key] = r3(episode_bootstrap(out[key][keep], gr))
+                row[key] = r3(grouped_bootstrap_ci(out[key][keep], gr))
                 row[key + "_minus_ref"] = r3(paired(base_out[key][keep], out[key][keep], gr))
             row["slow_recall"] = r3(slow_recall(tr, [ans[i] for i in keep], gr))
             slow_ref = np.array([float(base_ans[i] == "SLOW") for i in keep if truth[i] == "SLOW"])

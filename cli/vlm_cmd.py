@@ -118,7 +118,7 @@ def vlm_dataset(
     import shlex
     import sys
 
-    from covlm_mj.vlm.learned.dataset import DatasetConfig, record_dataset
+    from covlm_mj.vlm_learning.dataset import DatasetConfig, record_dataset
 
     cfg = DatasetConfig(
         town=town, episodes=episodes, unseen_town=unseen_town or None, unseen_episodes=unseen_episodes,
@@ -172,17 +172,18 @@ def vlm_train(
     device: str = typer.Option("auto", help="auto (a CUDA GPU when torch sees one), cpu, cuda or cuda:N."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
-    from covlm_mj.vlm.learned.model import IMAGE_INPUTS, TinyConfig
-    from covlm_mj.vlm.learned.train import TrainConfig, train
+    from covlm_mj.vlm_learning.model import IMAGE_INPUTS, TinyConfig
+    from covlm_mj.vlm_learning.train import VLMTrainConfig, train
 
     if image_input not in IMAGE_INPUTS:
         fail(ValueError(f"--image-input must be one of {', '.join(IMAGE_INPUTS)}, not {image_input!r}"))
     try:  # a bad --aux-head, --patch or --downsample fails here, before any work
         tiny = TinyConfig(patch=patch, downsample=downsample, channels=IMAGE_INPUTS[image_input])
-        cfg = TrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora, balance=balance,
-                          max_minutes=max_minutes, max_samples=max_samples, threads=threads, tiny=tiny,
-                          vision_lr_scale=vision_lr_scale, ident_steps=ident_steps, aux_weight=aux_weight,
-                          aux_heads=tuple(aux_head), seed=seed, device=device)  # fmt: skip
+        cfg = VLMTrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora,
+                             balance=balance, max_minutes=max_minutes, max_samples=max_samples,
+                             threads=threads, tiny=tiny, vision_lr_scale=vision_lr_scale,
+                             ident_steps=ident_steps, aux_weight=aux_weight, aux_heads=tuple(aux_head),
+                             seed=seed, device=device)  # fmt: skip
         summary = train(cfg, data, out, resume=resume)
     except (ValueError, FileNotFoundError, OSError) as err:
         fail(err)
@@ -202,7 +203,7 @@ def vlm_evaluate(
     """Meta-action and critical-object accuracy against the oracle, view and distance errors, parse,
     fallback and disagreement rates, dialogues/s and model size, with 95 % CIs over episodes."""
     from covlm_mj.atomic import atomic_write
-    from covlm_mj.vlm.learned.evaluate import EvalConfig, evaluate, report_markdown
+    from covlm_mj.vlm_learning.evaluate import EvalConfig, evaluate, report_markdown
 
     cfg = EvalConfig(split=split, batch_size=batch_size, threads=threads, max_samples=max_samples)
     try:

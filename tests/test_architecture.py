@@ -11,7 +11,8 @@ import networkx as nx
 ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first; a module may import its own layer and the ones before it. Top-level modules
 #: (semantics, resources, atomic) are the base every layer may use.
-LAYERS = ("towns", "sim", "sensors", "env", "vlm", "viz", "rl", "training", "evaluation", "experiments")
+LAYERS = ("towns", "sim", "sensors", "env", "vlm", "viz", "rl", "training", "evaluation", "vlm_learning")
+LAYERS += ("experiments",)
 LAYERS += ("report", "bench", "cli")
 BASE = ("covlm_mj", "covlm_mj.semantics", "covlm_mj.resources", "covlm_mj.atomic", "covlm_mj.assets")
 

@@ -308,7 +308,7 @@ def test_the_map_draws_lights_and_their_stop_lines(tmp_path):
 
 
 def test_vlm_datasets_record_the_routes_light(tmp_path):
-    from covlm_mj.vlm.learned.dataset import DatasetConfig, read_records, record_dataset
+    from covlm_mj.vlm_learning.dataset import DatasetConfig, read_records, record_dataset
 
     cfg = DatasetConfig(town="carla_town02", episodes=2, unseen_town=None, scenario=None, max_steps=300,
                         lights="auto", density="empty")  # fmt: skip

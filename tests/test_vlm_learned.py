@@ -11,15 +11,15 @@ import pytest
 pytest.importorskip("transformers")
 pytest.importorskip("tokenizers")
 
-from covlm_mj.vlm.learned import dataset as ds  # noqa: E402
-from covlm_mj.vlm.learned.evaluate import (  # noqa: E402
+from covlm_mj.evaluation.stats import grouped_bootstrap_ci  # noqa: E402
+from covlm_mj.vlm_learning import dataset as ds  # noqa: E402
+from covlm_mj.vlm_learning.evaluate import (  # noqa: E402
     confusions,
-    episode_bootstrap,
     per_meta_action,
     per_sample,
     read_identification,
 )
-from covlm_mj.vlm.learned.model import TinyConfig  # noqa: E402
+from covlm_mj.vlm_learning.model import TinyConfig  # noqa: E402
 
 #: A model small enough to train in seconds: 32 px tiles of 16 px patches (1 visual token per tile).
 MICRO = TinyConfig(tile=32, patch=16, vision_hidden=16, vision_layers=1, vision_heads=1,
@@ -132,8 +132,8 @@ def test_training_towns_add_only_training_episodes():
 
 
 def test_tokenizer_and_encoding_label_exactly_the_answers(data):
-    from covlm_mj.vlm.learned.model import encode_dialogue
-    from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+    from covlm_mj.vlm_learning.model import encode_dialogue
+    from covlm_mj.vlm_learning.tokenizer import corpus, train_tokenizer
 
     manifest = json.loads((data / "manifest.json").read_text())
     records = ds.read_records(data)
@@ -183,7 +183,7 @@ def test_evaluation_matches_hand_counts():
     assert out["critical_class"].tolist() == [1, 1, 1, 0]
     assert np.nanmean(out["view"]) == 0.5 and np.nanmean(out["distance_error_m"]) == 1.0  # (2 + 0) / 2
     assert out["parsed"].tolist() == [1, 1, 1, 0] and np.nansum(out["disagree"]) == 1
-    mean, lo, hi = episode_bootstrap(out["meta_action"], [s.episode for s in samples])
+    mean, lo, hi = grouped_bootstrap_ci(out["meta_action"], [s.episode for s in samples])
     assert mean == 0.5 and lo <= mean <= hi
     meta, classes = confusions(samples, dialogues)
     assert meta == {"FAST->IDLE": 1, "IDLE->FAST": 1, "LEFT->LEFT": 1, "SLOW->SLOW": 1}
@@ -196,7 +196,7 @@ def test_evaluation_matches_hand_counts():
 
 
 def test_seg_reasoner_report(data):
-    from covlm_mj.vlm.learned.evaluate import EvalConfig, evaluate
+    from covlm_mj.vlm_learning.evaluate import EvalConfig, evaluate
 
     report = evaluate("seg", data, EvalConfig(split="train", n_resamples=100))
     assert report["moments"] > 0 and report["metrics"]["parsed"][0] == 1.0

@@ -15,12 +15,12 @@ pytest.importorskip("transformers")
 pytest.importorskip("tokenizers")
 
 from covlm_mj.semantics import SemanticClass  # noqa: E402
-from covlm_mj.vlm.learned import dataset as ds  # noqa: E402
-from covlm_mj.vlm.learned.model import TinyConfig  # noqa: E402
-from covlm_mj.vlm.learned.train import TrainConfig, train  # noqa: E402
 from covlm_mj.vlm.meta_actions import MetaAction  # noqa: E402
 from covlm_mj.vlm.prompts import DrivingContext, Prompts  # noqa: E402
 from covlm_mj.vlm.reasoning import Assessment, Detection, narrate  # noqa: E402
+from covlm_mj.vlm_learning import dataset as ds  # noqa: E402
+from covlm_mj.vlm_learning.model import TinyConfig  # noqa: E402
+from covlm_mj.vlm_learning.train import VLMTrainConfig, train  # noqa: E402
 
 MICRO = TinyConfig(tile=32, patch=16, vision_hidden=16, vision_layers=1, vision_heads=1,
                    vision_intermediate=32, hidden=48, layers=2, heads=2, kv_heads=1,
@@ -87,7 +87,7 @@ def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("syn-data")
     write_synthetic(root, splits=("train", "test"))
     out = root.parent / (root.name + "-model")
-    cfg = TrainConfig(epochs=40, batch_size=8, lr=3e-3, warmup_steps=5, tiny=MICRO, vocab_size=1024,
+    cfg = VLMTrainConfig(epochs=40, batch_size=8, lr=3e-3, warmup_steps=5, tiny=MICRO, vocab_size=1024,
                       checkpoint_every=1000, threads=1)  # fmt: skip
     summary = train(cfg, root, out, progress=False)
     return root, out, summary
@@ -105,7 +105,7 @@ def test_tiny_training_lowers_the_loss_and_writes_its_files(trained):
 
 @pytest.mark.slow
 def test_trained_folder_loads_through_the_hf_backend_and_parses(trained):
-    from covlm_mj.vlm.learned.evaluate import EvalConfig, evaluate
+    from covlm_mj.vlm_learning.evaluate import EvalConfig, evaluate
 
     root, out, _ = trained
     report = evaluate(str(out), root, EvalConfig(split="test", batch_size=8, n_resamples=100))
@@ -118,9 +118,9 @@ def test_trained_folder_loads_through_the_hf_backend_and_parses(trained):
 @pytest.mark.slow
 def test_resume_continues_the_step_count(tmp_path):
     write_synthetic(tmp_path / "d", n=8)
-    cfg = TrainConfig(epochs=2, batch_size=4, tiny=MICRO, checkpoint_every=1000, threads=1)
+    cfg = VLMTrainConfig(epochs=2, batch_size=4, tiny=MICRO, checkpoint_every=1000, threads=1)
     assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 4
-    more = TrainConfig(epochs=3, batch_size=4, tiny=MICRO, checkpoint_every=1000, threads=1)
+    more = VLMTrainConfig(epochs=3, batch_size=4, tiny=MICRO, checkpoint_every=1000, threads=1)
     assert train(more, tmp_path / "d", tmp_path / "m", resume=True, progress=False)["steps"] == 6
     assert len(losses(tmp_path / "m")) == 6
 
@@ -129,14 +129,14 @@ def test_resume_continues_the_step_count(tmp_path):
 def test_lora_fine_tunes_a_local_base(tmp_path):
     pytest.importorskip("peft")
     from covlm_mj.vlm.backends.hf import HFBackend
-    from covlm_mj.vlm.learned.model import build_tiny
-    from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+    from covlm_mj.vlm_learning.model import build_tiny
+    from covlm_mj.vlm_learning.tokenizer import corpus, train_tokenizer
 
     write_synthetic(tmp_path / "d", n=8)
     tok = train_tokenizer(corpus(ds.read_records(tmp_path / "d"), Prompts().system), 512)
     build_tiny(tok, MICRO).save_pretrained(tmp_path / "base")
     tok.save_pretrained(tmp_path / "base")
-    cfg = TrainConfig(base=str(tmp_path / "base"), lora=True, epochs=2, batch_size=4, threads=1)
+    cfg = VLMTrainConfig(base=str(tmp_path / "base"), lora=True, epochs=2, batch_size=4, threads=1)
     summary = train(cfg, tmp_path / "d", tmp_path / "m", progress=False)
     assert summary["steps"] == 4 and np.isfinite(summary["last_loss"])
     assert (tmp_path / "m" / "adapter" / "adapter_config.json").is_file()
@@ -154,8 +154,8 @@ def test_constrained_choice_scores_match_a_plain_forward(tmp_path):
     from covlm_mj.vlm.backends.constrained import common_prefix_length, plan_prefix
     from covlm_mj.vlm.backends.hf import HFBackend
     from covlm_mj.vlm.dialogue import Message
-    from covlm_mj.vlm.learned.model import build_tiny
-    from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+    from covlm_mj.vlm_learning.model import build_tiny
+    from covlm_mj.vlm_learning.tokenizer import corpus, train_tokenizer
 
     write_synthetic(tmp_path / "d", n=4)
     tok = train_tokenizer(corpus(ds.read_records(tmp_path / "d"), Prompts().system), 512)
@@ -224,17 +224,17 @@ def test_constrained_choice_takes_the_best_label_and_counts_disagreements():
 @pytest.mark.slow
 def test_class_fraction_model_trains_with_its_own_vision_rate_and_loads(tmp_path):
     from covlm_mj.vlm.backends.hf import HFBackend
-    from covlm_mj.vlm.learned.train import param_groups
+    from covlm_mj.vlm_learning.train import param_groups
 
     write_synthetic(tmp_path / "d", n=8)
     tiny = dataclasses.replace(MICRO, channels=12)
-    cfg = TrainConfig(epochs=2, batch_size=4, tiny=tiny, checkpoint_every=1000, threads=1, lr=1e-3,
+    cfg = VLMTrainConfig(epochs=2, batch_size=4, tiny=tiny, checkpoint_every=1000, threads=1, lr=1e-3,
                       vision_lr_scale=5.0, ident_steps=1)  # fmt: skip
     assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 4
     backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
     assert backend.frames == 1
     assert backend.pixel_values(ds.load_samples(tmp_path / "d", "train")[0]).shape[1] == 12
-    from covlm_mj.vlm.learned.model import build_tiny
+    from covlm_mj.vlm_learning.model import build_tiny
 
     groups = param_groups(build_tiny(backend.tokenizer, tiny), cfg)
     assert [g["lr"] for g in groups] == [1e-3, 5e-3]
@@ -250,12 +250,12 @@ def test_a_motion_model_sees_the_previous_moment_in_training_and_in_the_backend(
     backend pairs each query with its stream's previous one: the same pixels for the same moments."""
     from covlm_mj.vlm.backends.base import Query
     from covlm_mj.vlm.backends.hf import HFBackend
-    from covlm_mj.vlm.learned.encoded import Encoded, previous_moments
     from covlm_mj.vlm.panorama import class_pixel_values
+    from covlm_mj.vlm_learning.encoded import Encoded, previous_moments
 
     write_synthetic(tmp_path / "d", n=6)
     tiny = dataclasses.replace(MICRO, channels=24)
-    cfg = TrainConfig(epochs=1, batch_size=3, tiny=tiny, checkpoint_every=1000, threads=1)
+    cfg = VLMTrainConfig(epochs=1, batch_size=3, tiny=tiny, checkpoint_every=1000, threads=1)
     assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 2
     backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
     assert backend.frames == 2
@@ -281,7 +281,7 @@ def test_a_motion_model_sees_the_previous_moment_in_training_and_in_the_backend(
 
 
 def test_aux_targets_index_the_oracle_labels():
-    from covlm_mj.vlm.learned.aux_target import CLASSES, VIEWS, aux_targets
+    from covlm_mj.vlm_learning.aux_target import CLASSES, VIEWS, aux_targets
 
     assert aux_targets({"critical_class": "pedestrian", "critical_view": "rear_left"}) == (
         CLASSES.index("pedestrian"),
@@ -292,7 +292,7 @@ def test_aux_targets_index_the_oracle_labels():
 
 
 def test_head_targets_give_meta_action_and_log_distance_only_where_an_object_is_named():
-    from covlm_mj.vlm.learned.aux_target import CLASSES, META_ACTIONS, VIEWS, head_targets
+    from covlm_mj.vlm_learning.aux_target import CLASSES, META_ACTIONS, VIEWS, head_targets
 
     row = head_targets({"critical_class": "vehicle", "critical_view": "front", "meta_action": "SLOW",
                         "critical_distance_m": 5.0})  # fmt: skip
@@ -304,7 +304,7 @@ def test_head_targets_give_meta_action_and_log_distance_only_where_an_object_is_
 
 
 def test_unknown_or_repeated_aux_heads_are_one_clear_error():
-    from covlm_mj.vlm.learned.aux_target import check_heads
+    from covlm_mj.vlm_learning.aux_target import check_heads
 
     assert check_heads(("class", "distance")) == ("class", "distance")
     with pytest.raises(ValueError, match="unknown auxiliary head 'size'; use any of class, view"):
@@ -314,7 +314,7 @@ def test_unknown_or_repeated_aux_heads_are_one_clear_error():
 
 
 def test_aux_loss_sums_the_heads_and_scores_distance_only_where_named():
-    from covlm_mj.vlm.learned.aux_target import AuxTarget
+    from covlm_mj.vlm_learning.aux_target import AuxTarget
 
     class Tiny(torch.nn.Module):
         def __init__(self):
@@ -347,7 +347,7 @@ def test_the_aux_heads_learn_the_image_and_stay_out_of_the_saved_model(tmp_path)
 
     write_synthetic(tmp_path / "d", n=16)
     tiny = dataclasses.replace(MICRO, channels=12)
-    cfg = TrainConfig(epochs=12, batch_size=8, tiny=tiny, checkpoint_every=1000, threads=1, lr=3e-3,
+    cfg = VLMTrainConfig(epochs=12, batch_size=8, tiny=tiny, checkpoint_every=1000, threads=1, lr=3e-3,
                       warmup_steps=2, vision_lr_scale=3.0, aux_weight=1.0)  # fmt: skip
     train(cfg, tmp_path / "d", tmp_path / "m", progress=False)
     with (tmp_path / "m" / "metrics.csv").open() as f:
@@ -365,7 +365,7 @@ def test_the_device_is_resolved_or_refused_by_name(monkeypatch):
     name, is a ValueError naming it (never a silent CPU run)."""
     import torch
 
-    from covlm_mj.vlm.learned.train import resolve_device
+    from covlm_mj.vlm_learning.train import resolve_device
 
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     assert resolve_device("auto") == resolve_device("cpu") == torch.device("cpu")
@@ -379,7 +379,7 @@ def test_the_device_is_resolved_or_refused_by_name(monkeypatch):
 
 @pytest.mark.slow
 def test_a_run_records_the_device_it_trained_on(trained):
-    from covlm_mj.vlm.learned.train import resolve_device
+    from covlm_mj.vlm_learning.train import resolve_device
 
     _, out, _ = trained
     assert json.loads((out / "train_config.json").read_text())["device_used"] == str(resolve_device("auto"))
@@ -390,7 +390,7 @@ def test_finer_patches_keep_the_visual_tokens_with_a_stronger_pixel_shuffle(tmp_
 
     write_synthetic(tmp_path / "d", n=8)
     tiny = dataclasses.replace(MICRO, patch=8, downsample=0.25, channels=12)  # 4 x 4 patches -> 1 token
-    cfg = TrainConfig(epochs=1, batch_size=4, tiny=tiny, checkpoint_every=1000, threads=1)
+    cfg = VLMTrainConfig(epochs=1, batch_size=4, tiny=tiny, checkpoint_every=1000, threads=1)
     assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 2
     backend = HFBackend(str(tmp_path / "m"), max_new_tokens=8)
     assert backend.image_seq_length == 1 and backend.model.config.downsample_ratio == 0.25

@@ -124,6 +124,26 @@ def seed_intervals(runs: Sequence[Sequence[Mapping[str, Any]]], **kwargs: Any) -
     return bootstrap_metrics([episode_matrix(r) for r in runs], **kwargs)
 
 
+def grouped_bootstrap_ci(
+    values: np.ndarray, groups: Sequence[str], n: int = N_RESAMPLES, seed: int = SEED
+) -> list[float]:
+    """[mean, lo, hi]: the mean of the finite values and its 95 % percentile interval, resampling whole
+    groups (the moments of one episode are not independent: a VLM's agreement resamples episodes)."""
+    ok = np.isfinite(values)
+    if not ok.any():
+        return [float("nan")] * 3
+    names = sorted(set(groups))
+    index = {g: k for k, g in enumerate(names)}
+    g = np.array([index[x] for x in groups])[ok]
+    v = values[ok]
+    sums, counts = np.bincount(g, v, len(names)), np.bincount(g, minlength=len(names)).astype(float)
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, len(names), (n, len(names)))
+    reps = sums[draws].sum(1) / np.maximum(counts[draws].sum(1), 1)
+    lo, hi = np.percentile(reps, [2.5, 97.5])
+    return [float(v.mean()), float(lo), float(hi)]
+
+
 def format_interval(interval: Interval, digits: int = 2) -> str:
     """`mean [lo, hi]`."""
     mean, lo, hi = interval

@@ -110,3 +110,28 @@ def _save(fig, axes, out: Path, legend_size: float | None = None) -> Path:
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
+
+
+def plot_loss_curve(history: Sequence[dict], out: Path) -> Path:
+    """A VLM training run's token loss (per batch, its running mean, the validation loss) on a log scale;
+    `history`: metrics.csv's rows (step, loss, val_loss)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = np.array([h["step"] for h in history])
+    loss = np.array([h["loss"] for h in history])
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(steps, loss, alpha=0.35, label="train (batch)")
+    k = max(1, len(loss) // 20)
+    ax.plot(steps[k - 1 :], np.convolve(loss, np.ones(k) / k, mode="valid"), label=f"train (mean of {k})")
+    val = [(h["step"], h["val_loss"]) for h in history if h["val_loss"] is not None]
+    if val:
+        ax.plot(*zip(*val, strict=True), "o-", label="val")
+    ax.set(xlabel="step", ylabel="token loss", yscale="log", title="CO-CoT VLM training")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=100, format="png")
+    plt.close(fig)
+    return out

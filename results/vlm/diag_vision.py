@@ -47,10 +47,10 @@ import numpy as np
 import torch
 
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.vlm.learned.aux_target import CLASSES, VIEWS, aux_targets
-from covlm_mj.vlm.learned.dataset import read_records, read_views
-from covlm_mj.vlm.learned.model import TinyConfig, build_tiny
 from covlm_mj.vlm.panorama import class_pixel_values
+from covlm_mj.vlm_learning.aux_target import CLASSES, VIEWS, aux_targets
+from covlm_mj.vlm_learning.dataset import read_records, read_views
+from covlm_mj.vlm_learning.model import TinyConfig, build_tiny
 
 QUANT = 24.0  # pixel value x QUANT is an integer in 0..48
 SPLITS = ("train", "val", "test")

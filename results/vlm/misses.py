@@ -16,8 +16,14 @@ import numpy as np
 
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CAMERA_NAMES
-from covlm_mj.vlm.learned.dataset import Sample, load_samples
-from covlm_mj.vlm.learned.evaluate import EvalConfig, make_eval_backend, oracle_class, per_sample, run_backend
+from covlm_mj.vlm_learning.dataset import Sample, load_samples
+from covlm_mj.vlm_learning.evaluate import (
+    EvalConfig,
+    make_eval_backend,
+    oracle_class,
+    per_sample,
+    run_backend,
+)
 
 MOTIONS = (("stationary", "stationary"), ("same direction", "moving along"), ("towards", "towards"),
            ("crossing", "crossing"))  # fmt: skip

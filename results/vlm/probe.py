@@ -15,7 +15,7 @@ import numpy as np
 from sklearn.ensemble import HistGradientBoostingClassifier
 
 from covlm_mj.semantics import SemanticClass
-from covlm_mj.vlm.learned.dataset import read_records, read_views
+from covlm_mj.vlm_learning.dataset import read_records, read_views
 
 CLASSES = (SemanticClass.VEHICLE, SemanticClass.PEDESTRIAN, SemanticClass.STATIC_OBSTACLE)
 OPTIONS = ["LANEFOLLOW", "LEFT", "RIGHT", "STRAIGHT", "CHANGELANELEFT", "CHANGELANERIGHT"]

@@ -21,8 +21,8 @@ from covlm_mj.vlm.backends.checkpoint import (
     pixel_tensor,
 )
 from covlm_mj.vlm.dialogue import Message
-from covlm_mj.vlm.learned.tokenizer import IMAGE_TOKENS
 from covlm_mj.vlm.panorama import N_CLASSES
+from covlm_mj.vlm_learning.tokenizer import IMAGE_TOKENS
 
 #: The tiny model's image inputs, by name: its vision tower's input channels (`panorama.class_frames`).
 IMAGE_INPUTS = {"rgb": 3, "classes": N_CLASSES, "motion": 2 * N_CLASSES}

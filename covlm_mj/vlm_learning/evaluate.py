@@ -19,11 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from covlm_mj.evaluation.stats import grouped_bootstrap_ci
 from covlm_mj.sensors.cameras import CameraRigConfig
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue
-from covlm_mj.vlm.learned.dataset import Sample, load_samples, read_manifest
 from covlm_mj.vlm.meta_actions import MetaAction
+from covlm_mj.vlm_learning.dataset import Sample, load_samples, read_manifest
 
 IDENT = re.compile(
     r"critical object is an? (?P<cls>vehicle|pedestrian|obstacle|(?:red|yellow|green) traffic light)"
@@ -133,23 +134,6 @@ def per_meta_action(confusion: dict[str, int]) -> dict[str, dict[str, int]]:
     return out
 
 
-def episode_bootstrap(values: np.ndarray, groups: list[str], n: int = 2000, seed: int = 0) -> list[float]:
-    """[mean, lo, hi]: the mean of the finite values and its 95 % interval, resampling whole groups."""
-    ok = np.isfinite(values)
-    if not ok.any():
-        return [float("nan")] * 3
-    names = sorted(set(groups))
-    index = {g: k for k, g in enumerate(names)}
-    g = np.array([index[x] for x in groups])[ok]
-    v = values[ok]
-    sums, counts = np.bincount(g, v, len(names)), np.bincount(g, minlength=len(names)).astype(float)
-    rng = np.random.default_rng(seed)
-    draws = rng.integers(0, len(names), (n, len(names)))
-    reps = sums[draws].sum(1) / np.maximum(counts[draws].sum(1), 1)
-    lo, hi = np.percentile(reps, [2.5, 97.5])
-    return [float(v.mean()), float(lo), float(hi)]
-
-
 def model_size(backend: VLMBackend, model: str) -> dict[str, Any]:
     """Parameters and bytes on disk of an hf model (zeros for the seg reasoner)."""
     net = getattr(backend, "model", None)
@@ -179,7 +163,7 @@ def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> di
         torch.set_num_threads(threads)
     outcomes = per_sample(samples, dialogues)
     groups = [s.episode for s in samples]
-    metrics = {k: episode_bootstrap(v, groups, cfg.n_resamples) for k, v in outcomes.items()}
+    metrics = {k: grouped_bootstrap_ci(v, groups, cfg.n_resamples) for k, v in outcomes.items()}
     meta_confusion, class_confusion = confusions(samples, dialogues)
     stats = backend.stats
     report = {

@@ -10,9 +10,6 @@ import numpy as np
 import torch
 
 from covlm_mj.vlm.backends.checkpoint import tile_size
-from covlm_mj.vlm.learned.aux_target import head_targets
-from covlm_mj.vlm.learned.dataset import read_records, read_views
-from covlm_mj.vlm.learned.model import collate, encode_dialogue, image_seq_length, token_weights
 from covlm_mj.vlm.panorama import (
     class_input,
     class_pixel_values,
@@ -20,6 +17,9 @@ from covlm_mj.vlm.panorama import (
     dynamic_tiles,
     to_pixel_values,
 )
+from covlm_mj.vlm_learning.aux_target import head_targets
+from covlm_mj.vlm_learning.dataset import read_records, read_views
+from covlm_mj.vlm_learning.model import collate, encode_dialogue, image_seq_length, token_weights
 
 
 class Encoded:

@@ -29,10 +29,11 @@ import numpy as np
 import torch
 
 from covlm_mj.atomic import atomic_write
-from covlm_mj.vlm.learned.aux_target import DEFAULT_HEADS, AuxTarget, check_heads
-from covlm_mj.vlm.learned.dataset import read_manifest, read_records
-from covlm_mj.vlm.learned.encoded import Encoded
-from covlm_mj.vlm.learned.model import (
+from covlm_mj.viz.curves import plot_loss_curve
+from covlm_mj.vlm_learning.aux_target import DEFAULT_HEADS, AuxTarget, check_heads
+from covlm_mj.vlm_learning.dataset import read_manifest, read_records
+from covlm_mj.vlm_learning.encoded import Encoded
+from covlm_mj.vlm_learning.model import (
     TinyConfig,
     add_lora,
     build_tiny,
@@ -40,13 +41,13 @@ from covlm_mj.vlm.learned.model import (
     set_generation_tokens,
     weighted_loss,
 )
-from covlm_mj.vlm.learned.tokenizer import corpus, train_tokenizer
+from covlm_mj.vlm_learning.tokenizer import corpus, train_tokenizer
 
 STATE_FILE = "trainer_state.pt"
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class VLMTrainConfig:
     """What to train on, from what, and how long."""
 
     base: str = "tiny"
@@ -129,7 +130,7 @@ def save_checkpoint(out: Path, model: Any, tokenizer: Any, state: dict[str, Any]
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def build(cfg: TrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, Any]:
+def build(cfg: VLMTrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, Any]:
     """(model, tokenizer): from `out` when resuming, else a new tiny model or the base checkpoint."""
     if resume and cfg.lora:
         from peft import PeftModel
@@ -149,7 +150,7 @@ def build(cfg: TrainConfig, root: Path, out: Path, resume: bool) -> tuple[Any, A
     return (add_lora(model, cfg.lora_rank, 2 * cfg.lora_rank) if cfg.lora else model), tokenizer
 
 
-def param_groups(model: Any, cfg: TrainConfig, aux: torch.nn.Module | None = None) -> list[dict[str, Any]]:
+def param_groups(model: Any, cfg: VLMTrainConfig, aux: torch.nn.Module | None = None) -> list[dict[str, Any]]:
     """Trainable parameters in groups: the vision tower and projector (learning rate x
     `vision_lr_scale`: a from-scratch decoder learns the text prior fast, the image path needs a push),
     the rest, and the training-only aux heads at the base rate (at run E's 10x, tower and heads
@@ -191,7 +192,7 @@ def evaluate_loss(
     return total / max(count, 1)
 
 
-def train(cfg: TrainConfig, data: Path | str, out: Path | str, resume: bool = False,
+def train(cfg: VLMTrainConfig, data: Path | str, out: Path | str, resume: bool = False,
           progress: bool = True) -> dict[str, Any]:  # fmt: skip
     """Train on `data`'s train split into `out`; returns the final losses and where things are."""
     from tqdm import tqdm
@@ -319,24 +320,5 @@ def write_metrics(out: Path, history: list[dict[str, Any]]) -> None:
             w.writerows(history)
 
     atomic_write(out / "metrics.csv", write_csv)
-    if not history:
-        return
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    steps = np.array([h["step"] for h in history])
-    loss = np.array([h["loss"] for h in history])
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.plot(steps, loss, alpha=0.35, label="train (batch)")
-    k = max(1, len(loss) // 20)
-    ax.plot(steps[k - 1 :], np.convolve(loss, np.ones(k) / k, mode="valid"), label=f"train (mean of {k})")
-    val = [(h["step"], h["val_loss"]) for h in history if h["val_loss"] is not None]
-    if val:
-        ax.plot(*zip(*val, strict=True), "o-", label="val")
-    ax.set(xlabel="step", ylabel="token loss", yscale="log", title="CO-CoT VLM training")
-    ax.legend()
-    fig.tight_layout()
-    atomic_write(out / "loss.png", lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
-    plt.close(fig)
+    if history:
+        atomic_write(out / "loss.png", lambda tmp: plot_loss_curve(history, Path(tmp)), suffix=".png")
