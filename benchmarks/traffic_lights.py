@@ -117,9 +117,10 @@ def main() -> None:
     ap.add_argument("--flow-seeds", type=int, default=3)
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--cost", action="store_true", help="only what the lights cost (seen town)")
+    ap.add_argument("--rounds", type=int, default=3, help="--cost: off / on alternations")
     args = ap.parse_args()
     if args.cost:
-        print(json.dumps(cost(args.towns.split(",")[0]), indent=1))
+        print(json.dumps(cost(args.towns.split(",")[0], args.rounds), indent=1))
         return
     result = {}
     for town in args.towns.split(","):
