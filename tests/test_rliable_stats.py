@@ -33,8 +33,9 @@ def test_scores_are_runs_by_towns_and_pooled_takes_the_towns_every_run_has():
     results = [result("covlm", s, t, 0.1 * s + (t == "b")) for s in range(3) for t in ("a", "b")]
     results += [result("rl", s, "a", 0.2) for s in range(2)] + [result("rl", 0, "b", 0.3)]
     results.append(result("covlm", 0, POOLED_TOWN, 0.9))  # a pooled held-out row is no task
+    results.append(([], {"method": "expert", "run": "expert", "town": "a", "SR": 1.0}))  # nor the expert
     per_town = run_scores(results, FAST, lambda m: m["method"])
-    assert set(per_town) == {"a", "b"} and len(per_town["a"]["covlm"]) == 3
+    assert set(per_town) == {"a", "b"} and len(per_town["a"]["covlm"]) == 3 and "expert" not in per_town["a"]
     matrices = score_matrices(per_town)
     assert matrices["a"]["covlm"].shape == (3, 1) and matrices["b"]["rl"].shape == (1, 1)
     assert POOLED not in matrices  # rl-seed1 has no town b: no town set all runs share but one

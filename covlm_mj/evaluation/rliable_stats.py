@@ -25,6 +25,7 @@ import numpy as np
 from covlm_mj.atomic import atomic_write
 from covlm_mj.evaluation.heldout import POOLED_TOWN
 from covlm_mj.evaluation.results import Result
+from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.viz.eval_plots import town_label
 
@@ -72,10 +73,11 @@ def _global_seed(seed: int) -> Iterator[None]:
 def run_scores(
     results: Sequence[Result], cfg: RliableConfig, label: Callable[[dict[str, Any]], str]
 ) -> dict[str, dict[str, dict[str, float]]]:
-    """Town -> method label -> run -> the run's score; pooled held-out rows are not a task."""
+    """Town -> method label -> run -> the run's score; pooled held-out rows are not a task, and a scripted
+    driver (the expert) is a reference, not a method with seeds."""
     out: dict[str, dict[str, dict[str, float]]] = {}
     for _, m in results:
-        if m["town"] != POOLED_TOWN and cfg.metric in m:
+        if m["town"] != POOLED_TOWN and cfg.metric in m and not scripted_driver(m["run"]):
             run = m.get("run_dir") or m["run"]
             out.setdefault(m["town"], {}).setdefault(label(m), {})[run] = float(m[cfg.metric])
     return out
