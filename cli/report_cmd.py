@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from covlm_mj.cli.common import console, fail
+from covlm_mj.cli.common import at_least, console, fail
 
 
 def report(
@@ -22,13 +22,16 @@ def report(
         help="Recorded episodes to include at most (covlm eval --video-episodes), taken in turn from "
         "each method and outcome.",
     ),
+    reps: int = typer.Option(
+        2000, callback=at_least(100), help="rliable's bootstrap replicates (fewer: a faster preview)."
+    ),
 ) -> None:
     """Write OUT/index.html: tables with CIs (sortable), Fig. 4 and 5 as SVG, every episode, and videos
     whose VLM dialogues follow a time scrubber."""
     from covlm_mj.report.html import build_report
 
     try:
-        index = build_report(sources, out, title, videos)
+        index = build_report(sources, out, title, videos, reps)
     except ValueError as err:
         fail(err)
     console.print(f"wrote {index}")

@@ -68,8 +68,8 @@ def test_a_run_from_before_reasoner_v2_keeps_reasoner_v1():
     assert "reasoner" not in old.read_text() and load_run_config(old).guidance.reasoner == "v1"
     cfg = resolve_config("covlm", "fast", sets=["guidance.reasoner=v2"])
     assert build_config(cfg.to_dict()).guidance.reasoner == "v2"
-    with pytest.raises(ConfigError, match="unknown reasoner 'v3'"):
-        resolve_config("covlm", "fast", sets=["guidance.reasoner=v3"])
+    with pytest.raises(ConfigError, match="unknown reasoner 'v9'"):
+        resolve_config("covlm", "fast", sets=["guidance.reasoner=v9"])
 
 
 def test_seg_image_mix_preset_is_the_recipe_of_its_shipped_policies():

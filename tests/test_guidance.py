@@ -94,8 +94,9 @@ def test_reasoner_switches_reach_the_reasoner(backend):
     default = make_backend(GuidanceConfig(backend=backend)).cfg
     assert default == ReasonerConfig()  # v1: what every run before reasoner v2 trained with
     assert make_backend(GuidanceConfig(backend=backend, reasoner="v2")).cfg == REASONER_V2
-    with pytest.raises(ValueError, match="unknown reasoner 'v3'; choose one of v1, v2"):
-        GuidanceConfig(reasoner="v3")
+    assert make_backend(GuidanceConfig(backend=backend, reasoner="v3")).cfg.plan_details
+    with pytest.raises(ValueError, match="unknown reasoner 'v9'; choose one of v1, v2, v3"):
+        GuidanceConfig(reasoner="v9")
 
 
 def test_failures_become_counted_fallbacks_not_crashes():

@@ -272,7 +272,9 @@ def test_several_seeds_bring_rliable_tables_and_figures(tmp_path):
     """Over the lights experiment's 3 seeds per method: rliable's aggregates per town and pooled, the
     probability of improvement of COVLM-RL over each method, and their figures, every link resolving."""
     out = tmp_path / "report"
-    result = CliRunner().invoke(app, ["report", "results/lights/main", "--out", str(out), "--videos", "0"])
+    result = CliRunner().invoke(
+        app, ["report", "results/lights/main", "--out", str(out), "--videos", "0", "--reps", "200"]
+    )
     assert result.exit_code == 0, result.output
     page = Links()
     page.feed((out / "index.html").read_text())

@@ -30,7 +30,13 @@ from covlm_mj.evaluation.results import (
     run_rows,
     stuck_rows,
 )
-from covlm_mj.evaluation.rliable_stats import aggregate_rows, improvement_rows, rliable_summary, write_rliable
+from covlm_mj.evaluation.rliable_stats import (
+    RliableConfig,
+    aggregate_rows,
+    improvement_rows,
+    rliable_summary,
+    write_rliable,
+)
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
 from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect
@@ -292,7 +298,9 @@ def _shown(folder: Path) -> str:
         return str(folder)
 
 
-def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6) -> Path:
+def build_report(
+    specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6, reps: int = 2000
+) -> Path:
     """Read the result folders `specs` (DIR or LABEL=DIR) and write `out/index.html` with its figures and
     videos, `out/tables.md` and, over several seeds, `out/rliable.json` and `.md`; returns the index path.
     Written file by file, the index last, so a stopped build leaves no page that points at missing files."""
@@ -304,7 +312,9 @@ def build_report(specs: Sequence[str], out: Path, title: str = "covlm-mj results
     names = {Path(e["src"]).name: e["id"] for e in entries}
     results = _results(inputs.evaluations)
     groups = method_groups(results) if results else []  # the bootstrap, once for tables and figures
-    stats = rliable_summary(results, first=METHOD_NAMES["covlm"]) if results else None
+    stats = (
+        rliable_summary(results, RliableConfig(reps=reps), first=METHOD_NAMES["covlm"]) if results else None
+    )
     methods = {e.label: e.metrics["method"] for e in inputs.evaluations}
     context = {
         "title": title,
