@@ -13,7 +13,7 @@
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
-COMMIT=${COMMIT:-97ba66f}
+COMMIT=${COMMIT:-b2abafd}
 CODE=$ROOT/runs/plans/code
 export MUJOCO_GL=egl
 mkdir -p runs/plans
