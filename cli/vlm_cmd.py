@@ -110,7 +110,9 @@ def vlm_dataset(
         help="The oracle's rules for the labels: v1, v2 (turns, yielding) or v3 (v2, plans with distance).",
     ),
     lights: str | None = typer.Option(
-        None, help="Traffic lights: auto (the town's, else by rule), town, rule or off (default: the env's)."
+        None,
+        help="Traffic lights: auto (the town's, else by rule), town, rule, off, or mix (a town's even "
+        "episodes auto, its odd ones off); default: the env's.",
     ),
 ) -> None:
     """Drive episodes and record every guidance moment: six class-id views (PNG), the context and the

@@ -322,6 +322,26 @@ def test_vlm_datasets_record_the_routes_light(tmp_path):
     assert any(r["label"]["critical_class"] == "red traffic light" for r in red)
 
 
+def test_vlm_datasets_mix_episodes_with_and_without_lights(tmp_path):
+    """`--lights mix`: a town's even episodes with lights, its odd ones without (no lamp in any view);
+    a bad mode is refused."""
+    from covlm_mj.vlm_learning.dataset import DatasetConfig, read_records, read_views, record_dataset
+
+    cfg = DatasetConfig(town="carla_town02", episodes=2, seed=1, unseen_town=None, scenario=None,
+                        max_steps=200, lights="mix", density="empty")  # fmt: skip
+    assert [(e["seed"], e["lights"]) for e in cfg.episode_plan()] == [(1, "auto"), (2, "off")]
+    record_dataset(cfg, tmp_path, progress=False)
+    lamps: dict[str, int] = {}
+    for r in read_records(tmp_path):
+        n = int((read_views(tmp_path / r["views"]) >= BASE_CLASSES).sum())  # lamp pixels (state classes)
+        lamps[r["episode"]] = lamps.get(r["episode"], 0) + n
+    assert lamps["carla_town02-traffic-s1"] > 0 and lamps["carla_town02-traffic-s2"] == 0
+    with pytest.raises(
+        ValueError, match="unknown traffic-light mode 'blink'; allowed: auto, town, rule, off, mix"
+    ):
+        record_dataset(DatasetConfig(lights="blink"), tmp_path / "x", progress=False)
+
+
 def test_evaluation_never_ends_an_episode_on_a_red_light():
     from covlm_mj.evaluation.protocol import PROTOCOL
 

@@ -37,13 +37,14 @@ from covlm_mj.env.drivers.registry import bind, driver_name, make_driver
 from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CAMERA_YAWS_DEG
 from covlm_mj.sim.traffic.config import TrafficConfig
-from covlm_mj.towns.signals import STATE_NAMES
+from covlm_mj.towns.signals import SIGNAL_MODES, STATE_NAMES
 from covlm_mj.vlm.backends.oracle import privileged_detections
 from covlm_mj.vlm.plan_details import answers as reasoner_answers
 from covlm_mj.vlm.prompts import DrivingContext, Prompts
 from covlm_mj.vlm.reasoning import KIND_NAMES, ReasonerConfig, assess, reasoner_rules
 
 SPLITS = ("train", "val", "test", "unseen")
+MIXED_LIGHTS = "mix"
 MANIFEST = "manifest.json"
 #: What `--scenario all` cycles through, episode by episode (None: plain traffic).
 ALL_SCENARIOS: tuple[str | None, ...] = (
@@ -71,9 +72,9 @@ class DatasetConfig:
     view_height: int = 128
     max_steps: int = 1000
     reasoner: str = "v1"  # the oracle's rules for the labels: v1, v2 or v3 (`vlm.reasoning.reasoner_rules`)
-    lights: str | None = (
-        None  # traffic lights (TrafficConfig.lights: auto, town, rule, off); None: the default
-    )
+    # traffic lights (TrafficConfig.lights: auto, town, rule, off; None: the default), or "mix": a town's
+    # even episodes with lights (auto), its odd ones without (off), for a VLM that reads both worlds
+    lights: str | None = None
     command: str = ""
 
     def driver_of(self, k: int) -> str:
@@ -99,7 +100,13 @@ class DatasetConfig:
                 name = f"{Path(str(town)).stem}-{scenario or 'traffic'}-s{seed}"
                 plan.append({"id": name, "town": town, "seed": seed, "scenario": scenario,
                              "split": split or split_of(seed), "driver": self.driver_of(k)})  # fmt: skip
+                if self.lights == MIXED_LIGHTS:
+                    plan[-1]["lights"] = "auto" if k % 2 == 0 else "off"
         return plan
+
+    def lights_of(self, episode: dict[str, Any]) -> str | None:
+        """The traffic-light mode an episode of the plan is recorded with."""
+        return episode.get("lights", None if self.lights == MIXED_LIGHTS else self.lights)
 
 
 def check_towns(cfg: DatasetConfig) -> None:
@@ -251,6 +258,9 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
     out = Path(out)
     prompts = Prompts()
     reasoner_rules(cfg.reasoner)  # an unknown reasoner fails here
+    if cfg.lights not in (None, MIXED_LIGHTS, *SIGNAL_MODES):
+        allowed = ", ".join((*SIGNAL_MODES, MIXED_LIGHTS))
+        raise ValueError(f"unknown traffic-light mode {cfg.lights!r}; allowed: {allowed}")
     _check_resumable(cfg, out / "manifest.json")
     plan = cfg.episode_plan()  # an unknown policy fails here, before anything is written
     drivers = {name: make_driver(name) for name in {e["driver"] for e in plan}}
@@ -265,12 +275,11 @@ def record_dataset(cfg: DatasetConfig, out: Path | str, progress: bool = True) -
     bar = tqdm(todo, desc="episodes", disable=not progress, unit="ep")
     try:
         for episode in bar:
-            key = (episode["town"], episode["scenario"])
+            lights = cfg.lights_of(episode)
+            key = (episode["town"], episode["scenario"], lights)
             if key not in envs:
                 overrides: dict[str, Any] = {"town": episode["town"], "scenario": episode["scenario"]}
-                traffic = {
-                    k: v for k, v in (("density", cfg.density), ("lights", cfg.lights)) if v is not None
-                }
+                traffic = {k: v for k, v in (("density", cfg.density), ("lights", lights)) if v is not None}
                 if traffic:
                     overrides["traffic"] = TrafficConfig(**traffic)
                 envs[key] = DrivingEnv(EnvConfig(), **overrides)
