@@ -85,7 +85,7 @@ def run_scores(
 
 def score_matrices(per_town: dict[str, dict[str, dict[str, float]]]) -> dict[str, dict[str, np.ndarray]]:
     """Task set (a town, or `pooled`) -> label -> (runs, towns) scores; pooled: the towns every run of
-    every label was evaluated on (none: no pooled entry), with one town it repeats that town."""
+    every label was evaluated on (no pooled entry unless there are two such towns)."""
     out = {
         town: {k: np.array(list(v.values()))[:, None] for k, v in by.items()} for town, by in per_town.items()
     }
@@ -190,7 +190,7 @@ def aggregate_rows(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]
     """Header and rows of the aggregates table: per task set and method, the runs and each aggregate."""
     header = ["town", "method", "runs", *AGGREGATES]
     rows = [
-        [_town(task), label, str(s["runs"]), *(_cell(s[a]) for a in AGGREGATES)]
+        [_town(task), label, str(s["runs"]), *(interval_text(s[a]) for a in AGGREGATES)]
         for task, t in summary["tasks"].items()
         for label, s in t["methods"].items()
     ]
@@ -200,7 +200,7 @@ def aggregate_rows(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]
 def improvement_rows(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of P(x > y) per task set."""
     rows = [
-        [_town(task), pair, _cell(v)]
+        [_town(task), pair, interval_text(v)]
         for task, t in summary["tasks"].items()
         for pair, v in t["improvement"].items()
     ]
@@ -230,5 +230,6 @@ def _town(task: str) -> str:
     return task if task == POOLED else town_label(task)
 
 
-def _cell(interval: Sequence[float]) -> str:
+def interval_text(interval: Sequence[float]) -> str:
+    """A summary's [point, lo, hi] as table text, `point [lo, hi]`."""
     return format_interval((interval[0], interval[1], interval[2]))

@@ -8,8 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from covlm_mj.evaluation.paper import PAPER_EPISODES, paper_row
-from covlm_mj.evaluation.rliable_stats import IMPROVES, POOLED
-from covlm_mj.evaluation.stats import format_interval
+from covlm_mj.evaluation.rliable_stats import IMPROVES, POOLED, interval_text
 from covlm_mj.towns.registry import ALIASES
 from covlm_mj.viz.eval_plots import town_label
 
@@ -24,11 +23,7 @@ class Headline:
 
 
 def _sr(g: Mapping[str, Any]) -> str:
-    return format_interval((g["SR"], *g["ci"]["SR"]))
-
-
-def _interval(v: Sequence[float]) -> str:
-    return format_interval((v[0], v[1], v[2]))
+    return interval_text((g["SR"], *g["ci"]["SR"]))
 
 
 def _overlap(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
@@ -61,7 +56,7 @@ def improvement_findings(stats: Mapping[str, Any] | None) -> list[str]:
         pairs = t["improvement"]
         if not pairs:
             continue
-        parts = [f"P({pair}) = {_interval(v)}" for pair, v in pairs.items()]
+        parts = [f"P({pair}) = {interval_text(v)}" for pair, v in pairs.items()]
         decided = [pair.split(IMPROVES) for pair, (_, lo, hi) in pairs.items() if lo > 0.5 or hi < 0.5]
         where = "pooled over the towns" if task == POOLED else f"on {town_label(task)}"
         if not decided:
@@ -137,7 +132,7 @@ def headline(
             row.append(_sr(g) if g else "")
             if town in tasks:
                 iqm = tasks[town]["methods"].get(v, {}).get("IQM")
-                row.append(_interval(iqm) if iqm else "")
+                row.append(interval_text(iqm) if iqm else "")
             if any(paper_row(town, m) for m in methods.values()):
                 ref = paper_row(town, methods.get(v, ""))
                 row.append(f"{ref['SR']:.2f}" if ref else "")
