@@ -32,33 +32,77 @@ def test_bad_config_names_the_value():
         BenchConfig.quick(towns=("atlantis",))
 
 
-def test_bench_quick_writes_every_section(tmp_path):
+def _check_physics(data, town):
+    assert data["physics"][town]["mj_substeps_per_s"]["median"] > 0
+
+
+def _check_env(data, town):
+    assert set(data["env"][town]) == {"empty", "regular", "front", "all", "covlm"}
+    for mode in ("regular", "front", "all"):
+        assert data["env"][town][mode]["overhead_ratio"] > 0
+
+
+def _check_render(data, town):
+    assert {"env", "seg_vlm", "internvl"} <= set(data["render"][town])
+
+
+def _check_vlm(data, town):
+    assert data["vlm"]["seg"]["median"] > 0 and data["vlm"]["oracle"]["median"] > 0
+
+
+def _check_train(data, town):
+    assert set(data["train"]) == {"rl", "mrl", "covlm"}
+    assert data["train"]["rl"]["1"]["train_steps_per_s"]["median"] > 0
+
+
+def _check_memory(data, town):
+    assert data["memory"]["env_process_peak_mb"] > 0
+
+
+def _check_peers(data, town):
+    assert "published" in data["peers"] or "skipped" in data["peers"]
+
+
+def _check_batched(data, town):
+    assert data["batched"]
+
+
+CHECKS = {name[len("_check_") :]: fn for name, fn in list(globals().items()) if name.startswith("_check_")}
+
+
+def run_quick_bench(tmp_path, sections: tuple[str, ...]) -> str:
+    """`covlm bench --quick` over `sections` in a process of its own, as a user runs it (the bench's
+    single-threaded llvmpipe stays out of this one); checks the JSON, the table and the markdown."""
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"
-    args = ["bench", "--quick", "--repeats", "1", "--out", str(out), "--md", str(md)]
-    # a process of its own, as a user runs it: the bench's single-threaded llvmpipe stays out of this one
+    picked = [a for s in sections for a in ("--section", s)] if sections != SECTIONS else []
+    args = ["bench", "--quick", "--repeats", "1", "--out", str(out), "--md", str(md), *picked]
     result = subprocess.run(
         [sys.executable, "-m", "covlm_mj.cli.main", *args], capture_output=True, text=True
     )
     output = result.stdout + result.stderr
     assert result.returncode == 0, output
     data = json.loads(out.read_text())
-    assert set(SECTIONS) <= set(data)
+    assert set(sections) <= set(data)
     for key in ("cpu", "cores", "mujoco", "torch", "MUJOCO_GL", "gl_renderer"):
         assert key in data["machine"]
     town = data["config"]["towns"][0]
-    assert data["physics"][town]["mj_substeps_per_s"]["median"] > 0
-    assert set(data["env"][town]) == {"empty", "regular", "front", "all", "covlm"}
-    for mode in ("regular", "front", "all"):
-        assert data["env"][town][mode]["overhead_ratio"] > 0
-    assert {"env", "seg_vlm", "internvl"} <= set(data["render"][town])
-    assert data["vlm"]["seg"]["median"] > 0 and data["vlm"]["oracle"]["median"] > 0
-    assert set(data["train"]) == {"rl", "mrl", "covlm"}
-    assert data["train"]["rl"]["1"]["train_steps_per_s"]["median"] > 0
-    assert data["memory"]["env_process_peak_mb"] > 0
-    assert "published" in data["peers"] or "skipped" in data["peers"]
+    for section in sections:
+        CHECKS[section](data, town)
     rows = table_rows(data)
-    assert {r[0] for r in rows} == set(SECTIONS)
-    assert "steps/s" in output and "panoramas/s" in output
+    assert {r[0] for r in rows} == set(sections)
+    assert "steps/s" in output
     table = md.read_text().splitlines()
     assert table[0].startswith("Machine: ") and len(table) == 4 + len(rows)
+    return output
+
+
+def test_bench_quick_writes_the_fast_sections(tmp_path):
+    output = run_quick_bench(tmp_path, ("physics", "render", "vlm", "peers"))
+    assert "panoramas/s" in output
+
+
+@pytest.mark.slow
+def test_bench_quick_writes_every_section(tmp_path):
+    assert set(CHECKS) == set(SECTIONS)
+    run_quick_bench(tmp_path, SECTIONS)

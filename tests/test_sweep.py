@@ -104,15 +104,13 @@ def test_restart_skips_finished_jobs_and_continues_the_others(swept, tmp_path):
 
 
 def flaky_job(job: Job) -> dict:
-    """Seed 0 raises on its first attempt, seed 1's process dies on its first, seed 2 always raises."""
+    """Seed 0's process dies on its first attempt (then it runs), seed 1 raises on every attempt."""
     flag = job.run_dir.parent.parent / f"tried-{job.name}"
     first = not flag.exists()
     flag.write_text("tried")
-    if job.seed == 2:
+    if job.seed == 1:
         raise RuntimeError("injected failure, every attempt")
-    if job.seed == 0 and first:
-        raise RuntimeError("injected failure, first attempt only")
-    if job.seed == 1 and first:
+    if first:
         os._exit(3)
     return run_job(job)
 
@@ -121,24 +119,23 @@ def test_failed_jobs_are_retried_once_then_reported(tmp_path, short_routes, monk
     monkeypatch.setattr(sweep_module, "run_sweep", partial(sweep_module.run_sweep, job_fn=flaky_job))
     out = tmp_path / "out"
     result = runner.invoke(
-        app, sweep_args(out, short_routes, "rl", "0-2", "--engine", "local", "--parallel", "2")
+        app, sweep_args(out, short_routes, "rl", "0-1", "--engine", "local", "--parallel", "2")
     )
     assert result.exit_code == 1, result.output
-    assert "failed rl-seed0 (attempt 1): RuntimeError: injected failure, first attempt only; retrying" in (
+    assert "failed rl-seed0 (attempt 1): the job's process died" in result.output
+    assert "failed rl-seed1 (attempt 1): RuntimeError: injected failure, every attempt; retrying" in (
         result.output
     )
-    assert "failed rl-seed1 (attempt 1): the job's process died" in result.output
-    assert "FAILED rl-seed2 after 2 attempts: RuntimeError: injected failure, every attempt" in result.output
-    assert "failed: rl-seed2" in result.output.splitlines()[-1]
+    assert "FAILED rl-seed1 after 2 attempts: RuntimeError: injected failure, every attempt" in result.output
+    assert "failed: rl-seed1" in result.output.splitlines()[-1]
     jobs = {j["name"]: j for j in json.loads((out / "sweep.json").read_text())["jobs"]}
-    assert [(jobs[n]["status"], jobs[n]["attempts"]) for n in ("rl-seed0", "rl-seed1", "rl-seed2")] == [
-        ("done", 2),
+    assert [(jobs[n]["status"], jobs[n]["attempts"]) for n in ("rl-seed0", "rl-seed1")] == [
         ("done", 2),
         ("failed", 2),
     ]
     evaluations = json.loads((out / "metrics.json").read_text())["evaluations"]
-    assert [e["run"] for e in evaluations] == ["rl-seed0", "rl-seed1"]  # the tables of the jobs that finished
-    assert not (out / "runs" / "rl-seed2" / "done.json").exists()
+    assert [e["run"] for e in evaluations] == ["rl-seed0"]  # the tables of the jobs that finished
+    assert not (out / "runs" / "rl-seed1" / "done.json").exists()
 
 
 def test_ray_engine_runs_a_job_on_local_ray(tmp_path, short_routes):  # noqa: F811

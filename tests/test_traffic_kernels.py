@@ -179,6 +179,7 @@ def test_buffers_hold_every_state_array():
     assert (st.lane_offset_table == kn.INVALID).all() and st.frozen.all() and not st.active.any()
 
 
+@pytest.mark.slow
 def test_kernels_run_without_a_disk_cache():
     """Where numba finds no writable cache location (read-only install, no user cache dir) the kernels
     compile in memory with a warning instead of failing at import."""
