@@ -7,9 +7,10 @@
 For every town x density x scenario (none and a few critical-object scenarios) x seed, a camera-free
 DrivingEnv is driven by the scripted pure-pursuit agent for `--steps` steps (a new seeded episode whenever
 one ends and every `--episode` steps). Each step records the NPC vehicle arrays of the whole pool (xy,
-heading, speed, lane, s, committed, active, and a few more) and the ego observation. Without --check the
-traces are written to --out; with --check they are recomputed and compared with np.array_equal (NaN equal
-to NaN), and the first mismatch (case, array, step, slot) is printed. Exit status 1 on any mismatch.
+heading, speed, lane, s, committed, active, and a few more), the pedestrians' positions and the ego
+observation. Without --check the traces are written to --out; with --check they are recomputed and
+compared with np.array_equal (NaN equal to NaN), and the first mismatch (case, array, step, slot) is
+printed. Exit status 1 on any mismatch.
 
 Variants beyond the default traffic (each on scenarios none / cut_in, seed 0): `delta3` (IDM delta = 3:
 the power the default skips), `interval1` (a plan every control step) and `dead_ends` (a third of the cars
@@ -127,6 +128,7 @@ def trace(
             rows.setdefault(f, []).append(np.array(getattr(st, f)))
         for key, v in obs.items():
             rows.setdefault(f"obs_{key}", []).append(np.array(v))
+        rows.setdefault("pedestrian_pos", []).append(env.road_users.pedestrians.pos.copy())
         rows.setdefault("reward", []).append(np.array(reward))
         rows.setdefault("done", []).append(np.array([terminated, truncated]))
         t += 1

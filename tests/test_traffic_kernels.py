@@ -232,3 +232,46 @@ def test_random_picks_in_the_kernel_match_python_advance_lane(monkeypatch):
 
     monkeypatch.setattr(kn, "step", python_picks)
     assert np.array_equal(kernel_path, run())
+
+
+def _walk_numpy(s, rate, c_inv, c_kmax, c_off, pts, dpts, xy, mode, active, m, dt, still):
+    """The numpy walk that `walk_sidewalks` replaced (pedestrians.step before the kernel)."""
+    s = s[:m]
+    s += rate[:m] * dt
+    u = s * c_inv[:m]
+    k = u.astype(np.intp)
+    np.minimum(k, c_kmax[:m], out=k)
+    idx = c_off[:m] + k
+    new = pts[idx]
+    new += dpts[idx] * (u - k)[:, None]
+    if still:
+        keep = (mode[:m] != 0) | ~active[:m]
+        new[keep] = xy[:m][keep]
+    xy[:m] = new
+
+
+@pytest.mark.parametrize("still", [False, True])
+def test_the_pedestrian_walk_kernel_is_numpy_bit_for_bit(still):
+    from covlm_mj.sim.traffic.pedestrian_kernels import walk_sidewalks
+
+    rng = np.random.default_rng(7)
+    n, m, segs = 30, 24, (40, 17, 60)
+    pts = rng.uniform(-200.0, 200.0, (sum(segs) + len(segs), 2))
+    dpts = rng.uniform(-1.0, 1.0, pts.shape)
+    off = np.cumsum([0, *(s + 1 for s in segs[:-1])])
+    sw = rng.integers(0, len(segs), n)
+    length = rng.uniform(10.0, 60.0, len(segs))
+    c_off, c_kmax = off[sw].astype(np.intp), (np.asarray(segs)[sw] - 1).astype(np.intp)
+    c_inv = (np.asarray(segs) / length)[sw]
+    s = rng.uniform(0.0, 1.05, n) * length[sw]  # a few past their sidewalk's end: the segment cap
+    rate = rng.uniform(-1.6, 1.6, n)
+    mode = rng.choice([0, 0, 0, 1, 2, 3], n)
+    active = rng.random(n) < 0.9
+    pos = rng.uniform(-5.0, 5.0, (n, 3))  # xy is a strided view, as PedestrianManager.xy is
+    args = (rate, c_inv, c_kmax, c_off, pts, dpts)
+    want_s, want_pos = s.copy(), pos.copy()
+    for _ in range(50):
+        _walk_numpy(want_s, *args, want_pos[:, :2], mode, active, m, DT, still)
+        walk_sidewalks(s, *args, pos[:, :2], mode, active, m, DT, still)
+    assert np.array_equal(s, want_s) and np.array_equal(pos, want_pos)
+    assert np.array_equal(pos[m:], want_pos[m:])  # slots past m untouched

@@ -23,6 +23,7 @@ import numpy as np
 from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.sim.traffic.lights import RED, TrafficLights
 from covlm_mj.sim.traffic.manager import PARK_Z, PEDESTRIAN_PREFIX, mocap_ids, mocap_index
+from covlm_mj.sim.traffic.pedestrian_kernels import walk_sidewalks
 from covlm_mj.towns.geometry import Polyline
 from covlm_mj.towns.network import RoadNetwork
 from covlm_mj.towns.registry import Town
@@ -254,18 +255,10 @@ class PedestrianManager:
         self.time += dt
         if not m:
             return
-        s = self.s[:m]
-        s += self.rate[:m] * dt
-        u = s * self.c_inv[:m]
-        k = u.astype(np.intp)
-        np.minimum(k, self.c_kmax[:m], out=k)
-        idx = self.c_off[:m] + k
-        xy = w.pts[idx]
-        xy += w.dpts[idx] * (u - k)[:, None]
-        if self._still:  # off the sidewalk or parked: moved elsewhere or not at all
-            keep = (self.mode[:m] != WALK) | ~self.active[:m]
-            xy[keep] = self.xy[:m][keep]
-        self.xy[:m] = xy
+        walk_sidewalks(
+            self.s, self.rate, self.c_inv, self.c_kmax, self.c_off, w.pts, w.dpts, self.xy, self.mode,
+            self.active, m, dt, self._still,
+        )  # fmt: skip
         if self.time >= self._next:
             self._events(vehicle_xy)
         if self._waiting:
