@@ -8,7 +8,7 @@ import time
 
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.utils import configure_logger
+from stable_baselines3.common.logger import Logger
 
 from covlm_mj.bench.timing import Figure
 from covlm_mj.training.config import resolve_config
@@ -44,7 +44,7 @@ def training_rate(
     try:
         torch.set_num_threads(1)
         model = build_model(cfg, venv)
-        model._logger = configure_logger(0, None, "", False)
+        model.set_logger(Logger(None, []))  # logs nothing (SB3's own default makes a /tmp/SB3-* folder)
         _, callback = model._setup_learn(n_steps, _Noop())
         model.collect_rollouts(venv, callback, model.rollout_buffer, n_rollout_steps=n_steps)  # warm-up
         for _ in range(max(repeats, 1)):
