@@ -279,3 +279,51 @@ def test_a_slow_plan_says_stop_when_the_ego_must_stop():
         a = assess([det], ctx, V2)
         assert a.meta_action == MetaAction.SLOW and word in narrate(a, ctx)[2]
         assert "slow down and keep" in narrate(assess([det], ctx), ctx)[2]
+
+
+def _whole_view_components(views, which, classes):
+    """`components` as it was: OpenCV on each whole view (the reference the cropped one must equal)."""
+    import cv2
+
+    out = []
+    for k in which:
+        for cls in classes:
+            mask = (views[k] == cls).view(np.uint8)
+            if mask.any():
+                _, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+                out.append((k, int(cls), stats[1:], centroids[1:]))
+    return out
+
+
+def _same_components(a, b) -> bool:
+    return len(a) == len(b) and all(
+        x[:2] == y[:2] and np.array_equal(x[2], y[2]) and np.array_equal(x[3], y[3]) for x, y in zip(a, b)
+    )
+
+
+def test_components_found_in_the_pixels_box_are_opencvs_on_the_whole_view(env):
+    from covlm_mj.vlm.backends.seg import OBJECT_CLASSES, components
+
+    rng = np.random.default_rng(3)
+    views = np.zeros((200, H, W), np.uint8)  # blobs of three classes at odd and even offsets, edges too
+    for v in views:
+        for _ in range(rng.integers(1, 9)):
+            r, c = int(rng.integers(0, H)), int(rng.integers(0, W))
+            h, w = int(rng.integers(1, 30)), int(rng.integers(1, 50))
+            patch = v[r : r + h, c : c + w]
+            patch[rng.random(patch.shape) < 0.6] = rng.choice([int(x) for x in OBJECT_CLASSES])
+    classes = [int(x) for x in OBJECT_CLASSES]
+    for six in views.reshape(-1, 4, H, W):
+        assert _same_components(
+            components(six, range(4), classes), _whole_view_components(six, range(4), classes)
+        )
+    found = 0  # and rendered views of the town with its cars and walkers
+    for seed in range(3):
+        env.reset(seed=seed)
+        for _ in range(30):
+            env.step(np.array([0.6, 0.0]))
+        six = env.vlm_inputs(W, H)["views"]
+        want = _whole_view_components(six, range(6), classes)
+        assert _same_components(components(six, range(6), classes), want)
+        found += sum(len(c[2]) for c in want)
+    assert found > 0

@@ -38,11 +38,26 @@ def components(views: np.ndarray, which, classes) -> list[tuple[int, int, np.nda
     out = []
     for k in which:
         for cls in classes:
-            mask = (views[k] == cls).view(np.uint8)
-            if mask.any():
-                _, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-                out.append((k, int(cls), stats[1:], centroids[1:]))
+            mask = views[k] == cls
+            rows = np.flatnonzero(mask.any(axis=1))
+            if len(rows):
+                out.append((k, int(cls), *_cropped_components(mask, rows)))
     return out
+
+
+def _cropped_components(mask: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """OpenCV's components of the whole mask, computed on the box around its pixels (~2x faster: objects
+    are small). The box starts on even rows and columns, where OpenCV's 2 x 2 block scan labels the
+    components in the same order as on the whole image; stats are shifted back, and each centroid is
+    recomputed from its exact pixel sum, as OpenCV divides it (tests check both against the whole image)."""
+    cols = np.flatnonzero(mask.any(axis=0))
+    r0, c0 = int(rows[0]) & ~1, int(cols[0]) & ~1
+    box = np.ascontiguousarray(mask[r0 : int(rows[-1]) + 1, c0 : int(cols[-1]) + 1]).view(np.uint8)
+    _, _, stats, centroids = cv2.connectedComponentsWithStats(box, connectivity=8)
+    stats, area = stats[1:], stats[1:, cv2.CC_STAT_AREA, None].astype(np.float64)
+    stats[:, cv2.CC_STAT_LEFT] += c0
+    stats[:, cv2.CC_STAT_TOP] += r0
+    return stats, (np.rint(centroids[1:] * area) + area * (c0, r0)) / area
 
 
 def detect_lights(views: np.ndarray, rig: CameraRig) -> list[Detection]:
