@@ -154,7 +154,7 @@ def _mutate(root: ET.Element, rng: random.Random) -> str:
     return f"{kind}: road {road.get('id')}"
 
 
-@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("seed", [s if s < 8 else pytest.param(s, marks=pytest.mark.slow) for s in range(20)])
 def test_fuzzed_town02_imports_warns_and_drives(seed, tmp_path):
     """Six seeded breakages of Town02: the import warns but does not raise, and the expert drives on."""
     root = ET.fromstring(gzip.decompress(TOWN02.read_bytes()))
