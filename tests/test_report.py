@@ -293,3 +293,28 @@ def test_several_seeds_bring_rliable_tables_and_figures(tmp_path):
     assert "has the highest SR" in text and "P(COVLM-RL &gt; RL) = " in text
     stats = json.loads((out / "rliable.json").read_text())
     assert stats["library"] == "rliable" and set(stats["tasks"]) == {"carla_town02", "carla_town03", "pooled"}
+    assert page.rows["table-compute"] == 1  # the sweep's jobs, from its sweep.json
+
+
+def test_the_compute_table_sums_each_sweeps_finished_jobs(tmp_path):
+    from covlm_mj.report.compute import compute_rows
+
+    def sweep(folder, cpus, jobs):
+        folder.mkdir(parents=True)
+        record = {"engine": "ray", "started": "2026-12-20T10:00:00", "finished": "2026-12-21T09:00:00"}
+        record |= {"config": {"cpus_per_job": cpus}, "jobs": jobs}
+        (folder / "sweep.json").write_text(json.dumps(record))
+
+    done = {"status": "done", "train_s": 3600.0, "eval_s": 1800.0}
+    sweep(tmp_path / "a", 2, [done, {**done, "status": "skipped"}, {"status": "failed", "train_s": 99.0}])
+    sweep(tmp_path / "b" / "nested", 1, [done])
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / "sweep.json").write_text("{not json")
+    header, rows = compute_rows([tmp_path])
+    assert header[:6] == ["sweep", "jobs finished", "train (h)", "eval (h)", "CPUs per job", "CPU-hours"]
+    assert [r[1:6] for r in rows] == [
+        ["2 of 3", "2.00", "1.00", "2", "6.00"],  # 3 wall hours x 2 CPUs; the failed job not counted
+        ["1 of 1", "1.00", "0.50", "1", "1.50"],
+        ["3", "3.00", "1.50", "", "7.50"],
+    ]
+    assert rows[0][7] == "2026-12-20 - 2026-12-21" and rows[-1][0] == "total"

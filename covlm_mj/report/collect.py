@@ -111,6 +111,16 @@ def parse_source(spec: str) -> tuple[str | None, Path]:
     return label, path
 
 
+def shown_path(folder: Path) -> str:
+    """A folder as the report names it: relative to the working directory when inside it, so that a
+    committed report does not carry the machine's absolute paths."""
+    folder = Path(folder).resolve()
+    try:
+        return str(folder.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(folder)
+
+
 def variant_label(label: str | None, method: str) -> str:
     """`COVLM-RL`, or `lambda0 COVLM-RL` for a labelled source."""
     name = METHOD_NAMES.get(method, method)

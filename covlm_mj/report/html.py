@@ -39,7 +39,9 @@ from covlm_mj.evaluation.rliable_stats import (
 )
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
-from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect
+from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect, shown_path
+from covlm_mj.report.compute import CAPTION as COMPUTE_CAPTION
+from covlm_mj.report.compute import compute_rows
 from covlm_mj.report.headline import headline
 from covlm_mj.viz.curves import plot_seed_bands
 from covlm_mj.viz.eval_plots import METHOD_NAMES, plot_metrics, town_label
@@ -121,6 +123,9 @@ def tables(
             out.append(Table("collision-sides", caption, header, rows))
     if inputs.evaluations:
         out.append(provenance_table(inputs.evaluations))
+    header, rows = compute_rows([folder for _, folder in inputs.sources])
+    if rows:
+        out.append(Table("compute", COMPUTE_CAPTION, header, rows))
     return out
 
 
@@ -288,16 +293,6 @@ def render(context: dict[str, Any]) -> str:
     return env.get_template("index.html.j2").render(**context)
 
 
-def _shown(folder: Path) -> str:
-    """A source folder as the page names it: relative to the working directory when inside it, so that a
-    committed report does not carry the machine's absolute paths."""
-    folder = Path(folder).resolve()
-    try:
-        return str(folder.relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(folder)
-
-
 def build_report(
     specs: Sequence[str], out: Path, title: str = "covlm-mj results", videos: int = 6, reps: int = 2000
 ) -> Path:
@@ -318,7 +313,7 @@ def build_report(
     methods = {e.label: e.metrics["method"] for e in inputs.evaluations}
     context = {
         "title": title,
-        "sources": [(label or "", _shown(folder)) for label, folder in inputs.sources],
+        "sources": [(label or "", shown_path(folder)) for label, folder in inputs.sources],
         "headline": headline(groups, stats, methods) if groups else None,
         "tables": tables(inputs, results, groups, stats),
         "figures": figures(inputs, groups, out, stats),
