@@ -296,8 +296,11 @@ def _whole_view_components(views, which, classes):
 
 
 def _same_components(a, b) -> bool:
-    return len(a) == len(b) and all(
-        x[:2] == y[:2] and np.array_equal(x[2], y[2]) and np.array_equal(x[3], y[3]) for x, y in zip(a, b)
+    if len(a) != len(b):
+        return False
+    return all(
+        x[:2] == y[:2] and np.array_equal(x[2], y[2]) and np.array_equal(x[3], y[3])
+        for x, y in zip(a, b, strict=True)
     )
 
 

@@ -236,12 +236,13 @@ def test_dataset_bad_input_writes_nothing(tmp_path):
 
 def test_the_shipped_model_plans_like_the_oracle_on_simulator_moments():
     """The packaged model (the hf backend's default, no path) loads and, on seeded moments of the seen
-    town, writes a plan that parses to the oracle's meta-action (no fallback)."""
+    town with its traffic lights, writes a plan that parses to the oracle's meta-action (no fallback),
+    a red light's SLOW included (run AA1, which never saw a lamp, answers IDLE there)."""
     from covlm_mj.evaluation.episodes import ask_once
     from covlm_mj.vlm.config import GuidanceConfig
 
     learned, oracle = GuidanceConfig(backend="hf"), GuidanceConfig(backend="oracle")
-    for seed, step in ((3, 0), (5, 60), (2, 120)):  # the oracle: FAST, IDLE, LEFT
+    for seed, step in ((3, 0), (5, 60), (1, 60), (4, 120)):  # the oracle: FAST, IDLE, SLOW (red), RIGHT
         ours = ask_once("seen", seed, learned, step)[0]
         truth = ask_once("seen", seed, oracle, step)[0]
         assert ours.parsed and not ours.fallback and ours.plan.strip()
