@@ -55,7 +55,7 @@ V0_FLOOR_MPS = 0.1  # the IDM's smallest desired speed
 CAP_MARGIN_M = 0.2  # never drive closer than this to a leader in one plan
 
 
-def _jit(fn):
+def traffic_jit(fn):
     """njit(cache=True, nogil=True), or without the disk cache where numba finds no writable location
     (a read-only install without a user cache dir): numba raises at decoration time then."""
     try:
@@ -105,7 +105,7 @@ def dot2_modes() -> tuple[int, int]:
     return modes[0], modes[1]
 
 
-@_jit
+@traffic_jit
 def _dot2(r0, r1, a, b, mode):
     if mode == 1:
         return fma(r0, a, r1 * b)
@@ -114,19 +114,19 @@ def _dot2(r0, r1, a, b, mode):
     return r0 * a + r1 * b
 
 
-@_jit
+@traffic_jit
 def _max(a, b):
     """np.maximum: a NaN propagates; of two equal values the first."""
     return a if (a >= b or a != a) else b
 
 
-@_jit
+@traffic_jit
 def _min(a, b):
     """np.minimum."""
     return a if (a <= b or a != a) else b
 
 
-@_jit
+@traffic_jit
 def _argmin_update(j, best, e, g):
     """One step of np.argmin's scan: the first minimum, the first NaN if any (it then stays)."""
     if best != best:
@@ -136,7 +136,7 @@ def _argmin_update(j, best, e, g):
     return j, best
 
 
-@_jit
+@traffic_jit
 def _cell(x, y, ox, oy, cell, nx, ny):
     """PointGrid.near's cell of (x, y), or -1 outside the grid."""
     fx, fy = (x - ox) // cell, (y - oy) // cell
@@ -181,7 +181,7 @@ PT_COLUMNS = 7  # pt: x, y, heading of each lane point, its difference to the ne
 PO_COLUMNS = PATH_LEN + 1  # path_offset columns
 
 
-@_jit
+@traffic_jit
 def state_offsets(n, e, nl, ns):
     """Where a TrafficState's arrays start in its buffers (pool n, e entries, nl lanes with the dummy, ns
     siblings per lane):
@@ -236,7 +236,7 @@ def state_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[st
     }
 
 
-@_jit
+@traffic_jit
 def table_offsets(nl, t, n_succ, cells, n_grid, ns):
     """Where a LaneTable's arrays start in its buffers (nl lanes with the dummy, t points): int (lane_i,
     siblings, succ_start, succ_index, grid_start, grid_index, pt_lane, length), float (lane_f,
@@ -287,13 +287,13 @@ def table_views(ibuf: np.ndarray, fbuf: np.ndarray, bbuf: np.ndarray) -> dict[st
     }
 
 
-@_jit
+@traffic_jit
 def _table(tib):
     """table_offsets of a table's int buffer."""
     return table_offsets(tib[0], tib[1], tib[2], tib[3], tib[4], tib[8])
 
 
-@_jit
+@traffic_jit
 def _light_stop(i, ib, fb, pa, lot, nl, dummy, entry_s, entry_hl, entry_v, lane_light, comfort_decel):
     """Distance from car i's front to the stop line of a light that holds it (inf: none): the start of
     the first lane among its next two whose light is red, or yellow with room to stop comfortably."""
@@ -314,7 +314,7 @@ def _light_stop(i, ib, fb, pa, lot, nl, dummy, entry_s, entry_hl, entry_v, lane_
     return INF
 
 
-@_jit
+@traffic_jit
 def plan_leaders(
     ib, fb, bb, tib, tfb, tbb, m, n_lane_changes, n_dead_ends, any_override, time_s,
     has_ego, ego_x, ego_y, ego_yaw, ego_speed, peds, lane_light, comfort_decel, min_gap,
@@ -580,7 +580,7 @@ def plan_leaders(
     return k, v0, cap
 
 
-@_jit
+@traffic_jit
 def idm4(m, v, v0, gaps, speeds, k, max_accel, comfort_decel, time_headway, min_gap, max_decel):
     """idm.idm_acceleration for delta = 4 (the same operations in the same order); gaps / speeds: the
     candidates of vehicle i at [3 i + q] (flat)."""
@@ -607,7 +607,7 @@ def idm4(m, v, v0, gaps, speeds, k, max_accel, comfort_decel, time_headway, min_
     return acc
 
 
-@_jit
+@traffic_jit
 def plan_finish(m, v, acc, cap, dt, interval, any_frozen, frozen):
     """Speeds after dt (written to v) and displacements per control step (returned: the displacement over
     dt, capped by leaders and stop lines, / `interval`)."""
@@ -628,7 +628,7 @@ def plan_finish(m, v, acc, cap, dt, interval, any_frozen, frozen):
     return ds
 
 
-@_jit
+@traffic_jit
 def refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed):
     """state.refresh_vehicle: vehicle i's cached path and lane attributes from its path, lane change
     and commitment; returns the change of n_dead_ends. The squares of the desired speeds use pow(x, y) with
@@ -686,7 +686,7 @@ def refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed):
     return int(end < INF) - int(was_dead)
 
 
-@_jit
+@traffic_jit
 def poses(m, ib, fb, bb, tib, tfb, tbb):
     """xy and heading of vehicles 0..m-1 on their lane centrelines (linear interpolation)."""
     n, e, nl, ns = ib[0], ib[1], ib[2], ib[3]
@@ -702,7 +702,7 @@ def poses(m, ib, fb, bb, tib, tfb, tbb):
         fb[vf + V_HEADING * n + i] = tfb[idx + 2] + tfb[idx + 5] * f
 
 
-@_jit
+@traffic_jit
 def _next_lane(i, pick, ib, fb, bb, tib, tfb, tbb, curve_speed):
     """One turn of advance_lane's loop: vehicle i leaves its lane for path[i, 1], `pick` becomes the path's
     last lane. Returns the change of n_dead_ends."""
@@ -718,7 +718,7 @@ def _next_lane(i, pick, ib, fb, bb, tib, tfb, tbb, curve_speed):
     return refresh(i, ib, fb, bb, tib, tfb, tbb, curve_speed)
 
 
-@_jit
+@traffic_jit
 def step(
     ib, fb, bb, tib, tfb, tbb, curve_speed,
     m, n_lane_changes, n_dead_ends, any_override, any_frozen, time_s, plan_now, ds,
@@ -779,7 +779,7 @@ def step(
     return ds, completed, dead, waiting, single
 
 
-@_jit
+@traffic_jit
 def take_picks(m, draws, ib, fb, bb, tib, tfb, tbb, curve_speed):
     """Finishes the cars `step` left at a lane end with one random pick each: draws[k] (Generator.random(),
     in slot order) picks the k-th one's new last lane as choose_successor does. Returns the change of

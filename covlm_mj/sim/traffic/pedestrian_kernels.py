@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from covlm_mj.sim.traffic.kernels import _jit
+from covlm_mj.sim.traffic.kernels import traffic_jit
 
 WALK = 0  # the pedestrians' walking mode (pedestrians.WALK)
 
 
-@_jit
+@traffic_jit
 def walk_sidewalks(
     s: np.ndarray,
     rate: np.ndarray,
