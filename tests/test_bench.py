@@ -64,7 +64,12 @@ def _check_peers(data, town):
 
 
 def _check_batched(data, town):
-    assert data["batched"]
+    b = data["batched"]
+    assert b["town"] == town and {"regular", "covlm", "processes", "train"} <= set(b)
+    for mode in ("regular", "covlm"):
+        assert b[mode]["single env"]["world_steps_per_s"]["median"] > 0
+        assert all(r["x_single"] > 0 for k, r in b[mode].items() if k.startswith("K="))
+    assert all(r["overhead_ratio"] > 0 for k, r in b["regular"].items() if k.startswith("K="))
 
 
 CHECKS = {name[len("_check_") :]: fn for name, fn in list(globals().items()) if name.startswith("_check_")}
@@ -75,7 +80,7 @@ def run_quick_bench(tmp_path, sections: tuple[str, ...]) -> str:
     single-threaded llvmpipe stays out of this one); checks the JSON, the table and the markdown."""
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"
-    picked = [a for s in sections for a in ("--section", s)] if sections != SECTIONS else []
+    picked = [a for s in sections for a in ("--section", s)]
     args = ["bench", "--quick", "--repeats", "1", "--out", str(out), "--md", str(md), *picked]
     result = subprocess.run(
         [sys.executable, "-m", "covlm_mj.cli.main", *args], capture_output=True, text=True
