@@ -107,7 +107,8 @@ def vlm_dataset(
     view_width: int = typer.Option(256, help="Width of each recorded view (height: half of it)."),
     reasoner: str = typer.Option(
         "v1",
-        help="The oracle's rules for the labels: v1, v2 (turns, yielding) or v3 (v2, plans with distance).",
+        help="The oracle's rules for the labels: v1, v2 (turns, yielding), v3 (v2, plans with distance) "
+        "or v4 (v3 in words the plan embedding tells apart).",
     ),
     lights: str | None = typer.Option(
         None,

@@ -255,6 +255,22 @@ def test_random_picks_possible_scenarios():
     assert sc.active == sc.current.active and sc.critical_objects() == sc.current.critical_objects()
 
 
+def test_random_weights_set_each_choices_share_among_the_possible_ones():
+    """random_stopped: a stopped car in half of Town02's episodes; an impossible choice's share is the
+    others' (cut_in needs a second lane), so 2:1 of 3 weights becomes 2:1:1 over the three possible."""
+    t02 = load_town("town02")
+    sc = make_scenario("random_stopped")
+    picks = [sc._pick(t02, np.random.default_rng(seed)).name for seed in range(400)]
+    share = picks.count("stopped_vehicle") / len(picks)
+    assert 0.43 < share < 0.57
+    assert set(picks) == {"stopped_vehicle", "pedestrian_stepping_out", "oncoming_turn"}
+    odd = make_scenario({"type": "random", "choices": ["cut_in", "stopped_vehicle"], "weights": [5, 1]})
+    assert {odd._pick(t02, np.random.default_rng(s)).name for s in range(20)} == {"stopped_vehicle"}
+    for bad in ([1], [1, -1], [0, 0], [1, float("nan")]):
+        with pytest.raises(ValueError, match=r"weights .* must be 2 finite numbers >= 0"):
+            make_scenario({"type": "random", "choices": ["cut_in", "stopped_vehicle"], "weights": bad})
+
+
 def test_full_pool_takes_over_an_npc():
     sc, _, log = drive("town03", "cut_in", 0, start_up, max_t=10, density="regular", extra=False)
     assert sc.active and sc.slot is not None and sc.tm.active.sum() == TrafficConfig().counts[0]

@@ -14,3 +14,4 @@ construction_default: {type: construction}
 red_light_runner_default: {type: red_light_runner}
 random_default: {type: random}
 random_vehicles: {type: random, choices: [cut_in, stopped_vehicle, oncoming_turn]}
+random_stopped: {type: random, choices: [stopped_vehicle, pedestrian_stepping_out, oncoming_turn], weights: [2, 1, 1]}

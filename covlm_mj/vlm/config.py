@@ -25,7 +25,8 @@ class GuidanceConfig:
     # The seg / oracle rules (`vlm.reasoning`): v1, those of every run before reasoner v2 (default, so
     # that their configs, which lack this key, replay the plans they trained with); v2: the corridor
     # follows the next turn, SLOW to give way at junctions, "stop" in the plan when close; v3: v2 whose
-    # plans also say the critical object's distance, closing speed and urgency (`vlm.plan_details`).
+    # plans also say the critical object's distance, closing speed and urgency (`vlm.plan_details`); v4:
+    # v3's details led by what to do, the distance as a band, in words MiniLM tells apart.
     reasoner: str = "v1"
     model: str | None = None  # hf: hub id or local folder (None: the shipped one); openai: served name
     device: str = "cpu"

@@ -1,5 +1,7 @@
-"""What a plan says beyond its meta-action (reasoner v3): the critical object's distance, how fast the gap
-closes and how urgent it is, in words ("The car is about 4 m away and not moving: act now.").
+"""What a plan says beyond its meta-action (reasoners v3 and v4): the critical object's distance, how fast
+the gap closes and how urgent it is, in words. v3: "The car is about 4 m away and not moving: act now.";
+v4 leads with what to do and says the distance as a band: "Stop now: the car is very close, about 4 m
+away, and not moving." (MiniLM, the plan embedding, hardly tells v3's numbers apart; v4's words it does).
 
 The meta-action's one-hot says SLOW alike at 30 m and at 3 m; the plan embedding (the paper's omega_t)
 can say more only if the plan's words do. Numbers are rounded to a few steps, so that plans repeat and
@@ -43,17 +45,40 @@ def urgency_words(a: Assessment, cfg: ReasonerConfig) -> str:
     return "act soon" if a.ttc <= cfg.slow_ttc_s else "no hurry"
 
 
+BANDS = ((5.0, "very close"), (15.0, "close"), (30.0, "some way off"))  # upper bound (m), words; else far
+CLOSE_STOP_M = 8.0  # a stop plan nearer than this: "Stop now", farther: "Brake to a stop"
+
+
+def distance_band(m: float) -> str:
+    """`very close` (< 5 m), `close` (< 15 m), `some way off` (< 30 m) or `far away`."""
+    return next((words for upper, words in BANDS if m < upper), "far away")
+
+
+def instruction_words(a: Assessment, cfg: ReasonerConfig) -> str:
+    """v4's leading instruction: a stop plan's `Stop now` / `Brake to a stop`, else by time to conflict
+    `Brake now` (within URGENT_S), `Brake soon` (within the slow-down horizon) or `No hurry`."""
+    assert a.critical is not None
+    if a.stop:
+        return "Stop now" if a.critical.distance < CLOSE_STOP_M else "Brake to a stop"
+    if a.ttc < URGENT_S:
+        return "Brake now"
+    return "Brake soon" if a.ttc <= cfg.slow_ttc_s else "No hurry"
+
+
 def details(a: Assessment, context: DrivingContext, cfg: ReasonerConfig) -> str:
-    """The sentence a v3 plan adds about its critical object; '' without one."""
+    """The sentence a v3 / v4 plan adds about its critical object; '' without one."""
     d = a.critical
     if d is None:
         return ""
     v_ego = max(context.speed_kmh / 3.6, 0.0)
-    kind = KIND_NAMES.get(d.kind, "object")
-    return (
-        f"The {kind} is about {rounded_distance(d.distance)} m away and {motion_words(a, v_ego)}: "
-        f"{urgency_words(a, cfg)}."
-    )
+    kind, metres = KIND_NAMES.get(d.kind, "object"), rounded_distance(d.distance)
+    motion = motion_words(a, v_ego)
+    if cfg.detail_bands:
+        return (
+            f"{instruction_words(a, cfg)}: the {kind} is {distance_band(d.distance)}, about {metres} m away, "
+            f"and {motion}."
+        )
+    return f"The {kind} is about {metres} m away and {motion}: {urgency_words(a, cfg)}."
 
 
 def answers(a: Assessment, context: DrivingContext, cfg: ReasonerConfig) -> tuple[str, str, str]:

@@ -89,16 +89,23 @@ class ReasonerConfig:
     # Reasoner v3 = v2 + plans that carry the critical object's distance, closing speed and urgency in
     # words (`plan_details`), which the meta-action's one-hot cannot
     plan_details: bool = False
+    # Reasoner v4 = v3 whose detail sentence leads with what to do and says the distance as a band ("Stop
+    # now: the vehicle is very close, about 2 m away, and not moving."). MiniLM maps v3's numbers to nearly
+    # one vector (cosine 0.99 between 2 m and 9 m), the bands and the leading instruction it tells apart
+    detail_bands: bool = False
 
 
 REASONER_V2 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_plans=True)
 REASONER_V3 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_plans=True, plan_details=True)
-REASONER_VERSIONS = {"v1": ReasonerConfig(), "v2": REASONER_V2, "v3": REASONER_V3}
+REASONER_V4 = ReasonerConfig(
+    follow_turns=True, yield_at_junctions=True, stop_plans=True, plan_details=True, detail_bands=True
+)
+REASONER_VERSIONS = {"v1": ReasonerConfig(), "v2": REASONER_V2, "v3": REASONER_V3, "v4": REASONER_V4}
 
 
 def reasoner_rules(version: str) -> ReasonerConfig:
     """The rules of a named reasoner version (v1: every run before v2; v2: turns, yielding, stop; v3: v2
-    with the critical object's distance, closing speed and urgency in the plan)."""
+    with the critical object's distance, closing speed and urgency in the plan; v4: v3 in bands)."""
     if version not in REASONER_VERSIONS:
         raise ValueError(f"unknown reasoner {version!r}; choose one of {', '.join(REASONER_VERSIONS)}")
     return REASONER_VERSIONS[version]

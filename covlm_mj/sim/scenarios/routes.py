@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -192,10 +193,12 @@ class Construction(Scenario):
 @register_scenario("random")
 @dataclass(eq=False)
 class RandomScenario(Scenario):
-    """One of `choices` (names or presets) that is possible in the town, drawn per episode (seeded): in
-    plan_route if the env calls it, else in reset."""
+    """One of `choices` (names or presets) that is possible in the town, drawn per episode (seeded) with
+    probabilities proportional to `weights` (empty: uniform): in plan_route if the env calls it, else in
+    reset."""
 
     choices: tuple[str, ...] = ()  # empty: every registered scenario but this one and those needing lights
+    weights: tuple[float, ...] = ()  # one per choice, >= 0; the impossible ones' share goes to the others
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -203,12 +206,24 @@ class RandomScenario(Scenario):
             n for n, c in SCENARIOS.items() if not issubclass(c, RandomScenario) and not c.needs_lights
         ]
         self.options = [make_scenario(c, route_length_m=self.route_length_m) for c in names]
+        weights = tuple(float(w) for w in self.weights)
+        finite = all(math.isfinite(w) and w >= 0 for w in weights)
+        valid = len(weights) == len(names) and finite and any(weights)
+        if weights and not valid:
+            raise ValueError(
+                f"random scenario: weights {list(self.weights)} must be {len(names)} finite numbers >= 0 "
+                f"(one per choice: {', '.join(names)}), not all 0"
+            )
+        self.option_weights = weights
         self.current: Scenario | None = None
         self._pending: Scenario | None = None
 
     def _pick(self, town: Town, rng: np.random.Generator) -> Scenario:
-        ok = [s for s in self.options if s.possible(town)] or self.options
-        return ok[int(rng.integers(len(ok)))]
+        ok = [i for i, s in enumerate(self.options) if s.possible(town)] or list(range(len(self.options)))
+        if self.option_weights and any(self.option_weights[i] for i in ok):
+            p = np.array([self.option_weights[i] for i in ok])
+            return self.options[ok[int(rng.choice(len(ok), p=p / p.sum()))]]
+        return self.options[ok[int(rng.integers(len(ok)))]]
 
     def plan_route(self, town: Town, rng: np.random.Generator) -> Route | None:
         self._pending = self._pick(town, rng)
