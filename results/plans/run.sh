@@ -10,24 +10,38 @@
 # each evaluated on the 50 eval routes of both towns (the sweep) and on the unseen town's 20
 # `stopped_vehicle` routes. Resumable: a rerun skips finished jobs and evaluations. Code pinned in a
 # worktree (runs/plans/code at COMMIT).
+# Part 2 (code pinned at COMMIT2 in runs/plans/code2, which adds reasoner v4 and scenario weights): the
+# stopped car was passed by none of v3's 60 episodes, and MiniLM maps v3's distances to nearly one vector.
+#   v4-stop        guidance.reasoner=v4 (details in words MiniLM tells apart), env.scenario=random_stopped
+#                  (a stopped car in half the training episodes, else a pedestrian or an oncoming turn)
+#   v4-stop-noemb  the same, guidance.plan_embedding=false
+# Part 3: v1, v3 and v4-stop on the seen town's 50 validation routes (the rule for the default reasoner,
+# results/plans/README.md, written before these evaluations).
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
 COMMIT=${COMMIT:-b2abafd}
+COMMIT2=${COMMIT2:-a95f06c}
 CODE=$ROOT/runs/plans/code
 export MUJOCO_GL=egl
 mkdir -p runs/plans
 [ -d "$CODE" ] || git worktree add -q --detach "$CODE" "$COMMIT"
+[ -d "$ROOT/runs/plans/code2" ] || git worktree add -q --detach "$ROOT/runs/plans/code2" "$COMMIT2"
 run_in() { (cd "$CODE" && PYTHONPATH=$CODE COVLM_TOWNS_PATH=$CODE/assets/towns \
   /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" "$@"); }
 common=(--methods covlm --seeds 0-2 --timesteps 50000 --episodes 50 --train-town carla_town02
-  --towns carla_town02,carla_town03 --preset fast --set env.scenario=random_default
+  --towns carla_town02,carla_town03 --preset fast
   --cpus-per-job 2 --parallel 1)
-for variant in v3 v3-noemb v1; do
+for variant in v3 v3-noemb v1 v4-stop v4-stop-noemb; do
+  CODE=$ROOT/runs/plans/code
   case $variant in
-    v3) sets=(--set guidance.reasoner=v3) ;;
-    v3-noemb) sets=(--set guidance.reasoner=v3 --set guidance.plan_embedding=false) ;;
-    v1) sets=(--set guidance.reasoner=v1) ;;
+    v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
+    v3-noemb) sets=(--set env.scenario=random_default --set guidance.reasoner=v3
+      --set guidance.plan_embedding=false) ;;
+    v1) sets=(--set env.scenario=random_default --set guidance.reasoner=v1) ;;
+    v4-stop) CODE=$ROOT/runs/plans/code2; sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped) ;;
+    v4-stop-noemb) CODE=$ROOT/runs/plans/code2
+      sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped --set guidance.plan_embedding=false) ;;
   esac
   run_in -m cli.main sweep "${common[@]}" "${sets[@]}" --out "$ROOT/runs/plans/$variant" \
     >> "runs/plans/$variant.log" 2>&1
@@ -37,5 +51,16 @@ for variant in v3 v3-noemb v1; do
     [ -f "$run/model.zip" ] && [ ! -f "$out/metrics.json" ] && run_in -m cli.main eval --model "$run" \
       --town carla_town03 --scenario stopped_vehicle --episodes 20 --workers 2 --out "$out" \
       >> runs/plans/stopped.log 2>&1
+  done
+done
+# Part 3: the seen town's validation routes (never its eval routes) for the default reasoner
+CODE=$ROOT/runs/plans/code2
+for variant in v1 v3 v4-stop; do
+  for seed in 0 1 2; do
+    run=$ROOT/runs/plans/$variant/runs/covlm-seed$seed
+    out=$ROOT/runs/plans/validation/$variant/covlm-seed$seed
+    [ -f "$run/model.zip" ] && [ ! -f "$out/metrics.json" ] && run_in -m cli.main eval --model "$run" \
+      --town carla_town02 --split validation --episodes 50 --workers 2 --out "$out" \
+      >> runs/plans/validation.log 2>&1
   done
 done
