@@ -11,6 +11,7 @@ from scipy import stats as scipy_stats
 
 from covlm_mj.evaluation.heldout import POOLED_TOWN
 from covlm_mj.evaluation.rliable_stats import (
+    HELDOUT_POOL,
     POOLED,
     RliableConfig,
     aggregate_rows,
@@ -43,6 +44,24 @@ def test_scores_are_runs_by_towns_and_pooled_takes_the_towns_every_run_has():
     pooled = score_matrices(per_town)[POOLED]
     assert pooled["covlm"].shape == (3, 2) and pooled["rl"].shape == (2, 2)
     np.testing.assert_allclose(pooled["covlm"][:, 1] - pooled["covlm"][:, 0], 1.0)
+
+
+def test_the_held_out_pool_leaves_the_unseen_town_and_the_other_towns_out():
+    """`covlm eval --town heldout` also drives the unseen town (its own eval routes): the pool's task
+    takes the held-out towns alone, so its P(x > y) does not count the unseen row's episodes twice."""
+    towns = ("carla_town02", "carla_town03", "carla_town01", "carla_town10hd", "proc_grid_1000000")
+    results = [
+        result(m, s, t, 0.1 * s + i) for m in ("covlm", "rl") for s in range(3) for i, t in enumerate(towns)
+    ]
+    matrices = score_matrices(run_scores(results, FAST, lambda m: m["method"]))
+    assert matrices[POOLED]["covlm"].shape == (3, 5)
+    pool = matrices[HELDOUT_POOL]["rl"]
+    assert pool.shape == (3, 3)  # Town01, Town10HD, the grid: not the seen or the unseen town
+    np.testing.assert_allclose(pool[:, 0], [2.0, 2.1, 2.2])
+    only_pool = [r for r in results if r[1]["town"] not in towns[:2]]
+    assert HELDOUT_POOL not in score_matrices(run_scores(only_pool, FAST, lambda m: m["method"]))  # = pooled
+    summary = rliable_summary(results, FAST, first="covlm")
+    assert "covlm > rl" in summary["tasks"][HELDOUT_POOL]["improvement"]
 
 
 def test_known_values_iqm_and_a_method_that_always_wins():

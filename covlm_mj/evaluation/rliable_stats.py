@@ -5,7 +5,8 @@ rliable's unit is a run's score on a task. Here a run is one trained model (a tr
 town (the evaluation condition) and the score is the run's metric there (SR by default: its success over
 the town's eval routes), as rliable's own Atari scores are a run's mean return per game. Routes are not
 tasks: a route's success is 0 or 1, and the IQM of 0/1 values is itself 0 or 1. Per town the statistics
-are over that town's runs (one task); `pooled` takes every town that all compared runs were evaluated on.
+are over that town's runs (one task); `pooled` takes every town that all compared runs were evaluated on,
+and `held-out pool` those of them in the held-out pool (`evaluation.heldout`: the unseen town left out).
 rliable's median is the median over tasks of the runs' mean, so per town it equals the mean; the IQM (the
 mean of the middle half of all run x task scores) is the one robust to a bimodal method's failed seeds.
 """
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from covlm_mj.atomic import atomic_write
-from covlm_mj.evaluation.heldout import POOLED_TOWN
+from covlm_mj.evaluation.heldout import POOLED_TOWN, pooled_towns
 from covlm_mj.evaluation.results import Result
 from covlm_mj.evaluation.runner import scripted_driver
 from covlm_mj.evaluation.stats import format_interval
@@ -31,6 +32,7 @@ from covlm_mj.viz.eval_plots import town_label
 
 AGGREGATES = ("IQM", "mean", "median", "optimality gap")
 POOLED = "pooled"
+HELDOUT_POOL = "held-out pool"
 IMPROVES = " > "  # "COVLM-RL > RL": the key of P(COVLM-RL > RL)
 
 
@@ -84,18 +86,21 @@ def run_scores(
 
 
 def score_matrices(per_town: dict[str, dict[str, dict[str, float]]]) -> dict[str, dict[str, np.ndarray]]:
-    """Task set (a town, or `pooled`) -> label -> (runs, towns) scores; pooled: the towns every run of
-    every label was evaluated on (no pooled entry unless there are two such towns)."""
+    """Task set (a town, `pooled` or `held-out pool`) -> label -> (runs, towns) scores; pooled: the towns
+    every run of every label was evaluated on; the held-out pool: those of them in the pool (no pooled
+    entry unless there are two such towns)."""
     out = {
         town: {k: np.array(list(v.values()))[:, None] for k, v in by.items()} for town, by in per_town.items()
     }
     labels = list(dict.fromkeys(k for by in per_town.values() for k in by))
     runs = {k: set().union(*(set(by.get(k, {})) for by in per_town.values())) for k in labels}
     towns = [t for t, by in per_town.items() if all(set(by.get(k, {})) == runs[k] for k in labels)]
-    if len(towns) > 1:
-        out[POOLED] = {
-            k: np.array([[per_town[t][k][r] for t in towns] for r in sorted(runs[k])]) for k in labels
-        }
+    pool = set(pooled_towns())
+    for name, chosen in ((POOLED, towns), (HELDOUT_POOL, [t for t in towns if t in pool])):
+        if len(chosen) > 1 and (name == POOLED or len(chosen) < len(towns)):
+            out[name] = {
+                k: np.array([[per_town[t][k][r] for t in chosen] for r in sorted(runs[k])]) for k in labels
+            }
     return out
 
 
@@ -227,7 +232,7 @@ def write_rliable(out_dir: Path, summary: dict[str, Any] | None) -> list[Path]:
 
 
 def _town(task: str) -> str:
-    return task if task == POOLED else town_label(task)
+    return task if task in (POOLED, HELDOUT_POOL) else town_label(task)
 
 
 def interval_text(interval: Sequence[float]) -> str:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from covlm_mj.evaluation.paper import PAPER_EPISODES, paper_row
-from covlm_mj.evaluation.rliable_stats import IMPROVES, POOLED, interval_text
+from covlm_mj.evaluation.rliable_stats import HELDOUT_POOL, IMPROVES, POOLED, interval_text
 from covlm_mj.towns.registry import ALIASES
 from covlm_mj.viz.eval_plots import town_label
 
@@ -58,7 +58,9 @@ def improvement_findings(stats: Mapping[str, Any] | None) -> list[str]:
             continue
         parts = [f"P({pair}) = {interval_text(v)}" for pair, v in pairs.items()]
         decided = [pair.split(IMPROVES) for pair, (_, lo, hi) in pairs.items() if lo > 0.5 or hi < 0.5]
-        where = "pooled over the towns" if task == POOLED else f"on {town_label(task)}"
+        where = {POOLED: "pooled over the towns", HELDOUT_POOL: "over the held-out pool"}.get(
+            task, f"on {town_label(task)}"
+        )
         if not decided:
             verdict = "every interval includes 0.5, so no comparison is decided"
         else:
