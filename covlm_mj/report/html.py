@@ -43,6 +43,8 @@ from covlm_mj.report.collect import Clip, Evaluation, ReportInputs, collect, sho
 from covlm_mj.report.compute import CAPTION as COMPUTE_CAPTION
 from covlm_mj.report.compute import compute_rows
 from covlm_mj.report.headline import headline
+from covlm_mj.report.routes import CAPTION as ROUTES_CAPTION
+from covlm_mj.report.routes import route_rows
 from covlm_mj.viz.curves import plot_seed_bands
 from covlm_mj.viz.eval_plots import METHOD_NAMES, plot_metrics, town_label
 from covlm_mj.viz.rliable_plots import plot_aggregates, plot_improvement, plot_profiles
@@ -121,6 +123,9 @@ def tables(
         if rows:
             caption = "Where the ego was hit (collision endings; front: it drove into the object)"
             out.append(Table("collision-sides", caption, header, rows))
+    header, rows = route_rows(inputs.evaluations)
+    if rows:
+        out.append(Table("routes", ROUTES_CAPTION, header, rows))
     if inputs.evaluations:
         out.append(provenance_table(inputs.evaluations))
     header, rows = compute_rows([folder for _, folder in inputs.sources])
