@@ -121,6 +121,27 @@ def test_relative_prototypes_score_known_cases(reference, action, agrees):
     assert {m for m in range(5) if (margins[m] >= 0).all()} == agrees
 
 
+@pytest.mark.parametrize(
+    ("speed", "action", "agrees_plain", "agrees_stop"),
+    [
+        (5.0, [0.05, 0.0], True, False),  # crawling at 5 km/h "keeps a lower velocity", but is no stop
+        (5.0, [-0.3, 0.0], True, True),  # braking: both
+        (0.5, [0.05, 0.0], True, True),  # standing (below 1 km/h) and holding: stopped
+        (15.0, [0.05, 0.0], False, False),
+    ],
+)
+def test_a_stop_plan_asks_slow_for_the_brake_until_the_car_stands(speed, action, agrees_plain, agrees_stop):
+    """guidance.stop_reference: the reference's third entry (1: the plan says stop) narrows SLOW."""
+    for flag, expected in ((0.0, agrees_plain), (1.0, agrees_stop)):
+        assert relative_agreement(np.array(action), np.array([0.0, speed, flag]), S) is expected
+    assert (
+        relative_agreement(np.array(action), np.array([0.0, speed]), S) is agrees_plain
+    )  # 2 entries: as before
+    head = ConsistencyHead("relative")
+    loss, _ = head.loss(th.tensor([[0.05, 0.0]]), th.tensor([S]), th.tensor([[0.0, 5.0, 1.0]]))
+    assert loss.item() == pytest.approx(0.15)  # pushed to u <= -0.1
+
+
 def test_relative_loss_stops_pushing_once_consistent():
     head = ConsistencyHead("relative")
     reference = th.tensor([[0.0, 15.0], [0.0, 15.0]])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
@@ -86,6 +88,38 @@ def test_reference_action_and_route_hint_ablation():
         venv.step(np.array([[0.5, 0.0]], np.float32))
     assert seen and all(c.next_option == NO_ROUTE_HINT and c.distance_m == 0.0 for c in seen)
     assert all(c.turn_m == 0.0 and c.turn_deg == 0.0 for c in seen)  # nor the turn's shape
+    venv.close()
+
+
+class StopBackend(CountingBackend):
+    """Says "stop" (SLOW) to env 0 and SLOW without a stop to the others."""
+
+    def _query(self, queries):
+        out = []
+        for q in queries:
+            plan = (
+                "The ego vehicle should stop. Meta-action: SLOW"
+                if q.stream == 0
+                else "Slow down. Meta-action: SLOW"
+            )
+            answers = lambda hs, ims, plan=plan: ["..." if len(h) < 6 else plan for h in hs]  # noqa: E731
+            out += converse(answers, self.prompts, [q.context], [None], self.name)
+        return out
+
+
+@pytest.mark.parametrize("stop_reference", [False, True])
+def test_a_stop_plan_reaches_the_reference_only_when_asked(stop_reference):
+    env_fn = lambda: DrivingEnv(town="town02", traffic=TrafficConfig(density="empty"))  # noqa: E731
+    cfg = GuidanceConfig(backend="seg", every_n_steps=5, view_width=128, view_height=64, embedding="hashing")
+    cfg = dataclasses.replace(cfg, stop_reference=stop_reference)
+    venv = GuidanceVecEnv(DummyVecEnv([env_fn] * 2), Guidance(cfg, StopBackend(), PlanEmbedder(hashing=True)))
+    venv.seed(0)
+    obs = venv.reset()
+    width = 3 if stop_reference else 2
+    assert obs[REFERENCE_KEY].shape == (2, width) and venv.observation_space[REFERENCE_KEY].shape == (width,)
+    if stop_reference:
+        assert obs[REFERENCE_KEY][:, 2].tolist() == [1.0, 0.0]
+    assert venv.observation_space.contains({k: v[0] for k, v in obs.items()})
     venv.close()
 
 

@@ -26,7 +26,7 @@ class MetaActionRolloutSamples(NamedTuple):
     advantages: th.Tensor
     returns: th.Tensor
     meta_actions: th.Tensor
-    references: th.Tensor  # (B, 2) [d_r, speed km/h]; zeros when the env gives none
+    references: th.Tensor  # (B, R) [d_r, speed km/h(, stop)]; zeros when the env gives none
 
 
 class MetaActionRolloutBuffer(DictRolloutBuffer):
@@ -35,14 +35,16 @@ class MetaActionRolloutBuffer(DictRolloutBuffer):
     def reset(self) -> None:
         super().reset()
         self.meta_actions = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
-        self.references = np.zeros((self.buffer_size, self.n_envs, 2), dtype=np.float32)
+        space = getattr(self.observation_space, "spaces", {}).get(REFERENCE_KEY)
+        width = int(space.shape[0]) if space is not None else 2
+        self.references = np.zeros((self.buffer_size, self.n_envs, width), dtype=np.float32)
 
     def add(self, obs: dict[str, np.ndarray], *args, **kwargs) -> None:  # type: ignore[override]
         if META_ACTION_KEY not in obs:
             raise KeyError(f"observations need a {META_ACTION_KEY!r} key for the consistency loss")
         self.meta_actions[self.pos] = np.asarray(obs[META_ACTION_KEY]).reshape(self.n_envs, -1).argmax(axis=1)
         if REFERENCE_KEY in obs:
-            self.references[self.pos] = np.asarray(obs[REFERENCE_KEY]).reshape(self.n_envs, 2)
+            self.references[self.pos] = np.asarray(obs[REFERENCE_KEY]).reshape(self.n_envs, -1)
         super().add(obs, *args, **kwargs)
 
     def get(self, batch_size: int | None = None) -> Generator[MetaActionRolloutSamples, None, None]:  # type: ignore[override]

@@ -4,7 +4,9 @@
 the current state, as Table I words it: the current speed v and the route-following steer d_r of the
 pure-pursuit driver at this moment (`action_reference` = [d_r, v km/h] in the observation; the policy
 does not see it). Throttle 0 holds the speed (it coasts gently); m_u, m_d are small margins:
-- SLOW (reduce speed or keep a lower velocity): u <= -m_u, or u <= m_u when v < 12 km/h;
+- SLOW (reduce speed or keep a lower velocity): u <= -m_u, or u <= m_u when v < 12 km/h; a SLOW plan
+  that says "stop" (the reference's optional third entry, `guidance.stop_reference`) keeps the lower
+  velocity only below 1 km/h: it asks for the brake until the car stands;
 - FAST (accelerate or keep a higher speed): u >= m_u, or u >= -m_u when v >= 20 km/h;
 - LEFT / RIGHT (steer / move left or right): d >= max(d_r - m_d, m_d) / d <= min(d_r + m_d, -m_d): at
   least as far as the route needs now (a left turn), and at least m_d off straight;
@@ -37,6 +39,7 @@ PrototypeMode = Literal["relative", "action", "text"]
 PROTOTYPE_MODES = ("relative", "action", "text")
 MARGIN_THROTTLE, MARGIN_STEER = 0.1, 0.1
 SLOW_BELOW_KMH, FAST_ABOVE_KMH = 12.0, 20.0  # "a lower velocity" / "a higher speed" (target 25 km/h)
+STOPPED_BELOW_KMH = 1.0  # a stop plan's "lower velocity": standing
 
 #: Prototype directions in action space [throttle, steer] in MetaAction order.
 ACTION_PROTOTYPES = np.array(
@@ -62,12 +65,16 @@ def relative_margins(
     actions: th.Tensor, reference: th.Tensor, m_u: float = MARGIN_THROTTLE, m_d: float = MARGIN_STEER
 ) -> th.Tensor:
     """(B, 5, 2) signed margins (>= 0: satisfied) of each meta-action's region for actions (B, 2) given
-    references (B, 2) = [d_r, v km/h]; a meta-action with one condition gets a slack second one."""
+    references (B, 2) = [d_r, v km/h], or (B, 3) with a stop flag (1: the plan says stop); a meta-action
+    with one condition gets a slack second one."""
     u, d = actions[:, 0], actions[:, 1]
     d_r, v = reference[:, 0], reference[:, 1]
     zero = th.zeros_like(u)
     never = zero - 1e3
-    slow = th.maximum(-m_u - u, th.where(v < SLOW_BELOW_KMH, m_u - u, never))
+    low = zero + SLOW_BELOW_KMH
+    if reference.shape[1] > 2:
+        low = th.where(reference[:, 2] > 0.5, zero + STOPPED_BELOW_KMH, low)
+    slow = th.maximum(-m_u - u, th.where(v < low, m_u - u, never))
     fast = th.maximum(u - m_u, th.where(v >= FAST_ABOVE_KMH, u + m_u, never))
     left = d - th.maximum(d_r - m_d, zero + m_d)
     right = th.minimum(d_r + m_d, zero - m_d) - d
@@ -78,7 +85,7 @@ def relative_margins(
 
 
 def relative_agreement(action: np.ndarray, reference: np.ndarray, meta_action: int) -> bool:
-    """Whether one action [u, d] lies in `meta_action`'s region given the reference [d_r, v km/h]."""
+    """Whether one action [u, d] lies in `meta_action`'s region given the reference [d_r, v km/h(, stop)]."""
     a = th.as_tensor(np.asarray(action, np.float32).reshape(1, 2))
     r = th.as_tensor(np.asarray(reference, np.float32).reshape(1, -1))
     return bool((relative_margins(a, r)[0, int(meta_action)] >= 0).all())

@@ -28,6 +28,10 @@ class GuidanceConfig:
     # plans also say the critical object's distance, closing speed and urgency (`vlm.plan_details`); v4:
     # v3's details led by what to do, the distance as a band, in words MiniLM tells apart.
     reasoner: str = "v1"
+    # A SLOW plan that says "stop" ("should stop", "Stop now", "brake to a stop": v2-v4's stop plans, or a
+    # VLM's) asks the consistency loss for the brake until the car stands, not just a lower speed: the
+    # plan's words reach the loss through the reference's third entry. Off: every run before it.
+    stop_reference: bool = False
     model: str | None = None  # hf: hub id or local folder (None: the shipped one); openai: served name
     device: str = "cpu"
     dtype: str = "float32"

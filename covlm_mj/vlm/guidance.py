@@ -26,12 +26,14 @@ from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import Dialogue, DialogueLog
 from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
+from covlm_mj.vlm.parser import says_stop
 from covlm_mj.vlm.plan_semantics import SemanticFallback
 from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT, Prompts, load_prompts
 from covlm_mj.vlm.reasoning import reasoner_rules
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
-REFERENCE_KEY = "action_reference"  # [d_r, speed km/h]: the route-following steer and the speed
+REFERENCE_KEY = "action_reference"  # [d_r, speed km/h(, stop)]: the route-following steer, the speed, and
+# with guidance.stop_reference whether the plan in force says stop
 GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding", REFERENCE_KEY)
 FREE_TEXT_BACKENDS = ("hf", "openai")  # models that write their own plans (seg and oracle use templates)
 
@@ -106,12 +108,14 @@ class GuidanceVecEnv(VecEnvWrapper):
         dim = self.embedder.dim if self.embedder is not None else 0
         if self.embedder is not None:
             space["plan_embedding"] = spaces.Box(-1.0, 1.0, (dim,), np.float32)
-        space[REFERENCE_KEY] = spaces.Box(-np.inf, np.inf, (2,), np.float32)
+        self._width = 3 if self.cfg.stop_reference else 2
+        space[REFERENCE_KEY] = spaces.Box(-np.inf, np.inf, (self._width,), np.float32)
         super().__init__(venv, observation_space=spaces.Dict(space))
         self._pursuit = PurePursuitAgent()
         n = venv.num_envs
         self._meta = np.zeros((n, NUM_META_ACTIONS), np.float32)
         self._emb = np.zeros((n, dim), np.float32)
+        self._stop = np.zeros(n, np.float32)  # 1: the plan in force says stop (read with stop_reference)
         self._since = np.zeros(n, np.int64)
         self._dialogues: list[Dialogue | None] = [None] * n
         self._log = DialogueLog(dialogue_log) if dialogue_log is not None else None
@@ -169,6 +173,7 @@ class GuidanceVecEnv(VecEnvWrapper):
         self._meta[indices] = 0.0
         for i, q, d in zip(indices, queries, dialogues, strict=True):
             self._meta[i, int(d.meta_action)] = 1.0
+            self._stop[i] = float(says_stop(d.plan, d.meta_action))
             self._dialogues[i] = d
             self._since[i] = 0
             self._decisions += 1
@@ -198,21 +203,25 @@ class GuidanceVecEnv(VecEnvWrapper):
             return
         terminal = dict(terminal)
         terminal["meta_action"] = self._meta[i].copy()
-        terminal[REFERENCE_KEY] = self._reference(terminal)
+        terminal[REFERENCE_KEY] = self._reference(terminal, self._stop[i : i + 1])
         if self.embedder is not None:
             terminal["plan_embedding"] = self._emb[i].copy()
         info["terminal_observation"] = terminal
 
-    def _reference(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """[d_r, speed km/h] per env (or of one observation): the pure-pursuit driver's steer on the route
-        and the current speed, what `relative` consistency measures the policy's action against."""
+    def _reference(self, obs: dict[str, np.ndarray], stop: np.ndarray | None = None) -> np.ndarray:
+        """[d_r, speed km/h(, stop)] per env (or of one observation, given its `stop`): the pure-pursuit
+        driver's steer on the route and the current speed, what `relative` consistency measures the
+        policy's action against, and with stop_reference whether the plan says stop."""
         wps, measures = np.asarray(obs["waypoints"]), np.asarray(obs["vehicle_measures"])
         if wps.ndim == 2:
-            return self._reference({"waypoints": wps[None], "vehicle_measures": measures[None]})[0]
-        out = np.zeros((len(wps), 2), np.float32)
+            one = {"waypoints": wps[None], "vehicle_measures": measures[None]}
+            return self._reference(one, stop)[0]
+        out = np.zeros((len(wps), self._width), np.float32)
         for i in range(len(wps)):
             steer = self._pursuit.steer(wps[i], float(measures[i][2]))
-            out[i] = min(max(steer, -1.0), 1.0), measures[i][2]
+            out[i, :2] = min(max(steer, -1.0), 1.0), measures[i][2]
+        if self._width > 2:
+            out[:, 2] = self._stop if stop is None else stop
         return out
 
     def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

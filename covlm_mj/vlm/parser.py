@@ -33,7 +33,7 @@ from covlm_mj.vlm.plan_context import (
     subordinate_spans,
     value_action,
 )
-from covlm_mj.vlm.plan_phrases import DRIVELM, DRIVELM_SPAN, PRIORITY, TAG_WORDS
+from covlm_mj.vlm.plan_phrases import DRIVELM, DRIVELM_SPAN, PRIORITY, STOP_PLAN, TAG_WORDS
 
 if TYPE_CHECKING:
     from covlm_mj.vlm.plan_semantics import SemanticFallback, SemanticVerdict
@@ -228,6 +228,11 @@ def _with_fallback(
     why = "conflict " + "/".join(a.name for a in conflict) if conflict else "no rule read the text"
     detail = f"{why}; nearest prototype: {verdict.prototype!r}"
     return ParseResult(verdict.action, True, verdict.evidence, "semantic_fallback", detail, verdict)
+
+
+def says_stop(plan: str, meta_action: MetaAction) -> bool:
+    """Whether a plan asks for a full stop: SLOW with a stop instruction (`plan_phrases.STOP_PLAN`)."""
+    return meta_action == MetaAction.SLOW and STOP_PLAN.search(str(plan)) is not None
 
 
 def parse_plan(text: str, fallback: SemanticFallback | None = None) -> ParseResult:

@@ -216,3 +216,13 @@ DRIVELM: dict[MetaAction, re.Pattern[str]] = {
     I: re.compile(r"\b(?:going|driving|moving)\s+straight\b|\bdriving\s+(?:with|at)\s+(?:a\s+)?"
                   r"(?:normal|constant|moderate|steady)\s+speed\b|\bdriving\s+normally\b", re.I),
 }  # fmt: skip
+
+#: A SLOW plan that asks for a full stop, not just a lower speed (reasoners v2-v4 and free text): "should
+#: stop", "must come to a full stop", "Stop now", "brake to a stop", "bring the car to a halt". Not a
+#: negated one ("should not stop") nor a stop of something else ("stop accelerating", "the stop line").
+STOP_PLAN = re.compile(
+    r"\b(?:should|must|needs?\s+to|has\s+to|have\s+to)\s+(?:come\s+to\s+a\s+(?:full\s+|complete\s+)?)?"
+    r"(?:stop|halt)\b(?!\s+\w+ing\b)|^\s*stop\s+now\b|(?<=[.:!]\s)stop\s+now\b|"
+    r"\b(?:brake|come|bring\s+(?:the\s+\w+\s+)?)\s*to\s+a\s+(?:full\s+|complete\s+)?(?:stop|halt)\b",
+    re.I | re.M,
+)
