@@ -15,6 +15,11 @@
 #   v4-stop        guidance.reasoner=v4 (details in words MiniLM tells apart), env.scenario=random_stopped
 #                  (a stopped car in half the training episodes, else a pedestrian or an oncoming turn)
 #   v4-stop-noemb  the same, guidance.plan_embedding=false
+# Part 4 (code at COMMIT4 in runs/plans/code4: the stop-aware consistency, guidance.stop_reference):
+#   v4-stopcons       reasoner v4 + stop_reference, the default training (no scenario): the default candidate
+#   v4-stopcons-mix   the same with env.scenario=random_stopped
+# each evaluated like the others; the lights sweep's COVLM-RL (results/lights/main: v1, the default
+# training) joins part 3 as the baseline of the default rule (its policies from runs/lights/main).
 # Part 3: v1, v3 and v4-stop on the seen town's 50 validation routes (the rule for the default reasoner,
 # results/plans/README.md, written before these evaluations).
 set -u
@@ -22,17 +27,19 @@ cd "$(dirname "$0")/../.."
 ROOT=$PWD
 COMMIT=${COMMIT:-b2abafd}
 COMMIT2=${COMMIT2:-a95f06c}
+COMMIT4=${COMMIT4:-9857f9b}
 CODE=$ROOT/runs/plans/code
 export MUJOCO_GL=egl
 mkdir -p runs/plans
 [ -d "$CODE" ] || git worktree add -q --detach "$CODE" "$COMMIT"
 [ -d "$ROOT/runs/plans/code2" ] || git worktree add -q --detach "$ROOT/runs/plans/code2" "$COMMIT2"
+[ -d "$ROOT/runs/plans/code4" ] || git worktree add -q --detach "$ROOT/runs/plans/code4" "$COMMIT4"
 run_in() { (cd "$CODE" && PYTHONPATH=$CODE COVLM_TOWNS_PATH=$CODE/assets/towns \
   /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" "$@"); }
 common=(--methods covlm --seeds 0-2 --timesteps 50000 --episodes 50 --train-town carla_town02
   --towns carla_town02,carla_town03 --preset fast
   --cpus-per-job 2 --parallel 1)
-for variant in v3 v3-noemb v1 v4-stop v4-stop-noemb; do
+for variant in v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix; do
   CODE=$ROOT/runs/plans/code
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
@@ -40,6 +47,10 @@ for variant in v3 v3-noemb v1 v4-stop v4-stop-noemb; do
       --set guidance.plan_embedding=false) ;;
     v1) sets=(--set env.scenario=random_default --set guidance.reasoner=v1) ;;
     v4-stop) CODE=$ROOT/runs/plans/code2; sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped) ;;
+    v4-stopcons) CODE=$ROOT/runs/plans/code4
+      sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true) ;;
+    v4-stopcons-mix) CODE=$ROOT/runs/plans/code4
+      sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped) ;;
     v4-stop-noemb) CODE=$ROOT/runs/plans/code2
       sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped --set guidance.plan_embedding=false) ;;
   esac
@@ -55,9 +66,10 @@ for variant in v3 v3-noemb v1 v4-stop v4-stop-noemb; do
 done
 # Part 3: the seen town's validation routes (never its eval routes) for the default reasoner
 CODE=$ROOT/runs/plans/code2
-for variant in v1 v3 v4-stop; do
+for variant in v1 v3 v4-stop v4-stopcons v4-stopcons-mix lights-main; do
   for seed in 0 1 2; do
     run=$ROOT/runs/plans/$variant/runs/covlm-seed$seed
+    [ "$variant" = lights-main ] && run=$ROOT/runs/lights/main/runs/covlm-seed$seed
     out=$ROOT/runs/plans/validation/$variant/covlm-seed$seed
     [ -f "$run/model.zip" ] && [ ! -f "$out/metrics.json" ] && run_in -m cli.main eval --model "$run" \
       --town carla_town02 --split validation --episodes 50 --workers 2 --out "$out" \
