@@ -18,6 +18,8 @@
 # Part 4 (code at COMMIT4 in runs/plans/code4: the stop-aware consistency, guidance.stop_reference):
 #   v4-stopcons       reasoner v4 + stop_reference, the default training (no scenario): the default candidate
 #   v4-stopcons-mix   the same with env.scenario=random_stopped
+#   v4-stopcons-mix-paper  the same with the paper's reward (env.reward.min_speed_kmh=0: standing costs
+#                     nothing; the fast preset's 15 km/h pays v / 15 below it)
 # each evaluated like the others; the lights sweep's COVLM-RL (results/lights/main: v1, the default
 # training) joins part 3 as the baseline of the default rule (its policies from runs/lights/main).
 # Part 3: v1, v3 and v4-stop on the seen town's 50 validation routes (the rule for the default reasoner,
@@ -34,12 +36,19 @@ mkdir -p runs/plans
 [ -d "$CODE" ] || git worktree add -q --detach "$CODE" "$COMMIT"
 [ -d "$ROOT/runs/plans/code2" ] || git worktree add -q --detach "$ROOT/runs/plans/code2" "$COMMIT2"
 [ -d "$ROOT/runs/plans/code4" ] || git worktree add -q --detach "$ROOT/runs/plans/code4" "$COMMIT4"
+evaluate() {  # VARIANT SEED OUT_ROOT LOG ARGS...: `covlm eval` of the arm's policy, skipped when done
+  local run=$ROOT/runs/plans/$1/runs/covlm-seed$2 out=$ROOT/runs/plans/$3/$1/covlm-seed$2 log=$4
+  [ "$1" = lights-main ] && run=$ROOT/runs/lights/main/runs/covlm-seed$2
+  shift 4
+  [ -f "$run/model.zip" ] && [ ! -f "$out/metrics.json" ] && run_in -m cli.main eval --model "$run" "$@" \
+    --workers 2 --out "$out" >> "runs/plans/$log" 2>&1
+}
 run_in() { (cd "$CODE" && PYTHONPATH=$CODE COVLM_TOWNS_PATH=$CODE/assets/towns \
   /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" "$@"); }
 common=(--methods covlm --seeds 0-2 --timesteps 50000 --episodes 50 --train-town carla_town02
   --towns carla_town02,carla_town03 --preset fast
   --cpus-per-job 2 --parallel 1)
-for variant in v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix; do
+for variant in v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper; do
   CODE=$ROOT/runs/plans/code
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
@@ -51,28 +60,24 @@ for variant in v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix; do
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true) ;;
     v4-stopcons-mix) CODE=$ROOT/runs/plans/code4
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped) ;;
+    v4-stopcons-mix-paper) CODE=$ROOT/runs/plans/code4
+      sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped
+        --set env.reward.min_speed_kmh=0) ;;
     v4-stop-noemb) CODE=$ROOT/runs/plans/code2
       sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped --set guidance.plan_embedding=false) ;;
   esac
   run_in -m cli.main sweep "${common[@]}" "${sets[@]}" --out "$ROOT/runs/plans/$variant" \
     >> "runs/plans/$variant.log" 2>&1
   for seed in 0 1 2; do
-    run=$ROOT/runs/plans/$variant/runs/covlm-seed$seed
-    out=$ROOT/runs/plans/stopped/$variant/covlm-seed$seed
-    [ -f "$run/model.zip" ] && [ ! -f "$out/metrics.json" ] && run_in -m cli.main eval --model "$run" \
-      --town carla_town03 --scenario stopped_vehicle --episodes 20 --workers 2 --out "$out" \
-      >> runs/plans/stopped.log 2>&1
+    evaluate "$variant" "$seed" stopped stopped.log --town carla_town03 --scenario stopped_vehicle --episodes 20
   done
 done
-# Part 3: the seen town's validation routes (never its eval routes) for the default reasoner
-CODE=$ROOT/runs/plans/code2
-for variant in v1 v3 v4-stop v4-stopcons v4-stopcons-mix lights-main; do
+# Part 3: the seen town's validation routes (never its eval routes) for the default reasoner; by code4,
+# which reads every arm's config (v1, v3, v4-stop and lights-main were evaluated by code2 at a95f06c, whose
+# evaluation is the same)
+CODE=$ROOT/runs/plans/code4
+for variant in v1 v3 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper lights-main; do
   for seed in 0 1 2; do
-    run=$ROOT/runs/plans/$variant/runs/covlm-seed$seed
-    [ "$variant" = lights-main ] && run=$ROOT/runs/lights/main/runs/covlm-seed$seed
-    out=$ROOT/runs/plans/validation/$variant/covlm-seed$seed
-    [ -f "$run/model.zip" ] && [ ! -f "$out/metrics.json" ] && run_in -m cli.main eval --model "$run" \
-      --town carla_town02 --split validation --episodes 50 --workers 2 --out "$out" \
-      >> runs/plans/validation.log 2>&1
+    evaluate "$variant" "$seed" validation validation.log --town carla_town02 --split validation --episodes 50
   done
 done
