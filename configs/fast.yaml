@@ -36,3 +36,10 @@ env:
   seg_cell: 4
   reward:
     min_speed_kmh: 15.0
+# The reasoner and its stop plans (results/plans, part 4, chosen on the seen town's validation routes by
+# the rule written before the runs: 0.400 against v1's 0.353 over 3 seeds each): reasoner v4 (v2's
+# turns, yielding and "stop" plans, plus the critical object's distance, closing speed and urgency in
+# words), and a SLOW plan that says stop asks the consistency loss for the brake until the car stands.
+guidance:
+  reasoner: v4
+  stop_reference: true

@@ -17,3 +17,7 @@ ppo:
 env:
   reward:
     min_speed_kmh: 0.0
+# The package's reasoner and stop plans, as in the fast preset (the paper has no rule-based reasoner).
+guidance:
+  reasoner: v4
+  stop_reference: true

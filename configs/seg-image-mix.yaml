@@ -13,3 +13,7 @@ methods:
   covlm:
     env:
       seg_camera: front
+# the reasoner its policies trained with (the fast preset's v4 and stop plans came after them)
+guidance:
+  reasoner: v1
+  stop_reference: false

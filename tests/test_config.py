@@ -85,7 +85,8 @@ def test_seg_image_mix_preset_is_the_recipe_of_its_shipped_policies():
     cfg = resolve_config("covlm", "seg-image-mix", sets=sets).to_dict()
     assert cfg["preset"] == "seg-image-mix" and run["preset"] == "fast"
     assert {k: v for k, v in cfg.items() if k != "preset"} == {k: v for k, v in run.items() if k != "preset"}
-    by_sets = resolve_config("covlm", "fast", sets=["env.scenario=random_default", "env.seg_camera=front"])
+    recipe = ["env.scenario=random_default", "env.seg_camera=front", "guidance.reasoner=v1"]
+    by_sets = resolve_config("covlm", "fast", sets=[*recipe, "guidance.stop_reference=false"])
     assert resolve_config("covlm", "seg-image-mix").to_dict() == {
         **by_sets.to_dict(),
         "preset": "seg-image-mix",
