@@ -1,10 +1,10 @@
 """Training configuration: dataclasses for the run, env, PPO, consistency loss and VLM guidance.
 
 A config is resolved in layers, each a nested mapping: the dataclass defaults, a preset file from
-`configs/` (`paper`, `fast`, `seg-image-mix`, `stop-mix`, or a path), the method's recipe (`rl`, `mrl`, `covlm`), the
-preset's own section for that method (`methods: {covlm: ...}`), then overrides (ablation switches and
-`--set key.path=value`). A preset may start from another (`extends: fast`). The fully resolved config is
-saved with every run.
+`configs/` (`paper`, `fast`, `seg-image-mix`, `stop-mix`, or a path), the method's recipe (`rl`, `mrl`,
+`covlm`), the preset's own section for that method (`methods: {covlm: ...}`), then overrides (ablation
+switches and `--set key.path=value`). A preset may start from another (`extends: fast`). The fully
+resolved config is saved with every run.
 """
 
 from __future__ import annotations
