@@ -38,11 +38,14 @@ def motion_words(a: Assessment, v_ego: float) -> str:
     return "moving away" if closing < -0.5 else "keeping its distance"
 
 
+def urgency(a: Assessment, cfg: ReasonerConfig) -> int:
+    """0: the conflict is within URGENT_S, 1: within the slow-down horizon, 2: later or never."""
+    return 0 if a.ttc < URGENT_S else 1 if a.ttc <= cfg.slow_ttc_s else 2
+
+
 def urgency_words(a: Assessment, cfg: ReasonerConfig) -> str:
-    """`act now` (conflict within URGENT_S), `act soon` (within the slow-down horizon), else `no hurry`."""
-    if a.ttc < URGENT_S:
-        return "act now"
-    return "act soon" if a.ttc <= cfg.slow_ttc_s else "no hurry"
+    """v3's words for `urgency`: `act now`, `act soon` or `no hurry`."""
+    return ("act now", "act soon", "no hurry")[urgency(a, cfg)]
 
 
 BANDS = ((5.0, "very close"), (15.0, "close"), (30.0, "some way off"))  # upper bound (m), words; else far
@@ -55,14 +58,12 @@ def distance_band(m: float) -> str:
 
 
 def instruction_words(a: Assessment, cfg: ReasonerConfig) -> str:
-    """v4's leading instruction: a stop plan's `Stop now` / `Brake to a stop`, else by time to conflict
-    `Brake now` (within URGENT_S), `Brake soon` (within the slow-down horizon) or `No hurry`."""
+    """v4's leading instruction: a stop plan's `Stop now` / `Brake to a stop`, else by `urgency`
+    `Brake now`, `Brake soon` or `No hurry`."""
     assert a.critical is not None
     if a.stop:
         return "Stop now" if a.critical.distance < CLOSE_STOP_M else "Brake to a stop"
-    if a.ttc < URGENT_S:
-        return "Brake now"
-    return "Brake soon" if a.ttc <= cfg.slow_ttc_s else "No hurry"
+    return ("Brake now", "Brake soon", "No hurry")[urgency(a, cfg)]
 
 
 def details(a: Assessment, context: DrivingContext, cfg: ReasonerConfig) -> str:

@@ -219,9 +219,12 @@ class RandomScenario(Scenario):
         self._pending: Scenario | None = None
 
     def _pick(self, town: Town, rng: np.random.Generator) -> Scenario:
-        ok = [i for i, s in enumerate(self.options) if s.possible(town)] or list(range(len(self.options)))
-        if self.option_weights and any(self.option_weights[i] for i in ok):
-            p = np.array([self.option_weights[i] for i in ok])
+        every = range(len(self.options))
+        ok = [i for i in every if self.options[i].possible(town)] or list(every)
+        w = self.option_weights
+        if w:  # a zero weight never draws its choice, even when the others are impossible here
+            ok = [i for i in ok if w[i] > 0] or [i for i in every if w[i] > 0]
+            p = np.array([w[i] for i in ok])
             return self.options[ok[int(rng.choice(len(ok), p=p / p.sum()))]]
         return self.options[ok[int(rng.integers(len(ok)))]]
 
