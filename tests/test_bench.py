@@ -48,6 +48,9 @@ def _check_render(data, town):
 
 def _check_vlm(data, town):
     assert data["vlm"]["seg"]["median"] > 0 and data["vlm"]["oracle"]["median"] > 0
+    emb = data["vlm"]["embedding"]
+    assert emb["reasoner"] == "v4" and 1 <= emb["distinct"] <= emb["plans"] == data["vlm"]["queries"]
+    assert emb["computed"]["median"] > 0 and emb["stored"]["median"] > 0
 
 
 def _check_train(data, town):

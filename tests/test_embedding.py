@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import pickle
 import subprocess
@@ -14,7 +15,9 @@ import numpy as np
 import pytest
 
 from covlm_mj.vlm import embedding as emb
+from covlm_mj.vlm import embedding_store
 from covlm_mj.vlm.embedding import HASHING_DIM, PlanEmbedder, hashing_embed
+from covlm_mj.vlm.embedding_store import EmbeddingStore, cache_dir, model_fingerprint, open_store
 from covlm_mj.vlm.meta_actions import DESCRIPTIONS, MetaAction
 
 PLANS = [
@@ -144,9 +147,11 @@ def test_tiny_model_loads_lazily_and_embeds(tiny_dir: Path) -> None:
     assert e._model is not None and e.name == tiny_dir.name
     assert out.shape == (5, 32) and out.dtype == np.float32
     np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-5)
-    # batching and padding do not change a text's embedding
-    alone = PlanEmbedder(tiny_dir, cache_size=0).embed([PLANS[0]])[0]
-    np.testing.assert_allclose(alone, out[0], atol=1e-5)
+    # a text's vector is the same bits alone as among texts of other lengths (no padding), never stored
+    fresh = PlanEmbedder(tiny_dir, cache_size=0, store=False)
+    assert fresh.store_info() is None
+    for i, text in enumerate(PLANS):
+        np.testing.assert_array_equal(fresh.embed([text])[0], out[i])
 
 
 def test_tiny_model_pickles_without_weights(tiny_dir: Path) -> None:
@@ -205,3 +210,66 @@ def test_real_pickle_is_small(real: PlanEmbedder) -> None:
     blob = pickle.dumps(real)
     assert len(blob) < 10_000
     assert pickle.loads(blob)._model is None
+
+
+# --- the store on disk (vlm.embedding_store) ----------------------------------------------------------
+def test_round_trip_and_counts(tmp_path: Path) -> None:
+    store = EmbeddingStore(tmp_path / "s" / "plans.sqlite", dim=3)
+    rows = {"brake": np.array([1, 2, 3], np.float32), "go": np.array([0, 0, 1], np.float32)}
+    store.put(rows)
+    store.put({"go": np.array([9, 9, 9], np.float32)})  # a stored text keeps its vector
+    got = store.get(["go", "brake", "unknown", "go"])
+    assert set(got) == {"go", "brake"} and got["go"].tolist() == [0, 0, 1]
+    assert (store.hits, store.misses, store.failures) == (2, 1, 0)
+    clone = pickle.loads(pickle.dumps(store))  # a new process: same file, own connection
+    assert clone.get(["brake"])["brake"].tolist() == [1, 2, 3]
+    assert EmbeddingStore(store.path, dim=4).get(["brake"]) == {}  # another width is not this store's
+
+
+def test_cache_dir_follows_the_environment(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("COVLM_CACHE_DIR", str(tmp_path / "c"))
+    assert cache_dir() == tmp_path / "c"
+    monkeypatch.setenv("COVLM_CACHE_DIR", "off")
+    assert cache_dir() is None and open_store(tmp_path, "m", 3) is None
+    monkeypatch.delenv("COVLM_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "covlm_mj"
+
+
+def test_fingerprint_changes_with_the_model(tmp_path: Path) -> None:
+    (tmp_path / "config.json").write_text("{}")
+    (tmp_path / "model.safetensors").write_bytes(b"weights")
+    before = model_fingerprint(tmp_path)
+    assert model_fingerprint(tmp_path) == before
+    (tmp_path / "model.safetensors").write_bytes(b"weightz")
+    assert model_fingerprint(tmp_path) != before
+
+
+def test_a_second_embedder_reads_the_first_ones_vectors(
+    tiny_dir: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setenv("COVLM_CACHE_DIR", str(tmp_path))
+    first = PlanEmbedder(tiny_dir)
+    computed = first.embed(PLANS)
+    info = first.store_info()
+    assert info is not None and info["misses"] == len(PLANS) and Path(info["path"]).is_file()
+    second = PlanEmbedder(tiny_dir)
+    second._compute = None  # type: ignore[assignment] - every vector must come from the store
+    np.testing.assert_array_equal(second.embed(PLANS), computed)
+    assert second.store_info()["hits"] == len(PLANS)  # type: ignore[index]
+
+
+def test_a_broken_store_is_logged_once_and_the_run_goes_on(
+    tiny_dir: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    (tmp_path / "file").write_text("not a folder")
+    monkeypatch.setenv("COVLM_CACHE_DIR", str(tmp_path / "file"))  # its sub-folder cannot be made
+    e = PlanEmbedder(tiny_dir, cache_size=0)
+    with caplog.at_level(logging.WARNING, logger=embedding_store.__name__):
+        a, b = e.embed(PLANS[:1]), e.embed(PLANS[:1])
+    np.testing.assert_array_equal(a, b)
+    assert e.store_info()["failures"] == 1  # type: ignore[index]
+    assert sum("disabled" in r.getMessage() for r in caplog.records) == 1

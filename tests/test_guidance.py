@@ -234,6 +234,7 @@ def test_describe_names_what_ran():
         "embedder": "hashing",
         "embedder_dir": None,
         "embedding_dim": 384,
+        "embedding_store": None,  # hashing is computed, never stored
     }
     venv.close()
 

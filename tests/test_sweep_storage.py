@@ -269,3 +269,32 @@ def test_a_job_whose_node_is_lost_resumes_on_another_from_its_last_checkpoint(tm
     for name in jobs:
         assert all((out / "runs" / name / file).is_file() for file in RUN_FILES), name
     assert list(roots["head"].iterdir()) == []  # the lost node's folder went with it (here: left on disk)
+
+
+def test_a_mailbox_that_fails_is_reported_once_and_counted(tmp_path, monkeypatch, capsys):
+    """A dead mailbox actor: the first failed checkpoint prints one line, later ones are counted, and the
+    same checkpoint is not resent at every poll."""
+    monkeypatch.setattr(transfer, "SYNC_POLL_S", 0.01)
+    syncer = transfer.Syncer(tmp_path, tmp_path, mailbox=None, name="rl-seed1", token="t")
+    calls = []
+
+    def dead_mailbox() -> None:
+        calls.append(1)
+        raise RuntimeError("The actor died unexpectedly before finishing this task.\n\tclass_name: Mailbox")
+
+    monkeypatch.setattr(syncer, "send", dead_mailbox)
+    syncer.start()
+    for steps in (1, 2):  # two checkpoints
+        (tmp_path / transfer.STATE).write_text(json.dumps({"num_timesteps": steps}) + " " * steps)
+        deadline = time.monotonic() + 5
+        while len(calls) < steps and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.05)  # more polls: the same checkpoint is not sent again
+    syncer.stop()
+    err = capsys.readouterr().err.splitlines()
+    assert len(calls) == 2 and syncer.failures == 2
+    assert err == [
+        "covlm sweep: rl-seed1: cannot send a checkpoint (The actor died unexpectedly before finishing this "
+        "task.); later checkpoints try again, failures are counted",
+        "covlm sweep: rl-seed1: 2 checkpoint(s) not sent",
+    ]

@@ -239,7 +239,11 @@ def table_rows(result: dict) -> list[tuple[str, str, str]]:
                 label = f"{town} six views {v['view']}"
                 rows.append(("render", label, _fig(v["panoramas_per_s"], "panoramas/s")))
     for name, v in result.get("vlm", {}).items():
-        if isinstance(v, dict):
+        if name == "embedding":
+            for how in ("computed", "stored"):
+                label = f"plan embedding ({v['reasoner']} plans), {how}"
+                rows.append(("vlm", label, _fig(v[how], "plans/s")))
+        elif isinstance(v, dict):
             rows.append(("vlm", f"{name} backend", _fig(v, "dialogues/s")))
     for method, by_n in result.get("train", {}).items():
         for n, v in by_n.items():

@@ -208,6 +208,7 @@ class Syncer:
         """Watch `local` (the scratch run directory); snapshots name `home` (the driver's) in their text."""
         self.local, self.home, self.mailbox, self.name, self.token = local, home, mailbox, name, token
         self.seq, self.sent = 0, self._signature()
+        self.failures = 0  # checkpoints the mailbox did not take (the first one's error is printed)
         self.lock, self.stopping = threading.Lock(), threading.Event()
         self.thread = threading.Thread(target=self._watch, name=f"sync-{name}", daemon=True)
 
@@ -231,11 +232,20 @@ class Syncer:
 
     def _watch(self) -> None:
         while not self.stopping.wait(SYNC_POLL_S):
-            if self._signature() not in (None, self.sent):
+            signature = self._signature()
+            if signature not in (None, self.sent):
                 try:
                     self.send()
                 except Exception as err:  # noqa: BLE001 - the next checkpoint tries again
-                    print(f"covlm sweep: {self.name}: cannot send a checkpoint: {err}", file=sys.stderr)
+                    self.sent = signature  # not this one again every poll
+                    self.failures += 1
+                    if self.failures == 1:
+                        first = (str(err).splitlines() or [type(err).__name__])[0]
+                        print(
+                            f"covlm sweep: {self.name}: cannot send a checkpoint ({first}); "
+                            "later checkpoints try again, failures are counted",
+                            file=sys.stderr,
+                        )
 
     def start(self) -> Syncer:
         """Start watching."""
@@ -246,6 +256,8 @@ class Syncer:
         """Stop watching (waits for a snapshot being sent)."""
         self.stopping.set()
         self.thread.join()
+        if self.failures:
+            print(f"covlm sweep: {self.name}: {self.failures} checkpoint(s) not sent", file=sys.stderr)
 
 
 #: The running job's syncer in this worker process (one job per Ray worker: max_calls=1).

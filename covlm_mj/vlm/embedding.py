@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from covlm_mj.vlm.embedding_store import EmbeddingStore, open_store
 from covlm_mj.vlm.meta_actions import DESCRIPTIONS, MetaAction
 
 MODEL_NAME = "all-MiniLM-L6-v2"
@@ -65,7 +66,9 @@ def default_model_dir() -> Path:
 
 
 class PlanEmbedder:
-    """Plan text -> unit vector (n, dim) float32, batched, with an LRU cache keyed by text."""
+    """Plan text -> unit vector (n, dim) float32, with an LRU cache keyed by text and, for the model, the
+    machine's store on disk (`vlm.embedding_store`): `store=True` the one in the cache folder
+    (`COVLM_CACHE_DIR=off`: none), a path: one in that folder, False: none."""
 
     def __init__(
         self,
@@ -74,6 +77,7 @@ class PlanEmbedder:
         cache_size: int = 4096,
         batch_size: int = 32,
         hashing: bool = False,
+        store: bool | str | Path = True,
     ):
         if model_dir is not None:
             model_dir = Path(model_dir).expanduser()
@@ -95,6 +99,8 @@ class PlanEmbedder:
         self._dim: int | None = HASHING_DIM if hashing else None
         self._cache: OrderedDict[str, np.ndarray] = OrderedDict()
         self._lock = threading.Lock()
+        self.store_dir: Path | bool = Path(store) if isinstance(store, str | Path) else bool(store)
+        self.store: EmbeddingStore | None = None  # opened with the model
 
     # --- public API ---------------------------------------------------------------------------------------
     @property
@@ -132,7 +138,7 @@ class PlanEmbedder:
         dim = self.dim
         with self._lock:
             missing = list(dict.fromkeys(k for k in keys if k not in self._cache))
-        fresh = dict(zip(missing, self._compute(missing), strict=True)) if missing else {}
+        fresh = self._fetch(missing) if missing else {}
         out = np.empty((len(keys), dim), np.float32)
         with self._lock:
             for i, key in enumerate(keys):
@@ -154,6 +160,10 @@ class PlanEmbedder:
         """Embeddings (5, dim) of the Table I meta-action descriptions, in MetaAction order."""
         return self.embed([DESCRIPTIONS[a] for a in MetaAction])
 
+    def store_info(self) -> dict[str, object] | None:
+        """The disk store's file and this process's hits, misses and failures; None without a store."""
+        return self.store.info() if self.store is not None else None
+
     def cache_info(self) -> dict[str, int]:
         """Entries held and the cache's capacity."""
         return {"size": len(self._cache), "capacity": self.cache_size}
@@ -166,7 +176,7 @@ class PlanEmbedder:
     # --- pickling: carry settings and the backend decision, never the model -------------------------------
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        state.update(_model=None, _tokenizer=None, _cache=OrderedDict(), _lock=None)
+        state.update(_model=None, _tokenizer=None, _cache=OrderedDict(), _lock=None, store=None)
         if state["_backend"] != HASHING_NAME:
             state["_backend"] = None  # reload lazily in the new process
         return state
@@ -192,6 +202,17 @@ class PlanEmbedder:
         self._cache.move_to_end(key)
         while len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
+
+    def _fetch(self, texts: list[str]) -> dict[str, np.ndarray]:
+        """Vectors of texts the LRU lacks: from the store on disk, else computed (and stored)."""
+        found = self.store.get(texts) if self.store is not None else {}
+        todo = [t for t in texts if t not in found]
+        if todo:
+            fresh = dict(zip(todo, self._compute(todo), strict=True))
+            if self.store is not None:
+                self.store.put(fresh)
+            found.update(fresh)
+        return found
 
     def _compute(self, texts: list[str]) -> list[np.ndarray]:
         if self._backend == HASHING_NAME:
@@ -243,29 +264,38 @@ class PlanEmbedder:
         self._max_length, self._pooling = _sentence_transformers_config(folder, self._max_length)
         if self.model_dir is None:
             self.model_dir = folder
+        if self.store_dir is not False:
+            name = MODEL_NAME if not self._explicit else folder.name
+            where = None if self.store_dir is True else self.store_dir
+            self.store = open_store(folder, name, self._dim, where)
 
     def _model_embed(self, texts: list[str]) -> list[np.ndarray]:
+        """Plans of one token length run together, without padding: a plan's vector is then bit-identical
+        to its vector computed alone, whatever else is missing at the time (padding changes the last bits)."""
         import torch
 
-        order = sorted(range(len(texts)), key=lambda i: len(texts[i]))  # similar lengths pad less
+        ids = self._tokenizer(list(texts), truncation=True, max_length=self._max_length)["input_ids"]
+        by_length: dict[int, list[int]] = {}
+        for i, row in enumerate(ids):
+            by_length.setdefault(len(row), []).append(i)
         rows: list[np.ndarray | None] = [None] * len(texts)
         with torch.inference_mode():
-            for s in range(0, len(order), self.batch_size):
-                idx = order[s : s + self.batch_size]
-                batch = self._tokenizer(
-                    [texts[i] for i in idx], padding=True, truncation=True, max_length=self._max_length,
-                    return_tensors="pt",
-                )  # fmt: skip
-                batch = {k: v.to(self.device) for k, v in batch.items()}
-                hidden = self._model(**batch).last_hidden_state
-                if self._pooling == "cls":
-                    pooled = hidden[:, 0]
-                else:
-                    mask = batch["attention_mask"].unsqueeze(-1).to(hidden.dtype)
-                    pooled = (hidden * mask).sum(1) / mask.sum(1).clamp(min=1e-9)
-                pooled = torch.nn.functional.normalize(pooled.float(), dim=1).cpu().numpy()
-                for i, row in zip(idx, pooled, strict=True):
-                    rows[i] = np.ascontiguousarray(row, np.float32)
+            for group in by_length.values():
+                for s in range(0, len(group), self.batch_size):
+                    idx = group[s : s + self.batch_size]
+                    input_ids = torch.tensor([ids[i] for i in idx], device=self.device)
+                    mask = torch.ones_like(input_ids)
+                    hidden = self._model(
+                        input_ids=input_ids, attention_mask=mask, token_type_ids=torch.zeros_like(input_ids)
+                    ).last_hidden_state
+                    if self._pooling == "cls":
+                        pooled = hidden[:, 0]
+                    else:  # mean over tokens, written as sentence-transformers does (same bits)
+                        weights = mask.unsqueeze(-1).to(hidden.dtype)
+                        pooled = (hidden * weights).sum(1) / weights.sum(1).clamp(min=1e-9)
+                    pooled = torch.nn.functional.normalize(pooled.float(), dim=1).cpu().numpy()
+                    for i, row in zip(idx, pooled, strict=True):
+                        rows[i] = np.ascontiguousarray(row, np.float32)
         return rows  # type: ignore[return-value]
 
 

@@ -239,6 +239,8 @@ class GuidanceVecEnv(VecEnvWrapper):
             out["embedder"] = self.embedder.name
             out["embedder_dir"] = str(self.embedder.model_dir) if self.embedder.model_dir else None
             out["embedding_dim"] = self.embedder.dim
+            store = self.embedder.store_info()
+            out["embedding_store"] = store["path"] if store else None
         else:
             out["embedder"] = None
         return out
