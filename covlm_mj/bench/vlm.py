@@ -62,14 +62,17 @@ def dialogue_rates(town: str, queries: int, repeats: int, seed: int = 700) -> di
 
 
 def embedding_rates(plans: list[str], repeats: int) -> dict:
-    """Plans/s embedded one query at a time with no LRU: by MiniLM, then from a fresh store on disk that
-    the first pass filled (a sweep's later seeds); `distinct` plans of `plans` in all."""
+    """Plans/s embedded one query at a time with no LRU in memory: by MiniLM, and from a store on disk that
+    holds them all (what a sweep's later seeds find); `distinct` plans of `plans` in all."""
     computed, stored = [], []
     with tempfile.TemporaryDirectory(prefix="covlm-bench-store-") as folder:
+        filler = PlanEmbedder(store=Path(folder))
+        filler.embed(list(dict.fromkeys(plans)))  # an earlier seed's run left them all
+        filler.store.close()  # type: ignore[union-attr]
         for _ in range(repeats):
             for store, rates in ((False, computed), (Path(folder), stored)):
                 embedder = PlanEmbedder(cache_size=0, store=store)
-                embedder.embed(plans[:1])  # loads the model (and fills the store's first row)
+                embedder.embed(["load the model"])
                 t0 = time.perf_counter()
                 for plan in plans:
                     embedder.embed([plan])
