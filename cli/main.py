@@ -10,6 +10,7 @@ from pathlib import Path
 import typer
 
 from covlm_mj.cli.bench_cmd import bench
+from covlm_mj.cli.cache_cmd import cache_app
 from covlm_mj.cli.common import (
     DEBUG_ENV,
     DENSITY_HELP,
@@ -35,6 +36,7 @@ from covlm_mj.cli.vlm_cmd import vlm_app
 app = typer.Typer(help="COVLM-RL on a MuJoCo driving testbed.", no_args_is_help=True, add_completion=False)
 app.add_typer(towns_app, name="towns")
 app.add_typer(vlm_app, name="vlm")
+app.add_typer(cache_app, name="cache")
 
 
 @app.callback()

@@ -273,3 +273,22 @@ def test_a_broken_store_is_logged_once_and_the_run_goes_on(
     np.testing.assert_array_equal(a, b)
     assert e.store_info()["failures"] == 1  # type: ignore[index]
     assert sum("disabled" in r.getMessage() for r in caplog.records) == 1
+
+
+def test_covlm_cache_info_and_clear(tiny_dir: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from covlm_mj.cli.main import app
+
+    monkeypatch.setenv("COVLM_CACHE_DIR", str(tmp_path))
+    PlanEmbedder(tiny_dir).embed(PLANS)
+    (path,) = embedding_store.store_files()
+    assert embedding_store.describe_store(path)["plans"] == len(PLANS)
+    runner = CliRunner()
+    shown = runner.invoke(app, ["cache", "info"])
+    assert shown.exit_code == 0 and f"{path.name}: {len(PLANS)} plans" in shown.output
+    cleared = runner.invoke(app, ["cache", "clear"])
+    assert cleared.exit_code == 0 and "deleted 1 store file(s)" in cleared.output
+    assert embedding_store.store_files() == [] and not list(tmp_path.rglob("*.sqlite*"))
+    monkeypatch.setenv("COVLM_CACHE_DIR", "off")
+    assert "COVLM_CACHE_DIR=off" in runner.invoke(app, ["cache", "info"]).output

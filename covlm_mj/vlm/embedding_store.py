@@ -139,3 +139,32 @@ def open_store(folder: Path, model_name: str, dim: int, where: Path | None = Non
         return None
     name = f"{model_name}-{model_fingerprint(folder)}.sqlite"
     return EmbeddingStore(where / "plan-embeddings" / name, dim)
+
+
+def store_files(where: Path | None = None) -> list[Path]:
+    """The store files under `where` (default: `cache_dir()`), one per model; none when the cache is off."""
+    where = where if where is not None else cache_dir()
+    folder = where / "plan-embeddings" if where is not None else None
+    return sorted(folder.glob("*.sqlite")) if folder is not None and folder.is_dir() else []
+
+
+def describe_store(path: Path) -> dict[str, object]:
+    """A store file's plans and bytes on disk (its write-ahead log included)."""
+    size = sum(p.stat().st_size for p in path.parent.glob(path.name + "*") if p.is_file())
+    try:
+        with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5.0) as conn:
+            plans = int(conn.execute("SELECT COUNT(*) FROM plans").fetchone()[0])
+    except sqlite3.Error as err:
+        return {"path": str(path), "plans": None, "bytes": size, "error": str(err)}
+    return {"path": str(path), "plans": plans, "bytes": size}
+
+
+def clear_stores(where: Path | None = None) -> list[Path]:
+    """Delete every store file (and its write-ahead log) under `where`; returns the stores deleted. A run
+    that still has one open goes on with its own copy and recomputes nothing it already holds in memory."""
+    removed = []
+    for path in store_files(where):
+        for part in path.parent.glob(path.name + "*"):
+            part.unlink(missing_ok=True)
+        removed.append(path)
+    return removed
