@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 
 from covlm_mj.cli.common import console
@@ -9,14 +11,23 @@ from covlm_mj.cli.common import console
 cache_app = typer.Typer(help="The plan embedding store on disk ($COVLM_CACHE_DIR).", no_args_is_help=True)
 
 
-@cache_app.command("info")
-def info() -> None:
-    """Where the store is, and each model's file with its plans and size."""
-    from covlm_mj.vlm.embedding_store import cache_dir, describe_store, store_files
+def _cache_folder() -> Path | None:
+    """The cache folder, or None (said on the console) when COVLM_CACHE_DIR=off."""
+    from covlm_mj.vlm.embedding_store import cache_dir
 
     where = cache_dir()
     if where is None:
         console.print("no store: COVLM_CACHE_DIR=off", highlight=False)
+    return where
+
+
+@cache_app.command("info")
+def info() -> None:
+    """Where the store is, and each model's file with its plans and size."""
+    from covlm_mj.vlm.embedding_store import describe_store, store_files
+
+    where = _cache_folder()
+    if where is None:
         return
     files = store_files(where)
     console.print(f"cache folder: {where} ({len(files)} store file(s))", highlight=False)
@@ -29,11 +40,9 @@ def info() -> None:
 @cache_app.command("clear")
 def clear() -> None:
     """Delete the store files (runs then compute their plan embeddings again; results do not change)."""
-    from covlm_mj.vlm.embedding_store import cache_dir, clear_stores
+    from covlm_mj.vlm.embedding_store import clear_stores
 
-    where = cache_dir()
-    if where is None:
-        console.print("no store: COVLM_CACHE_DIR=off", highlight=False)
-        return
-    removed = clear_stores(where)
-    console.print(f"deleted {len(removed)} store file(s) in {where}", highlight=False)
+    where = _cache_folder()
+    if where is not None:
+        removed = clear_stores(where)
+        console.print(f"deleted {len(removed)} store file(s) in {where}", highlight=False)
