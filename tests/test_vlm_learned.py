@@ -201,6 +201,17 @@ def test_seg_reasoner_report(data):
     report = evaluate("seg", data, EvalConfig(split="train", n_resamples=100))
     assert report["moments"] > 0 and report["metrics"]["parsed"][0] == 1.0
     assert 0.0 <= report["metrics"]["meta_action"][0] <= 1.0 and report["dialogues_per_s"] > 0
+    assert report["labels_reasoner"] == "v1"
+
+
+def test_seg_reasons_with_the_rules_that_labelled_the_data():
+    """seg against v4 labels must run v4's rules (v1's would understate its SLOW recall)."""
+    from covlm_mj.vlm.reasoning import reasoner_rules
+    from covlm_mj.vlm_learning.evaluate import EvalConfig, make_eval_backend, manifest_reasoner
+
+    assert manifest_reasoner({"config": {"reasoner": "v4"}}) == "v4"
+    assert manifest_reasoner({"config": {}}) == "v1"  # recorded before the key: v1's labels
+    assert make_eval_backend("seg", EvalConfig(), "v4").cfg == reasoner_rules("v4") != reasoner_rules("v1")
 
 
 def test_cli_evaluate_and_bad_input(data, tmp_path):

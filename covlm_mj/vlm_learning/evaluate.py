@@ -56,12 +56,14 @@ def read_identification(text: str) -> tuple[str | None, str | None, float | None
     return ("none", None, None) if CLEAR.search(text or "") else (None, None, None)
 
 
-def make_eval_backend(model: str, cfg: EvalConfig) -> VLMBackend:
-    """`seg` (the hand-written reasoner) or an hf model folder / Hub id."""
+def make_eval_backend(model: str, cfg: EvalConfig, reasoner: str = "v1") -> VLMBackend:
+    """`seg` (the hand-written reasoner, with the rules of `reasoner`: those the oracle's labels used) or
+    an hf model folder / Hub id."""
     if model == "seg":
         from covlm_mj.vlm.backends.seg import SegBackend
+        from covlm_mj.vlm.reasoning import reasoner_rules
 
-        return SegBackend()
+        return SegBackend(cfg=reasoner_rules(reasoner))
     from covlm_mj.vlm.backends.hf import HFBackend
 
     return HFBackend(model, batch_size=cfg.batch_size, max_new_tokens=cfg.max_new_tokens)
@@ -143,11 +145,17 @@ def model_size(backend: VLMBackend, model: str) -> dict[str, Any]:
     return {"parameters": int(params), "disk_mb": round(disk / 2**20, 2)}
 
 
+def manifest_reasoner(manifest: dict[str, Any]) -> str:
+    """The reasoner whose rules labelled a dataset (v1 for recordings made before the key existed)."""
+    return str(manifest.get("config", {}).get("reasoner", "v1"))
+
+
 def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> dict[str, Any]:
     """The report of `model` (seg or an hf model) on one split of a dataset."""
     import torch
 
-    read_manifest(data)  # not a dataset folder: say what is missing
+    manifest = read_manifest(data)  # not a dataset folder: say what is missing
+    reasoner = manifest_reasoner(manifest)
     samples = load_samples(data, cfg.split)
     if cfg.max_samples:
         samples = samples[: cfg.max_samples]
@@ -157,7 +165,7 @@ def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> di
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     try:
-        backend = make_eval_backend(model, cfg)
+        backend = make_eval_backend(model, cfg, reasoner)
         dialogues, seconds = run_backend(backend, samples, cfg.batch_size)
     finally:
         torch.set_num_threads(threads)
@@ -168,6 +176,7 @@ def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> di
     stats = backend.stats
     report = {
         "model": model, "data": str(data), "split": cfg.split, "moments": len(samples),
+        "labels_reasoner": reasoner,
         "episodes": len(set(groups)), "metrics": metrics,
         "chance_meta_action": max(Counter(s.label["meta_action"] for s in samples).values()) / len(samples),
         "dialogues_per_s": len(samples) / seconds if seconds > 0 else float("inf"),
