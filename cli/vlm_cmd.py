@@ -218,3 +218,26 @@ def vlm_evaluate(
     if out is not None:
         atomic_write(out / "report.json", lambda p: Path(p).write_text(json.dumps(report, indent=1)))
         atomic_write(out / "report.md", lambda p: Path(p).write_text(text))
+
+
+@vlm_app.command("calibrate")
+def vlm_calibrate(
+    model: str = typer.Option(..., "--model", help="An hf model folder (constrained choice)."),
+    data: Path = typer.Option(..., "--data", help="A validation dataset folder (never the test data)."),
+    split: str = typer.Option("unseen", help="train, val, test or unseen."),
+    label: str = typer.Option("SLOW", help="The label whose recall is matched to seg's."),
+    batch_size: int = typer.Option(16, callback=at_least(1)),
+    write: bool = typer.Option(False, "--write", help="Store the offset in the model folder."),
+) -> None:
+    """Logit adjustment: the smallest offset on LABEL's score at which the model recalls LABEL on the
+    split as often as seg does; with --write, the model applies it from then on (covlm_choice.json)."""
+    from covlm_mj.vlm_learning.calibrate import CalibrationConfig, calibrate, write_offset
+
+    try:
+        report = calibrate(model, data, CalibrationConfig(split=split, label=label, batch_size=batch_size))
+        where = write_offset(model, report) if write else None
+    except (ValueError, FileNotFoundError, OSError) as err:
+        fail(err)
+    console.print(json.dumps(report), highlight=False)
+    if where is not None:
+        console.print(f"wrote {where}", highlight=False)

@@ -165,7 +165,7 @@ def test_turns_continued_from_the_cache_answer_exactly_as_read_afresh(hf, tiny_m
     a, b = cached.query(queries), fresh.query(queries)
     assert [d.answers() for d in a] == [d.answers() for d in b]
     for x, y in zip(a, b, strict=True):  # the choice scored on the planning turn's cache: the same scores
-        assert x.choice["scores"] == pytest.approx(y.choice["scores"], abs=2e-4)  # (kept to 4 decimals)
+        assert x.choice["scores"] == pytest.approx(y.choice["scores"], abs=2e-4)  # float order differs
         best, second = sorted(y.choice["scores"].values())[::-1][:2]
         assert best - second < 1e-3 or x.choice["constrained"] == y.choice["constrained"]
     assert cached.cache_turns == 4 and fresh.cache_turns == 0  # turns 2 and 3 of both chunks

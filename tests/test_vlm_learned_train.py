@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
@@ -219,6 +220,11 @@ def test_constrained_choice_takes_the_best_label_and_counts_disagreements():
     assert [d.choice["free"] for d in dialogues] == ["RIGHT", None]  # unparsed free text: None
     assert dialogues[1].choice["scores"]["SLOW"] == -0.5
     assert backend.stats.constrained == 2 and backend.stats.disagreements == 1
+    offsets = np.zeros(5)
+    offsets[MetaAction.SLOW] = 8.5  # logit adjustment: SLOW now wins the first moment too
+    choose_labels(backend, dialogues, scores, offsets)
+    assert [d.meta_action.name for d in dialogues] == ["SLOW", "SLOW"]
+    assert dialogues[0].choice["scores"]["SLOW"] == -9.0  # the raw scores are kept
 
 
 @pytest.mark.slow
@@ -405,3 +411,29 @@ def test_finer_patches_keep_the_visual_tokens_with_a_stronger_pixel_shuffle(tmp_
 def test_tile_patch_and_pixel_shuffle_must_give_whole_tokens(patch, downsample):
     with pytest.raises(ValueError, match=f"tile 32 px / patch {patch} px x downsample {downsample}"):
         dataclasses.replace(MICRO, patch=patch, downsample=downsample)
+
+
+@pytest.mark.slow
+def test_calibration_reaches_segs_recall_on_its_split_and_the_model_applies_it(trained, tmp_path):
+    import shutil
+
+    from covlm_mj.vlm_learning.calibrate import CalibrationConfig, calibrate, write_offset
+    from covlm_mj.vlm_learning.evaluate import EvalConfig, evaluate
+
+    root, out, _ = trained
+    model = tmp_path / "model"
+    shutil.copytree(out, model)
+    report = calibrate(str(model), root, CalibrationConfig(split="test", batch_size=8))
+    assert report["label_moments"] == sum(r["label"]["meta_action"] == "SLOW" for r in _moments(root, "test"))
+    assert math.isfinite(report["offset"]) and report["offset"] >= 0.0
+    assert report["with"]["right"] >= report["seg"]["right"] >= 1
+    write_offset(model, report)
+    again = evaluate(str(model), root, EvalConfig(split="test", batch_size=8, n_resamples=100))
+    right = again["confusion"].get("SLOW->SLOW", 0)
+    assert right == report["with"]["right"]  # the backend applies the stored offset
+    assert again["metrics"]["meta_action"][0] == pytest.approx(report["with"]["meta_action"])
+
+
+def _moments(root, split):
+    return [json.loads(line) for f in (root / "episodes").glob(f"*-{split}/moments.jsonl")
+            for line in f.read_text().splitlines()]  # fmt: skip

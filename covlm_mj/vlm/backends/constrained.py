@@ -162,13 +162,18 @@ def label_scores_continued(
     return _score_continuations(backend, out, mask, positions[:, -1] + 1, continuations)
 
 
-def choose_labels(backend: Any, dialogues: Sequence[Dialogue], scores: np.ndarray) -> None:
+def choose_labels(
+    backend: Any, dialogues: Sequence[Dialogue], scores: np.ndarray, offsets: np.ndarray | None = None
+) -> None:
     """Replace each dialogue's meta-action by its best-scoring label (scores: (dialogues, 5), MetaAction
-    order); `Dialogue.choice` keeps the free-text parse (None when unparsed), the choice and the scores;
-    the backend's stats count choices and disagreements."""
+    order, plus the model's label `offsets` when given: `label_offsets`); `Dialogue.choice` keeps the
+    free-text parse (None when unparsed), the choice and the raw scores; the backend's stats count choices
+    and disagreements."""
     from covlm_mj.vlm.meta_actions import MetaAction
 
-    for d, row in zip(dialogues, scores, strict=True):
-        best = MetaAction(int(np.argmax(row)))
-        named = {a.name: round(float(v), 4) for a, v in zip(MetaAction, row, strict=True)}
+    adjusted = scores if offsets is None else np.asarray(scores) + offsets
+    for d, row, decide in zip(dialogues, scores, adjusted, strict=True):
+        best = MetaAction(int(np.argmax(decide)))
+        # exact scores: `covlm vlm calibrate` reads them back
+        named = {a.name: float(v) for a, v in zip(MetaAction, row, strict=True)}
         backend.stats.take_choice(d, best, named)

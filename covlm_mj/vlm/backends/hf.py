@@ -63,6 +63,7 @@ from covlm_mj.vlm.backends.checkpoint import (
     tile_size,
 )
 from covlm_mj.vlm.backends.constrained import choose_labels, label_scores, label_scores_continued
+from covlm_mj.vlm.backends.label_offsets import load_label_offsets
 from covlm_mj.vlm.backends.turn_cache import (
     TurnState,
     continued_inputs,
@@ -108,6 +109,7 @@ class HFBackend(VLMBackend):
 
         self.model_id = resolve_model(model)  # None: the model shipped in the package
         check_model_path(self.model_id)
+        self.label_offsets = load_label_offsets(self.model_id)  # zeros unless the folder calibrated them
         self.device = device
         self.dtype = resolve_dtype(dtype, device)
         self.max_new_tokens = max_new_tokens
@@ -323,7 +325,8 @@ class HFBackend(VLMBackend):
         if state is not None and state.images is images[0]:
             scores = label_scores_continued(self, dialogues, images, state)
             self.cache_choices += scores is not None
-        choose_labels(self, dialogues, scores if scores is not None else self.label_scores(dialogues, images))
+        scores = scores if scores is not None else self.label_scores(dialogues, images)
+        choose_labels(self, dialogues, scores, self.label_offsets if self.label_offsets.any() else None)
 
     def close(self) -> None:
         """Drop the model (and the GPU memory it holds)."""
