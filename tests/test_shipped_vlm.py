@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from covlm_mj.vlm.backends.label_offsets import save_label_offsets
 from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.shipped import SHIPPED, resolve_model, shipped_model_dir, vlm_identity, weights_sha256
 
@@ -55,5 +56,8 @@ def test_vlm_identity_names_the_backend_and_for_hf_the_folder_and_its_hash(tmp_p
     mine = vlm_identity(GuidanceConfig(backend="hf", model=str(other)))
     assert mine["shipped"] is False and mine["model"] == str(other.resolve())
     assert mine["weights_sha256"] == default["weights_sha256"]  # same bytes, same hash, wherever they are
+    assert default["label_offsets"] == mine["label_offsets"] == {}  # the shipped model is not adjusted
+    save_label_offsets(other, {"SLOW": 0.75})
+    assert vlm_identity(GuidanceConfig(backend="hf", model=str(other)))["label_offsets"] == {"SLOW": 0.75}
     hub = vlm_identity(GuidanceConfig(backend="hf", model="org/name"))
     assert hub["model"] == "org/name" and hub["weights_sha256"] is None and hub["shipped"] is False

@@ -11,7 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from covlm_mj.resources import assets_dir
+from covlm_mj.vlm.backends.label_offsets import load_label_offsets
 from covlm_mj.vlm.config import GuidanceConfig
+from covlm_mj.vlm.meta_actions import MetaAction
 
 SHIPPED = "shipped"  # `--model shipped`: the packaged model (also the hf backend's default)
 WEIGHT_GLOBS = ("*.safetensors", "*.bin", "*.pt")
@@ -45,7 +47,8 @@ def weights_sha256(folder: Path | str) -> str | None:
 
 def vlm_identity(cfg: GuidanceConfig | None) -> dict[str, Any] | None:
     """What guided a run, for metrics.json: the backend, the rules (seg, oracle) or the model (hf:
-    its folder, resolved, and its weights' SHA-256; openai: the served name and URL). None: no VLM."""
+    its folder, resolved, its weights' SHA-256 and the label offsets its choice applies; openai: the
+    served name and URL). None: no VLM."""
     if cfg is None:
         return None
     out: dict[str, Any] = {"backend": cfg.backend, "reasoner": cfg.reasoner, "model": None}
@@ -55,6 +58,8 @@ def vlm_identity(cfg: GuidanceConfig | None) -> dict[str, Any] | None:
         out["model"] = str(local.resolve()) if local.is_dir() else model
         out["shipped"] = local.is_dir() and local.resolve() == shipped_model_dir().resolve()
         out["weights_sha256"] = weights_sha256(local)
+        offsets = load_label_offsets(local if local.is_dir() else None)
+        out["label_offsets"] = {a.name: float(v) for a, v in zip(MetaAction, offsets, strict=True) if v}
     elif cfg.backend == "openai":
         out.update(model=cfg.model, base_url=cfg.base_url)
     return out
