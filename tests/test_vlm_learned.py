@@ -207,7 +207,8 @@ def test_seg_reasoner_report(data):
 def test_seg_reasons_with_the_rules_that_labelled_the_data():
     """seg against v4 labels must run v4's rules (v1's would understate its SLOW recall)."""
     from covlm_mj.vlm.reasoning import reasoner_rules
-    from covlm_mj.vlm_learning.evaluate import EvalConfig, make_eval_backend, manifest_reasoner
+    from covlm_mj.vlm_learning.dataset import manifest_reasoner
+    from covlm_mj.vlm_learning.evaluate import EvalConfig, make_eval_backend
 
     assert manifest_reasoner({"config": {"reasoner": "v4"}}) == "v4"
     assert manifest_reasoner({"config": {}}) == "v1"  # recorded before the key: v1's labels

@@ -58,7 +58,7 @@ def vlm_identity(cfg: GuidanceConfig | None) -> dict[str, Any] | None:
         out["model"] = str(local.resolve()) if local.is_dir() else model
         out["shipped"] = local.is_dir() and local.resolve() == shipped_model_dir().resolve()
         out["weights_sha256"] = weights_sha256(local)
-        offsets = load_label_offsets(local if local.is_dir() else None)
+        offsets = load_label_offsets(model)  # zeros for a Hub id or a folder without offsets
         out["label_offsets"] = {a.name: float(v) for a, v in zip(MetaAction, offsets, strict=True) if v}
     elif cfg.backend == "openai":
         out.update(model=cfg.model, base_url=cfg.base_url)

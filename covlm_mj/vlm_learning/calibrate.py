@@ -17,8 +17,8 @@ import numpy as np
 
 from covlm_mj.vlm.backends.label_offsets import offset_for_recall, save_label_offsets
 from covlm_mj.vlm.meta_actions import MetaAction
-from covlm_mj.vlm_learning.dataset import load_samples, read_manifest
-from covlm_mj.vlm_learning.evaluate import EvalConfig, make_eval_backend, manifest_reasoner, run_backend
+from covlm_mj.vlm_learning.dataset import load_samples, manifest_reasoner, read_manifest
+from covlm_mj.vlm_learning.evaluate import EvalConfig, make_eval_backend, run_backend
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,8 @@ def calibrate(model: str, data: Path | str, cfg: CalibrationConfig = Calibration
     offset = offset_for_recall(scores, is_label, label, target)
 
     def outcome(b: float) -> dict[str, float | int]:
-        chosen = np.array([MetaAction(int(i)).name for i in np.argmax(scores + b * np.eye(5)[int(label)], 1)])
+        shift = b * np.eye(len(MetaAction))[int(label)]
+        chosen = np.array([MetaAction(int(i)).name for i in np.argmax(scores + shift, 1)])
         return {
             "right": int((chosen[is_label] == cfg.label).sum()),
             "answered": int((chosen == cfg.label).sum()),

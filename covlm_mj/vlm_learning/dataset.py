@@ -224,6 +224,12 @@ def record_episode(env: DrivingEnv, driver: Any, episode: dict[str, Any], cfg: D
 # What a recorded moment depends on: a rerun into the same folder must keep them (more episodes may come)
 MOMENT_FIELDS = ("town", "unseen_town", "density", "scenario", "every", "seed", "policy", "mix_every",
                  "view_width", "view_height", "max_steps", "reasoner", "lights")  # fmt: skip
+LEGACY_MOMENT_DEFAULTS = {"reasoner": "v1", "lights": None}  # what recordings made before these keys used
+
+
+def manifest_reasoner(manifest: dict[str, Any]) -> str:
+    """The reasoner whose rules labelled a dataset (v1 for recordings made before the key existed)."""
+    return str(manifest.get("config", {}).get("reasoner", LEGACY_MOMENT_DEFAULTS["reasoner"]))
 
 
 def _light_record(light: dict[str, Any] | None) -> dict[str, Any] | None:
@@ -240,8 +246,7 @@ def _check_resumable(cfg: DatasetConfig, manifest: Path) -> None:
     before = json.loads(manifest.read_text()).get("config", {})
     now = dataclasses.asdict(cfg)
     for key in MOMENT_FIELDS:
-        old = {"reasoner": "v1", "lights": None}  # what recordings made before these keys used
-        was = before.get(key, old.get(key, now[key]))
+        was = before.get(key, LEGACY_MOMENT_DEFAULTS.get(key, now[key]))
         if was != now[key]:
             raise ValueError(
                 f"{manifest.parent} was recorded with {key}={was!r}; this run asks {key}={now[key]!r}: "

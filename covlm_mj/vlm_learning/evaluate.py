@@ -24,7 +24,7 @@ from covlm_mj.sensors.cameras import CameraRigConfig
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue
 from covlm_mj.vlm.meta_actions import MetaAction
-from covlm_mj.vlm_learning.dataset import Sample, load_samples, read_manifest
+from covlm_mj.vlm_learning.dataset import Sample, load_samples, manifest_reasoner, read_manifest
 
 IDENT = re.compile(
     r"critical object is an? (?P<cls>vehicle|pedestrian|obstacle|(?:red|yellow|green) traffic light)"
@@ -143,11 +143,6 @@ def model_size(backend: VLMBackend, model: str) -> dict[str, Any]:
     folder = Path(model)
     disk = sum(f.stat().st_size for f in folder.glob("*.safetensors")) if folder.is_dir() else 0
     return {"parameters": int(params), "disk_mb": round(disk / 2**20, 2)}
-
-
-def manifest_reasoner(manifest: dict[str, Any]) -> str:
-    """The reasoner whose rules labelled a dataset (v1 for recordings made before the key existed)."""
-    return str(manifest.get("config", {}).get("reasoner", "v1"))
 
 
 def evaluate(model: str, data: Path | str, cfg: EvalConfig = EvalConfig()) -> dict[str, Any]:

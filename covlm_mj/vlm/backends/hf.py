@@ -326,7 +326,7 @@ class HFBackend(VLMBackend):
             scores = label_scores_continued(self, dialogues, images, state)
             self.cache_choices += scores is not None
         scores = scores if scores is not None else self.label_scores(dialogues, images)
-        choose_labels(self, dialogues, scores, self.label_offsets if self.label_offsets.any() else None)
+        choose_labels(self, dialogues, scores, self.label_offsets)
 
     def close(self) -> None:
         """Drop the model (and the GPU memory it holds)."""
