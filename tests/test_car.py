@@ -275,3 +275,15 @@ def test_brake_is_proportional_to_the_pedal_and_matches_the_throttle_near_zero(s
     at_20, at_40 = _acceleration(sim, 20, -0.3), _acceleration(sim, 40, -0.3)
     assert at_20 == pytest.approx(at_40, rel=0.2)
     assert _acceleration(sim, 40, -1.0) < -7.0  # the full pedal still brakes hard
+
+
+@pytest.mark.parametrize("decel", [1.0, 2.0, 4.0, 6.0])
+def test_the_pedal_for_a_deceleration_brakes_the_car_that_hard(sim, decel):
+    """`CarConfig.pedal_for_decel` inverts the brake's share: the pedal it gives slows the car from 30 km/h
+    by about the deceleration asked (guidance.brake_reference asks a stop plan for it)."""
+    cfg = CarConfig()
+    pedal = float(cfg.pedal_for_decel(decel))
+    assert cfg.brake_share(pedal) * cfg.full_brake_decel == pytest.approx(decel, rel=1e-3)
+    got = -(_acceleration(sim, 30, -pedal) - _acceleration(sim, 30, 0.0))  # the brake's part
+    assert got == pytest.approx(decel, rel=0.15)
+    assert float(cfg.pedal_for_decel(50.0)) == 1.0 and float(cfg.pedal_for_decel(0.0)) == 0.0

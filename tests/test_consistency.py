@@ -142,6 +142,26 @@ def test_a_stop_plan_asks_slow_for_the_brake_until_the_car_stands(speed, action,
     assert loss.item() == pytest.approx(0.15)  # pushed to u <= -0.1
 
 
+@pytest.mark.parametrize(
+    ("speed", "action", "agrees"),
+    [
+        (15.0, [-0.3, 0.0], False),  # a brake, but too soft to stop where the plan says
+        (15.0, [-0.6, 0.0], True),  # the pedal asked for, or more
+        (0.5, [0.05, 0.0], True),  # standing: stopped
+    ],
+)
+def test_a_stop_plans_pedal_asks_slow_for_a_brake_that_stops_in_time(speed, action, agrees):
+    """guidance.brake_reference: the reference's fourth entry (the pedal that stops the car where the
+    plan says) narrows a stop plan's SLOW to u <= -pedal; a pedal of 0 leaves it as the stop flag does."""
+    assert relative_agreement(np.array(action), np.array([0.0, speed, 1.0, 0.5]), S) is agrees
+    assert relative_agreement(np.array(action), np.array([0.0, speed, 1.0, 0.0]), S) is relative_agreement(
+        np.array(action), np.array([0.0, speed, 1.0]), S
+    )
+    head = ConsistencyHead("relative")
+    loss, _ = head.loss(th.tensor([[-0.3, 0.0]]), th.tensor([S]), th.tensor([[0.0, 15.0, 1.0, 0.5]]))
+    assert loss.item() == pytest.approx(0.2)  # pushed from -0.3 to u <= -0.5
+
+
 def test_relative_loss_stops_pushing_once_consistent():
     head = ConsistencyHead("relative")
     reference = th.tensor([[0.0, 15.0], [0.0, 15.0]])

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent
-from covlm_mj.env.driving_env import DrivingEnv
+from covlm_mj.env.driving_env import DrivingEnv, EnvConfig
 from covlm_mj.sim.traffic.config import TrafficConfig
 from covlm_mj.vlm.backends.base import VLMBackend
 from covlm_mj.vlm.config import GuidanceConfig
@@ -121,6 +121,46 @@ def test_a_stop_plan_reaches_the_reference_only_when_asked(stop_reference):
         assert obs[REFERENCE_KEY][:, 2].tolist() == [1.0, 0.0]
     assert venv.observation_space.contains({k: v[0] for k, v in obs.items()})
     venv.close()
+
+
+class StopAtBackend(CountingBackend):
+    """Says "Stop now" for an object `distance` m ahead and not moving, to every env."""
+
+    distance = 20.0
+
+    def _query(self, queries):
+        out = []
+        for q in queries:
+            plan = f"Stop now: the car is about {self.distance:g} m away and not moving.\nMeta-action: SLOW"
+            answers = lambda hs, ims, plan=plan: ["..." if len(h) < 6 else plan for h in hs]  # noqa: E731
+            out += converse(answers, self.prompts, [q.context], [None], self.name)
+        return out
+
+
+def test_a_stop_plans_distance_asks_for_the_pedal_that_stops_in_time():
+    """guidance.brake_reference: the fourth entry is the pedal whose deceleration, v^2 / 2 gap, stops the
+    car 1 m short of the stated distance, the gap counted down by the car's travel since the plan."""
+    env_fn = lambda: DrivingEnv(town="town02", traffic=TrafficConfig(density="empty"), initial_speed_kmh=20.0)  # noqa: E731
+    cfg = GuidanceConfig(backend="seg", every_n_steps=50, embedding="hashing", stop_reference=True,
+                         brake_reference=True, view_width=128, view_height=64)  # fmt: skip
+    venv = GuidanceVecEnv(DummyVecEnv([env_fn]), Guidance(cfg, StopAtBackend(), PlanEmbedder(hashing=True)))
+    venv.seed(0)
+    obs = venv.reset()
+    assert venv.observation_space[REFERENCE_KEY].shape == (4,)
+    world = EnvConfig().world
+    car, dt = world.car, world.physics.control_dt
+    gap, travelled = 20.0 - car.length / 2 - 1.0, 0.0
+    for _ in range(6):
+        ref = obs[REFERENCE_KEY][0]
+        v = ref[1] / 3.6
+        assert ref[2] == 1.0
+        assert ref[3] == pytest.approx(car.pedal_for_decel(v * v / (2 * (gap - travelled))), abs=1e-5)
+        obs, *_ = venv.step(np.array([[0.5, 0.0]], np.float32))
+        travelled += obs[REFERENCE_KEY][0, 1] / 3.6 * dt
+    assert obs[REFERENCE_KEY][0, 3] > ref[3] > 0.05  # closer and faster: a harder brake
+    venv.close()
+    with pytest.raises(ValueError, match="brake_reference needs guidance.stop_reference"):
+        GuidanceConfig(brake_reference=True)
 
 
 @pytest.mark.parametrize("backend", ["seg", "oracle"])

@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 
 from covlm_mj.cli.main import app
 from covlm_mj.vlm.meta_actions import DESCRIPTIONS, MetaAction
-from covlm_mj.vlm.parser import RULES, ParseResult, parse_plan
+from covlm_mj.vlm.parser import RULES, ParseResult, parse_plan, stated_gap
 
 S, F, L, R, I = MetaAction.SLOW, MetaAction.FAST, MetaAction.LEFT, MetaAction.RIGHT, MetaAction.IDLE  # noqa: E741
 
@@ -350,3 +350,18 @@ def test_cli_reads_stdin_and_files(tmp_path: Path) -> None:
 def test_cli_bad_input_is_one_line(args: list[str], message: str) -> None:
     code, out = _cli(*args)
     assert code == 2 and message in out and len(out.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("plan", "gap"),
+    [
+        ("Stop now: the vehicle is close, about 7 m away, and not moving.\nMeta-action: SLOW", (7.0, None)),
+        ("Stop now: the car is very close, about 4 m away, and closing in at about 3 m/s.", (4.0, 3.0)),
+        ("Brake to a stop: the red light, 9 m ahead, is not moving, the gap closing at 4 m/s.", (9.0, 4.0)),
+        ("Turn right in 42 m, but first stop for the car 6.5 metres ahead.", (6.5, None)),  # the nearest
+        ("At 3 m/s the ego should stop.", None),  # a speed is no distance
+        ("The ego vehicle should stop. Meta-action: SLOW", None),
+    ],
+)
+def test_stated_gap_reads_the_distance_and_closing_speed_a_plan_states(plan, gap):
+    assert stated_gap(plan) == gap

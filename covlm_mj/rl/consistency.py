@@ -6,7 +6,9 @@ pure-pursuit driver at this moment (`action_reference` = [d_r, v km/h] in the ob
 does not see it). Throttle 0 holds the speed (it coasts gently); m_u, m_d are small margins:
 - SLOW (reduce speed or keep a lower velocity): u <= -m_u, or u <= m_u when v < 12 km/h; a SLOW plan
   that says "stop" (the reference's optional third entry, `guidance.stop_reference`) keeps the lower
-  velocity only below 1 km/h: it asks for the brake until the car stands;
+  velocity only below 1 km/h: it asks for the brake until the car stands; and where the plan states
+  how far (the optional fourth entry, `guidance.brake_reference`: the pedal p that stops the car there)
+  for u <= -max(m_u, p), the brake that stops in time, not any brake;
 - FAST (accelerate or keep a higher speed): u >= m_u, or u >= -m_u when v >= 20 km/h;
 - LEFT / RIGHT (steer / move left or right): d >= max(d_r - m_d, m_d) / d <= min(d_r + m_d, -m_d): at
   least as far as the route needs now (a left turn), and at least m_d off straight;
@@ -65,8 +67,8 @@ def relative_margins(
     actions: th.Tensor, reference: th.Tensor, m_u: float = MARGIN_THROTTLE, m_d: float = MARGIN_STEER
 ) -> th.Tensor:
     """(B, 5, 2) signed margins (>= 0: satisfied) of each meta-action's region for actions (B, 2) given
-    references (B, 2) = [d_r, v km/h], or (B, 3) with a stop flag (1: the plan says stop); a meta-action
-    with one condition gets a slack second one."""
+    references (B, 2) = [d_r, v km/h], (B, 3) with a stop flag (1: the plan says stop), or (B, 4) with
+    the brake pedal the stop asks for; a meta-action with one condition gets a slack second one."""
     u, d = actions[:, 0], actions[:, 1]
     d_r, v = reference[:, 0], reference[:, 1]
     zero = th.zeros_like(u)
@@ -74,7 +76,8 @@ def relative_margins(
     low = zero + SLOW_BELOW_KMH
     if reference.shape[1] > 2:
         low = th.where(reference[:, 2] > 0.5, zero + STOPPED_BELOW_KMH, low)
-    slow = th.maximum(-m_u - u, th.where(v < low, m_u - u, never))
+    brake = th.clamp(reference[:, 3], min=m_u) if reference.shape[1] > 3 else zero + m_u
+    slow = th.maximum(-brake - u, th.where(v < low, m_u - u, never))
     fast = th.maximum(u - m_u, th.where(v >= FAST_ABOVE_KMH, u + m_u, never))
     left = d - th.maximum(d_r - m_d, zero + m_d)
     right = th.minimum(d_r + m_d, zero - m_d) - d

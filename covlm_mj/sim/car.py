@@ -90,6 +90,22 @@ class CarConfig:
         """Theoretical top speed in m/s (where the motor torque reaches zero)."""
         return self.max_wheel_speed * self.wheel_radius
 
+    @property
+    def full_brake_decel(self) -> float:
+        """m/s^2 of the full brake pedal on level ground above ~3 km/h: all four wheels' maximum torque."""
+        return 4.0 * self.max_brake_torque / (self.wheel_radius * self.total_mass)
+
+    def brake_share(self, pedal: float | np.ndarray) -> float | np.ndarray:
+        """The share of the maximum brake torque at a brake pedal in [0, 1] (progressive, see the module)."""
+        k1 = min(2.0 * self.max_motor_torque / (4.0 * self.max_brake_torque), 1.0)
+        return k1 * pedal + (1.0 - k1) * pedal**3
+
+    def pedal_for_decel(self, decel: float | np.ndarray) -> np.ndarray:
+        """The brake pedal in [0, 1] that slows the car by `decel` m/s^2 (1 beyond the full pedal's): the
+        inverse of `brake_share` times `full_brake_decel`, read off a fine table (the share is monotone)."""
+        pedals = np.linspace(0.0, 1.0, 1001)
+        return np.interp(decel, self.brake_share(pedals) * self.full_brake_decel, pedals)
+
 
 def configure_physics(spec: mujoco.MjSpec, timestep: float = 0.01) -> None:
     """Sets the solver options the car is tuned for on `spec` (see the module docstring)."""
@@ -285,7 +301,6 @@ class Car:
         self.chassis_geom_ids = self.geom_ids[on_chassis & colliding]
         self.wheel_geom_ids = self.geom_ids[~on_chassis & colliding]
 
-        self._brake_linear = min(2.0 * cfg.max_motor_torque / (4.0 * cfg.max_brake_torque), 1.0)
         self._min_brake_w = cfg.max_brake_torque / cfg.brake_gain  # below it the brake is viscous
         self._max_steer = math.radians(cfg.max_steer_deg)
         self._half_track_over_l = 0.5 * cfg.track / cfg.wheelbase
@@ -308,11 +323,6 @@ class Car:
         self._ctrl[:] = 0.0
         data.ctrl[self._act_idx] = self._ctrl
 
-    def brake_share(self, pedal: float) -> float:
-        """The share of the maximum brake torque at a brake pedal in [0, 1] (progressive, see the module)."""
-        k1 = self._brake_linear
-        return k1 * pedal + (1.0 - k1) * pedal**3
-
     def apply_control(self, data: mujoco.MjData, throttle: float, steer: float) -> None:
         """Writes data.ctrl: throttle > 0 drives, < 0 brakes; steer +1 = full left (inputs in [-1, 1])."""
         c = self._ctrl
@@ -320,7 +330,7 @@ class Car:
         c[0] = c[1] = drive
         if pedal > 0.0:  # viscous gain for the wanted torque at each wheel's current speed
             w = np.maximum(np.abs(data.qvel[self.roll_dof]), self._min_brake_w)
-            c[2:6] = np.minimum(self.brake_share(pedal) * self._min_brake_w / w, 1.0)
+            c[2:6] = np.minimum(self.cfg.brake_share(pedal) * self._min_brake_w / w, 1.0)
         else:
             c[2:6] = 0.0
         # Ackermann: both wheels aim at the same turn centre on the rear axle line.

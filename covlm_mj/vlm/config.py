@@ -32,6 +32,10 @@ class GuidanceConfig:
     # VLM's) asks the consistency loss for the brake until the car stands, not just a lower speed: the
     # plan's words reach the loss through the reference's third entry. Off: every run before it.
     stop_reference: bool = False
+    # With stop_reference: a stop plan that states the distance ("about 7 m away") asks for the brake pedal
+    # that stops the car 1 m short of it, from that distance counted down by the car's own travel since the
+    # plan (the reference's fourth entry), not just any brake (u <= -0.1 brakes at 0.3 m/s^2). Off: before.
+    brake_reference: bool = False
     model: str | None = None  # hf: hub id or local folder (None: the shipped one); openai: served name
     device: str = "cpu"
     dtype: str = "float32"
@@ -62,5 +66,7 @@ class GuidanceConfig:
             raise ValueError(f"max_fallback_rate must be in [0, 1], got {self.max_fallback_rate}")
         if self.fallback_window < 1:
             raise ValueError(f"fallback_window must be >= 1, got {self.fallback_window}")
+        if self.brake_reference and not self.stop_reference:
+            raise ValueError("guidance.brake_reference needs guidance.stop_reference=true (it grades stops)")
         if self.every_n_steps < 1:
             raise ValueError(f"every_n_steps must be >= 1, got {self.every_n_steps}")

@@ -26,16 +26,19 @@ from covlm_mj.vlm.config import GuidanceConfig
 from covlm_mj.vlm.dialogue import Dialogue, DialogueLog
 from covlm_mj.vlm.embedding import HASHING_NAME, PlanEmbedder
 from covlm_mj.vlm.meta_actions import NUM_META_ACTIONS
-from covlm_mj.vlm.parser import says_stop
+from covlm_mj.vlm.parser import says_stop, stated_gap
 from covlm_mj.vlm.plan_semantics import SemanticFallback
 from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT, Prompts, load_prompts
 from covlm_mj.vlm.reasoning import reasoner_rules
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
-REFERENCE_KEY = "action_reference"  # [d_r, speed km/h(, stop)]: the route-following steer, the speed, and
-# with guidance.stop_reference whether the plan in force says stop
+REFERENCE_KEY = "action_reference"  # [d_r, speed km/h(, stop(, pedal))]: the route-following steer, the
+# speed, with guidance.stop_reference whether the plan in force says stop, with guidance.brake_reference
+# the brake pedal its stated distance asks for
 GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding", REFERENCE_KEY)
 FREE_TEXT_BACKENDS = ("hf", "openai")  # models that write their own plans (seg and oracle use templates)
+STOP_SHORT_M = 1.0  # a stop plan's brake (guidance.brake_reference) stops the bumper this far short
+MIN_GAP_M = 0.25  # the gap left, at least, in the brake's v^2 / 2 gap: full brake once it is used up
 
 
 class GuidanceFailure(RuntimeError):
@@ -108,7 +111,7 @@ class GuidanceVecEnv(VecEnvWrapper):
         dim = self.embedder.dim if self.embedder is not None else 0
         if self.embedder is not None:
             space["plan_embedding"] = spaces.Box(-1.0, 1.0, (dim,), np.float32)
-        self._width = 3 if self.cfg.stop_reference else 2
+        self._width = 2 + self.cfg.stop_reference + self.cfg.brake_reference
         space[REFERENCE_KEY] = spaces.Box(-np.inf, np.inf, (self._width,), np.float32)
         super().__init__(venv, observation_space=spaces.Dict(space))
         self._pursuit = PurePursuitAgent()
@@ -116,6 +119,11 @@ class GuidanceVecEnv(VecEnvWrapper):
         self._meta = np.zeros((n, NUM_META_ACTIONS), np.float32)
         self._emb = np.zeros((n, dim), np.float32)
         self._stop = np.zeros(n, np.float32)  # 1: the plan in force says stop (read with stop_reference)
+        self._gap = np.full(n, np.inf)  # brake_reference: metres the stop plan leaves, counted down
+        self._object_speed = np.zeros(n)  # m/s along the path of the object the stop plan names
+        if self.cfg.brake_reference:  # the car's brake and step length: the pedal for a deceleration
+            env_cfg = venv.get_attr("cfg", indices=[0])[0]
+            self._car, self._dt = env_cfg.world.car, env_cfg.world.physics.control_dt
         self._since = np.zeros(n, np.int64)
         self._dialogues: list[Dialogue | None] = [None] * n
         self._log = DialogueLog(dialogue_log) if dialogue_log is not None else None
@@ -133,6 +141,9 @@ class GuidanceVecEnv(VecEnvWrapper):
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()
         self._since += 1
+        if self.cfg.brake_reference:  # the car's own travel since the plan, towards the object
+            speed = np.asarray(obs["vehicle_measures"])[:, 2] / 3.6
+            self._gap -= (speed - self._object_speed) * self._dt
         for i in np.flatnonzero(dones):
             self.backend.reset(int(i))
             self._augment_terminal(int(i), infos[i])
@@ -174,6 +185,8 @@ class GuidanceVecEnv(VecEnvWrapper):
         for i, q, d in zip(indices, queries, dialogues, strict=True):
             self._meta[i, int(d.meta_action)] = 1.0
             self._stop[i] = float(says_stop(d.plan, d.meta_action))
+            if self.cfg.brake_reference:
+                self._stop_gap(int(i), d.plan, q.context.speed_kmh / 3.6)
             self._dialogues[i] = d
             self._since[i] = 0
             self._decisions += 1
@@ -181,6 +194,23 @@ class GuidanceVecEnv(VecEnvWrapper):
             if self._log is not None and self._decisions % self._sample_every == 1 % self._sample_every:
                 self._log.write(d, env=int(i), time_s=float(q.time_s))
         self._check_fallback_rate()
+
+    def _stop_gap(self, i: int, plan: str, speed: float) -> None:
+        """Where a stop plan asks env `i` to stand: the distance it states less the car's front and
+        STOP_SHORT_M (inf: no stop, or no distance stated), and the object's speed its closing speed gives."""
+        gap = stated_gap(plan) if self._stop[i] else None
+        if gap is None:
+            self._gap[i], self._object_speed[i] = np.inf, 0.0
+            return
+        distance, closing = gap
+        self._gap[i] = distance - self._car.length / 2 - STOP_SHORT_M
+        self._object_speed[i] = 0.0 if closing is None else max(speed - closing, 0.0)
+
+    def _brake_pedal(self, speed_kmh: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """The brake pedal that stops the car within `gap` metres from `speed_kmh` (0 where gap is inf)."""
+        v = np.asarray(speed_kmh, np.float64) / 3.6
+        decel = np.where(np.isfinite(gap), v * v / (2.0 * np.maximum(gap, MIN_GAP_M)), 0.0)
+        return self._car.pedal_for_decel(decel)
 
     def _check_fallback_rate(self) -> None:
         """Raise GuidanceFailure once the last `fallback_window` queries fell back too often."""
@@ -203,25 +233,30 @@ class GuidanceVecEnv(VecEnvWrapper):
             return
         terminal = dict(terminal)
         terminal["meta_action"] = self._meta[i].copy()
-        terminal[REFERENCE_KEY] = self._reference(terminal, self._stop[i : i + 1])
+        terminal[REFERENCE_KEY] = self._reference(terminal, self._stop[i : i + 1], self._gap[i : i + 1])
         if self.embedder is not None:
             terminal["plan_embedding"] = self._emb[i].copy()
         info["terminal_observation"] = terminal
 
-    def _reference(self, obs: dict[str, np.ndarray], stop: np.ndarray | None = None) -> np.ndarray:
-        """[d_r, speed km/h(, stop)] per env (or of one observation, given its `stop`): the pure-pursuit
-        driver's steer on the route and the current speed, what `relative` consistency measures the
-        policy's action against, and with stop_reference whether the plan says stop."""
+    def _reference(
+        self, obs: dict[str, np.ndarray], stop: np.ndarray | None = None, gap: np.ndarray | None = None
+    ) -> np.ndarray:
+        """[d_r, speed km/h(, stop(, pedal))] per env (or of one observation, given its `stop` and `gap`):
+        the pure-pursuit driver's steer on the route and the current speed, what `relative` consistency
+        measures the policy's action against; with stop_reference whether the plan says stop, with
+        brake_reference the brake pedal that stops the car where the plan says."""
         wps, measures = np.asarray(obs["waypoints"]), np.asarray(obs["vehicle_measures"])
         if wps.ndim == 2:
             one = {"waypoints": wps[None], "vehicle_measures": measures[None]}
-            return self._reference(one, stop)[0]
+            return self._reference(one, stop, gap)[0]
         out = np.zeros((len(wps), self._width), np.float32)
         for i in range(len(wps)):
             steer = self._pursuit.steer(wps[i], float(measures[i][2]))
             out[i, :2] = min(max(steer, -1.0), 1.0), measures[i][2]
         if self._width > 2:
             out[:, 2] = self._stop if stop is None else stop
+        if self._width > 3:
+            out[:, 3] = self._brake_pedal(measures[:, 2], self._gap if gap is None else gap)
         return out
 
     def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -33,7 +33,15 @@ from covlm_mj.vlm.plan_context import (
     subordinate_spans,
     value_action,
 )
-from covlm_mj.vlm.plan_phrases import DRIVELM, DRIVELM_SPAN, PRIORITY, STOP_PLAN, TAG_WORDS
+from covlm_mj.vlm.plan_phrases import (
+    DRIVELM,
+    DRIVELM_SPAN,
+    PRIORITY,
+    STATED_CLOSING,
+    STATED_DISTANCE,
+    STOP_PLAN,
+    TAG_WORDS,
+)
 
 if TYPE_CHECKING:
     from covlm_mj.vlm.plan_semantics import SemanticFallback, SemanticVerdict
@@ -233,6 +241,18 @@ def _with_fallback(
 def says_stop(plan: str, meta_action: MetaAction) -> bool:
     """Whether a plan asks for a full stop: SLOW with a stop instruction (`plan_phrases.STOP_PLAN`)."""
     return meta_action == MetaAction.SLOW and STOP_PLAN.search(str(plan)) is not None
+
+
+def stated_gap(plan: str) -> tuple[float, float | None] | None:
+    """The distance (m) a plan states, the nearest where it states several (a stop plan brakes for the
+    nearest), and how fast the gap closes (m/s; None where it does not say, e.g. "not moving"); None
+    without a distance. What a stop plan's brake needs (guidance.brake_reference)."""
+    text = str(plan)
+    distances = [float(m.group(1)) for m in STATED_DISTANCE.finditer(text)]
+    if not distances:
+        return None
+    closing = STATED_CLOSING.search(text)
+    return min(distances), float(closing.group(1)) if closing else None
 
 
 def parse_plan(text: str, fallback: SemanticFallback | None = None) -> ParseResult:

@@ -226,3 +226,9 @@ STOP_PLAN = re.compile(
     r"\b(?:brake|come|bring\s+(?:the\s+\w+\s+)?)\s*to\s+a\s+(?:full\s+|complete\s+)?(?:stop|halt)\b",
     re.I | re.M,
 )
+
+#: A distance a plan states: "about 7 m away", "12 metres ahead", "in 4.5 m" (a speed in m/s is no
+#: distance). Read by guidance.brake_reference.
+STATED_DISTANCE = re.compile(r"\b(\d+(?:\.\d+)?)\s*(?:m|metres|meters)\b(?!\s*/\s*s)", re.I)
+#: How fast the gap to it closes: "closing in at about 3 m/s" (reasoner v3 / v4, free text alike).
+STATED_CLOSING = re.compile(r"\bclos(?:ing|es)\b[^.;\n]*?\b(\d+(?:\.\d+)?)\s*m\s*/\s*s\b", re.I)

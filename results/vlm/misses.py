@@ -16,7 +16,7 @@ import numpy as np
 
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CAMERA_NAMES
-from covlm_mj.vlm_learning.dataset import Sample, load_samples
+from covlm_mj.vlm_learning.dataset import Sample, load_samples, manifest_reasoner, read_manifest
 from covlm_mj.vlm_learning.evaluate import (
     EvalConfig,
     make_eval_backend,
@@ -81,10 +81,11 @@ def main() -> None:
                     ("class, distance, pixels in view", f"{oracle_class(s)}, {distance[i]}, {pixels_of(s)}"))
                 for i, s in enumerate(samples)}  # fmt: skip
     cfg = EvalConfig()
+    reasoner = manifest_reasoner(read_manifest(args.data))  # seg: the rules that labelled the data
     slow_hits: dict[str, Counter] = {}
     class_hits: dict[str, Counter] = {}
     for model in args.model:
-        dialogues, _ = run_backend(make_eval_backend(model, cfg), samples, cfg.batch_size)
+        dialogues, _ = run_backend(make_eval_backend(model, cfg, reasoner), samples, cfg.batch_size)
         right = per_sample(samples, dialogues)  # 1.0 where the answer matches the oracle's, as in the report
         slow_hits[model] = hits(slow, right["meta_action"])
         class_hits[model] = hits(by_class, right["critical_class"])
