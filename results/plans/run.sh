@@ -24,18 +24,27 @@
 # training) joins part 3 as the baseline of the default rule (its policies from runs/lights/main).
 # Part 3: v1, v3 and v4-stop on the seen town's 50 validation routes (the rule for the default reasoner,
 # results/plans/README.md, written before these evaluations).
+# Part 5 (code at COMMIT5 in runs/plans/code5: guidance.brake_reference, a stop plan's stated distance asks
+# for the pedal that stops in time):
+#   v4-brake-mix        v4-stopcons-mix + guidance.brake_reference=true
+#   v4-brake-mix-noemb  the same, guidance.plan_embedding=false (the embedding ablation)
+# each evaluated like the others, and with v4-stopcons-mix on the seen town's validation routes with a
+# stopped car (`--split validation --scenario stopped_vehicle`, 20 per seed: part 5's preset rule).
+# VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset.
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
 COMMIT=${COMMIT:-b2abafd}
 COMMIT2=${COMMIT2:-a95f06c}
 COMMIT4=${COMMIT4:-9857f9b}
+COMMIT5=${COMMIT5:-6d77337}
 CODE=$ROOT/runs/plans/code
 export MUJOCO_GL=egl
 mkdir -p runs/plans
 [ -d "$CODE" ] || git worktree add -q --detach "$CODE" "$COMMIT"
 [ -d "$ROOT/runs/plans/code2" ] || git worktree add -q --detach "$ROOT/runs/plans/code2" "$COMMIT2"
 [ -d "$ROOT/runs/plans/code4" ] || git worktree add -q --detach "$ROOT/runs/plans/code4" "$COMMIT4"
+[ -d "$ROOT/runs/plans/code5" ] || git worktree add -q --detach "$ROOT/runs/plans/code5" "$COMMIT5"
 evaluate() {  # VARIANT SEED OUT_ROOT LOG ARGS...: `covlm eval` of the arm's policy, skipped when done
   local run=$ROOT/runs/plans/$1/runs/covlm-seed$2 out=$ROOT/runs/plans/$3/$1/covlm-seed$2 log=$4
   [ "$1" = lights-main ] && run=$ROOT/runs/lights/main/runs/covlm-seed$2
@@ -48,23 +57,35 @@ run_in() { (cd "$CODE" && PYTHONPATH=$CODE COVLM_TOWNS_PATH=$CODE/assets/towns \
 common=(--methods covlm --seeds 0-2 --timesteps 50000 --episodes 50 --train-town carla_town02
   --towns carla_town02,carla_town03 --preset fast
   --cpus-per-job 2 --parallel 1)
-for variant in v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper; do
-  CODE=$ROOT/runs/plans/code
+brake=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set guidance.brake_reference=true
+  --set env.scenario=random_stopped)
+code_of() {  # ARM: the worktree its policies trained in
+  case $1 in
+    v4-stop|v4-stop-noemb) echo "$ROOT/runs/plans/code2" ;;
+    v4-stopcons*) echo "$ROOT/runs/plans/code4" ;;
+    v4-brake*) echo "$ROOT/runs/plans/code5" ;;
+    *) echo "$ROOT/runs/plans/code" ;;
+  esac
+}
+for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper v4-brake-mix \
+    v4-brake-mix-noemb}; do
+  CODE=$(code_of "$variant")
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
     v3-noemb) sets=(--set env.scenario=random_default --set guidance.reasoner=v3
       --set guidance.plan_embedding=false) ;;
     v1) sets=(--set env.scenario=random_default --set guidance.reasoner=v1) ;;
-    v4-stop) CODE=$ROOT/runs/plans/code2; sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped) ;;
-    v4-stopcons) CODE=$ROOT/runs/plans/code4
-      sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true) ;;
-    v4-stopcons-mix) CODE=$ROOT/runs/plans/code4
+    v4-stop) sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped) ;;
+    v4-stopcons) sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true) ;;
+    v4-stopcons-mix)
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped) ;;
-    v4-stopcons-mix-paper) CODE=$ROOT/runs/plans/code4
+    v4-stopcons-mix-paper)
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped
         --set env.reward.min_speed_kmh=0) ;;
-    v4-stop-noemb) CODE=$ROOT/runs/plans/code2
+    v4-stop-noemb)
       sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped --set guidance.plan_embedding=false) ;;
+    v4-brake-mix) sets=("${brake[@]}") ;;
+    v4-brake-mix-noemb) sets=("${brake[@]}" --set guidance.plan_embedding=false) ;;
   esac
   run_in -m cli.main sweep "${common[@]}" "${sets[@]}" --out "$ROOT/runs/plans/$variant" \
     >> "runs/plans/$variant.log" 2>&1
@@ -75,9 +96,19 @@ done
 # Part 3: the seen town's validation routes (never its eval routes) for the default reasoner; by code4,
 # which reads every arm's config (v1, v3, v4-stop and lights-main were evaluated by code2 at a95f06c, whose
 # evaluation is the same)
-CODE=$ROOT/runs/plans/code4
-for variant in v1 v3 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper lights-main; do
+for variant in ${VALIDATION:-v1 v3 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper lights-main \
+    v4-brake-mix v4-brake-mix-noemb}; do
+  CODE=$ROOT/runs/plans/code4
+  [ "${variant#v4-brake}" != "$variant" ] && CODE=$ROOT/runs/plans/code5
   for seed in 0 1 2; do
     evaluate "$variant" "$seed" validation validation.log --town carla_town02 --split validation --episodes 50
+  done
+done
+# Part 5's preset rule: the seen town's validation routes with a stopped car (never the eval routes)
+for variant in ${VALSTOPPED:-v4-stopcons-mix v4-brake-mix v4-brake-mix-noemb}; do
+  CODE=$(code_of "$variant")
+  for seed in 0 1 2; do
+    evaluate "$variant" "$seed" valstopped valstopped.log --town carla_town02 --split validation \
+      --scenario stopped_vehicle --episodes 20
   done
 done
