@@ -1,7 +1,8 @@
 """Where a reasoner misses, on one split: (1) the oracle's SLOW moments grouped by the critical object's
-motion (its Prediction answer: stationary, moving along, towards, crossing) and by distance, with how
-many each model answers SLOW; (2) critical-class accuracy grouped by the oracle's class and distance,
-and by how many pixels of that class the oracle's view shows (0: the object cannot be seen there).
+motion (its Prediction answer: stationary, moving along, towards, crossing), by distance and by class
+and pixels in view, with how many each model answers SLOW; (2) critical-class accuracy grouped by the
+oracle's class and distance, and by how many pixels of that class the oracle's view shows (0: the
+object cannot be seen there).
 
     python results/vlm/misses.py DATA_DIR --split unseen --model results/vlm/model --model seg
 """
@@ -29,7 +30,9 @@ MOTIONS = (("stationary", "stationary"), ("same direction", "moving along"), ("t
            ("crossing", "crossing"))  # fmt: skip
 DISTANCES = ((10.0, "< 10 m"), (20.0, "10-20 m"), (float("inf"), ">= 20 m"))
 PIXELS = ((1, "0 px"), (21, "1-20 px"), (10**9, "> 20 px"))
-CLASS_IDS = {"vehicle": SemanticClass.VEHICLE, "pedestrian": SemanticClass.PEDESTRIAN}
+CLASS_IDS = {"vehicle": SemanticClass.VEHICLE, "pedestrian": SemanticClass.PEDESTRIAN,
+             "red traffic light": SemanticClass.LIGHT_RED, "yellow traffic light": SemanticClass.LIGHT_YELLOW,
+             "green traffic light": SemanticClass.LIGHT_GREEN}  # fmt: skip
 
 
 def motion_of(prediction: str) -> str:
@@ -75,7 +78,8 @@ def main() -> None:
     args = ap.parse_args()
     samples = load_samples(args.data, args.split)
     distance = [distance_of(s.label["critical_distance_m"]) for s in samples]
-    slow = {i: (("motion", motion_of(s.answers[1])), ("distance", distance[i]))
+    slow = {i: (("motion", motion_of(s.answers[1])), ("distance", distance[i]),
+                ("class, pixels in view", f"{oracle_class(s)}, {pixels_of(s)}"))
             for i, s in enumerate(samples) if s.label["meta_action"] == "SLOW"}  # fmt: skip
     by_class = {i: (("class", oracle_class(s)), ("class, distance", f"{oracle_class(s)}, {distance[i]}"),
                     ("class, distance, pixels in view", f"{oracle_class(s)}, {distance[i]}, {pixels_of(s)}"))
