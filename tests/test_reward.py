@@ -195,6 +195,9 @@ def test_terms_to_dict() -> None:
         ({"std_window": 2.5}, "std_window"),
         ({"penalty": math.nan}, "penalty"),
         ({"max_distance_m": math.inf}, "max_distance_m"),
+        ({"hazard_decel": 0.0}, "hazard_decel"),
+        ({"hazard_margin_m": -1.0}, "hazard_margin_m"),
+        ({"hazard_speed": "yes"}, "hazard_speed"),
     ],
 )
 def test_config_validation(kwargs: dict[str, float], field: str) -> None:

@@ -17,6 +17,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from covlm_mj.env.hazards import hazard_speed_kmh
 from covlm_mj.env.metrics import EpisodeRecorder
 from covlm_mj.env.observations import (
     ManeuverPrior,
@@ -252,7 +253,9 @@ class DrivingEnv(EnvSensing, gym.Env):
         if reason == "success":
             self.tracker.mark_complete()
         t = self.tracker
-        reward = self.reward_fn(self.speed_kmh, t.deviation, t.heading_error, failed)
+        rc = self.cfg.reward
+        cap = hazard_speed_kmh(self, rc.hazard_decel, rc.hazard_margin_m) if rc.hazard_speed else math.inf
+        reward = self.reward_fn(self.speed_kmh, t.deviation, t.heading_error, failed, cap)
         self.recorder.record(self.speed_kmh, abs(t.deviation), reward, step_distance)
         self.last_reason = reason
         info = self._info(reason)

@@ -18,6 +18,7 @@ __all__ = [
     "RewardTerms",
     "angle_factor",
     "centering_factor",
+    "hazard_speed_factor",
     "speed_factor",
     "std_factor",
 ]
@@ -38,6 +39,13 @@ class RewardConfig:
     max_angle_center_lane_deg: float = 90.0
     penalty: float = -10.0  # reward of a terminal failure step
     std_window: int = 30  # number of last |lateral deviations| for the std factor
+    # Hazard-aware efficiency (not the paper's; off by default): where a leader in the path or a red light
+    # caps the speed from which the ego can still stop `hazard_margin_m` short of it at `hazard_decel`
+    # (`covlm_mj.env.hazards`), any speed up to that cap earns the full speed factor, and each km/h above
+    # it costs 1 / target_speed_kmh (`hazard_speed_factor`): standing behind a stopped car pays.
+    hazard_speed: bool = False
+    hazard_decel: float = 2.5  # m/s^2, the expert's comfortable braking
+    hazard_margin_m: float = 2.0  # bumper gap left to the hazard
 
     def __post_init__(self) -> None:
         """Reject configs that would divide by zero or invert the reward's shape."""
@@ -49,6 +57,8 @@ class RewardConfig:
             "max_std_center_lane_m",
             "max_angle_center_lane_deg",
             "penalty",
+            "hazard_decel",
+            "hazard_margin_m",
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -65,7 +75,11 @@ class RewardConfig:
                 f"RewardConfig.max_speed_kmh must be > target_speed_kmh ({self.target_speed_kmh!r}), "
                 f"got {self.max_speed_kmh!r}"
             )
-        for name in ("max_distance_m", "max_std_center_lane_m", "max_angle_center_lane_deg"):
+        if not isinstance(self.hazard_speed, bool):
+            raise ValueError(f"RewardConfig.hazard_speed must be true or false, got {self.hazard_speed!r}")
+        if self.hazard_margin_m < 0.0:
+            raise ValueError(f"RewardConfig.hazard_margin_m must be >= 0, got {self.hazard_margin_m!r}")
+        for name in ("max_distance_m", "max_std_center_lane_m", "max_angle_center_lane_deg", "hazard_decel"):
             value = getattr(self, name)
             if value <= 0.0:
                 raise ValueError(f"RewardConfig.{name} must be > 0, got {value!r}")
@@ -84,6 +98,18 @@ def speed_factor(v_kmh: float, cfg: RewardConfig) -> float:
     if v_kmh > cfg.target_speed_kmh:
         return 1.0 - (v_kmh - cfg.target_speed_kmh) / (cfg.max_speed_kmh - cfg.target_speed_kmh)
     return 1.0
+
+
+def hazard_speed_factor(v_kmh: float, cap_kmh: float, cfg: RewardConfig) -> float:
+    """Efficiency term under a hazard that caps the safe speed at `cap_kmh`: 1 at any speed up to the cap
+    (standing included), then 1 / target_speed_kmh less per km/h above it; never above `speed_factor`.
+    A cap at or above the target speed changes nothing."""
+    plain = speed_factor(v_kmh, cfg)
+    if cap_kmh >= cfg.target_speed_kmh:
+        return plain
+    if v_kmh <= cap_kmh:
+        return 1.0
+    return min(plain, 1.0 - (v_kmh - cap_kmh) / cfg.target_speed_kmh)
 
 
 def centering_factor(d_m: float, cfg: RewardConfig) -> float:
@@ -173,9 +199,15 @@ class LaneReward:
         return math.sqrt(math.fsum((x - mean) ** 2 for x in window) / n)
 
     def __call__(
-        self, speed_kmh: float, center_distance_m: float, heading_error_rad: float, failed: bool
+        self,
+        speed_kmh: float,
+        center_distance_m: float,
+        heading_error_rad: float,
+        failed: bool,
+        cap_kmh: float = math.inf,
     ) -> float:
-        """Record |center_distance_m|; return `penalty` if failed, else the product of the four factors."""
+        """Record |center_distance_m|; return `penalty` if failed, else the product of the four factors
+        (`cap_kmh`: the hazard's cap on the safe speed, for `hazard_speed`; inf: none)."""
         cfg = self.cfg
         buf = self._buf
         buf[self._pos] = abs(center_distance_m)
@@ -186,7 +218,7 @@ class LaneReward:
             self._count += 1
 
         dev_std = self.deviation_std()
-        f_speed = speed_factor(speed_kmh, cfg)
+        f_speed = hazard_speed_factor(speed_kmh, cap_kmh, cfg)
         f_center = centering_factor(center_distance_m, cfg)
         f_angle = angle_factor(heading_error_rad, cfg)
         f_std = std_factor(dev_std, cfg)

@@ -20,10 +20,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from covlm_mj.env.drivers.pure_pursuit import PurePursuitAgent, PurePursuitConfig
+from covlm_mj.env.hazards import CORRIDOR_MARGIN_M, PEDESTRIAN_MARGIN_M, in_path, leader_gaps, light_gap
 from covlm_mj.env.surroundings import EGO_HALF_LENGTH, EGO_HALF_WIDTH, project_points, surroundings
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sim.traffic.idm import IDMParams, idm_acceleration
-from covlm_mj.towns.signals import GREEN, YELLOW
 
 if TYPE_CHECKING:
     from covlm_mj.env.driving_env import DrivingEnv
@@ -38,8 +38,8 @@ class ExpertConfig:
 
     target_speed_kmh: float = 25.0  # the reward's target speed
     horizon_m: float = 50.0  # route length ahead searched for leaders
-    corridor_margin_m: float = 0.5  # added to both half widths: what counts as "on the path"
-    pedestrian_margin_m: float = 1.0  # pedestrians move sideways: a wider corridor
+    corridor_margin_m: float = CORRIDOR_MARGIN_M  # added to both half widths: what counts as "on the path"
+    pedestrian_margin_m: float = PEDESTRIAN_MARGIN_M  # pedestrians move sideways: a wider corridor
     predict_s: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
     predict_radius_m: float = 40.0  # only moving objects this close are predicted
     time_buffer_s: float = 1.0  # a predicted conflict counts this long before and after the ego's pass
@@ -116,33 +116,22 @@ class ExpertDriver:
             self.shift_m = self._nudge(s[static] - along[static] - s_ego, lat[static], across[static])
             lat = lat - self.shift_m * static  # the expert passes static obstacles shifted by shift_m
             margin = np.where(static, cfg.nudge_clearance_m, margin)
-            on_path = np.abs(lat) < across + EGO_HALF_WIDTH + margin
-            on_path &= s - along > s_ego  # ahead of the ego's centre
-            for i in np.flatnonzero(on_path):
-                gaps.append(float(s[i] - along[i] - s_ego - EGO_HALF_LENGTH))
-                speeds.append(max(float(v_along[i]), 0.0))
-                reasons.append("leader")
+            leader, leader_speed, ahead = leader_gaps(s, along, v_along, in_path(lat, across, margin), s_ego)
+            gaps += leader.tolist()
+            speeds += leader_speed.tolist()
+            reasons += ["leader"] * len(ahead)
+            on_path = np.zeros(len(objects), bool)
+            on_path[ahead] = True
             gap = self._predicted_conflict(objects, on_path, v, s_ego)
             if gap is not None:
                 gaps.append(gap), speeds.append(0.0), reasons.append("conflict")
         gap = self._junction_rule(s_ego, v)
         if gap is not None:
             gaps.append(gap), speeds.append(0.0), reasons.append("junction")
-        gap = self._traffic_light(s_ego, v)
+        gap = light_gap(env.route_lights, s_ego, v, cfg.junction_look_m, cfg.stop_before_m)
         if gap is not None:
             gaps.append(gap), speeds.append(0.0), reasons.append("light")
         return np.array(gaps), np.array(speeds), reasons
-
-    def _traffic_light(self, s_ego: float, v: float) -> float | None:
-        """The stop gap before the next stop line whose light is red, or yellow with room to stop at a
-        comfortable 3 m/s^2; None to go (green, no light, or a red line the front has already passed)."""
-        light = self.env.route_lights.ahead(s_ego, self.cfg.junction_look_m)
-        if light is None or light.state == GREEN or light.distance_m < 0.0:
-            return None
-        gap = light.distance_m - self.cfg.stop_before_m
-        if light.state == YELLOW and v * v / 6.0 > gap + 0.5:
-            return None  # too close to stop comfortably: drive on through the yellow
-        return max(gap, 0.0)
 
     def _nudge(self, ahead: np.ndarray, lat: np.ndarray, across: np.ndarray) -> float:
         """The lateral shift (m, left +) within `max_nudge_m` that clears the static obstacles (cones,
@@ -187,7 +176,7 @@ class ExpertDriver:
         )
         kind = np.repeat(objects.kind[moving], n_t)
         margin = np.where(kind == SemanticClass.PEDESTRIAN, cfg.pedestrian_margin_m, cfg.corridor_margin_m)
-        inside = (np.abs(lat) < across + EGO_HALF_WIDTH + margin) & (s - along > s_ego + EGO_HALF_LENGTH)
+        inside = in_path(lat, across, margin) & (s - along > s_ego + EGO_HALF_LENGTH)
         if not inside.any():
             return None
         t_obj = np.tile(times, m)
