@@ -30,6 +30,8 @@
 #   v4-brake-mix-noemb  the same, guidance.plan_embedding=false (the embedding ablation)
 # each evaluated like the others, and with v4-stopcons-mix on the seen town's validation routes with a
 # stopped car (`--split validation --scenario stopped_vehicle`, 20 per seed: part 5's preset rule).
+# Part 6 (code at COMMIT6 in runs/plans/code6: env.reward.hazard_speed, standing behind a hazard pays):
+#   v4-hazard-mix       v4-stopcons-mix + env.reward.hazard_speed=true
 # VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset.
 set -u
 cd "$(dirname "$0")/../.."
@@ -38,6 +40,7 @@ COMMIT=${COMMIT:-b2abafd}
 COMMIT2=${COMMIT2:-a95f06c}
 COMMIT4=${COMMIT4:-9857f9b}
 COMMIT5=${COMMIT5:-6d77337}
+COMMIT6=${COMMIT6:-db2d1f6}
 CODE=$ROOT/runs/plans/code
 export MUJOCO_GL=egl
 mkdir -p runs/plans
@@ -45,6 +48,7 @@ mkdir -p runs/plans
 [ -d "$ROOT/runs/plans/code2" ] || git worktree add -q --detach "$ROOT/runs/plans/code2" "$COMMIT2"
 [ -d "$ROOT/runs/plans/code4" ] || git worktree add -q --detach "$ROOT/runs/plans/code4" "$COMMIT4"
 [ -d "$ROOT/runs/plans/code5" ] || git worktree add -q --detach "$ROOT/runs/plans/code5" "$COMMIT5"
+[ -d "$ROOT/runs/plans/code6" ] || git worktree add -q --detach "$ROOT/runs/plans/code6" "$COMMIT6"
 evaluate() {  # VARIANT SEED OUT_ROOT LOG ARGS...: `covlm eval` of the arm's policy, skipped when done
   local run=$ROOT/runs/plans/$1/runs/covlm-seed$2 out=$ROOT/runs/plans/$3/$1/covlm-seed$2 log=$4
   [ "$1" = lights-main ] && run=$ROOT/runs/lights/main/runs/covlm-seed$2
@@ -64,11 +68,12 @@ code_of() {  # ARM: the worktree its policies trained in
     v4-stop|v4-stop-noemb) echo "$ROOT/runs/plans/code2" ;;
     v4-stopcons*) echo "$ROOT/runs/plans/code4" ;;
     v4-brake*) echo "$ROOT/runs/plans/code5" ;;
+    v4-hazard*) echo "$ROOT/runs/plans/code6" ;;
     *) echo "$ROOT/runs/plans/code" ;;
   esac
 }
 for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper v4-brake-mix \
-    v4-brake-mix-noemb}; do
+    v4-brake-mix-noemb v4-hazard-mix}; do
   CODE=$(code_of "$variant")
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
@@ -86,6 +91,9 @@ for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4
       sets=(--set guidance.reasoner=v4 --set env.scenario=random_stopped --set guidance.plan_embedding=false) ;;
     v4-brake-mix) sets=("${brake[@]}") ;;
     v4-brake-mix-noemb) sets=("${brake[@]}" --set guidance.plan_embedding=false) ;;
+    v4-hazard-mix)
+      sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped
+        --set env.reward.hazard_speed=true) ;;
   esac
   run_in -m cli.main sweep "${common[@]}" "${sets[@]}" --out "$ROOT/runs/plans/$variant" \
     >> "runs/plans/$variant.log" 2>&1
@@ -97,9 +105,10 @@ done
 # which reads every arm's config (v1, v3, v4-stop and lights-main were evaluated by code2 at a95f06c, whose
 # evaluation is the same)
 for variant in ${VALIDATION:-v1 v3 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper lights-main \
-    v4-brake-mix v4-brake-mix-noemb}; do
+    v4-brake-mix v4-brake-mix-noemb v4-hazard-mix}; do
   CODE=$ROOT/runs/plans/code4
   [ "${variant#v4-brake}" != "$variant" ] && CODE=$ROOT/runs/plans/code5
+  [ "${variant#v4-hazard}" != "$variant" ] && CODE=$ROOT/runs/plans/code6
   for seed in 0 1 2; do
     evaluate "$variant" "$seed" validation validation.log --town carla_town02 --split validation --episodes 50
   done
