@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from stopped_car import stopped_car_ahead
 
 from covlm_mj.env.drivers.expert import ExpertDriver, _time_to_cover
 from covlm_mj.env.drivers.registry import driver_name, make_driver
@@ -70,21 +71,7 @@ def test_expert_completes_a_dense_route_in_town03():
 
 
 def _stopped_car_ahead(gap: float = 8.0):
-    """An env whose only road user is a car stopped `gap` m (bumper to bumper) ahead on the ego's lane."""
-    env = DrivingEnv(
-        town="town02", traffic=TrafficConfig(n_vehicles=1, n_pedestrians=0), stuck_time_s=2.0, n_waypoints=15
-    )
-    obs, _ = env.reset(seed=3)
-    tm = env.road_users.vehicles
-    for i in np.flatnonzero(tm.active):
-        tm.remove(int(i))
-    route = env.tracker.route
-    lane = int(route.lanes[0])
-    s0 = env.town.network.lanes[lane].centerline.project(route.waypoints[0]).s
-    i = tm.spawn_at(lane, s0 + 4.5 + gap)
-    tm.set_stopped(i)
-    env.road_users.write()
-    return env, obs
+    return stopped_car_ahead(gap, stuck_time_s=2.0, n_waypoints=15)
 
 
 def test_stuck_cause_names_the_stopped_car_ahead():

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from stopped_car import stopped_car_ahead
 
 from covlm_mj.env.driving_env import DrivingEnv
 from covlm_mj.env.hazards import hazard_speed_kmh, in_path, leader_gaps
@@ -49,22 +50,7 @@ def test_leaders_are_objects_in_the_corridor_ahead_of_the_centre() -> None:
 
 
 def _stopped_car_ahead(gap: float, hazard: bool) -> DrivingEnv:
-    """An env whose only road user is a car stopped `gap` m (bumper to bumper) ahead on the ego's lane."""
-    env = DrivingEnv(
-        town="town02",
-        traffic=TrafficConfig(n_vehicles=1, n_pedestrians=0),
-        reward=RewardConfig(hazard_speed=hazard),
-    )
-    env.reset(seed=3)
-    tm = env.road_users.vehicles
-    for i in np.flatnonzero(tm.active):
-        tm.remove(int(i))
-    route = env.tracker.route
-    lane = int(route.lanes[0])
-    s0 = env.town.network.lanes[lane].centerline.project(route.waypoints[0]).s
-    tm.set_stopped(tm.spawn_at(lane, s0 + 4.5 + gap))
-    env.road_users.write()
-    return env
+    return stopped_car_ahead(gap, reward=RewardConfig(hazard_speed=hazard))[0]
 
 
 @pytest.mark.parametrize("gap", [4.0, 10.0, 20.0])
