@@ -48,8 +48,28 @@ def package_versions() -> dict[str, str | None]:
     return versions
 
 
+SIMD_LEVELS = ("avx512f", "avx2", "avx", "sse4_2")  # the widest one decides which math kernels run
+
+
+def cpu_model() -> dict[str, str | None]:
+    """The processor's name and its widest SIMD extension (from /proc/cpuinfo on Linux): BLAS libraries
+    pick their kernels by it, so the same training can round differently on another machine."""
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return {"cpu": platform.processor() or None, "simd": None}
+    fields = dict(
+        (key.strip(), value.strip())
+        for key, _, value in (line.partition(":") for line in info.splitlines())
+        if key.strip() in ("model name", "flags")
+    )
+    flags = set(fields.get("flags", "").split())
+    return {"cpu": fields.get("model name"), "simd": next((f for f in SIMD_LEVELS if f in flags), None)}
+
+
 def provenance() -> dict[str, Any]:
-    """Commit, dirty flag, command line, package versions, Python, host and cores, and the local time."""
+    """Commit, dirty flag, command line, package versions, Python, host, cores and processor, and the
+    local time."""
     return {
         **git_commit(),
         "command": shlex.join(sys.argv),
@@ -57,5 +77,6 @@ def provenance() -> dict[str, Any]:
         "python": platform.python_version(),
         "host": platform.node(),
         "cpus": os.cpu_count(),
+        **cpu_model(),
         "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
