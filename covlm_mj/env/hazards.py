@@ -69,9 +69,9 @@ def hazard_speed_kmh(env: DrivingEnv, decel: float, margin_m: float) -> float:
     if gap is not None:
         gaps.append(gap), speeds.append(0.0)
     objects = surroundings(env)
-    moving = objects.kind != SemanticClass.STATIC_OBSTACLE
-    if moving.any():
-        k = np.flatnonzero(moving)
+    users = objects.kind != SemanticClass.STATIC_OBSTACLE  # vehicles, parked cars, pedestrians
+    if users.any():
+        k = np.flatnonzero(users)
         s, lat, along, across, v_along = project_points(
             objects.xy[k], objects.heading[k], objects.half_length[k], objects.half_width[k],
             objects.velocity[k], t.route.waypoints, t.route.s, s_ego - 5.0, s_ego + HAZARD_LOOK_M,
