@@ -32,6 +32,8 @@
 # stopped car (`--split validation --scenario stopped_vehicle`, 20 per seed: part 5's preset rule).
 # Part 6 (code at COMMIT6 in runs/plans/code6: env.reward.hazard_speed, standing behind a hazard pays):
 #   v4-hazard-mix       v4-stopcons-mix + env.reward.hazard_speed=true
+# Part 7 (code at COMMIT7 in runs/plans/code7): is it the budget?
+#   v4-stopcons-mix-150k  v4-stopcons-mix at 150k steps (3x)
 # VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset.
 set -u
 cd "$(dirname "$0")/../.."
@@ -41,6 +43,7 @@ COMMIT2=${COMMIT2:-a95f06c}
 COMMIT4=${COMMIT4:-9857f9b}
 COMMIT5=${COMMIT5:-6d77337}
 COMMIT6=${COMMIT6:-db2d1f6}
+COMMIT7=${COMMIT7:-024c1a9}
 CODE=$ROOT/runs/plans/code
 export MUJOCO_GL=egl
 mkdir -p runs/plans
@@ -49,6 +52,7 @@ mkdir -p runs/plans
 [ -d "$ROOT/runs/plans/code4" ] || git worktree add -q --detach "$ROOT/runs/plans/code4" "$COMMIT4"
 [ -d "$ROOT/runs/plans/code5" ] || git worktree add -q --detach "$ROOT/runs/plans/code5" "$COMMIT5"
 [ -d "$ROOT/runs/plans/code6" ] || git worktree add -q --detach "$ROOT/runs/plans/code6" "$COMMIT6"
+[ -d "$ROOT/runs/plans/code7" ] || git worktree add -q --detach "$ROOT/runs/plans/code7" "$COMMIT7"
 evaluate() {  # VARIANT SEED OUT_ROOT LOG ARGS...: `covlm eval` of the arm's policy, skipped when done
   local run=$ROOT/runs/plans/$1/runs/covlm-seed$2 out=$ROOT/runs/plans/$3/$1/covlm-seed$2 log=$4
   [ "$1" = lights-main ] && run=$ROOT/runs/lights/main/runs/covlm-seed$2
@@ -58,7 +62,7 @@ evaluate() {  # VARIANT SEED OUT_ROOT LOG ARGS...: `covlm eval` of the arm's pol
 }
 run_in() { (cd "$CODE" && PYTHONPATH=$CODE COVLM_TOWNS_PATH=$CODE/assets/towns \
   /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" "$@"); }
-common=(--methods covlm --seeds 0-2 --timesteps 50000 --episodes 50 --train-town carla_town02
+common=(--methods covlm --seeds 0-2 --episodes 50 --train-town carla_town02
   --towns carla_town02,carla_town03 --preset fast
   --cpus-per-job 2 --parallel 1)
 brake=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set guidance.brake_reference=true
@@ -66,6 +70,7 @@ brake=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set guida
 code_of() {  # ARM: the worktree its policies trained in
   case $1 in
     v4-stop|v4-stop-noemb) echo "$ROOT/runs/plans/code2" ;;
+    *-150k*) echo "$ROOT/runs/plans/code7" ;;
     v4-stopcons*) echo "$ROOT/runs/plans/code4" ;;
     v4-brake*) echo "$ROOT/runs/plans/code5" ;;
     v4-hazard*) echo "$ROOT/runs/plans/code6" ;;
@@ -73,8 +78,8 @@ code_of() {  # ARM: the worktree its policies trained in
   esac
 }
 for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper v4-brake-mix \
-    v4-brake-mix-noemb v4-hazard-mix}; do
-  CODE=$(code_of "$variant")
+    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k}; do
+  CODE=$(code_of "$variant") steps=50000
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
     v3-noemb) sets=(--set env.scenario=random_default --set guidance.reasoner=v3
@@ -94,8 +99,10 @@ for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4
     v4-hazard-mix)
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped
         --set env.reward.hazard_speed=true) ;;
+    v4-stopcons-mix-150k) steps=150000
+      sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped) ;;
   esac
-  run_in -m cli.main sweep "${common[@]}" "${sets[@]}" --out "$ROOT/runs/plans/$variant" \
+  run_in -m cli.main sweep "${common[@]}" --timesteps "$steps" "${sets[@]}" --out "$ROOT/runs/plans/$variant" \
     >> "runs/plans/$variant.log" 2>&1
   for seed in 0 1 2; do
     evaluate "$variant" "$seed" stopped stopped.log --town carla_town03 --scenario stopped_vehicle --episodes 20
