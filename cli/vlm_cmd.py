@@ -160,6 +160,10 @@ def vlm_train(
     downsample: float = typer.Option(
         0.5, help="tiny: pixel-shuffle ratio; (64 / patch)^2 x downsample^2 visual tokens per tile."
     ),
+    vision_width: int = typer.Option(
+        64, callback=at_least(1), help="tiny: vision tower hidden size (heads: width / 32, MLP: 2 x width)."
+    ),
+    vision_layers: int = typer.Option(2, callback=at_least(1), help="tiny: vision tower layers."),
     vision_lr_scale: float = typer.Option(1.0, help="Vision tower + projector learning rate x this."),
     ident_steps: int = typer.Option(0, callback=at_least(0), help="First N steps: Identification loss only."),
     aux_weight: float = typer.Option(
@@ -175,13 +179,14 @@ def vlm_train(
     device: str = typer.Option("auto", help="auto (a CUDA GPU when torch sees one), cpu, cuda or cuda:N."),
 ) -> None:
     """Teacher-force the three CO-CoT answers of the oracle on the dataset; write a transformers model."""
-    from covlm_mj.vlm_learning.model import IMAGE_INPUTS, TinyConfig
+    from covlm_mj.vlm_learning.model import IMAGE_INPUTS, TinyConfig, vision_tower
     from covlm_mj.vlm_learning.train import VLMTrainConfig, train
 
     if image_input not in IMAGE_INPUTS:
         fail(ValueError(f"--image-input must be one of {', '.join(IMAGE_INPUTS)}, not {image_input!r}"))
-    try:  # a bad --aux-head, --patch or --downsample fails here, before any work
-        tiny = TinyConfig(patch=patch, downsample=downsample, channels=IMAGE_INPUTS[image_input])
+    try:  # a bad --aux-head, --patch, --downsample or --vision-width fails here, before any work
+        tiny = TinyConfig(patch=patch, downsample=downsample, channels=IMAGE_INPUTS[image_input],
+                          **vision_tower(vision_width, vision_layers))  # fmt: skip
         cfg = VLMTrainConfig(base=base, epochs=epochs, batch_size=batch_size, lr=lr, lora=lora,
                              balance=balance, max_minutes=max_minutes, max_samples=max_samples,
                              threads=threads, tiny=tiny, vision_lr_scale=vision_lr_scale,

@@ -268,6 +268,11 @@ CLI_CASES = [
     ),  # fmt: skip
     ("vlm-train-aux-head", ["vlm", "train", "--data", "d", "--out", "m", "--aux-head", "size"], "'size'"),
     (
+        "vlm-train-vision-width",
+        ["vlm", "train", "--data", "d", "--out", "m", "--vision-width", "100"],
+        "--vision-width 100 does not divide into 3 heads: use a multiple of 32",
+    ),
+    (
         "vlm-train-no-data",
         ["vlm", "train", "--data", "nowhere", "--out", "m"],
         "nowhere: no such dataset folder; make one with covlm vlm dataset --out nowhere",

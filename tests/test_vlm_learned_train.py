@@ -20,7 +20,7 @@ from covlm_mj.vlm.meta_actions import MetaAction  # noqa: E402
 from covlm_mj.vlm.prompts import DrivingContext, Prompts  # noqa: E402
 from covlm_mj.vlm.reasoning import Assessment, Detection, narrate  # noqa: E402
 from covlm_mj.vlm_learning import dataset as ds  # noqa: E402
-from covlm_mj.vlm_learning.model import TinyConfig  # noqa: E402
+from covlm_mj.vlm_learning.model import TinyConfig, vision_tower  # noqa: E402
 from covlm_mj.vlm_learning.train import VLMTrainConfig, train  # noqa: E402
 
 MICRO = TinyConfig(tile=32, patch=16, vision_hidden=16, vision_layers=1, vision_heads=1,
@@ -405,6 +405,36 @@ def test_finer_patches_keep_the_visual_tokens_with_a_stronger_pixel_shuffle(tmp_
                                                       vision_feature_select_strategy="default")  # fmt: skip
     features = getattr(features, "pooler_output", features)
     assert features.shape == (len(pixels), 1, MICRO.hidden)
+
+
+def test_vision_tower_sizes_keep_the_default_proportions():
+    default = TinyConfig()
+    assert TinyConfig(**vision_tower(64, 2)) == default
+    assert vision_tower(128, 4) == dict(
+        vision_hidden=128, vision_layers=4, vision_heads=4, vision_intermediate=256
+    )
+    assert vision_tower(48, 1)["vision_heads"] == 1
+    with pytest.raises(ValueError, match="--vision-width 100 does not divide into 3 heads"):
+        vision_tower(100, 2)
+    with pytest.raises(ValueError, match="vision width 30 does not divide into 4 heads"):
+        dataclasses.replace(MICRO, vision_hidden=30, vision_heads=4)
+
+
+def test_a_wider_deeper_vision_tower_trains_and_loads_with_its_sizes(tmp_path):
+    from covlm_mj.vlm.backends.hf import HFBackend
+
+    write_synthetic(tmp_path / "d", n=8)
+    tiny = dataclasses.replace(MICRO, channels=12, **vision_tower(64, 3))
+    cfg = VLMTrainConfig(epochs=1, batch_size=4, tiny=tiny, checkpoint_every=1000, threads=1)
+    assert train(cfg, tmp_path / "d", tmp_path / "m", progress=False)["steps"] == 2
+    vision = HFBackend(str(tmp_path / "m"), max_new_tokens=8).model.config.vision_config
+    sizes = (
+        vision.hidden_size,
+        vision.num_hidden_layers,
+        vision.num_attention_heads,
+        vision.intermediate_size,
+    )
+    assert sizes == (64, 3, 2, 128)
 
 
 @pytest.mark.parametrize(("patch", "downsample"), [(16, 0.25), (12, 0.5), (32, 0.25)])

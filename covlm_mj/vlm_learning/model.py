@@ -53,6 +53,18 @@ class TinyConfig:
         if self.tile % self.patch or side < 1 or side != int(side):
             sizes = f"tile {self.tile} px / patch {self.patch} px x downsample {self.downsample}"
             raise ValueError(f"{sizes} = {side:g} tokens a side: it must be a whole number >= 1")
+        if self.vision_hidden % self.vision_heads:
+            heads = f"{self.vision_heads} heads"
+            raise ValueError(f"vision width {self.vision_hidden} does not divide into {heads}")
+
+
+def vision_tower(width: int, layers: int) -> dict[str, int]:
+    """TinyConfig's vision sizes for a tower `width` wide and `layers` deep: heads of 32 channels (one
+    below 64) and an MLP twice the width, the default tower's proportions (64 wide: 2 heads, 128)."""
+    heads = max(1, width // 32)
+    if width % heads:
+        raise ValueError(f"--vision-width {width} does not divide into {heads} heads: use a multiple of 32")
+    return dict(vision_hidden=width, vision_layers=layers, vision_heads=heads, vision_intermediate=2 * width)
 
 
 def build_tiny(tokenizer: Any, cfg: TinyConfig = TinyConfig(), seed: int = 0) -> Any:
