@@ -58,7 +58,10 @@ DENSITY_HELP = (
     "Traffic: empty, regular, dense (vehicles and pedestrians: 0, 20, 40), or matched, matched_dense "
     "(the seen town's regular / dense per km of road lane, scaled to the town)."
 )
-PRESET_HELP = "paper, fast, seg-image-mix (the best COVLM-RL here), or a YAML file."
+PRESET_HELP = (
+    "paper, fast, seg-image-mix (the best COVLM-RL here), stop-mix (the best with the paper's observation), "
+    "or a YAML file."
+)
 
 
 def at_least(low: float):
