@@ -34,6 +34,8 @@
 #   v4-hazard-mix       v4-stopcons-mix + env.reward.hazard_speed=true
 # Part 7 (code at COMMIT7 in runs/plans/code7): is it the budget?
 #   v4-stopcons-mix-150k  v4-stopcons-mix at 150k steps (3x)
+# Part 8 (code at COMMIT7): a consistency loss that binds the brake
+#   v4-brake-mix-l5  v4-brake-mix with consistency.coef=5 (the fast preset: 1)
 # VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset.
 set -u
 cd "$(dirname "$0")/../.."
@@ -70,7 +72,7 @@ brake=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set guida
 code_of() {  # ARM: the worktree its policies trained in
   case $1 in
     v4-stop|v4-stop-noemb) echo "$ROOT/runs/plans/code2" ;;
-    *-150k*) echo "$ROOT/runs/plans/code7" ;;
+    *-150k*|*-l5*) echo "$ROOT/runs/plans/code7" ;;
     v4-stopcons*) echo "$ROOT/runs/plans/code4" ;;
     v4-brake*) echo "$ROOT/runs/plans/code5" ;;
     v4-hazard*) echo "$ROOT/runs/plans/code6" ;;
@@ -78,7 +80,7 @@ code_of() {  # ARM: the worktree its policies trained in
   esac
 }
 for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper v4-brake-mix \
-    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k}; do
+    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k v4-brake-mix-l5}; do
   CODE=$(code_of "$variant") steps=50000
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
@@ -99,6 +101,7 @@ for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4
     v4-hazard-mix)
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped
         --set env.reward.hazard_speed=true) ;;
+    v4-brake-mix-l5) sets=("${brake[@]}" --set consistency.coef=5) ;;
     v4-stopcons-mix-150k) steps=150000
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped) ;;
   esac
