@@ -69,9 +69,9 @@ def sweep(
             parallel=parallel,
         )
         report = run_sweep(cfg, log=lambda line: console.print(line, highlight=False))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:  # Ctrl-C: 130, SIGTERM: 143 (TrainingInterrupted)
         console.print(f"[yellow]interrupted; run the same command again to continue ({out})[/yellow]")
-        raise typer.Exit(130) from None
+        raise typer.Exit(getattr(err, "exit_code", 130)) from None
     except ValueError as err:
         fail(err)
     if report.results:

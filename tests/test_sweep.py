@@ -199,3 +199,29 @@ def test_a_stopped_sweep_still_writes_the_tables_of_its_finished_jobs(tmp_path, 
     assert [e["run"] for e in evaluations] == ["rl-seed0"]
     record = json.loads((out / "sweep.json").read_text())
     assert "stopped" in record and "finished" not in record
+
+
+def test_sigterm_stops_a_local_sweep_after_its_running_job_saves_a_checkpoint(tmp_path, short_routes):  # noqa: F811
+    import signal
+    import threading
+    import time
+
+    out = tmp_path / "out"
+    args = sweep_args(out, short_routes, "mrl", "0", "--engine", "local", "--timesteps", "1000000")
+    args[args.index("run.checkpoint_every=128")] = "run.checkpoint_every=1000000"  # no periodic checkpoint
+    run_dir = out / "runs" / "mrl-seed0"
+
+    def terminate_once_training() -> None:  # as `kill PID` would, to the sweep alone
+        deadline = time.monotonic() + 120
+        while not (run_dir / "tb").exists() and time.monotonic() < deadline:  # PPO's learn() has begun
+            time.sleep(0.1)
+        time.sleep(2.0)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=terminate_once_training, daemon=True).start()
+    result = runner.invoke(app, args)
+    assert result.exit_code == 143, result.output
+    steps = json.loads((run_dir / "state.json").read_text())["num_timesteps"]
+    assert 0 < steps < 1_000_000 and (run_dir / "checkpoint.zip").is_file()
+    (record,) = json.loads((out / "sweep.json").read_text())["jobs"]
+    assert record["status"] == "interrupted"

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import signal
 import socket
 import time
 import uuid
@@ -23,6 +24,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from covlm_mj.training.callbacks import STOP_SIGNALS
 
 ENGINES = ("auto", "ray", "local")
 RAY_HINT = "install it with pip install 'covlm-mj[ray]'"
@@ -109,10 +112,15 @@ class LocalEngine:
             outcome = {**outcome, "node": socket.gethostname()}
         return job, outcome, time.monotonic() - started
 
-    def close(self) -> None:
-        """Stop waiting for running jobs (each process still finishes what a Ctrl-C asked of it)."""
+    def close(self, terminated: bool = False) -> None:
+        """Stop waiting for running jobs. Each process still finishes what a Ctrl-C asked of it (the
+        terminal sends it to the whole process group); after a SIGTERM, which reaches the sweep alone,
+        pass it on to every job and wait until they have saved their checkpoints."""
         for _, executor, _ in self.running.values():
-            executor.shutdown(wait=False, cancel_futures=True)
+            if terminated:  # the job's training stops after its step and saves its checkpoint
+                for process in list(getattr(executor, "_processes", {}).values()):
+                    process.terminate()
+            executor.shutdown(wait=terminated, cancel_futures=True)
         self.running.clear()
 
 
@@ -243,10 +251,10 @@ class RayEngine:
         ]
         self.ray.wait(refs, num_returns=len(refs), timeout=timeout)
 
-    def close(self) -> None:
+    def close(self, terminated: bool = False) -> None:
         """Interrupt what still runs (a KeyboardInterrupt in each task, so that training saves its
         checkpoint and sends it here), wait for that, clean the nodes' scratch folders, then shut Ray down
-        if this engine started it."""
+        if this engine started it. The same after Ctrl-C or SIGTERM (`terminated`)."""
         for ref in self.running:
             self.ray.cancel(ref)
         if self.running:
@@ -288,8 +296,9 @@ def drive(
     log: Callable[[str], Any],
     save: Callable[[], None],
 ) -> None:
-    """Keep the engine busy with `todo`, record each job as it ends, retry failures; Ctrl-C stops it."""
-    total, ended = len(todo), 0
+    """Keep the engine busy with `todo`, record each job as it ends, retry failures; Ctrl-C or SIGTERM
+    stops it, and its running jobs save their checkpoints first."""
+    total, ended, terminated = len(todo), 0, False
     try:
         while todo or engine.busy():
             while todo and engine.has_slot():
@@ -324,11 +333,12 @@ def drive(
                     f"eval {rec.eval_s:.0f} s)"
                 )
             save()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:
+        terminated = getattr(err, "exit_code", 130) == STOP_SIGNALS[signal.SIGTERM]
         for rec in records.values():
             if rec.status in ("running", "pending") and rec.attempts:
                 rec.status = "interrupted"
         save()
         raise
     finally:
-        engine.close()
+        engine.close(terminated)

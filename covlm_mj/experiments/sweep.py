@@ -58,7 +58,7 @@ from covlm_mj.owner_lock import describe, owner_lock
 from covlm_mj.provenance import provenance
 from covlm_mj.towns.registry import load_town
 from covlm_mj.training import train as training
-from covlm_mj.training.callbacks import CHECKPOINT
+from covlm_mj.training.callbacks import CHECKPOINT, sigterm_interrupts
 from covlm_mj.training.config import (
     METHODS,
     ConfigError,
@@ -447,7 +447,9 @@ def _run_sweep(
     stopped = True
     try:
         if todo:
-            drive(_make_engine(engine_name, cfg, job_fn, cpus), todo, records, cfg.retries, log, save)
+            engine = _make_engine(engine_name, cfg, job_fn, cpus)
+            with sigterm_interrupts():  # installed after Ray's own handlers, restored after the jobs
+                drive(engine, todo, records, cfg.retries, log, save)
         stopped = False
     finally:  # the finished jobs' tables are written even when Ctrl-C (or a crash) stops the sweep
         report = SweepReport(engine_name, list(records.values()))

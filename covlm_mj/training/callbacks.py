@@ -186,6 +186,25 @@ class TrainingInterrupted(KeyboardInterrupt):
         self.exit_code = exit_code
 
 
+@contextlib.contextmanager
+def sigterm_interrupts():
+    """Within the block SIGTERM (`kill`, `timeout`, schedulers) raises TrainingInterrupted with exit code
+    143, as SIGINT raises KeyboardInterrupt: for a process that stops by unwinding, such as a sweep, whose
+    jobs save their checkpoints as it closes them (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame) -> None:
+        raise TrainingInterrupted("stopped by SIGTERM", STOP_SIGNALS[signal.SIGTERM])
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 class StopOnSignal(BaseCallback):
     """The first SIGINT (Ctrl-C) or SIGTERM (`timeout`, schedulers, `docker stop`) asks training to stop
     after the current step, so that the run saves a checkpoint and exits cleanly; a second one

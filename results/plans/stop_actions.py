@@ -36,8 +36,10 @@ def drive(run: str, seeds: list[int]) -> np.ndarray:
             rows.append((np.argmax(raw[META_ACTION_KEY][0]), ref[1], ref[2], ref[3], action[0][0]))
             obs, _, dones, infos = venv.step(action)
             if dones[0]:
-                end = infos[0]["summary"]["termination_reason"]
-                print(f"seed {seed}: {end} after {len(rows) - start} steps")
+                info = infos[0]
+                hit = f" with {info['collision_with']}" if info["collision_with"] else ""
+                hit += f" at {info['impact_speed_kmh']:.1f} km/h" if "impact_speed_kmh" in info else ""
+                print(f"seed {seed}: {info['termination_reason']}{hit} after {len(rows) - start} steps")
                 break
     venv.close()
     return np.array(rows, dtype=float)
