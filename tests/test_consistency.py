@@ -162,6 +162,30 @@ def test_a_stop_plans_pedal_asks_slow_for_a_brake_that_stops_in_time(speed, acti
     assert loss.item() == pytest.approx(0.2)  # pushed from -0.3 to u <= -0.5
 
 
+@pytest.mark.parametrize(
+    ("speed", "action", "agrees_plain", "agrees_move_off"),
+    [
+        (0.0, [0.0, 0.6], True, False),  # standing with the wheel turned: the turn, but it does not go
+        (0.0, [0.3, 0.6], True, True),  # moving off into the turn
+        (3.0, [-0.2, 0.6], True, False),  # braking at a crawl: not a move-off
+        (10.0, [-0.2, 0.6], True, True),  # turning at 10 km/h: the steer alone, as before
+        (0.0, [0.3, 0.05], False, False),  # moving off without steering: no turn either way
+    ],
+)
+def test_a_turn_plan_asks_a_standing_car_to_move_off(speed, action, agrees_plain, agrees_move_off):
+    """guidance.turn_move_off: the reference's fifth entry (1) adds u >= m_u below 5 km/h to LEFT; an
+    entry of 0 leaves every region as with two entries."""
+    reference = [0.6, speed, 0.0, 0.0]
+    assert relative_agreement(np.array(action), np.array([*reference, 1.0]), L) is agrees_move_off
+    for plain in ([0.6, speed], [*reference, 0.0]):
+        assert relative_agreement(np.array(action), np.array(plain), L) is agrees_plain
+    mirrored = np.array([action[0], -action[1]])
+    assert relative_agreement(mirrored, np.array([-0.6, speed, 0.0, 0.0, 1.0]), R) is agrees_move_off
+    head = ConsistencyHead("relative")
+    loss, _ = head.loss(th.tensor([[0.0, 0.6]]), th.tensor([L]), th.tensor([[0.6, 0.0, 0.0, 0.0, 1.0]]))
+    assert loss.item() == pytest.approx(0.1)  # pushed to u >= 0.1
+
+
 def test_relative_loss_stops_pushing_once_consistent():
     head = ConsistencyHead("relative")
     reference = th.tensor([[0.0, 15.0], [0.0, 15.0]])

@@ -123,6 +123,21 @@ def test_a_stop_plan_reaches_the_reference_only_when_asked(stop_reference):
     venv.close()
 
 
+@pytest.mark.parametrize("stop_reference", [False, True])
+def test_the_move_off_flag_takes_the_fifth_entry_and_leaves_the_others_as_they_were(stop_reference):
+    env_fn = lambda: DrivingEnv(town="town02", traffic=TrafficConfig(density="empty"))  # noqa: E731
+    cfg = GuidanceConfig(backend="seg", every_n_steps=5, view_width=128, view_height=64, embedding="hashing")
+    cfg = dataclasses.replace(cfg, stop_reference=stop_reference, turn_move_off=True)
+    venv = GuidanceVecEnv(DummyVecEnv([env_fn] * 2), Guidance(cfg, StopBackend(), PlanEmbedder(hashing=True)))
+    venv.seed(0)
+    obs = venv.reset()
+    reference = obs[REFERENCE_KEY]
+    assert reference.shape == (2, 5) and venv.observation_space[REFERENCE_KEY].shape == (5,)
+    assert reference[:, 2].tolist() == ([1.0, 0.0] if stop_reference else [0.0, 0.0])  # 0: no stop asked
+    assert reference[:, 3].tolist() == [0.0, 0.0] and reference[:, 4].tolist() == [1.0, 1.0]
+    venv.close()
+
+
 class StopAtBackend(CountingBackend):
     """Says "Stop now" for an object `distance` m ahead and not moving, to every env."""
 

@@ -11,7 +11,9 @@ does not see it). Throttle 0 holds the speed (it coasts gently); m_u, m_d are sm
   for u <= -max(m_u, p), the brake that stops in time, not any brake;
 - FAST (accelerate or keep a higher speed): u >= m_u, or u >= -m_u when v >= 20 km/h;
 - LEFT / RIGHT (steer / move left or right): d >= max(d_r - m_d, m_d) / d <= min(d_r + m_d, -m_d): at
-  least as far as the route needs now (a left turn), and at least m_d off straight;
+  least as far as the route needs now (a left turn), and at least m_d off straight; with the reference's
+  optional fifth entry (`guidance.turn_move_off`) also u >= m_u below 5 km/h: a turn plan moves a
+  standing car off;
 - IDLE (keep the current state): |u| <= 2 m_u and |d - d_r| <= m_d: hold the speed, follow the route.
 Each region is two signed margins c >= 0 (`relative_margins`); the loss is the hinge sum of relu(-c)
 over the target's margins, which stops pushing once the action is consistent, and agreement is "both
@@ -42,6 +44,7 @@ PROTOTYPE_MODES = ("relative", "action", "text")
 MARGIN_THROTTLE, MARGIN_STEER = 0.1, 0.1
 SLOW_BELOW_KMH, FAST_ABOVE_KMH = 12.0, 20.0  # "a lower velocity" / "a higher speed" (target 25 km/h)
 STOPPED_BELOW_KMH = 1.0  # a stop plan's "lower velocity": standing
+MOVE_OFF_BELOW_KMH = 5.0  # guidance.turn_move_off: below this a turn plan asks for throttle
 
 #: Prototype directions in action space [throttle, steer] in MetaAction order.
 ACTION_PROTOTYPES = np.array(
@@ -67,8 +70,9 @@ def relative_margins(
     actions: th.Tensor, reference: th.Tensor, m_u: float = MARGIN_THROTTLE, m_d: float = MARGIN_STEER
 ) -> th.Tensor:
     """(B, 5, 2) signed margins (>= 0: satisfied) of each meta-action's region for actions (B, 2) given
-    references (B, 2) = [d_r, v km/h], (B, 3) with a stop flag (1: the plan says stop), or (B, 4) with
-    the brake pedal the stop asks for; a meta-action with one condition gets a slack second one."""
+    references (B, 2) = [d_r, v km/h], (B, 3) with a stop flag (1: the plan says stop), (B, 4) with
+    the brake pedal the stop asks for, or (B, 5) with the move-off flag (1: a turn plan asks a car
+    slower than MOVE_OFF_BELOW_KMH for throttle); a meta-action with one condition gets a slack second."""
     u, d = actions[:, 0], actions[:, 1]
     d_r, v = reference[:, 0], reference[:, 1]
     zero = th.zeros_like(u)
@@ -83,7 +87,10 @@ def relative_margins(
     right = th.minimum(d_r + m_d, zero - m_d) - d
     idle_u, idle_d = 2 * m_u - u.abs(), m_d - (d - d_r).abs()
     free = zero + 1e3  # the second margin of a one-condition meta-action: always satisfied
-    rows = [(slow, free), (fast, free), (left, free), (right, free), (idle_u, idle_d)]
+    move = free
+    if reference.shape[1] > 4:
+        move = th.where((reference[:, 4] > 0.5) & (v < MOVE_OFF_BELOW_KMH), u - m_u, free)
+    rows = [(slow, free), (fast, free), (left, move), (right, move), (idle_u, idle_d)]
     return th.stack([th.stack(r, dim=1) for r in rows], dim=1)
 
 

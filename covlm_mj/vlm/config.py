@@ -36,6 +36,10 @@ class GuidanceConfig:
     # that stops the car 1 m short of it, from that distance counted down by the car's own travel since the
     # plan (the reference's fourth entry), not just any brake (u <= -0.1 brakes at 0.3 m/s^2). Off: before.
     brake_reference: bool = False
+    # A LEFT / RIGHT plan ("turn right at the next junction", Table I's "steer / move left or right") also
+    # asks a car slower than 5 km/h for throttle, so that a policy bound to its plans moves off into a
+    # turn instead of standing (the reference's fifth entry). Off: every run before it.
+    turn_move_off: bool = False
     model: str | None = None  # hf: hub id or local folder (None: the shipped one); openai: served name
     device: str = "cpu"
     dtype: str = "float32"

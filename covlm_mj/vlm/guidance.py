@@ -32,9 +32,10 @@ from covlm_mj.vlm.prompts import NO_ROUTE_CONTEXT, Prompts, load_prompts
 from covlm_mj.vlm.reasoning import reasoner_rules
 
 META_ACTION_KEY = "meta_action"  # the one-hot of the current meta-action in the observation
-REFERENCE_KEY = "action_reference"  # [d_r, speed km/h(, stop(, pedal))]: the route-following steer, the
-# speed, with guidance.stop_reference whether the plan in force says stop, with guidance.brake_reference
-# the brake pedal its stated distance asks for
+# [d_r, speed km/h(, stop(, pedal(, move off)))]: the route-following steer, the speed, with
+# guidance.stop_reference whether the plan in force says stop, with guidance.brake_reference the brake
+# pedal its stated distance asks for, with guidance.turn_move_off 1 (a turn plan moves a standing car off)
+REFERENCE_KEY = "action_reference"
 GUIDANCE_KEYS = (META_ACTION_KEY, "plan_embedding", REFERENCE_KEY)
 FREE_TEXT_BACKENDS = ("hf", "openai")  # models that write their own plans (seg and oracle use templates)
 STOP_SHORT_M = 1.0  # a stop plan's brake (guidance.brake_reference) stops the bumper this far short
@@ -111,7 +112,7 @@ class GuidanceVecEnv(VecEnvWrapper):
         dim = self.embedder.dim if self.embedder is not None else 0
         if self.embedder is not None:
             space["plan_embedding"] = spaces.Box(-1.0, 1.0, (dim,), np.float32)
-        self._width = 2 + self.cfg.stop_reference + self.cfg.brake_reference
+        self._width = 5 if self.cfg.turn_move_off else 2 + self.cfg.stop_reference + self.cfg.brake_reference
         space[REFERENCE_KEY] = spaces.Box(-np.inf, np.inf, (self._width,), np.float32)
         super().__init__(venv, observation_space=spaces.Dict(space))
         self._pursuit = PurePursuitAgent()
@@ -241,10 +242,11 @@ class GuidanceVecEnv(VecEnvWrapper):
     def _reference(
         self, obs: dict[str, np.ndarray], stop: np.ndarray | None = None, gap: np.ndarray | None = None
     ) -> np.ndarray:
-        """[d_r, speed km/h(, stop(, pedal))] per env (or of one observation, given its `stop` and `gap`):
-        the pure-pursuit driver's steer on the route and the current speed, what `relative` consistency
-        measures the policy's action against; with stop_reference whether the plan says stop, with
-        brake_reference the brake pedal that stops the car where the plan says."""
+        """[d_r, speed km/h(, stop(, pedal(, move off)))] per env (or of one observation, given its `stop`
+        and `gap`): the pure-pursuit driver's steer on the route and the current speed, what `relative`
+        consistency measures the policy's action against; with stop_reference whether the plan says stop,
+        with brake_reference the brake pedal that stops the car where the plan says, with turn_move_off 1
+        (an entry that is off is 0, which asks nothing)."""
         wps, measures = np.asarray(obs["waypoints"]), np.asarray(obs["vehicle_measures"])
         if wps.ndim == 2:
             one = {"waypoints": wps[None], "vehicle_measures": measures[None]}
@@ -253,10 +255,12 @@ class GuidanceVecEnv(VecEnvWrapper):
         for i in range(len(wps)):
             steer = self._pursuit.steer(wps[i], float(measures[i][2]))
             out[i, :2] = min(max(steer, -1.0), 1.0), measures[i][2]
-        if self._width > 2:
+        if self.cfg.stop_reference:
             out[:, 2] = self._stop if stop is None else stop
-        if self._width > 3:
+        if self.cfg.brake_reference:
             out[:, 3] = self._brake_pedal(measures[:, 2], self._gap if gap is None else gap)
+        if self.cfg.turn_move_off:
+            out[:, 4] = 1.0
         return out
 
     def _augment(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
