@@ -11,13 +11,13 @@ stopping distance.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.vlm.meta_actions import MetaAction
-from covlm_mj.vlm.prompts import DrivingContext
+from covlm_mj.vlm.prompts import NO_ROUTE_HINT, DrivingContext
 
 KIND_NAMES = {
     SemanticClass.VEHICLE: "vehicle",
@@ -30,6 +30,10 @@ KIND_NAMES = {
 LIGHT_KINDS = (SemanticClass.LIGHT_RED, SemanticClass.LIGHT_YELLOW, SemanticClass.LIGHT_GREEN)
 LIGHT_AHEAD_DEG = 40.0  # a lamp within this bearing of straight ahead is the ego's light
 LIGHT_LOOK_M = 45.0  # lights farther than this are not acted on yet
+LIGHT_JUNCTION_M = 10.0  # v5: in a junction, lamps within its maneuver's rest + this are its own
+LIGHT_PAST_GOAL_M = (
+    3.0  # v5: a lamp this far beyond the destination is not the route's (lamps located to ~2 m)
+)
 
 
 @dataclass(frozen=True)
@@ -93,6 +97,11 @@ class ReasonerConfig:
     # now: the vehicle is very close, about 2 m away, and not moving."). MiniLM maps v3's numbers to nearly
     # one vector (cosine 0.99 between 2 m and 9 m), the bands and the leading instruction it tells apart
     detail_bands: bool = False
+    # Reasoner v5 = v4 whose traffic lights are the route's: `seg` drops lamps seen edge-on (they face
+    # another road) and, by `route_light`, lamps past the junction's stop line or beyond the destination.
+    # v4 slowed for those (22 of its 136 light plans on Town02: results/plans, part 9), and a policy bound
+    # to its plans stood there.
+    route_lights: bool = False
 
 
 REASONER_V2 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_plans=True)
@@ -100,12 +109,16 @@ REASONER_V3 = ReasonerConfig(follow_turns=True, yield_at_junctions=True, stop_pl
 REASONER_V4 = ReasonerConfig(
     follow_turns=True, yield_at_junctions=True, stop_plans=True, plan_details=True, detail_bands=True
 )
-REASONER_VERSIONS = {"v1": ReasonerConfig(), "v2": REASONER_V2, "v3": REASONER_V3, "v4": REASONER_V4}
+REASONER_V5 = replace(REASONER_V4, route_lights=True)
+REASONER_VERSIONS = {
+    "v1": ReasonerConfig(), "v2": REASONER_V2, "v3": REASONER_V3, "v4": REASONER_V4, "v5": REASONER_V5,
+}  # fmt: skip
 
 
 def reasoner_rules(version: str) -> ReasonerConfig:
     """The rules of a named reasoner version (v1: every run before v2; v2: turns, yielding, stop; v3: v2
-    with the critical object's distance, closing speed and urgency in the plan; v4: v3 in bands)."""
+    with the critical object's distance, closing speed and urgency in the plan; v4: v3 in bands; v5: v4
+    with the route's traffic lights only)."""
     if version not in REASONER_VERSIONS:
         raise ValueError(f"unknown reasoner {version!r}; choose one of {', '.join(REASONER_VERSIONS)}")
     return REASONER_VERSIONS[version]
@@ -235,6 +248,17 @@ def light_ahead(dets: list[Detection]) -> Detection | None:
         and d.distance < LIGHT_LOOK_M
     ]
     return min(lamps, key=lambda d: abs(math.atan2(d.y, d.x))) if lamps else None
+
+
+def route_light(lamp: Detection, context: DrivingContext, cfg: ReasonerConfig) -> bool:
+    """Whether a lamp seen ahead can guard the ego's way, as the route hint tells (`seg` with reasoner v5;
+    the oracle's light is the route's by construction): not while the ego is in a
+    junction past its stop line (its front beyond the maneuver's start) within what is left of the
+    maneuver plus a junction's width, and not beyond the destination (LANEFOLLOW: `distance_m` to it)."""
+    if context.next_option == "LANEFOLLOW":
+        return lamp.x <= context.distance_m + cfg.front_m + LIGHT_PAST_GOAL_M
+    in_junction = context.next_option != NO_ROUTE_HINT and context.distance_m < cfg.front_m
+    return not in_junction or lamp.distance > context.turn_m + LIGHT_JUNCTION_M
 
 
 def must_stop_for(light: Detection | None, v_ego: float, cfg: ReasonerConfig) -> bool:

@@ -71,7 +71,7 @@ class DatasetConfig:
     view_width: int = 256
     view_height: int = 128
     max_steps: int = 1000
-    reasoner: str = "v1"  # the oracle's rules for the labels: v1-v4 (`vlm.reasoning.reasoner_rules`)
+    reasoner: str = "v1"  # the oracle's rules for the labels: v1-v5 (`vlm.reasoning.reasoner_rules`)
     # traffic lights (TrafficConfig.lights: auto, town, rule, off; None: the default), or "mix": a town's
     # even episodes with lights (auto), its odd ones without (off), for a VLM that reads both worlds
     lights: str | None = None

@@ -36,7 +36,10 @@
 #   v4-stopcons-mix-150k  v4-stopcons-mix at 150k steps (3x)
 # Part 8 (code at COMMIT7): a consistency loss that binds the brake
 #   v4-brake-mix-l5  v4-brake-mix with consistency.coef=5 (the fast preset: 1)
-# VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset.
+# Part 9 (code at COMMIT9 in runs/plans/code9: reasoner v5, guidance.turn_move_off): plans that do not hold
+#   v5-brake-mix-l5  v4-brake-mix-l5 with guidance.reasoner=v5 and guidance.turn_move_off=true
+# VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset; SEEDS (default 0-2) trains
+# those seeds only (part 9: seed 0 first, for its futility rule).
 set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
@@ -46,6 +49,7 @@ COMMIT4=${COMMIT4:-9857f9b}
 COMMIT5=${COMMIT5:-6d77337}
 COMMIT6=${COMMIT6:-db2d1f6}
 COMMIT7=${COMMIT7:-024c1a9}
+COMMIT9=${COMMIT9:-HEAD}
 CODE=$ROOT/runs/plans/code
 export MUJOCO_GL=egl
 mkdir -p runs/plans
@@ -55,6 +59,7 @@ mkdir -p runs/plans
 [ -d "$ROOT/runs/plans/code5" ] || git worktree add -q --detach "$ROOT/runs/plans/code5" "$COMMIT5"
 [ -d "$ROOT/runs/plans/code6" ] || git worktree add -q --detach "$ROOT/runs/plans/code6" "$COMMIT6"
 [ -d "$ROOT/runs/plans/code7" ] || git worktree add -q --detach "$ROOT/runs/plans/code7" "$COMMIT7"
+[ -d "$ROOT/runs/plans/code9" ] || git worktree add -q --detach "$ROOT/runs/plans/code9" "$COMMIT9"
 evaluate() {  # VARIANT SEED OUT_ROOT LOG ARGS...: `covlm eval` of the arm's policy, skipped when done
   local run=$ROOT/runs/plans/$1/runs/covlm-seed$2 out=$ROOT/runs/plans/$3/$1/covlm-seed$2 log=$4
   [ "$1" = lights-main ] && run=$ROOT/runs/lights/main/runs/covlm-seed$2
@@ -64,7 +69,7 @@ evaluate() {  # VARIANT SEED OUT_ROOT LOG ARGS...: `covlm eval` of the arm's pol
 }
 run_in() { (cd "$CODE" && PYTHONPATH=$CODE COVLM_TOWNS_PATH=$CODE/assets/towns \
   /usr/bin/time -f "%e s wall" "$ROOT/.venv/bin/python" "$@"); }
-common=(--methods covlm --seeds 0-2 --episodes 50 --train-town carla_town02
+common=(--methods covlm --seeds "${SEEDS:-0-2}" --episodes 50 --train-town carla_town02
   --towns carla_town02,carla_town03 --preset fast
   --cpus-per-job 2 --parallel 1)
 brake=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set guidance.brake_reference=true
@@ -72,6 +77,7 @@ brake=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set guida
 code_of() {  # ARM: the worktree its policies trained in
   case $1 in
     v4-stop|v4-stop-noemb) echo "$ROOT/runs/plans/code2" ;;
+    v5-*) echo "$ROOT/runs/plans/code9" ;;
     *-150k*|*-l5*) echo "$ROOT/runs/plans/code7" ;;
     v4-stopcons*) echo "$ROOT/runs/plans/code4" ;;
     v4-brake*) echo "$ROOT/runs/plans/code5" ;;
@@ -80,7 +86,7 @@ code_of() {  # ARM: the worktree its policies trained in
   esac
 }
 for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper v4-brake-mix \
-    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k v4-brake-mix-l5}; do
+    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k v4-brake-mix-l5 v5-brake-mix-l5}; do
   CODE=$(code_of "$variant") steps=50000
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
@@ -102,6 +108,8 @@ for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped
         --set env.reward.hazard_speed=true) ;;
     v4-brake-mix-l5) sets=("${brake[@]}" --set consistency.coef=5) ;;
+    v5-brake-mix-l5) sets=("${brake[@]}" --set consistency.coef=5 --set guidance.reasoner=v5
+      --set guidance.turn_move_off=true) ;;
     v4-stopcons-mix-150k) steps=150000
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped) ;;
   esac

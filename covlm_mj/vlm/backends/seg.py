@@ -5,7 +5,9 @@ pixel is projected to the ground with the camera model (distance and bearing in 
 detections seen by two overlapping views are merged; a per-stream tracker matches them to the previous
 query's to measure their velocity relative to the ego. Traffic lights: a lamp's pixels carry its state
 (a class per colour); its position comes from its pixel's ray and the lamps' known height above the road,
-as a driver judges a light's distance. No simulator state is used.
+as a driver judges a light's distance, and (reasoner v5) a lamp whose lit face looks far smaller than a lamp
+facing the camera at that distance faces another road: its hood hides it from the side. No simulator state
+is used.
 """
 
 from __future__ import annotations
@@ -19,17 +21,22 @@ import numpy as np
 
 from covlm_mj.semantics import SemanticClass
 from covlm_mj.sensors.cameras import CAMERA_NAMES, CameraRig, CameraRigConfig
-from covlm_mj.sim.traffic.lights import LAMP_HEIGHT_M
+from covlm_mj.sim.traffic.lights import LAMP_HEIGHT_M, LAMP_M
 from covlm_mj.vlm.backends.base import Query, VLMBackend
 from covlm_mj.vlm.dialogue import Dialogue, converse
 from covlm_mj.vlm.plan_details import answers
 from covlm_mj.vlm.prompts import Prompts
-from covlm_mj.vlm.reasoning import LIGHT_KINDS, Detection, ReasonerConfig, assess
+from covlm_mj.vlm.reasoning import LIGHT_KINDS, Detection, ReasonerConfig, assess, route_light
 
 OBJECT_CLASSES = (SemanticClass.VEHICLE, SemanticClass.PEDESTRIAN, SemanticClass.STATIC_OBSTACLE)
 MERGE_RADIUS_M = 2.5
 MAX_RANGE_M = 60.0
 LIGHT_VIEWS = (0, 1, 2)  # lamps face the traffic they guard: the ego's own light is in a front view
+# A lamp facing the camera is as tall as LAMP_M says (its pixel height / the expected one: median 1.03-1.09
+# within 30 m, with the expert on Town02's random routes); one seen 35 deg or more off its axis shows
+# 0.2-0.5 of that past its hood. Judged only where the expected height is at least LAMP_JUDGE_PX.
+LAMP_FACING_MIN = 0.6
+LAMP_JUDGE_PX = 3.0
 
 
 def components(views: np.ndarray, which, classes) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
@@ -60,25 +67,46 @@ def _cropped_components(mask: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray,
     return stats, (np.rint(centroids[1:] * area) + area * (c0, r0)) / area
 
 
-def detect_lights(views: np.ndarray, rig: CameraRig) -> list[Detection]:
+def detect_lights(views: np.ndarray, rig: CameraRig, facing_only: bool = False) -> list[Detection]:
     """Traffic-light lamps in the front views: one Detection per lit lamp (its class is its state), at
-    the ground point below it, located from its centre pixel's ray and the lamps' height."""
+    the ground point below it, located from its centre pixel's ray and the lamps' height. `facing_only`:
+    drop the lamps that face another road (`faces_the_camera`; a lamp cut by the image's edge is kept)."""
     found: list[Detection] = []
     cam_z = rig.cfg.mount_height
-    for k, cls, _, centroids in components(views, LIGHT_VIEWS, LIGHT_KINDS):
-        for u, v in centroids:
+    for k, cls, stats, centroids in components(views, LIGHT_VIEWS, LIGHT_KINDS):
+        top, height = stats[:, cv2.CC_STAT_TOP], stats[:, cv2.CC_STAT_HEIGHT]
+        whole = (top > 0) & (top + height < views.shape[1])  # a lamp cut by the image's edge: not judged
+        for (u, v), height_px, judged in zip(centroids, height, whole & facing_only, strict=True):
             ray = rig.pixel_ray(k, u, v)
             if ray[2] <= 1e-3:
                 continue  # at or below the horizon: not a lamp above the road
             t = (LAMP_HEIGHT_M - cam_z) / ray[2]
             x, y = rig.positions[k, 0] + t * ray[0], rig.positions[k, 1] + t * ray[1]
-            if math.hypot(x, y) < MAX_RANGE_M:
-                found.append(Detection(SemanticClass(cls), float(x), float(y), view=CAMERA_NAMES[k]))
+            if math.hypot(x, y) >= MAX_RANGE_M:
+                continue
+            if judged and not faces_the_camera(float(height_px), t * depth_share(rig, u, v), rig.focal):
+                continue
+            found.append(Detection(SemanticClass(cls), float(x), float(y), view=CAMERA_NAMES[k]))
     return found
 
 
-def detect(views: np.ndarray, rig: CameraRig, min_pixels: int = 3) -> list[Detection]:
-    """Objects in six class images: one ground point per connected component, merged across views."""
+def depth_share(rig: CameraRig, u: float, v: float) -> float:
+    """The share of a distance along pixel (u, v)'s ray that lies along the camera's axis (its depth)."""
+    return 1.0 / math.hypot((u + 0.5 - rig.cx) / rig.focal, (rig.cy - v - 0.5) / rig.focal, 1.0)
+
+
+def faces_the_camera(height_px: float, depth_m: float, focal_px: float) -> bool:
+    """Whether a lamp at depth `depth_m` (along the camera's axis) that shows `height_px` tall faces the
+    camera: at least LAMP_FACING_MIN of a facing lamp's height, or too small to judge (LAMP_JUDGE_PX)."""
+    expected = focal_px * LAMP_M[2] / max(depth_m, 1e-3)
+    return expected < LAMP_JUDGE_PX or height_px >= LAMP_FACING_MIN * expected
+
+
+def detect(
+    views: np.ndarray, rig: CameraRig, min_pixels: int = 3, facing_lights: bool = False
+) -> list[Detection]:
+    """Objects in six class images: one ground point per connected component, merged across views, then
+    the lamps (`facing_lights`: only those facing the ego, `detect_lights`)."""
     found: list[tuple[Detection, int]] = []
     for k, cls, stats, centroids in components(views, range(views.shape[0]), OBJECT_CLASSES):
         keep = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_pixels)
@@ -96,7 +124,7 @@ def detect(views: np.ndarray, rig: CameraRig, min_pixels: int = 3) -> list[Detec
     for det, _ in found:
         if all(m.kind != det.kind or math.hypot(m.x - det.x, m.y - det.y) > MERGE_RADIUS_M for m in merged):
             merged.append(det)
-    return merged + detect_lights(views, rig)
+    return merged + detect_lights(views, rig, facing_lights)
 
 
 class SegBackend(VLMBackend):
@@ -140,7 +168,11 @@ class SegBackend(VLMBackend):
         """The three answers for one query, and the critical object's class name."""
         rig = self._rig(query.rig, query.views)
         v_ego = max(query.context.speed_kmh / 3.6, 0.0)
-        dets = self._track(query.stream, query.time_s, detect(query.views, rig), v_ego)
+        dets = self._track(
+            query.stream, query.time_s, detect(query.views, rig, facing_lights=self.cfg.route_lights), v_ego
+        )
+        if self.cfg.route_lights:
+            dets = [d for d in dets if d.kind not in LIGHT_KINDS or route_light(d, query.context, self.cfg)]
         assessment = assess(dets, query.context, self.cfg)
         critical = assessment.critical.kind.name.lower() if assessment.critical is not None else None
         return answers(assessment, query.context, self.cfg), critical
