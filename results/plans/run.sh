@@ -38,6 +38,7 @@
 #   v4-brake-mix-l5  v4-brake-mix with consistency.coef=5 (the fast preset: 1)
 # Part 9 (code at COMMIT9 in runs/plans/code9: reasoner v5, guidance.turn_move_off): plans that do not hold
 #   v5-brake-mix-l5  v4-brake-mix-l5 with guidance.reasoner=v5 and guidance.turn_move_off=true
+#   v5-brake-mix-l5-noemb  the same, guidance.plan_embedding=false (rule (b): the embedding ablation)
 # VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset; SEEDS (default 0-2) trains
 # those seeds only (part 9: seed 0 first, for its futility rule).
 set -u
@@ -86,7 +87,8 @@ code_of() {  # ARM: the worktree its policies trained in
   esac
 }
 for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper v4-brake-mix \
-    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k v4-brake-mix-l5 v5-brake-mix-l5}; do
+    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k v4-brake-mix-l5 v5-brake-mix-l5 \
+    v5-brake-mix-l5-noemb}; do
   CODE=$(code_of "$variant") steps=50000
   case $variant in
     v3) sets=(--set env.scenario=random_default --set guidance.reasoner=v3) ;;
@@ -110,6 +112,8 @@ for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4
     v4-brake-mix-l5) sets=("${brake[@]}" --set consistency.coef=5) ;;
     v5-brake-mix-l5) sets=("${brake[@]}" --set consistency.coef=5 --set guidance.reasoner=v5
       --set guidance.turn_move_off=true) ;;
+    v5-brake-mix-l5-noemb) sets=("${brake[@]}" --set consistency.coef=5 --set guidance.reasoner=v5
+      --set guidance.turn_move_off=true --set guidance.plan_embedding=false) ;;
     v4-stopcons-mix-150k) steps=150000
       sets=(--set guidance.reasoner=v4 --set guidance.stop_reference=true --set env.scenario=random_stopped) ;;
   esac
