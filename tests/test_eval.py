@@ -439,6 +439,19 @@ def test_expert_is_evaluated_like_a_run(short_routes, tmp_path):
     assert "expert" in result.output
 
 
+def test_eval_routes_drop_the_scenario_a_run_trained_with_unless_one_is_given(tmp_path_factory, short_routes):
+    """A run trained with a stopped car in its episodes drives the eval routes as they are (their entries'
+    scenario, null: none); `scenario` puts one in every episode."""
+    out = tmp_path_factory.mktemp("mixed")
+    cfg = tiny_config("mrl", out, timesteps=64, extra=["env.scenario=stopped_vehicle"])
+    mixed = train(cfg, progress=False)
+    assert yaml.safe_load((mixed / "config.yaml").read_text())["env"]["scenario"] == "stopped_vehicle"
+    rows, metrics = evaluate(mixed, "town03", 1, routes=short_routes)
+    assert rows[0]["scenario"] is None and metrics["scenario"] is None
+    rows, _ = evaluate(mixed, "town03", 1, routes=short_routes, scenario="stopped_vehicle")
+    assert rows[0]["scenario"] == "stopped_vehicle"
+
+
 def test_a_scenario_given_to_eval_puts_its_critical_object_in_every_episode():
     plain, _ = evaluate("expert", "town03", episodes=1)
     rows, metrics = evaluate("expert", "town03", episodes=1, scenario="stopped_vehicle")

@@ -4,8 +4,9 @@ Episode k drives route k mod n of the town's eval-routes file (`covlm_mj.evaluat
 the shipped towns) with seed `entry.seed + seed + (k // n) * n`: the first n episodes are the file's routes
 with their own seeds, later ones cycle through the routes again with new seeds (for the shipped files,
 whose entry seeds are 10**6 + k, episode k always gets seed 10**6 + seed + k). Traffic is the entry's density
-(null: the run's own) unless `density` overrides it, and likewise `scenario`; episodes are grouped by
-(density, scenario), one env per group. The shipped files keep every scenario null.
+(null: the run's own) unless `density` overrides it; the scenario is the entry's (null: none, whatever the run
+trained with) unless `scenario` overrides it; episodes are grouped by (density, scenario), one env per
+group. The shipped files keep every scenario null.
 With `workers` > 1 the episodes run in that many processes (forkserver): see `eval_runner`; the result
 files and tables are `eval_results`.
 """

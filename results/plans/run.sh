@@ -39,6 +39,8 @@
 # Part 9 (code at COMMIT9 in runs/plans/code9: reasoner v5, guidance.turn_move_off): plans that do not hold
 #   v5-brake-mix-l5  v4-brake-mix-l5 with guidance.reasoner=v5 and guidance.turn_move_off=true
 #   v5-brake-mix-l5-noemb  the same, guidance.plan_embedding=false (rule (b): the embedding ablation)
+# Part 10 (code at COMMIT9): the default candidate, part 9's recipe without the stopped-car mix
+#   v5-brake-l5  guidance.reasoner=v5 + stop, brake and move-off references, consistency.coef=5
 # VARIANTS, VALIDATION and VALSTOPPED (space-separated arm names) run a subset; SEEDS (default 0-2) trains
 # those seeds only (part 9: seed 0 first, for its futility rule).
 set -u
@@ -87,7 +89,7 @@ code_of() {  # ARM: the worktree its policies trained in
   esac
 }
 for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper v4-brake-mix \
-    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k v4-brake-mix-l5 v5-brake-mix-l5 \
+    v4-brake-mix-noemb v4-hazard-mix v4-stopcons-mix-150k v4-brake-mix-l5 v5-brake-mix-l5 v5-brake-l5 \
     v5-brake-mix-l5-noemb}; do
   CODE=$(code_of "$variant") steps=50000
   case $variant in
@@ -112,6 +114,8 @@ for variant in ${VARIANTS:-v3 v3-noemb v1 v4-stop v4-stopcons v4-stopcons-mix v4
     v4-brake-mix-l5) sets=("${brake[@]}" --set consistency.coef=5) ;;
     v5-brake-mix-l5) sets=("${brake[@]}" --set consistency.coef=5 --set guidance.reasoner=v5
       --set guidance.turn_move_off=true) ;;
+    v5-brake-l5) sets=(--set guidance.reasoner=v5 --set guidance.stop_reference=true
+      --set guidance.brake_reference=true --set guidance.turn_move_off=true --set consistency.coef=5) ;;
     v5-brake-mix-l5-noemb) sets=("${brake[@]}" --set consistency.coef=5 --set guidance.reasoner=v5
       --set guidance.turn_move_off=true --set guidance.plan_embedding=false) ;;
     v4-stopcons-mix-150k) steps=150000
@@ -127,10 +131,11 @@ done
 # which reads every arm's config (v1, v3, v4-stop and lights-main were evaluated by code2 at a95f06c, whose
 # evaluation is the same)
 for variant in ${VALIDATION:-v1 v3 v4-stop v4-stopcons v4-stopcons-mix v4-stopcons-mix-paper lights-main \
-    v4-brake-mix v4-brake-mix-noemb v4-hazard-mix}; do
+    v4-brake-mix v4-brake-mix-noemb v4-hazard-mix v5-brake-l5 v5-brake-mix-l5}; do
   CODE=$ROOT/runs/plans/code4
   [ "${variant#v4-brake}" != "$variant" ] && CODE=$ROOT/runs/plans/code5
   [ "${variant#v4-hazard}" != "$variant" ] && CODE=$ROOT/runs/plans/code6
+  [ "${variant#v5-}" != "$variant" ] && CODE=$ROOT/runs/plans/code9
   for seed in 0 1 2; do
     evaluate "$variant" "$seed" validation validation.log --town carla_town02 --split validation --episodes 50
   done
