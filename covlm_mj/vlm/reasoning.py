@@ -31,9 +31,8 @@ LIGHT_KINDS = (SemanticClass.LIGHT_RED, SemanticClass.LIGHT_YELLOW, SemanticClas
 LIGHT_AHEAD_DEG = 40.0  # a lamp within this bearing of straight ahead is the ego's light
 LIGHT_LOOK_M = 45.0  # lights farther than this are not acted on yet
 LIGHT_JUNCTION_M = 10.0  # v5: in a junction, lamps within its maneuver's rest + this are its own
-LIGHT_PAST_GOAL_M = (
-    3.0  # v5: a lamp this far beyond the destination is not the route's (lamps located to ~2 m)
-)
+# v5: a lamp this far beyond the destination is not the route's (lamps are located to ~2 m)
+LIGHT_PAST_GOAL_M = 3.0
 
 
 @dataclass(frozen=True)
@@ -252,9 +251,9 @@ def light_ahead(dets: list[Detection]) -> Detection | None:
 
 def route_light(lamp: Detection, context: DrivingContext, cfg: ReasonerConfig) -> bool:
     """Whether a lamp seen ahead can guard the ego's way, as the route hint tells (`seg` with reasoner v5;
-    the oracle's light is the route's by construction): not while the ego is in a
-    junction past its stop line (its front beyond the maneuver's start) within what is left of the
-    maneuver plus a junction's width, and not beyond the destination (LANEFOLLOW: `distance_m` to it)."""
+    the oracle's light is the route's by construction): not while the ego is in a junction past its stop
+    line (its front beyond the maneuver's start) within what is left of the maneuver plus
+    LIGHT_JUNCTION_M, and not beyond the destination (LANEFOLLOW: `distance_m` to it)."""
     if context.next_option == "LANEFOLLOW":
         return lamp.x <= context.distance_m + cfg.front_m + LIGHT_PAST_GOAL_M
     in_junction = context.next_option != NO_ROUTE_HINT and context.distance_m < cfg.front_m

@@ -84,15 +84,11 @@ def detect_lights(views: np.ndarray, rig: CameraRig, facing_only: bool = False) 
             x, y = rig.positions[k, 0] + t * ray[0], rig.positions[k, 1] + t * ray[1]
             if math.hypot(x, y) >= MAX_RANGE_M:
                 continue
-            if judged and not faces_the_camera(float(height_px), t * depth_share(rig, u, v), rig.focal):
+            depth = -t * float(rig.rotations[k][:, 2] @ ray)  # along the camera's axis (its -z)
+            if judged and not faces_the_camera(float(height_px), depth, rig.focal):
                 continue
             found.append(Detection(SemanticClass(cls), float(x), float(y), view=CAMERA_NAMES[k]))
     return found
-
-
-def depth_share(rig: CameraRig, u: float, v: float) -> float:
-    """The share of a distance along pixel (u, v)'s ray that lies along the camera's axis (its depth)."""
-    return 1.0 / math.hypot((u + 0.5 - rig.cx) / rig.focal, (rig.cy - v - 0.5) / rig.focal, 1.0)
 
 
 def faces_the_camera(height_px: float, depth_m: float, focal_px: float) -> bool:
